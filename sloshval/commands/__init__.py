@@ -1,0 +1,1 @@
+"""Sub-commands of `sloshval`, one module each (see ``sloshval.cli``)."""

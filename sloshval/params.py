@@ -1,0 +1,220 @@
+"""Model parameters: the paper's dimensionless set and the physical set in SI units.
+
+The two sets map onto each other through eqs. (12)-(13) of the paper; going from
+dimensionless to physical needs a physical scale (total mass M, rod length L, gravity g).
+Both maps are exact to rounding, both ways.
+
+Every field is checked where the value is made: a non-physical value raises
+``ValueError`` naming the field, echoing the value and stating what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass
+
+__all__ = [
+    "DimensionlessParams",
+    "PhysicalParams",
+    "Scale",
+    "DEFAULT_SCALE",
+]
+
+
+def _finite(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"`{name}` must be a finite real number, got {value!r} ({type(value).__name__})")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"`{name}` must be a finite real number, got {value!r}")
+    return v
+
+
+def _integer(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"`{name}` must be an integer >= {minimum}, got {value!r} ({type(value).__name__})")
+    if not math.isfinite(float(value)) or float(value) != int(value) or int(value) < minimum:
+        raise ValueError(f"`{name}` must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _positive(name: str, value) -> float:
+    v = _finite(name, value)
+    if v <= 0.0:
+        raise ValueError(f"`{name}` must be > 0, got {value!r}")
+    return v
+
+
+def _nonnegative(name: str, value) -> float:
+    v = _finite(name, value)
+    if v < 0.0:
+        raise ValueError(f"`{name}` must be >= 0, got {value!r}")
+    return v
+
+
+def _theta0(value) -> float:
+    v = _finite("theta0", value)
+    if not 0.0 < v < math.pi / 2:
+        raise ValueError(f"`theta0` must lie in (0, pi/2) rad, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Physical scale that turns a dimensionless set into SI units (DESIGN.md)."""
+
+    M: float = 2.0  #: total mass of the tank with its liquid [kg]
+    L: float = 1.0  #: rod length [m]
+    g: float = 9.81  #: gravitational acceleration [m/s^2]
+
+    def __post_init__(self):
+        for name in ("M", "L", "g"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+
+
+DEFAULT_SCALE = Scale()
+
+
+@dataclass(frozen=True)
+class DimensionlessParams:
+    """The paper's dimensionless parameters (eqs. 12-13).
+
+    beta = b/(L m g theta0), lam = l/L, mu = m/M, nu = sqrt(lam (k/(M L g) - 1)),
+    2 delta1 = d sqrt(g/l)/(L m g), 2 delta2 = c sqrt(g/l)/(L m g); n and p are the
+    exponents of the wall force (2n - 1) and of the localised damping (2p).
+    theta0 [rad] is the wall angle; it enters only the geometric (full) model.
+    """
+
+    beta: float = 1.0
+    lam: float = 0.5
+    mu: float = 0.5
+    nu: float = 1.0
+    n: int = 6
+    p: int = 0
+    delta1: float = 0.0
+    delta2: float = 0.0
+    theta0: float = 0.1
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "beta", _nonnegative("beta", self.beta))
+        s(self, "lam", _positive("lam", self.lam))
+        mu = _finite("mu", self.mu)
+        if not 0.0 < mu < 1.0:
+            raise ValueError(f"`mu` must lie in (0, 1) (m/M: the sloshing mass is part of the total), got {self.mu!r}")
+        s(self, "mu", mu)
+        nu = _finite("nu", self.nu)
+        if nu <= 0.0:
+            raise ValueError(
+                f"`nu` must be > 0 (nu^2 = lam (k/(M L g) - 1) > 0; otherwise k <= M L g and the rig "
+                f"is an unstable inverted pendulum), got {self.nu!r}"
+            )
+        s(self, "nu", nu)
+        s(self, "n", _integer("n", self.n, 1))
+        s(self, "p", _integer("p", self.p, 0))
+        s(self, "delta1", _nonnegative("delta1", self.delta1))
+        s(self, "delta2", _nonnegative("delta2", self.delta2))
+        s(self, "theta0", _theta0(self.theta0))
+        if abs(self.lam * self.mu - 1.0) < 1e-12:
+            raise ValueError(
+                f"`lam` * `mu` must differ from 1 (m l != M L, else det B = 0), got lam={self.lam!r}, mu={self.mu!r}"
+            )
+
+    def replace(self, **changes) -> "DimensionlessParams":
+        return dataclasses.replace(self, **changes)
+
+    def to_physical(self, scale: Scale = DEFAULT_SCALE, J_rod: float = 0.0, J_bob: float = 0.0) -> "PhysicalParams":
+        """Physical parameters in SI for this set on the given scale (eqs. 12-13 inverted)."""
+        M, L, g = scale.M, scale.L, scale.g
+        m = self.mu * M
+        l = self.lam * L
+        k = M * L * g * (1.0 + self.nu**2 / self.lam)
+        b = self.beta * L * m * g * self.theta0
+        w = math.sqrt(g / l)
+        d = 2.0 * self.delta1 * L * m * g / w
+        c = 2.0 * self.delta2 * L * m * g / w
+        return PhysicalParams(M=M, m=m, L=L, l=l, k=k, b=b, c=c, d=d, theta0=self.theta0, g=g,
+                              n=self.n, p=self.p, J_rod=J_rod, J_bob=J_bob)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class PhysicalParams:
+    """The rig of the paper's Fig. 2 in SI units.
+
+    The paper's rods are massless and its bob a point mass. A MuJoCo body needs positive
+    inertia, so two small inertias can be added: ``J_rod`` to the L^2 M term of eq. (9)
+    and ``J_bob`` to the l^2 m term of eq. (8). Both are 0 in the paper's limit.
+    """
+
+    M: float = 2.0  #: total mass of tank and liquid [kg]
+    m: float = 1.0  #: sloshing (pendulum) mass [kg]
+    L: float = 1.0  #: rod length [m]
+    l: float = 0.5  #: pendulum length [m]
+    k: float = 58.86  #: total torsional stiffness of the rod springs [N m/rad]
+    b: float = 0.981  #: wall-force coefficient of eq. (2) [N m]
+    c: float = 0.0  #: linear viscous damping of the rods [N m s/rad]
+    d: float = 0.0  #: localised pendulum damping coefficient of eq. (3) [N m s/rad]
+    theta0: float = 0.1  #: wall angle [rad]
+    g: float = 9.81  #: gravitational acceleration [m/s^2]
+    n: int = 6  #: wall-force exponent: force ~ (theta/theta0)^(2n-1)
+    p: int = 0  #: damping exponent: force ~ (theta/theta0)^(2p) dtheta/dt
+    J_rod: float = 0.0  #: extra inertia about the rod hinges [kg m^2]
+    J_bob: float = 0.0  #: extra inertia of the pendulum about its hinge [kg m^2]
+
+    def __post_init__(self):
+        s = object.__setattr__
+        for name in ("M", "m", "L", "l", "k", "g"):
+            s(self, name, _positive(name, getattr(self, name)))
+        for name in ("b", "c", "d", "J_rod", "J_bob"):
+            s(self, name, _nonnegative(name, getattr(self, name)))
+        s(self, "theta0", _theta0(self.theta0))
+        s(self, "n", _integer("n", self.n, 1))
+        s(self, "p", _integer("p", self.p, 0))
+        if not self.m < self.M:
+            raise ValueError(f"`m` must be < `M` (M is the total mass, tank plus liquid), got m={self.m!r}, M={self.M!r}")
+        if not self.k > self.M * self.L * self.g:
+            raise ValueError(
+                f"`k` must be > M L g = {self.M * self.L * self.g!r} N m/rad (else the rig is an unstable "
+                f"inverted pendulum: nu^2 <= 0), got {self.k!r}"
+            )
+        if abs(self.m * self.l - self.M * self.L) <= 1e-12 * self.M * self.L:
+            raise ValueError(
+                f"`m` * `l` must differ from `M` * `L` (det B = 0), got m l = {self.m * self.l!r}, M L = {self.M * self.L!r}"
+            )
+
+    def replace(self, **changes) -> "PhysicalParams":
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def scale(self) -> Scale:
+        return Scale(M=self.M, L=self.L, g=self.g)
+
+    @property
+    def time_scale(self) -> float:
+        """sqrt(g/l) [1/s]: t_bar = time_scale * t."""
+        return math.sqrt(self.g / self.l)
+
+    def to_dimensionless(self) -> DimensionlessParams:
+        """The paper's dimensionless set (eqs. 12-13). J_rod and J_bob have no counterpart."""
+        lam = self.l / self.L
+        mu = self.m / self.M
+        w = self.time_scale
+        return DimensionlessParams(
+            beta=self.b / (self.L * self.m * self.g * self.theta0),
+            lam=lam,
+            mu=mu,
+            nu=math.sqrt(lam * (self.k / (self.M * self.L * self.g) - 1.0)),
+            n=self.n,
+            p=self.p,
+            delta1=self.d * w / (2.0 * self.L * self.m * self.g),
+            delta2=self.c * w / (2.0 * self.L * self.m * self.g),
+            theta0=self.theta0,
+        )
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)

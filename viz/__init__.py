@@ -1,0 +1,1 @@
+"""Everything rerun: recordings, blueprint, viewer. Depends on sloshval; never the reverse."""
