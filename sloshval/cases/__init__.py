@@ -35,6 +35,7 @@ CASE_MODULES = (
     "sloshval.cases.engine_cases",
     "sloshval.cases.sttt_cases",
     "sloshval.cases.mujoco_cases",
+    "sloshval.cases.forced_cases",
 )
 
 
