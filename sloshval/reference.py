@@ -110,7 +110,7 @@ def simulate(
                     dense_output=True, **kwargs)
     wall = time.perf_counter() - start
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-        raise EngineError(f"{source} ({method}, rtol={rtol:g}) failed at t_bar={sol.t[-1] if sol.t.size else 0.0!r}: "
+        raise EngineError(f"{source} ({method}, rtol={rtol:g}) failed at t_bar={float(sol.t[-1]) if sol.t.size else 0.0!r}: "
                           f"{sol.message}")
     return Trajectory(
         t=sol.t, x=sol.y[:2].T, v=sol.y[2:].T, source=source, params=dim,

@@ -62,15 +62,15 @@ class Trajectory:
         if t.size > 1 and not np.all(np.diff(t) > 0):
             k = int(np.argmin(np.diff(t)))
             raise ValueError(
-                f"Trajectory from `{self.source}`: times must be strictly increasing, got t[{k}]={t[k]!r} "
-                f"then t[{k + 1}]={t[k + 1]!r}"
+                f"Trajectory from `{self.source}`: times must be strictly increasing, got t[{k}]={float(t[k])!r} "
+                f"then t[{k + 1}]={float(t[k + 1])!r}"
             )
         if self.success:
             for name, arr in (("t", t), ("x", x), ("v", v)):
                 if not np.all(np.isfinite(arr)):
                     k = int(np.argmax(~np.isfinite(arr).reshape(arr.shape[0], -1).all(axis=1)))
                     raise EngineError(
-                        f"Trajectory from `{self.source}` has a non-finite {name} at sample {k} (t_bar={t[k]!r}): "
+                        f"Trajectory from `{self.source}` has a non-finite {name} at sample {k} (t_bar={float(t[k])!r}): "
                         f"the run diverged; it is not returned as a success"
                     )
         if not isinstance(self.params, DimensionlessParams):

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["WallLaw"]
+__all__ = ["WallLaw", "unit_wall_period", "wall_only_period"]
 
 
 @dataclass(frozen=True)
@@ -60,3 +60,33 @@ class WallLaw:
         x = theta / self.theta0
         dth = 2 * self.p * self.d / self.theta0 * x ** (2 * self.p - 1) * dtheta if self.p > 0 else 0.0 * theta
         return dth, self.d * x ** (2 * self.p)
+
+
+def unit_wall_period(n: int, amplitude: float) -> float:
+    """Period of x'' + x^(2n-1) = 0 started at rest from x = amplitude, in closed form.
+
+    Energy x'^2/2 + x^(2n)/(2n) = A^(2n)/(2n) gives a quarter period
+    sqrt(n) A^(1-n) * integral_0^1 (1 - u^(2n))^(-1/2) du, and that integral is
+    B(1/(2n), 1/2)/(2n) = Gamma(1/(2n)) Gamma(1/2) / (2n Gamma(1/(2n) + 1/2)).
+    For n = 1 this is 2 pi, the linear oscillator.
+    """
+    from math import gamma, pi, sqrt
+
+    if n < 1 or int(n) != n:
+        raise ValueError(f"`n` must be an integer >= 1, got {n!r}")
+    if not amplitude > 0:
+        raise ValueError(f"`amplitude` must be > 0, got {amplitude!r}")
+    m = 2 * n
+    integral = gamma(1.0 / m) * sqrt(pi) / (m * gamma(1.0 / m + 0.5))
+    return 4.0 * sqrt(n) * amplitude ** (1 - n) * integral
+
+
+def wall_only_period(law: WallLaw, inertia: float, amplitude: float) -> float:
+    """Period [s] of I theta'' + F_i(theta) = 0 from rest at theta = amplitude [rad].
+
+    With x = theta/theta0 the equation is x'' + (b/(I theta0)) x^(2n-1) = 0.
+    """
+    if not inertia > 0:
+        raise ValueError(f"`inertia` must be > 0, got {inertia!r}")
+    omega = (law.b / (inertia * law.theta0)) ** 0.5
+    return unit_wall_period(law.n, amplitude / law.theta0) / omega
