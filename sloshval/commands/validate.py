@@ -1,0 +1,183 @@
+"""`sloshval validate`: every validation case, one verdict each (the main job)."""
+
+from __future__ import annotations
+
+import fnmatch
+import json
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from . import _common
+
+STATUS_ORDER = ("pass", "discrepancy", "skipped", "fail")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("validate", help="run the validation suite (the main job)",
+                       description="Run every validation case: measured against expected, with tolerance and verdict. "
+                                   "Exit status 0 only when no case fails.")
+    p.add_argument("--quick", action="store_true", help="a representative subset (about a minute)")
+    p.add_argument("--case", metavar="PATTERN", action="append",
+                   help="run only the cases whose id matches this glob (repeatable)")
+    p.add_argument("--list", action="store_true", help="list the cases and exit")
+    p.add_argument("--report", metavar="DIR", help="write report.json, report.md and figures into DIR")
+    p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of the cases")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: the CPU count)")
+    _common.add_json_option(p)
+    p.set_defaults(func=run)
+
+
+def versions() -> dict:
+    import mujoco
+    import numpy
+    import scipy
+
+    from .. import __version__
+
+    return {"sloshval": __version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "python": platform.python_version()}
+
+
+def select_cases(patterns, quick: bool):
+    from ..cases import all_cases
+
+    cases = all_cases()
+    if patterns:
+        chosen = [c for c in cases if any(fnmatch.fnmatchcase(c.id, pat) for pat in patterns)]
+        if not chosen:
+            ids = ", ".join(c.id for c in cases)
+            raise _common.CommandError(f"--case {' '.join(patterns)!r} matches no case; the cases are: {ids}")
+        return chosen
+    if quick:
+        return [c for c in cases if c.quick]
+    return cases
+
+
+def _worker(case_id: str, quick: bool, keep_data: bool):
+    """Runs in a child process: MuJoCo's passive callback is global to a process."""
+    from ..cases import run_case
+
+    result = run_case(case_id, quick)
+    m = result.measurement
+    if keep_data:
+        trajs = {k: tr.replace(meta={k2: v for k2, v in tr.meta.items() if k2 != "dense"})
+                 for k, tr in m.trajectories.items()}
+    else:
+        trajs = {}
+    data = {"curves": m.curves if keep_data else {}, "trajectories": trajs}
+    return case_id, _common.to_jsonable(result.as_dict()), data
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.done, self.enabled = total, 0, enabled
+        self.start = time.perf_counter()
+
+    def step(self, label: str, status: str) -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        width = 28
+        filled = int(width * self.done / max(self.total, 1))
+        bar = "#" * filled + "-" * (width - filled)
+        el = time.perf_counter() - self.start
+        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {el:5.1f}s {status:<11} {label[:40]:<40}")
+        sys.stderr.flush()
+        if self.done == self.total:
+            sys.stderr.write("\n")
+
+
+def run_cases(cases, quick: bool, jobs: int | None, keep_data: bool, progress: bool):
+    ids = [c.id for c in cases]
+    results: dict[str, dict] = {}
+    data: dict[str, dict] = {}
+    bar = _Progress(len(ids), progress)
+    jobs = jobs or os.cpu_count() or 1
+    if jobs <= 1 or len(ids) <= 1:
+        for cid in ids:
+            _, res, d = _worker(cid, quick, keep_data)
+            results[cid], data[cid] = res, d
+            bar.step(cid, res["status"])
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_worker, cid, quick, keep_data) for cid in ids]
+            for fut in as_completed(futures):
+                cid, res, d = fut.result()
+                results[cid], data[cid] = res, d
+                bar.step(cid, res["status"])
+    return [results[c] for c in ids], data
+
+
+def summarize(rows) -> dict:
+    counts = {s: 0 for s in STATUS_ORDER}
+    for r in rows:
+        counts[r["status"]] += 1
+    counts["total"] = len(rows)
+    return counts
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, (int, float)):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        if len(v) > 3:
+            return "[" + ", ".join(_fmt(x) for x in v[:3]) + ", ...]"
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def table(rows) -> str:
+    head = ("id", "measured", "expected", "error", "tolerance", "verdict")
+    body = [(r["id"], _fmt(r["measured"]), _fmt(r["expected"]), _fmt(r["error"]), _fmt(r["tolerance"]),
+             r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]) for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    widths = [min(w, 48) for w in widths]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths))]
+    lines.append("  ".join("-" * w for w in widths))
+    for b in body:
+        lines.append("  ".join(c[:w].ljust(w) for c, w in zip(b, widths)))
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    cases = select_cases(args.case, args.quick)
+    if args.list:
+        for c in cases:
+            flags = ",".join(f for f, on in (("quick", c.quick), ("slow", c.slow)) if on)
+            print(f"{c.id:<40} {c.figure:<14} {flags:<10} {c.title}")
+        return 0
+    keep = bool(args.report or args.rrd)
+    start = time.perf_counter()
+    rows, data = run_cases(cases, args.quick, args.jobs, keep, progress=sys.stderr.isatty())
+    wall = time.perf_counter() - start
+    report = {"versions": versions(), "cases": rows, "summary": summarize(rows), "wall_s": wall,
+              "quick": bool(args.quick)}
+    if args.report:
+        from .. import report as report_mod
+
+        report_mod.write_report(args.report, report, data)
+    if args.rrd:
+        from viz.recording import record_validation
+
+        record_validation(args.rrd, report,
+                          {cid: d["trajectories"] for cid, d in data.items()},
+                          {cid: d["curves"] for cid, d in data.items()})
+    if args.json:
+        json.dump(_common.to_jsonable(report), sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(table(rows))
+        s = report["summary"]
+        print(f"\n{s['total']} cases in {wall:.1f} s: {s['pass']} pass, {s['discrepancy']} discrepancy, "
+              f"{s['skipped']} skipped, {s['fail']} fail")
+        for r in rows:
+            if r["status"] in ("fail", "discrepancy", "skipped"):
+                print(f"  {r['status']:<11} {r['id']}: {r['note']}")
+    return 1 if report["summary"]["fail"] else 0
