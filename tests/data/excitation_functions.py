@@ -1,0 +1,27 @@
+"""Functions of t_bar used as `python` excitation targets by tests/test_excitation.py."""
+
+import math
+
+
+def smooth(t):
+    """A smooth force: f_x = 0.3 sin(0.7 t), f_y = 0.2 cos(1.1 t) (|f_x''| <= 0.147, |f_y''| <= 0.242)."""
+    return 0.3 * math.sin(0.7 * t), 0.2 * math.cos(1.1 * t)
+
+
+def one_number(t):
+    return 0.5 * t
+
+
+def words(t):
+    return "a", "b"
+
+
+def raises(t):
+    raise RuntimeError("sensor offline")
+
+
+def not_finite(t):
+    return math.inf, 0.0
+
+
+NOT_CALLABLE = 3.0
