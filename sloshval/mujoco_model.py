@@ -1,0 +1,339 @@
+"""The MJCF rigs and their parameters, applied through ``mujoco.MjSpec``.
+
+Two rigs live in ``models/`` (world frame: x lateral, z up; the rig moves in the x-z plane):
+
+* ``parallelogram`` (``rig.xml``): the Fig. 2 rig as built. Two rods on hinges with torsional
+  springs (k/2 each) carry the tank; a ``connect`` equality closes the loop so the tank stays
+  level. The pendulum hangs from a pivot in the tank.
+* ``tree`` (``rig_tree.xml``): one rod, the tank a point mass at its tip, the pendulum hinged
+  there: no constraint, so MuJoCo's RK4 solves the rig's ODE exactly to its own order.
+
+MuJoCo learns the dynamics from geometry and masses only. The wall law (eqs. 2-3) is
+declared in each file's ``<custom>`` section (``sloshval_wall`` = b, n, theta0, d, p and
+``sloshval_theta`` = the joints whose weighted sum is the wall angle), so a model file
+describes itself; the passive stage reads it from there (``sloshval.mujoco_passive``).
+
+Joint conventions (read by name, converted here and nowhere else):
+
+* tree: phi = q_rod, theta = q_pendulum - q_rod (the pendulum hinge is relative to the rod);
+* parallelogram: phi = q_rod_left, tank tilt psi = q_rod_left + q_tank, the wall angle is the
+  pendulum's angle against the tank, q_pendulum, and the paper's absolute theta = q_pendulum - psi.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .params import PhysicalParams
+
+__all__ = [
+    "MODELS_DIR", "RIGS", "RIG_FILES", "SOURCES", "DEFAULT_ROD_INERTIA", "DEFAULT_BOB_INERTIA",
+    "ROD_MASS", "WallDecl", "model_path", "check_rig", "build_spec", "build_model",
+    "wall_declaration", "rig_physical_from_model", "set_state", "read_state", "tank_tilt",
+    "CONNECT_SOLIMP",
+]
+
+MODELS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
+RIGS = ("parallelogram", "tree")
+RIG_FILES = {"parallelogram": "rig.xml", "tree": "rig_tree.xml"}
+SOURCES = {"parallelogram": "mujoco", "tree": "mujoco-tree"}
+
+#: Extra inertia [kg m^2] a body must have where the paper has none: small against L^2 M = 2
+#: and l^2 m = 0.25 on the default scale (relative 5e-7 and 4e-6), and the same inertias go
+#: into the scipy reference, so they cost nothing in the cross-check; the massless-limit case
+#: measures what they cost against the paper's massless equations.
+DEFAULT_ROD_INERTIA = 1e-6
+DEFAULT_BOB_INERTIA = 1e-6
+#: Mass of each rod [kg]: it sits on the hinge axis, where it neither moves nor feels gravity.
+ROD_MASS = 1e-3
+#: solimp of the parallelogram's connect: impedance 0.9999 over the whole width (measured:
+#: the default 0.9-0.95 leaves an error of 3e-4 in the state; FACTS.md).
+CONNECT_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+#: solref time constant of the connect, in timesteps (critically damped): its error falls as
+#: the time constant squared, and MuJoCo's own stability floor is 2 timesteps.
+CONNECT_TIMECONST_STEPS = 2.0
+
+
+def check_rig(rig) -> str:
+    if rig not in RIGS:
+        raise ValueError(f"`rig` must be one of {', '.join(repr(r) for r in RIGS)}, got {rig!r}")
+    return rig
+
+
+def model_path(rig: str) -> str:
+    return os.path.join(MODELS_DIR, RIG_FILES[check_rig(rig)])
+
+
+# ---------------------------------------------------------------- the wall declaration
+@dataclass(frozen=True)
+class WallDecl:
+    """What a compiled model declares about its wall force (its ``<custom>`` section)."""
+
+    b: float
+    n: int
+    theta0: float
+    d: float
+    p: int
+    joints: tuple  #: joint names whose weighted sum is the wall angle
+    coefs: tuple  #: their weights
+    qpos_adr: tuple
+    dof_adr: tuple
+    rig: str
+
+
+def _custom_text(m: mujoco.MjModel, name: str) -> str | None:
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TEXT, name)
+    if i < 0:
+        return None
+    adr, size = int(m.text_adr[i]), int(m.text_size[i])
+    raw = bytes(m.text_data[adr:adr + size])
+    return raw.split(b"\0", 1)[0].decode()
+
+
+def wall_declaration(m: mujoco.MjModel) -> WallDecl | None:
+    """The wall law a model declares, or None if it declares none."""
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "sloshval_wall")
+    if i < 0:
+        return None
+    adr, size = int(m.numeric_adr[i]), int(m.numeric_size[i])
+    data = np.array(m.numeric_data[adr:adr + size], dtype=float)
+    if size != 5:
+        raise ValueError(f"custom numeric `sloshval_wall` must hold 5 numbers (b, n, theta0, d, p), got {size}")
+    text = _custom_text(m, "sloshval_theta")
+    if not text:
+        raise ValueError("a model that declares `sloshval_wall` must also declare the text `sloshval_theta`")
+    joints, coefs, qadr, dadr = [], [], [], []
+    for item in text.split():
+        name, _, coef = item.partition(":")
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise ValueError(f"`sloshval_theta` names joint {name!r}, which the model does not have")
+        joints.append(name)
+        coefs.append(float(coef))
+        qadr.append(int(m.jnt_qposadr[j]))
+        dadr.append(int(m.jnt_dofadr[j]))
+    rig = _custom_text(m, "sloshval_rig") or ""
+    return WallDecl(b=float(data[0]), n=int(round(data[1])), theta0=float(data[2]), d=float(data[3]),
+                    p=int(round(data[4])), joints=tuple(joints), coefs=tuple(coefs), qpos_adr=tuple(qadr),
+                    dof_adr=tuple(dadr), rig=rig)
+
+
+# ---------------------------------------------------------------- building
+def _set_inertial(body, mass: float, pos, inertia: float) -> None:
+    body.mass = float(mass)
+    body.ipos = list(pos)
+    body.inertia = [float(inertia)] * 3
+    body.explicitinertial = True
+
+
+def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: float | None = None,
+               native: dict | None = None) -> mujoco.MjSpec:
+    """The rig's MjSpec with ``physical`` applied (masses, lengths, springs, wall law).
+
+    ``physical.J_rod``/``J_bob`` are the inertias beyond the paper's point masses; 0 means the
+    small defaults ``DEFAULT_ROD_INERTIA``/``DEFAULT_BOB_INERTIA`` (a MuJoCo body needs some).
+    ``native``: plugin configuration (``sloshval.mujoco_passive.native_config``) to attach the
+    compiled passive plugin; None keeps the model for the Python callback.
+    """
+    check_rig(rig)
+    if not isinstance(physical, PhysicalParams):
+        raise TypeError(f"`physical` must be a PhysicalParams, got {type(physical).__name__}")
+    P = physical
+    spec = mujoco.MjSpec.from_file(model_path(rig))
+    j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA
+    j_bob = P.J_bob if P.J_bob > 0 else DEFAULT_BOB_INERTIA
+    L, l = P.L, P.l
+    spec.option.gravity = [0.0, 0.0, -P.g]
+    if timestep is not None:
+        spec.option.timestep = float(timestep)
+    spec.numeric("sloshval_wall").data = [P.b, float(P.n), P.theta0, P.d, float(P.p)]
+    half_wall = max(0.02, 0.15 * l)
+    wall_x = l * math.sin(P.theta0) + 0.006
+    wall_z = -l * math.cos(P.theta0)
+
+    if rig == "tree":
+        rod = spec.body("rod")
+        _set_inertial(rod, ROD_MASS, (0, 0, 0), j_rod / 2)
+        spec.joint("rod").stiffness = [P.k, 0.0, 0.0]
+        spec.joint("rod").damping = [P.c, 0.0, 0.0]
+        spec.geom("rod").fromto = [0, 0, 0, 0, 0, L]
+        tank = spec.body("tank")
+        tank.pos = [0, 0, L]
+        _set_inertial(tank, P.M - P.m, (0, 0, 0), j_rod / 2)
+        pivot_z = 0.0
+        wall_body_offset = 0.0
+    else:
+        width = max(0.6 * L, 2.5 * l * math.sin(P.theta0) + 0.1)
+        height = 1.2 * l
+        pivot_z = 1.1 * l
+        for side, x in (("left", -width / 2), ("right", width / 2)):
+            body = spec.body(f"rod_{side}")
+            body.pos = [x, 0, 0]
+            _set_inertial(body, ROD_MASS, (0, 0, 0), j_rod / 2)
+            spec.joint(f"rod_{side}").stiffness = [P.k / 2, 0.0, 0.0]
+            spec.joint(f"rod_{side}").damping = [P.c / 2, 0.0, 0.0]
+            spec.geom(f"rod_{side}").fromto = [0, 0, 0, 0, 0, L]
+        spec.site("rod_right_tip").pos = [0, 0, L]
+        tank = spec.body("tank")
+        tank.pos = [0, 0, L]
+        # the tank's own inertia does not enter: it translates (solid box of its mass)
+        _set_inertial(tank, P.M - P.m, (width / 2, 0, height / 2), (P.M - P.m) * (width**2 + height**2) / 12)
+        spec.geom("tank_floor").pos = [width / 2, 0, 0.005]
+        spec.geom("tank_floor").size = [width / 2, 0.1, 0.005]
+        for side, x in (("left", 0.005), ("right", width - 0.005)):
+            g = spec.geom(f"tank_side_{side}")
+            g.pos = [x, 0, height / 2]
+            g.size = [0.005, 0.1, height / 2]
+        spec.site("tank_corner").pos = [width, 0, 0]
+        spec.site("pivot").pos = [width / 2, 0, pivot_z]
+        spec.body("pendulum").pos = [width / 2, 0, pivot_z]
+        eq = spec.equality("parallelogram")
+        data = np.array(eq.data, dtype=float)
+        data[:3] = [0.0, 0.0, L]
+        eq.data = data
+        dt = spec.option.timestep
+        eq.solref = [CONNECT_TIMECONST_STEPS * dt, 1.0]
+        eq.solimp = list(CONNECT_SOLIMP)
+        wall_body_offset = width / 2
+
+    pend = spec.body("pendulum")
+    _set_inertial(pend, P.m, (0, 0, -l), j_bob)
+    spec.geom("pendulum_arm").fromto = [0, 0, 0, 0, 0, -l]
+    spec.geom("bob").pos = [0, 0, -l]
+    spec.site("bob").pos = [0, 0, -l]
+    for side, sgn in (("left", -1.0), ("right", 1.0)):
+        g = spec.geom(f"wall_{side}")
+        g.pos = [wall_body_offset + sgn * wall_x, 0, pivot_z + wall_z]
+        g.size = [0.005, 0.06, half_wall]
+
+    if native is not None:
+        plugin = spec.add_plugin()
+        plugin.plugin_name = native["plugin"]
+        plugin.name = "sloshval_wall"
+        plugin.active = True
+        plugin.config = {k: v for k, v in native.items() if k != "plugin"}
+    return spec
+
+
+def set_connect_timeconst(m: mujoco.MjModel, timeconst: float) -> None:
+    """Set the parallelogram connect's solref time constant on a compiled model (critically damped)."""
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "parallelogram")
+    if i < 0:
+        raise ValueError("the model has no `parallelogram` equality")
+    m.eq_solref[i] = [float(timeconst), 1.0]
+
+
+def build_model(physical: PhysicalParams, rig: str = "parallelogram", timestep: float | None = None,
+                native: dict | None = None) -> mujoco.MjModel:
+    return build_spec(physical, rig, timestep, native).compile()
+
+
+# ---------------------------------------------------------------- reading the rig back
+def _axis_inertia(m: mujoco.MjModel, body: int, axis_world, point_world) -> float:
+    """Rotational inertia of one body about a world axis through a world point, at qpos0."""
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    R = d.ximat[body].reshape(3, 3)
+    Ib = R @ np.diag(m.body_inertia[body]) @ R.T
+    a = np.asarray(axis_world, float) / np.linalg.norm(axis_world)
+    r = d.xipos[body] - np.asarray(point_world, float)
+    r_perp = r - a * (r @ a)
+    return float(a @ Ib @ a + m.body_mass[body] * (r_perp @ r_perp))
+
+
+def rig_physical_from_model(m: mujoco.MjModel) -> PhysicalParams:
+    """The PhysicalParams a compiled rig actually has: read from its bodies, joints and custom data.
+
+    J_rod: the rotational inertia about the rod hinges beyond the point mass M at distance L
+    (the rods' own, and in the tree rig the tank's own, which turns with the rod); J_bob: the
+    pendulum's own inertia about its centre of mass (it turns with theta).
+    """
+    decl = wall_declaration(m)
+    if decl is None:
+        raise ValueError("the model declares no wall force (custom numeric `sloshval_wall`)")
+    body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
+    joint = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)  # noqa: E731
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    pend, tank = body("pendulum"), body("tank")
+    mass_bob = float(m.body_mass[pend])
+    mass_tank = float(m.body_mass[tank])
+    l = float(np.linalg.norm(m.body_ipos[pend]))
+    j_bob = _axis_inertia(m, pend, (0, 1, 0), d.xipos[pend])
+    rods = ["rod"] if decl.rig == "tree" else ["rod_left", "rod_right"]
+    k = c = j_rod = 0.0
+    for name in rods:
+        jid, bid = joint(name), body(name)
+        k += float(m.jnt_stiffness[jid][0]) if np.ndim(m.jnt_stiffness[jid]) else float(m.jnt_stiffness[jid])
+        c += float(m.dof_damping[m.jnt_dofadr[jid]])
+        anchor = d.xanchor[jid]
+        if float(np.linalg.norm(d.xipos[bid] - anchor)) > 1e-12:
+            raise ValueError(f"rod body `{name}` must have its mass on the hinge axis (eq. 9 has no rod gravity torque)")
+        j_rod += _axis_inertia(m, bid, d.xaxis[jid], anchor)
+    rod0 = joint(rods[0])
+    L = float(np.linalg.norm(d.xpos[tank] - d.xanchor[rod0]))
+    if decl.rig == "tree":
+        # the tank turns with the rod: its own inertia adds to J_rod; its mass sits at distance L
+        j_rod += _axis_inertia(m, tank, (0, 1, 0), d.xipos[tank])
+        if float(np.linalg.norm(d.xipos[tank] - d.xpos[tank])) > 1e-12:
+            raise ValueError("the tree rig's tank must be a point mass at the rod tip")
+    g = float(-m.opt.gravity[2])
+    return PhysicalParams(M=mass_tank + mass_bob, m=mass_bob, L=L, l=l, k=k, b=decl.b, c=c, d=decl.d,
+                          theta0=decl.theta0, g=g, n=decl.n, p=decl.p, J_rod=j_rod, J_bob=j_bob)
+
+
+# ---------------------------------------------------------------- state in paper coordinates
+def _jq(m, name):
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+    return int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])
+
+
+def joint_addresses(m: mujoco.MjModel, rig: str) -> dict:
+    names = ("rod", "pendulum") if rig == "tree" else ("rod_left", "rod_right", "tank", "pendulum")
+    return {n: _jq(m, n) for n in names}
+
+
+def set_state(m: mujoco.MjModel, d: mujoco.MjData, rig: str, theta: float, phi: float, dtheta: float,
+              dphi: float) -> None:
+    """Set qpos/qvel from the paper's angles (theta absolute, phi rod angle) and rates [rad, rad/s]."""
+    a = joint_addresses(m, rig)
+    d.qpos[:] = 0.0
+    d.qvel[:] = 0.0
+    if rig == "tree":
+        d.qpos[a["rod"][0]], d.qvel[a["rod"][1]] = phi, dphi
+        d.qpos[a["pendulum"][0]], d.qvel[a["pendulum"][1]] = theta + phi, dtheta + dphi
+    else:
+        for name in ("rod_left", "rod_right"):
+            d.qpos[a[name][0]], d.qvel[a[name][1]] = phi, dphi
+        d.qpos[a["tank"][0]], d.qvel[a["tank"][1]] = -phi, -dphi
+        d.qpos[a["pendulum"][0]], d.qvel[a["pendulum"][1]] = theta, dtheta
+
+
+def read_state(m: mujoco.MjModel, rig: str, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """(..., 4) theta, phi, dtheta, dphi [rad, rad/s] from qpos (..., nq) and qvel (..., nv)."""
+    a = joint_addresses(m, rig)
+    if rig == "tree":
+        phi, dphi = qpos[..., a["rod"][0]], qvel[..., a["rod"][1]]
+        th = qpos[..., a["pendulum"][0]] - phi
+        dth = qvel[..., a["pendulum"][1]] - dphi
+    else:
+        phi, dphi = qpos[..., a["rod_left"][0]], qvel[..., a["rod_left"][1]]
+        tilt = phi + qpos[..., a["tank"][0]]
+        dtilt = dphi + qvel[..., a["tank"][1]]
+        th = qpos[..., a["pendulum"][0]] - tilt
+        dth = qvel[..., a["pendulum"][1]] - dtilt
+    return np.stack([th, phi, dth, dphi], axis=-1)
+
+
+def tank_tilt(m: mujoco.MjModel, rig: str, qpos: np.ndarray) -> np.ndarray:
+    """The tank's angle against level [rad] (identically 0 for the tree rig, whose tank is a point)."""
+    if rig == "tree":
+        return np.zeros(np.shape(qpos)[:-1])
+    a = joint_addresses(m, rig)
+    return qpos[..., a["rod_left"][0]] + qpos[..., a["tank"][0]]
