@@ -1,0 +1,204 @@
+"""Open a recording in rerun: the native viewer where a display exists, else the web viewer.
+
+The web viewer is served on 127.0.0.1 only (rerun binds every interface unless told), with
+its gRPC proxy on a free port of its own, so two viewers on one machine do not collide.
+The viewer runs as a child process in its own session; stopping (Ctrl-C, SIGTERM) stops
+that child and everything it started, then returns.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.parse
+from pathlib import Path
+
+__all__ = ["rerun_executable", "has_display", "free_port", "web_address", "native_command", "web_command",
+           "ViewerProcess", "view", "HOST"]
+
+HOST = "127.0.0.1"
+_HOSTING = re.compile(r"Hosting a web-viewer at http://[^:/\s]+:(\d+)")
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def rerun_executable() -> str:
+    """The rerun viewer binary shipped in the rerun-sdk wheel (not the Python wrapper script,
+    which would stand between us and the process to stop)."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin:
+        binary = Path(spec.origin).with_name("rerun")
+        if binary.is_file() and os.access(binary, os.X_OK):
+            return str(binary)
+    script = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if not os.path.exists(script):
+        raise FileNotFoundError("the rerun viewer is not installed: no `rerun_cli` package and no `rerun` "
+                                "command (install rerun-sdk)")
+    return script
+
+
+def has_display(env=None) -> bool:
+    env = os.environ if env is None else env
+    return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
+
+
+def free_port(host: str = HOST) -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def _check_port(port) -> int:
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ValueError(f"`port` must be an integer in [0, 65535] (0: any free port), got {port!r}")
+    return port
+
+
+def web_address(web_port: int, grpc_port: int) -> str:
+    """The address to open: the web viewer page, pointed at the gRPC proxy that serves the file."""
+    source = f"rerun+http://{HOST}:{grpc_port}/proxy"
+    return f"http://{HOST}:{web_port}/?url={urllib.parse.quote(source, safe='')}"
+
+
+def native_command(path) -> list[str]:
+    return [rerun_executable(), os.fspath(path)]
+
+
+def web_command(path, web_port: int, grpc_port: int) -> list[str]:
+    return [rerun_executable(), os.fspath(path), "--serve-web", "--bind", HOST,
+            "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
+
+
+def _check_file(path) -> Path:
+    p = Path(os.fspath(path))
+    if not p.exists():
+        raise FileNotFoundError(f"recording {os.fspath(path)!r} does not exist")
+    if not p.is_file():
+        raise FileNotFoundError(f"recording {os.fspath(path)!r} is not a file")
+    if p.suffix != ".rrd":
+        raise ValueError(f"recording {os.fspath(path)!r} must be a rerun .rrd file")
+    return p
+
+
+def _listening(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.settimeout(0.2)
+        return s.connect_ex((HOST, port)) == 0
+
+
+class ViewerProcess:
+    """A rerun viewer child process in its own session, with its output relayed to ``log``."""
+
+    def __init__(self, argv: list[str], log=None, env=None):
+        self.argv = argv
+        self.log = sys.stderr if log is None else log
+        self.lines: list[str] = []
+        self._seen = threading.Condition()
+        self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     start_new_session=True, env=env, text=True, errors="replace", bufsize=1)
+        self._reader = threading.Thread(target=self._relay, name="rerun-output", daemon=True)
+        self._reader.start()
+
+    def _relay(self):
+        for line in self.proc.stdout:
+            clean = _ANSI.sub("", line.rstrip("\n"))
+            with self._seen:
+                self.lines.append(clean)
+                self._seen.notify_all()
+            try:
+                print(clean, file=self.log, flush=True)
+            except (ValueError, OSError):  # our stderr went away: keep draining the pipe
+                pass
+
+    def wait_for(self, pattern: re.Pattern, timeout: float):
+        """The first match of ``pattern`` in the output, or None if the child exits or time runs out."""
+        deadline = time.monotonic() + timeout
+        seen = 0
+        with self._seen:
+            while True:
+                for line in self.lines[seen:]:
+                    m = pattern.search(line)
+                    if m:
+                        return m
+                seen = len(self.lines)
+                left = deadline - time.monotonic()
+                if left <= 0 or self.proc.poll() is not None:
+                    return None
+                self._seen.wait(min(left, 0.2))
+
+    def stop(self, grace: float = 5.0) -> int:
+        """Stop the child and its process group: SIGTERM, then SIGKILL after ``grace`` seconds."""
+        if self.proc.poll() is None:
+            for sig in (signal.SIGTERM, signal.SIGKILL):
+                try:
+                    os.killpg(self.proc.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    self.proc.wait(timeout=grace)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+        else:
+            # the leader is gone; anything it left in its group goes too
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        self._reader.join(timeout=2.0)
+        return self.proc.wait()
+
+
+def _terminate_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def view(path, web: bool | None = None, port: int = 9090, out=None, ready_timeout: float = 30.0) -> int:
+    """Open ``path`` in rerun and block until the viewer exits or we are interrupted.
+
+    ``web``: None picks the native viewer where DISPLAY or WAYLAND_DISPLAY is set, the web
+    viewer otherwise. ``port``: the web viewer's HTTP port (0: any free one). The address to
+    open is printed on ``out`` (stdout). Returns the exit status (0 after Ctrl-C).
+    """
+    out = sys.stdout if out is None else out
+    file = _check_file(path)
+    port = _check_port(port)
+    use_web = (not has_display()) if web is None else bool(web)
+    argv = web_command(file, port, free_port()) if use_web else native_command(file)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    viewer = ViewerProcess(argv)
+    try:
+        if use_web:
+            m = viewer.wait_for(_HOSTING, ready_timeout)
+            grpc_port = int(argv[argv.index("--port") + 1])
+            if m is None:
+                code = viewer.proc.poll()
+                tail = "\n".join(viewer.lines[-5:])
+                raise RuntimeError(f"the rerun web viewer did not start within {ready_timeout:g} s "
+                                   f"({'exit status ' + str(code) if code is not None else 'still running'}): {tail}")
+            web_port = int(m.group(1))
+            deadline = time.monotonic() + ready_timeout
+            while not (_listening(web_port) and _listening(grpc_port)):
+                if viewer.proc.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"the rerun web viewer is not listening on {HOST}:{web_port} "
+                                       f"and {HOST}:{grpc_port}")
+                time.sleep(0.1)
+            print(f"serving {file} on {HOST} only; open {web_address(web_port, grpc_port)}", file=out, flush=True)
+            print("press Ctrl-C to stop", file=sys.stderr, flush=True)
+        code = viewer.proc.wait()
+        return 0 if code in (0, -signal.SIGINT, -signal.SIGTERM) else code
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        viewer.stop()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
