@@ -494,7 +494,7 @@ class Table(Excitation):
 
     def _outside(self, t) -> ValueError:
         return ValueError(f"`table` {self.path!r}: t_bar={t!r} lies outside the recorded span "
-                          f"[{self._t[0]!r}, {self._t[-1]!r}]")
+                          f"[{float(self._t[0])!r}, {float(self._t[-1])!r}]")
 
     def force(self, t: float) -> tuple[float, float]:
         self._require_bound()
