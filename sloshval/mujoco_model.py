@@ -212,6 +212,7 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
         g.size = [0.005, 0.06, half_wall]
 
     if native is not None:
+        spec.activate_plugin(native["plugin"])
         plugin = spec.add_plugin()
         plugin.plugin_name = native["plugin"]
         plugin.name = "sloshval_wall"

@@ -71,8 +71,8 @@ class _Job:
         theta = 0.0
         dtheta = 0.0
         for c, qa, da in zip(self.coefs, self.qadr, self.dadr):
-            theta += c * qpos[qa]
-            dtheta += c * qvel[da]
+            theta += c * float(qpos[qa])
+            dtheta += c * float(qvel[da])
         force = self.law.force(theta) + self.law.damping(theta, dtheta)
         for c, da in zip(self.coefs, self.dadr):
             qfrc[da] -= c * force
@@ -164,9 +164,12 @@ def _load_native() -> tuple[bool, str]:
                              f"the MuJoCo engine uses the Python callback (slower, same results)")
     if ok:
         try:
-            mujoco.MjSpec.from_string(
-                '<mujoco><extension><plugin plugin="sloshval.wall"><instance name="probe"/></plugin>'
-                '</extension></mujoco>').compile()
+            probe = mujoco.MjSpec.from_string(
+                '<mujoco><extension><plugin plugin="sloshval.wall"><instance name="sloshval_wall"/></plugin>'
+                '</extension><custom><numeric name="sloshval_wall" data="1 2 1 0 0"/>'
+                '<text name="sloshval_theta" data="q:1"/></custom><worldbody><body><joint name="q"/>'
+                '<geom size="0.1" mass="1"/></body></worldbody></mujoco>').compile()
+            mujoco.MjData(probe)
         except Exception as exc:  # the module imported but the plugin did not register
             ok, reason = False, (f"sloshval._native imported but the plugin `sloshval.wall` did not register ({exc}); "
                                  f"the MuJoCo engine uses the Python callback")
