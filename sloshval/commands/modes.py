@@ -1,0 +1,32 @@
+"""`sloshval modes`: linear natural frequencies and mode shapes (paper section 3.1, corrected eq. 20)."""
+
+from __future__ import annotations
+
+from . import _common
+
+
+def register(sub) -> None:
+    p = sub.add_parser("modes", help="linear modes: omega1, omega2 and mode shapes h2/h1",
+                       description="Linear natural frequencies (eq. 20 with ERRATA item 5) and mode-shape ratios "
+                                   "h2/h1 of the in-phase (low) and out-of-phase (high) modes.")
+    _common.add_model_options(p)
+    _common.add_json_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..modes import eigh_check, linear_modes
+
+    params = _common.params_from_args(args)
+    m = linear_modes(params)
+    obj = m.as_dict()
+    e = eigh_check(params)
+    text = "\n".join([
+        f"linear modes (nu={params.nu:g}, mu={params.mu:g}, lam={params.lam:g}); eigh(K, B) in brackets",
+        f"  in-phase      omega1 = {m.omega1:.12g}  [{e.omega1:.12g}]   h2/h1 = {m.ratio_in_phase:.12g}  "
+        f"[{e.ratio_in_phase:.12g}]",
+        f"  out-of-phase  omega2 = {m.omega2:.12g}  [{e.omega2:.12g}]   h2/h1 = {m.ratio_out_of_phase:.12g}  "
+        f"[{e.ratio_out_of_phase:.12g}]",
+    ])
+    _common.emit(args, obj, text)
+    return 0
