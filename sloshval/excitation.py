@@ -334,7 +334,13 @@ class Pulse(Excitation):
         return self.amplitude * v
 
     def force(self, t: float) -> tuple[float, float]:
-        return _axis_forces(self.axis, float(self._value(t)))
+        s = (t - self.t_start) / self.duration
+        v = math.sin(math.pi * s) ** 4 if 0.0 < s < 1.0 else 0.0
+        if self.form == "lane-change":
+            s2 = s - 1.0 - self.gap / self.duration
+            if 0.0 < s2 < 1.0:
+                v -= math.sin(math.pi * s2) ** 4
+        return _axis_forces(self.axis, self.amplitude * v)
 
     def force_array(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)
