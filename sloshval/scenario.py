@@ -45,7 +45,7 @@ __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "ENGINE_NAMES", "O
 #: every engine `sloshval run` knows (sloshval.engines runs them)
 ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "sttt")
 ORBIT_BRANCHES = ("in", "out")
-ORBIT_KEYS = ("branch", "detuning", "amplitude", "order")
+ORBIT_KEYS = ("branch", "detuning", "amplitude", "Omega0", "order")
 
 #: [run] options beside t_end, dt_out, engines: name -> (check, default, doc)
 RUN_OPTIONS = {
@@ -97,16 +97,18 @@ def _table(where: str, value) -> dict:
 
 
 def check_orbit(orbit, where: str = "[initial] orbit") -> dict:
-    """Validate an orbit spec {branch = "in"|"out", detuning | amplitude, order}."""
+    """Validate an orbit spec {branch = "in"|"out", one of detuning | amplitude | Omega0, order}."""
     orbit = dict(_table(where, orbit))
     _unknown(where, orbit, ORBIT_KEYS)
     if "branch" not in orbit:
         raise ValueError(f"{where} needs `branch` (\"in\" for the in-phase mode, \"out\" for the out-of-phase one)")
     if orbit["branch"] not in ORBIT_BRANCHES:
         raise ValueError(f"{where}.branch must be \"in\" or \"out\", got {orbit['branch']!r}")
-    if "detuning" in orbit and "amplitude" in orbit:
-        raise ValueError(f"{where}: give `detuning` (Omega0^2 - omega_i^2) or `amplitude`, not both")
-    for key in ("detuning", "amplitude"):
+    given = [key for key in ("detuning", "amplitude", "Omega0") if key in orbit]
+    if len(given) > 1:
+        raise ValueError(f"{where}: give at most one of `detuning` (Omega0^2 - omega_i^2), `amplitude` (the "
+                         f"pendulum amplitude) or `Omega0`, got {', '.join(given)}")
+    for key in given:
         if key in orbit:
             orbit[key] = _number(f"{where}.{key}", orbit[key])
     if "order" in orbit:
