@@ -29,6 +29,8 @@
 enum { EXC_NONE = 0, EXC_HARMONIC = 1, EXC_SAWTOOTH = 2 };
 
 typedef struct {
+  const mjModel* model;  // the model this was parsed from: an mjData may be stepped with
+                         // another model of the same size (mujoco.rollout does), so re-parse
   int njoint;
   int qadr[SV_MAXJ];
   int dadr[SV_MAXJ];
@@ -67,6 +69,7 @@ static const char* sv_str(const mjModel* m, int instance, const char* key, const
 
 static int sv_parse(const mjModel* m, int instance, SvWall* w) {
   memset(w, 0, sizeof(*w));
+  w->model = m;
   int num = mj_name2id(m, mjOBJ_NUMERIC, "sloshval_wall");
   if (num < 0 || m->numeric_size[num] != 5) {
     mju_warning("sloshval.wall: the model must declare custom numeric `sloshval_wall` = (b, n, theta0, d, p)");
@@ -171,8 +174,11 @@ static double sv_tau(double xi) {
 }
 
 static void sv_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
-  const SvWall* w = (const SvWall*)d->plugin_data[instance];
+  SvWall* w = (SvWall*)d->plugin_data[instance];
   if (!w) return;
+  if (w->model != m && sv_parse(m, instance, w) != 0) {
+    mju_error("sloshval.wall: the model stepped with this mjData does not declare the wall law");
+  }
   double theta = 0.0, dtheta = 0.0;
   for (int j = 0; j < w->njoint; j++) {
     theta += w->coef[j] * d->qpos[w->qadr[j]];

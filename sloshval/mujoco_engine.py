@@ -32,10 +32,11 @@ __all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "ri
            "native_available", "native_status", "DEFAULT_TIMESTEP", "Job", "output_grid", "step_plan"]
 
 #: Default RK4 timestep [s] per rig, chosen for speed at a stated accuracy. Measured on the
-#: paper's default set (n = 6, theta0 = 0.1, scale M = 2 kg, L = 1 m), x1(0) = 1.1, t_bar = 0..60,
-#: against scipy DOP853 (rtol 1e-12) with the rig's inertias: max state error in paper
-#: coordinates 2e-7 for the tree rig at 1 ms and 3e-7 for the parallelogram at 0.5 ms
-#: (its connect constraint adds an error that falls as the timestep squared).
+#: paper's default set (n = 6, theta0 = 0.1, scale M = 2 kg, L = 1 m), x1(0) = 1.1 (a wall
+#: impact every half period), t_bar = 0..60, against scipy DOP853 (rtol 1e-12) with the rig's
+#: inertias: max state error in paper coordinates 1.0e-6 for the tree rig at 1 ms (RK4, order 4:
+#: 6e-8 at 0.5 ms, 1e-10 at 0.1 ms) and 2.0e-6 for the parallelogram at 0.5 ms (its connect
+#: adds an error (1 - d) tc^2 with tc = 2 timesteps: order 2 in the timestep, 5.5e-7 at 0.25 ms).
 DEFAULT_TIMESTEP = {"tree": 1e-3, "parallelogram": 5e-4}
 
 
@@ -172,7 +173,8 @@ def _to_trajectory(job: _Prepared, y: np.ndarray, tilt: np.ndarray | None, wall_
 
 
 def _check_step(m, d, job: _Prepared, k: int) -> None:
-    bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+    bad = sum(int(d.warning[w].number) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                 mujoco.mjtWarning.mjWARN_BADQVEL))
     if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
         raise EngineError(
             f"MuJoCo ({job.rig} rig, timestep {job.timestep:.3g} s) diverged before t_bar={job.grid[k]!r}: "
