@@ -1,0 +1,396 @@
+"""Validation cases of the free analytic side: Figs. 4, 6, 7, 8, 9 and the stability claims.
+
+Engines: ``analytic`` (closed forms), ``eigh`` (scipy.linalg.eigh), ``sttt`` (the series),
+``exact`` (periodic orbits by shooting), ``scipy-eq14``/``scipy`` (reference rollouts) and
+``mujoco``/``mujoco-tree`` (the MJCF rigs, imported lazily; a case says ``skipped`` when the
+MuJoCo engine cannot be imported).
+
+Claim intervals were written from the paper's wording before anything was measured:
+"x2 ~ 0.2" is 0.2 to one significant digit, [0.15, 0.25]; "almost straight" is a slope
+x2hat/x1hat that varies by at most 10 %, "slope not constant" one that varies by more;
+"good agreement" of two time histories is a largest difference of at most 10 % of the
+amplitude, "relatively poor" one of more than 10 %.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..equations import matrix_B
+from ..modes import eigh_check, linear_modes
+from ..params import DimensionlessParams
+from ..periodic import free_orbit
+from ..reference import simulate
+from ..sttt import component_first_order, free_sttt
+from . import Case, Claim, Measurement, register
+
+FIG4 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5)
+FIG6 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=1.0)
+FIG7 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=0.5, n=6)  # also Figs. 8 and 9
+THETA0_FULL = 0.02  #: wall angle of the geometric rollouts: eq. (14) holds to O(theta0^2) = 4e-4
+
+
+def _mujoco():
+    """The MuJoCo engine's simulate function, or (None, reason)."""
+    try:
+        from ..mujoco_engine import simulate_mujoco
+    except Exception as exc:  # the engine is optional for these cases: say why it is missing
+        return None, f"MuJoCo engine not importable: {type(exc).__name__}: {exc}"
+    return simulate_mujoco, None
+
+
+# ---------------------------------------------------------------- Fig. 4
+NU_GRID = np.linspace(0.05, 3.0, 60)
+
+
+def _fig4_formula(quick: bool) -> Measurement:
+    w1, w2, e1, e2 = [], [], [], []
+    for nu in NU_GRID:
+        p = FIG4.replace(nu=float(nu))
+        m, e = linear_modes(p), eigh_check(p)
+        w1.append(m.omega1)
+        w2.append(m.omega2)
+        e1.append(e.omega1)
+        e2.append(e.omega2)
+    w = np.array([w1, w2])
+    e = np.array([e1, e2])
+    err = float(np.max(np.abs(w - e) / e))
+    below = bool(np.all(w[0] < NU_GRID) and np.all(NU_GRID < w[1]))
+    return Measurement(measured=w.tolist(), expected=e.tolist(), error=err,
+                       details={"nu": NU_GRID.tolist(), "eq22_omega1_lt_nu_lt_omega2": below},
+                       curves={"omega1": (NU_GRID, w[0]), "omega2": (NU_GRID, w[1]), "nu": (NU_GRID, NU_GRID)})
+
+
+register(Case(
+    id="fig4.linear-frequencies", figure="Fig. 4",
+    title="linear natural frequencies against nu (mu = 0.5): corrected eq. (20) against eigh(K, B)",
+    engines=("analytic", "eigh"),
+    quantity="max relative difference of omega1, omega2 over nu in [0.05, 3] (60 values)",
+    tolerance=1e-10,
+    reason="two evaluations of the roots of the same quadratic: rounding (1e-15) amplified by the "
+           "conditioning of B; 1e-10 leaves five decades and still catches the printed plus sign (omega1 = omega2)",
+    run=_fig4_formula, quick=True,
+))
+
+
+def _fig4_mujoco(quick: bool) -> Measurement:
+    sim, why = _mujoco()
+    if sim is None:
+        return Measurement(skipped=why)
+    nus = [0.5, 1.0] if quick else [0.5, 1.0, 2.0]
+    measured, expected, rows = [], [], []
+    for nu in nus:
+        p = FIG4.replace(nu=nu, theta0=THETA0_FULL)
+        m = linear_modes(p)
+        for branch in ("in", "out"):
+            w = m.omega(branch)
+            T = 2 * math.pi / w
+            # start in the linear mode shape at x = 0: amplitude 0.01 keeps the wall (x1^11 ~ 1e-22)
+            # and the geometric terms ((0.01 theta0)^2 ~ 4e-8) out of the frequency
+            v0 = 0.01 * w * np.array([1.0, m.ratio(branch)])
+            tr = sim(p, [0.0, 0.0], v0, 20 * T, T / 200, rig="tree")
+            Tm = tr.period(component=0)
+            measured.append(2 * math.pi / Tm)
+            expected.append(w)
+            rows.append({"nu": nu, "branch": branch, "omega_mujoco": 2 * math.pi / Tm, "omega_eq20": w})
+    err = float(np.max(np.abs(np.array(measured) - expected) / np.array(expected)))
+    return Measurement(measured=measured, expected=expected, error=err, details={"runs": rows})
+
+
+register(Case(
+    id="fig4.mujoco-linear-frequencies", figure="Fig. 4",
+    title="linear frequencies measured in MuJoCo small-amplitude rollouts against eq. (20)",
+    engines=("mujoco-tree", "analytic"),
+    quantity="relative difference of 2 pi / (mean spacing of upward zero crossings of x1 over 20 periods, "
+             "Hermite-interpolated at 200 samples per period) from omega_i",
+    tolerance=1e-4,
+    reason="zero crossings located by cubic Hermite interpolation at 200 samples per period are exact to "
+           "~(2 pi/200)^4 ~ 1e-6 of a period; the rig's small rod and bob inertias and RK4 at the default "
+           "timestep shift the frequency by less than ~1e-5; 1e-4 is the resolution claimed for the method",
+    run=_fig4_mujoco, quick=False,
+))
+
+
+# ---------------------------------------------------------------- Fig. 6
+def _fig6(quick: bool) -> Measurement:
+    worst, lin_dev, curves = 0.0, 0.0, {}
+    for n in (2, 6):
+        p = FIG6.replace(n=n)
+        m = linear_modes(p)
+        for branch in ("in", "out"):
+            w2 = m.omega(branch) ** 2
+            hi = p.nu**2 if branch == "in" else 40.0
+            W = w2 + (hi - w2) * np.geomspace(1e-8, 0.999, 80)
+            A = []
+            for Wk in W:
+                s = free_sttt(p, branch, Omega0=math.sqrt(Wk), order=1)
+                c = component_first_order(p, Wk)
+                worst = max(worst, abs(s.A0[0] - c["A01"]) / abs(c["A01"]), abs(s.A0[1] - c["A02"]) / abs(c["A02"]))
+                A.append(s.A0)
+            A = np.array(A)
+            curves[f"n{n}.{branch}"] = (A[:, 0], A[:, 1])
+            # near omega_i the curve is the linear normal mode's straight line (text after eq. 51)
+            lin_dev = max(lin_dev, abs(A[0, 1] / A[0, 0] / m.ratio(branch) - 1))
+    return Measurement(measured=worst, expected=0.0, error=max(worst, lin_dev),
+                       details={"vector_vs_component_rel": worst, "near_linear_slope_rel_dev": lin_dev},
+                       curves=curves)
+
+
+register(Case(
+    id="fig6.nonlinear-eigenvectors", figure="Fig. 6",
+    title="nonlinear eigenvectors A0(Omega0) of eq. (36), n = 2 and 6, both branches",
+    engines=("sttt", "analytic"),
+    quantity="max relative difference of the vector-form A0 against eqs. (47)-(48), and of the slope "
+             "A02/A01 at Omega0^2 - omega_i^2 = 1e-8 (width) against the linear mode h2/h1",
+    tolerance=1e-6,
+    reason="the two forms are the same algebra (rounding, 1e-13); near omega_i the slope differs from "
+           "h2/h1 by O(detuning) = 1e-8 relative; 1e-6 leaves margin for both",
+    run=_fig6, quick=True,
+))
+
+
+# ---------------------------------------------------------------- Fig. 7
+def _amplitude_curves(branch, x1_values):
+    p = FIG7
+    st, ex = [], []
+    for A in x1_values:
+        st.append(free_sttt(p, branch, amplitude=float(A), order=1).amplitude[1])
+        ex.append(free_orbit(p, branch, amplitude=float(A), stability=False).amplitude[1])
+    return np.array(st), np.array(ex)
+
+
+def _fig7_tank_at_unit_pendulum(quick: bool) -> Measurement:
+    s = free_sttt(FIG7, "out", amplitude=1.0, order=1)
+    o = free_orbit(FIG7, "out", amplitude=1.0, stability=False)
+    vals = {"sttt": abs(float(s.amplitude[1])), "exact": abs(float(o.amplitude[1]))}
+    return Measurement(measured=vals["sttt"], expected=vals["exact"], error=abs(vals["sttt"] - vals["exact"]),
+                       claim_values=vals,
+                       details={"sttt_order1_amplitude": s.amplitude.tolist(), "exact_amplitude": o.amplitude.tolist()})
+
+
+register(Case(
+    id="fig7.out-of-phase-tank-amplitude", figure="Fig. 7",
+    title="out-of-phase mode: tank amplitude when the pendulum amplitude is 1",
+    engines=("sttt", "exact"),
+    quantity="|x2hat| at x1hat = 1 on the out-of-phase branch (first-order STTT, eqs. 42-43 at tau = 1) "
+             "and |x2(T/4)| of the exact orbit with x1(T/4) = 1",
+    tolerance=0.025,
+    reason="the claim is read to one significant digit (half-width 0.05); the two engines must agree to half "
+           "of that for the claim to be decidable",
+    claim=Claim(text="for the out-of-phase mode, when the pendulum amplitude is x1hat ~ 1, the tank amplitude is "
+                     "relatively small, at x2hat ~ 0.2", lo=0.15, hi=0.25,
+                wording="'~ 0.2': 0.2 to one significant digit"),
+    run=_fig7_tank_at_unit_pendulum, quick=True,
+))
+
+
+def _slope_variation(x1, x2):
+    r = x2 / x1
+    return float((r.max() - r.min()) / abs(r).mean())
+
+
+def _fig7_straight(quick: bool) -> Measurement:
+    x1 = np.linspace(0.1, 1.5, 8 if quick else 15)
+    st, ex = _amplitude_curves("out", x1)
+    vals = {"sttt": _slope_variation(x1, st), "exact": _slope_variation(x1, ex)}
+    return Measurement(measured=vals["sttt"], expected=vals["exact"], error=abs(vals["sttt"] - vals["exact"]),
+                       claim_values=vals, curves={"sttt": (x1, st), "exact": (x1, ex)})
+
+
+register(Case(
+    id="fig7.out-of-phase-straight", figure="Fig. 7",
+    title="out-of-phase amplitude relationship is an almost straight line",
+    engines=("sttt", "exact"),
+    quantity="spread (max - min)/|mean| of the slope x2hat/x1hat for x1hat in [0.1, 1.5]",
+    tolerance=0.05,
+    reason="the claim's threshold is a 10 % spread; the engines must agree to half of it for the claim to be decidable",
+    claim=Claim(text="for the out-of-phase mode the relationship is represented by an almost straight line for "
+                     "both small and large amplitudes", lo=0.0, hi=0.10,
+                wording="'almost straight': the slope varies by at most 10 %"),
+    run=_fig7_straight, quick=False,
+))
+
+
+def _fig7_in_phase(quick: bool) -> Measurement:
+    # the exact in-phase family reaches x1(T/4) ~ 0.73 at a fold; stay below it
+    x1 = np.linspace(0.1, 0.7, 6 if quick else 13)
+    st, ex = _amplitude_curves("in", x1)
+    vals = {"sttt": _slope_variation(x1, st), "exact": _slope_variation(x1, ex)}
+    return Measurement(measured=vals["sttt"], expected=vals["exact"], error=abs(vals["sttt"] - vals["exact"]),
+                       claim_values=vals, curves={"sttt": (x1, st), "exact": (x1, ex)},
+                       details={"x1hat": x1.tolist(), "x2hat_sttt": st.tolist(), "x2_exact": ex.tolist()})
+
+
+register(Case(
+    id="fig7.in-phase-slope", figure="Fig. 7",
+    title="in-phase: tank amplitude large against the pendulum's, slope not constant in the nonlinear region",
+    engines=("sttt", "exact"),
+    quantity="spread (max - min)/|mean| of the slope x2hat/x1hat for x1hat in [0.1, 0.7] (below the fold of "
+             "the exact in-phase family)",
+    tolerance=0.05,
+    reason="the claim's threshold is a 10 % spread; the engines must agree to half of it for the claim to be decidable",
+    claim=Claim(text="in the in-phase mode the curve slope is not constant in the non-linear region", lo=0.10,
+                hi=math.inf, wording="'not constant': the slope varies by more than 10 % (the complement of "
+                                     "'almost straight')"),
+    run=_fig7_in_phase, quick=False,
+))
+
+
+# ---------------------------------------------------------------- Figs. 8 and 9
+def _normalised_error(a, b):
+    """max over components of max |a - b| / max |b| (b the reference)."""
+    return float(np.max(np.max(np.abs(a.x - b.x), axis=0) / np.max(np.abs(b.x), axis=0)))
+
+
+def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
+    def run(quick: bool) -> Measurement:
+        p = FIG7
+        s = free_sttt(p, branch, detuning=detuning, order=1)
+        if not s.valid:
+            return Measurement(measured=math.nan, expected=math.nan, error=math.nan,
+                               details={"sttt": s.reason})
+        o = free_orbit(p, branch, amplitude=float(s.amplitude[0]))
+        T = o.period
+        dt = T / 400
+        ex = o.trajectory(T, dt)
+        st = s.trajectory(T, dt)
+        eq14 = simulate(p, o.x0, o.v0, T, dt_out=dt, model="eq14", rtol=1e-12, atol=1e-13)
+        pf = p.replace(theta0=THETA0_FULL)
+        full = simulate(pf, o.x0, o.v0, T, dt_out=dt, model="full", rtol=1e-12, atol=1e-13)
+        errs = {"scipy-eq14": _normalised_error(eq14, ex), "scipy": _normalised_error(full, ex)}
+        trajs = {"sttt": st, "exact": ex, "scipy-eq14": eq14, "scipy": full}
+        sim, why = _mujoco()
+        if sim is not None:
+            for rig, name in (("tree", "mujoco-tree"), ("parallelogram", "mujoco")):
+                tr = sim(pf, o.x0, o.v0, T, dt, rig=rig)
+                errs[name] = _normalised_error(tr, ex)
+                trajs[name] = tr
+        # engines vs the exact orbit: eq. (14) to integration error, the geometric models to O(theta0^2)
+        error = max(errs["scipy-eq14"] / 1e-6, max(v for k, v in errs.items() if k != "scipy-eq14") / 4e-2)
+        sttt_vs = {"exact": _normalised_error(st, ex), "scipy-eq14": _normalised_error(st, eq14)}
+        # shape error: each history on its own period (phase normalised), for the report
+        st_own = s.trajectory(s.period, s.period / 400)
+        shape = float(np.max(np.max(np.abs(st_own.x - ex.x[: len(st_own)]), axis=0) / np.max(np.abs(ex.x), axis=0)))
+        return Measurement(
+            measured=sttt_vs["exact"], expected=0.0, error=error,
+            claim_values=sttt_vs if claim_good is not None else {},
+            details={"orbit_vs_engines_normalised": errs, "sttt_vs": sttt_vs,
+                     "sttt_vs_exact_own_period_normalised": shape,
+                     "period": {"sttt_order1": s.period, "exact": T, "rel": (s.period - T) / T},
+                     "amplitude": {"sttt_order1": s.amplitude.tolist(), "exact": o.amplitude.tolist()},
+                     "floquet_max_modulus": o.max_modulus, "stable": o.stable,
+                     "mujoco": "ran" if sim is not None else why,
+                     "theta0_full": THETA0_FULL},
+            trajectories=trajs)
+    return run
+
+
+_TH_REASON = ("error = max(eq14 rollout vs exact / 1e-6, geometric rollouts (scipy full, MuJoCo; theta0 = 0.02) vs "
+              "exact / 4e-2) must be <= 1: eq. (14) rolled out from the exact orbit stays on it to integration "
+              "error over one period (1e-6 allows for the growth |m| ~ 2 of an unstable orbit); the full "
+              "geometry differs from eq. (14) by O(theta0^2) = 4e-4 relative, allowed 100 times for the phase it "
+              "accumulates over one period")
+
+for fig, branch, D, good in (("Fig. 8(a)", "in", 0.001, None), ("Fig. 8(b)", "in", 0.005, False),
+                             ("Fig. 9(a)", "out", 0.02, True), ("Fig. 9(b)", "out", 30.0, True)):
+    claim = None
+    if good is True:
+        claim = Claim(text=f"{fig}: the out-of-phase mode shows good agreement between the numerical and "
+                           f"analytical solutions (Omega0^2 - omega2^2 = {D:g})", lo=0.0, hi=0.10,
+                      wording="'good agreement': largest difference at most 10 % of the amplitude")
+    elif good is False:
+        claim = Claim(text=f"{fig}: for a large difference between the nonlinear and the linear natural frequency "
+                           f"(Omega0^2 - omega1^2 = {D:g}) the matching is relatively poor", lo=0.10, hi=math.inf,
+                      wording="'relatively poor': largest difference more than 10 % of the amplitude")
+    tag = fig.replace("Fig. ", "fig").replace("(", "").replace(")", "")
+    register(Case(
+        id=f"{tag}.{branch}-phase-time-history", figure=fig,
+        title=f"{branch}-phase time history, Omega0^2 - omega_i^2 = {D:g}: first-order STTT against the exact "
+              "orbit and rollouts started on it",
+        engines=("sttt", "exact", "scipy-eq14", "scipy", "mujoco", "mujoco-tree"),
+        quantity="measured: max |x_sttt - x_exact| / max |x_exact| over one exact period at equal t_bar "
+                 "(claim value, also against the eq. 14 rollout); error: the rollouts against the exact orbit",
+        tolerance=1.0, reason=_TH_REASON, claim=claim,
+        run=_time_history_case(branch, D, good), quick=(D == 0.02),
+    ))
+
+
+# ---------------------------------------------------------------- stability (section 3.3, conclusions)
+STAB_AMPLITUDE = float(free_sttt(FIG7, "in", detuning=0.005, order=1).amplitude[0])  # Fig. 8(b): x1hat ~ 1.07
+PERTURBATION = 1e-6  #: size (state norm, paper units) of the initial perturbation along the leading Floquet direction
+HORIZON = {"in": 10, "out": 30}  #: periods of the perturbed runs: |m|^10 ~ 900 keeps the in-phase run linear
+THETA0_STAB = 5e-4  #: MuJoCo wall angle: the eq. (14) orbit is then an orbit of the rig to theta0^2 = 2.5e-7
+
+
+def _growth(a, b, T, periods):
+    """(max |delta| over the last period / max |delta| over the first)^(1/(periods - 1))."""
+    d = np.linalg.norm(b.state - a.state, axis=1)
+    first = d[a.t <= T + 1e-9].max()
+    last = d[a.t >= (periods - 1) * T - 1e-9].max()
+    return float((last / first) ** (1.0 / (periods - 1)))
+
+
+def _stability(quick: bool) -> Measurement:
+    from ..equations import Eq14
+    from ..floquet import monodromy
+
+    p = FIG7
+    rows, claim_vals = {}, {}
+    sim, why = _mujoco()
+    per_engine = {"exact": {}, "scipy-eq14": {}}
+    if sim is not None:
+        per_engine["mujoco-tree"] = {}
+    for branch in ("in", "out"):
+        o = free_orbit(p, branch, amplitude=STAB_AMPLITUDE if branch == "in" else 1.0)
+        m = o.nontrivial[np.argmax(np.abs(o.nontrivial))]
+        eq = Eq14(p)
+        y0 = np.concatenate([o.x0, o.v0])
+        _, Phi = monodromy(eq.rhs, eq.jac, y0, o.period, rtol=1e-12, atol=1e-13)
+        w, V = np.linalg.eig(Phi)
+        vec = np.real(V[:, np.argmin(np.abs(w - m))])
+        vec = vec / np.linalg.norm(vec) * PERTURBATION
+        K = HORIZON[branch]
+        dt = o.period / 50
+        per_engine["exact"][branch] = float(abs(m))
+        runs = [simulate(p, y0[:2] + s * vec[:2], y0[2:] + s * vec[2:], K * o.period, dt_out=dt, model="eq14",
+                         rtol=1e-13, atol=1e-15) for s in (0.0, 1.0)]
+        per_engine["scipy-eq14"][branch] = _growth(*runs, o.period, K)
+        if sim is not None:
+            pf = p.replace(theta0=THETA0_STAB)
+            runs = [sim(pf, y0[:2] + s * vec[:2], y0[2:] + s * vec[2:], K * o.period, dt, rig="tree")
+                    for s in (0.0, 1.0)]
+            per_engine["mujoco-tree"][branch] = _growth(*runs, o.period, K)
+        rows[branch] = {"amplitude": o.amplitude.tolist(), "period": o.period, "multipliers":
+                        [[float(z.real), float(z.imag)] for z in o.floquet], "max_modulus": o.max_modulus,
+                        "margin": o.margin, "stable": o.stable, "robust": o.robust, "horizon_periods": K}
+    for eng, d in per_engine.items():
+        claim_vals[eng] = d["in"] - d["out"]
+    ref = per_engine["exact"]
+    err = max(abs(per_engine[e][b] - ref[b]) for e in per_engine for b in ("in", "out"))
+    return Measurement(measured={e: d for e, d in per_engine.items()}, expected=ref, error=err,
+                       claim_values=claim_vals,
+                       details={"orbits": rows, "perturbation": PERTURBATION,
+                                "mujoco": f"ran (tree rig, theta0 = {THETA0_STAB})" if sim is not None else why})
+
+
+register(Case(
+    id="stability.in-vs-out-of-phase", figure="section 3.3, conclusions",
+    title="the out-of-phase mode is more stable than the in-phase one (Floquet multipliers and perturbed runs)",
+    engines=("exact", "scipy-eq14", "mujoco-tree"),
+    quantity="largest nontrivial Floquet modulus |m| of the in-phase orbit at the Fig. 8(b) amplitude "
+             "(x1 = 1.07) and of the out-of-phase orbit at x1 = 1; the same measured from runs perturbed by 1e-6 "
+             "along the leading Floquet direction, (max|delta| over the last period / over the first)^(1/(K-1)), "
+             "K = 10 (in) and 30 (out) periods; claim value |m|_in - |m|_out",
+    tolerance=0.05,
+    reason="for the unstable orbit the leading component dominates by |m|^9 ~ 500 after the first period; for the "
+           "stable (elliptic) one the perturbation's size over a period varies within a bounded factor c ~ 2-3, "
+           "which moves the 29th root by c^(1/29) - 1 <= 0.04; nonlinear effects are ~1e-3 at the largest delta; the "
+           "MuJoCo rig (theta0 = 5e-4) has small finite rod and bob inertias, so its orbit is a slightly different "
+           "one with a multiplier of its own, which the same 0.05 must cover",
+    claim=Claim(text="the out-of-phase mode is more stable than the in-phase oscillation mode under small "
+                     "perturbations (abstract, section 3.3, conclusions)", lo=1e-6, hi=math.inf,
+                wording="'more stable': the in-phase largest multiplier modulus exceeds the out-of-phase one"),
+    run=_stability, quick=False,
+))
