@@ -698,9 +698,9 @@ def forced_response_curve(params: DimensionlessParams, kind: str, p0: float, Ome
                           stability: bool = True, direction: float = 1.0) -> ForcedCurve:
     """Pseudo-arclength continuation of the exact forced response over Omega0 in ``Omega0_range``.
 
-    The branch starts at ``start`` (a ``ForcedOrbit``, or by default the orbit found from the
-    STTT root of largest |A01| at the end of the range it leaves from: the low end with
-    ``direction`` > 0) and follows u = (shooting unknowns, Omega0) through turning points
+    The branch starts at ``start`` (a ``ForcedOrbit``, or by default the orbit found by Newton
+    from the STTT root of smallest |A01| at the end of the range it leaves from: the low end
+    with ``direction`` > 0) and follows u = (shooting unknowns, Omega0) through turning points
     until it leaves the range. Undamped: unknowns v0 with v(a) = 0; damped: y0 with y(4a) = y0.
     """
     params = _check_params(params)
@@ -711,7 +711,14 @@ def forced_response_curve(params: DimensionlessParams, kind: str, p0: float, Ome
         raise ValueError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {Omega0_range!r}")
     damped = _damped(params)
     if start is None:
-        start = forced_orbit(params, kind, p0, lo if direction > 0 else hi, rtol=rtol, stability=False)
+        W0 = lo if direction > 0 else hi
+        sttt = forced_sttt(params, kind, p0, W0)
+        if not sttt.roots:
+            raise ValueError(f"no `start` given and the STTT has no root at Omega0={W0!r}: {sttt.reason}")
+        small = min(sttt.roots, key=lambda r: abs(r.A01))
+        # plain Newton from the smallest root: near-linear there, its orbit is the one nearby
+        start = forced_orbit(params, kind, p0, W0, guess=np.concatenate([[0.0, 0.0], small.A0 / small.a]),
+                             rtol=rtol, stability=False)
     elif not isinstance(start, ForcedOrbit):
         raise ValueError(f"`start` must be a ForcedOrbit or None, got {type(start).__name__}")
     k = 4 if damped else 2
