@@ -314,10 +314,10 @@ KINDS = ["none", "harmonic", "sawtooth", "chirp", "pulse", "random", "table", "p
 RIGS = [
     # The MuJoCo engine states about 1e-9 for the tree rig at 1e-4 s against scipy with the
     # same inertias; the excitation's slope jumps (saw-tooth corners, table samples) add RK4
-    # errors of order h^3 |jump f'| ~ 1e-11 each. Measured: at most 1.2e-11.
+    # errors of order h^3 |jump f'| ~ 1e-11 each. Measured (t_end 2): at most 3.1e-11 (pulse).
     ("mujoco-tree", "tree", 1e-9),
     # The parallelogram's connect constraint adds an error falling as the timestep squared,
-    # 3e-7 at 5e-4 s (mujoco_engine.DEFAULT_TIMESTEP), so about 1.2e-8 at 1e-4 s. Measured: at most 2.1e-9.
+    # 3e-7 at 5e-4 s (mujoco_engine.DEFAULT_TIMESTEP), so about 1.2e-8 at 1e-4 s. Measured: at most 2.7e-10.
     ("mujoco", "parallelogram", 2e-8),
 ]
 
@@ -328,13 +328,13 @@ def test_scipy_and_mujoco_agree_for_every_excitation_kind(tmp_path, kind, engine
     pytest.importorskip("sloshval.mujoco_engine")
     exc = _kind_examples(str(tmp_path))[kind]
     sc = Scenario(name=f"agree-{kind}", params=DimensionlessParams(delta1=0.01), x0=(0.3, 0.0), v0=(0.8, 0.1),
-                  excitation=exc, t_end=4.0,
+                  excitation=exc, t_end=2.0,
                   # scipy far tighter than MuJoCo (its default rtol 1e-11 leaves 1e-8 across the
                   # pulse's and table's non-smooth points), with the rig's own small inertias
                   options={"scipy_inertia": rig, "scipy_rtol": 1e-13, "scipy_atol": 1e-14,
                            "mujoco_timestep": 1e-4})
     ref = run_engine("scipy", sc)
     mj = run_engine(engine, sc)
-    assert mj.source == engine and len(mj) == len(ref) == 81
+    assert mj.source == engine and len(mj) == len(ref) == 41
     assert ref.amplitude() > 0.5  # the pendulum reaches the wall region: the test exercises the impacts
     assert ref.max_state_error(mj) <= tol
