@@ -29,3 +29,12 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
+
+# The web viewer in a real browser: serves a validation recording with `sloshval view --web`,
+# renders it in headless Chromium (Debian's package, installed here if missing), checks the
+# screenshot is not blank. Needs apt (root or sudo); not part of `make test`.
+.PHONY: browser-check
+BROWSER_SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+browser-check: $(STAMP)
+	command -v chromium >/dev/null 2>&1 || { $(BROWSER_SUDO) apt-get update && $(BROWSER_SUDO) apt-get install -y chromium; }
+	$(PY) tests/browser/check_web_viewer.py --out build/browser-check

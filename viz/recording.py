@@ -50,7 +50,7 @@ ENGINE_COLOURS = {
 _FALLBACK_COLOURS = ((227, 119, 194), (188, 189, 34), (127, 127, 127), (255, 187, 120), (152, 223, 138))
 
 _GREY = (150, 150, 150)
-_WALL = (200, 30, 30)
+_WALL = (60, 60, 75)  # dark slate: no engine colour is near it
 
 
 def engine_colour(name: str, index: int = 0) -> tuple[int, int, int]:
@@ -257,8 +257,10 @@ def _log_rig(rec: rr.RecordingStream, root: str, name: str, tr: Trajectory, layo
                                     centers=[[0.0, 0.0, z_mid]], colors=[rgb + [60]], labels=[name], show_labels=True,
                                     fill_mode=rr.components.FillMode.TransparentFillMajorWireframe), static=True)
     rec.send_columns(f"{P}/tank", indexes=_time(t), columns=rr.Transform3D.columns(translation=motion.tank[ok]))
-    slab = [0.04 * g.bob_radius + 0.002 * g.L, 0.9 * g.tank_half_depth, 1.5 * g.bob_radius]
-    rec.log(f"{P}/tank/walls", rr.Boxes3D(half_sizes=[slab, slab], centers=g.wall_contact, colors=[_WALL],
+    slab = [0.1 * g.bob_radius, 0.35 * g.tank_half_depth, 1.2 * g.bob_radius]
+    # inner faces exactly where the bob's surface is at theta = +-theta0
+    walls = g.wall_contact + np.array([[-slab[0], 0.0, 0.0], [slab[0], 0.0, 0.0]])
+    rec.log(f"{P}/tank/walls", rr.Boxes3D(half_sizes=[slab, slab], centers=walls, colors=[_WALL],
                                           fill_mode=rr.components.FillMode.Solid), static=True)
     rec.log(f"{P}/tank/pendulum", rr.Transform3D(translation=[0.0, 0.0, g.H]), static=True)
     # -y axis: a positive theta swings the bob towards +x (paper Fig. 2)
