@@ -43,12 +43,15 @@ RIGS = ("parallelogram", "tree")
 RIG_FILES = {"parallelogram": "rig.xml", "tree": "rig_tree.xml"}
 SOURCES = {"parallelogram": "mujoco", "tree": "mujoco-tree"}
 
-#: Extra inertia [kg m^2] a body must have where the paper has none: small against L^2 M = 2
-#: and l^2 m = 0.25 on the default scale (relative 5e-7 and 4e-6), and the same inertias go
-#: into the scipy reference, so they cost nothing in the cross-check; the massless-limit case
-#: measures what they cost against the paper's massless equations.
-DEFAULT_ROD_INERTIA = 1e-6
-DEFAULT_BOB_INERTIA = 1e-6
+#: Extra inertia [kg m^2] a body must have where the paper has none. The same inertias go
+#: into the scipy reference (``rig_physical_params``), so they cost nothing in the cross-check;
+#: against the paper's massless equations the error grows in proportion to them (measured on
+#: the tree rig, x1(0) = 1, 50 t_bar: 2.5e-4 per 1e-6 kg m^2), so the tree rig's are 1e-8
+#: (2.5e-6). The parallelogram's rods keep 1e-6: the connect's error grows as the rod's
+#: unconstrained acceleration, 1/J_rod (it holds a leak (1 - d) of it), and the rig is
+#: compared with scipy given its inertias.
+DEFAULT_ROD_INERTIA = {"tree": 1e-8, "parallelogram": 1e-6}
+DEFAULT_BOB_INERTIA = 1e-8
 #: Mass of each rod [kg]: it sits on the hinge axis, where it neither moves nor feels gravity.
 ROD_MASS = 1e-3
 #: solimp of the parallelogram's connect: impedance 0.9999 over the whole width (measured:
@@ -145,7 +148,7 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
         raise TypeError(f"`physical` must be a PhysicalParams, got {type(physical).__name__}")
     P = physical
     spec = mujoco.MjSpec.from_file(model_path(rig))
-    j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA
+    j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA[rig]
     j_bob = P.J_bob if P.J_bob > 0 else DEFAULT_BOB_INERTIA
     L, l = P.L, P.l
     spec.option.gravity = [0.0, 0.0, -P.g]
@@ -212,6 +215,11 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
         g.size = [0.005, 0.06, half_wall]
 
     if native is not None:
+        from .mujoco_passive import native_status  # noqa: PLC0415  (it imports this module)
+
+        ok, reason = native_status()
+        if not ok:
+            raise ValueError(f"`native` plugin config given but {reason}")
         spec.activate_plugin(native["plugin"])
         plugin = spec.add_plugin()
         plugin.plugin_name = native["plugin"]

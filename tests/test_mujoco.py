@@ -9,7 +9,7 @@ import pytest
 from sloshval.excitation import Harmonic, Sawtooth, Sum
 from sloshval.mujoco_engine import (rig_physical_params, simulate_mujoco, simulate_mujoco_batch,
                                     simulate_wall_only, step_plan)
-from sloshval.mujoco_model import CONNECT_SOLIMP, build_model
+from sloshval.mujoco_model import CONNECT_SOLIMP, DEFAULT_BOB_INERTIA, DEFAULT_ROD_INERTIA, build_model
 from sloshval.mujoco_passive import python_passive
 from sloshval.params import DimensionlessParams, PhysicalParams
 from sloshval.reference import simulate
@@ -30,7 +30,8 @@ def test_rig_physical_params_reads_the_model():
         for name in ("M", "m", "L", "l", "k", "b", "c", "d", "theta0", "g", "n", "p"):
             assert getattr(P, name) == pytest.approx(getattr(want, name), rel=1e-12), name
         # the small inertias the bodies need (DEFAULT_ROD_INERTIA, DEFAULT_BOB_INERTIA)
-        assert P.J_rod == pytest.approx(1e-6, rel=1e-9) and P.J_bob == pytest.approx(1e-6, rel=1e-9)
+        assert P.J_rod == pytest.approx(DEFAULT_ROD_INERTIA[rig], rel=1e-9)
+        assert P.J_bob == pytest.approx(DEFAULT_BOB_INERTIA, rel=1e-9)
 
 
 def test_timestep_divides_output_interval():
