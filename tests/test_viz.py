@@ -363,11 +363,13 @@ def test_numerics_and_cli_do_not_load_rerun():
     (["view", "RUN", "--web", "--port", "70000"], r"`--port` must be an integer in \[0, 65535\].*got '70000'"),
     (["view", "RUN", "--web", "--port", "abc"], r"`--port` must be an integer .* got 'abc'"),
 ])
-def test_view_bad_input(argv, match, run_file):
+def test_view_bad_input(argv, match, run_file, capsys):
+    from sloshval.cli import main
+
     argv = [str(run_file) if a == "RUN" else a for a in argv]
-    res = subprocess.run([str(VENV_BIN / "sloshval"), *argv], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 2
-    assert re.search(match, res.stderr), res.stderr
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sloshval view: error: ") and re.search(match, err), err
 
 
 def _listeners(port: int) -> list[str]:
