@@ -67,7 +67,7 @@ def test_forced_lateral_and_vertical_order_four():
     P = rig_physical_params(P0, rig="tree")
     ref = simulate(P, (0.5, 0.0), (0.0, 0.0), 20.0, excitation=exc, rtol=1e-13, atol=1e-14)
     hs, errs = [], []
-    for dt in (2e-3, 1e-3, 5e-4):
+    for dt in (1e-3, 5e-4, 2.5e-4):
         tr = simulate_mujoco(P0, (0.5, 0.0), (0.0, 0.0), 20.0, rig="tree", timestep=dt, excitation=exc)
         hs.append(tr.meta["timestep"])
         errs.append(tr.max_state_error(ref))
