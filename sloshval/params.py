@@ -117,10 +117,10 @@ class DimensionlessParams:
         s(self, "delta1", _nonnegative("delta1", self.delta1))
         s(self, "delta2", _nonnegative("delta2", self.delta2))
         s(self, "theta0", _theta0(self.theta0))
-        if abs(self.lam * self.mu - 1.0) < 1e-12:
-            raise ValueError(
-                f"`lam` * `mu` must differ from 1 (m l != M L, else det B = 0), got lam={self.lam!r}, mu={self.mu!r}"
-            )
+        # The paper (after eq. 35) asks for m l != M L so that det B = 1/(lam mu) - 1 != 0. For B as
+        # printed in eq. (15), det B = lam/(lam mu) - 1 = 1/mu - 1 > 0 whenever 0 < mu < 1, and the
+        # mass matrix of eqs. (8)-(9) has det = l^2 L^2 m (M - m) > 0: that condition is spurious
+        # (tests/test_params.py::test_det_B_is_positive_even_when_ml_equals_ML), so it is not imposed.
 
     def replace(self, **changes) -> "DimensionlessParams":
         return dataclasses.replace(self, **changes)
@@ -181,10 +181,6 @@ class PhysicalParams:
             raise ValueError(
                 f"`k` must be > M L g = {self.M * self.L * self.g!r} N m/rad (else the rig is an unstable "
                 f"inverted pendulum: nu^2 <= 0), got {self.k!r}"
-            )
-        if abs(self.m * self.l - self.M * self.L) <= 1e-12 * self.M * self.L:
-            raise ValueError(
-                f"`m` * `l` must differ from `M` * `L` (det B = 0), got m l = {self.m * self.l!r}, M L = {self.M * self.L!r}"
             )
 
     def replace(self, **changes) -> "PhysicalParams":

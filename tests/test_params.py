@@ -57,7 +57,6 @@ BAD_DIMENSIONLESS = [
     ({"beta": float("nan")}, r"`beta` must be a finite real number, got nan"),
     ({"delta1": -0.1}, r"`delta1` must be >= 0, got -0.1"),
     ({"delta2": "x"}, r"`delta2` must be a finite real number, got 'x' \(str\)"),
-    ({"lam": 2.0, "mu": 0.5}, r"`lam` \* `mu` must differ from 1 .*det B = 0"),
 ]
 
 
@@ -73,7 +72,6 @@ BAD_PHYSICAL = [
     ({"M": -1.0}, r"`M` must be > 0, got -1.0"),
     ({"g": float("inf")}, r"`g` must be a finite real number, got inf"),
     ({"J_rod": -1e-6}, r"`J_rod` must be >= 0, got -1e-06"),
-    ({"m": 1.0, "l": 2.0, "L": 1.0, "k": 100.0}, r"`m` \* `l` must differ from `M` \* `L` \(det B = 0\)"),
 ]
 
 
@@ -86,3 +84,20 @@ def test_bad_physical(kwargs, message):
 def test_bad_scale():
     with pytest.raises(ValueError, match=r"`L` must be > 0, got 0"):
         Scale(L=0)
+
+
+def test_det_B_is_positive_even_when_ml_equals_ML():
+    """The paper's condition m l != M L (after eq. 35) comes from det B = 1/(lam mu) - 1; for the B of
+    eq. (15) the determinant is 1/mu - 1, so m l = M L (lam mu = 1) is a regular rig."""
+    import numpy as np
+
+    from sloshval import simulate
+    from sloshval.equations import matrix_B
+
+    p = DimensionlessParams(lam=2.0, mu=0.5)  # m l = M L
+    assert np.linalg.det(matrix_B(p)) == pytest.approx(1 / p.mu - 1, rel=1e-14)  # 2x2 determinant, rounding
+    assert np.linalg.det(matrix_B(p)) != pytest.approx(1 / (p.lam * p.mu) - 1, abs=0.5)  # the paper's value, 0
+    full = simulate(p, [0.8, 0.0], [0.0, 0.0], 10.0, model="full")
+    lin = simulate(p, [0.8, 0.0], [0.0, 0.0], 10.0, model="eq14")
+    # both models are regular there and agree to the theta0^2 geometric correction (theta0 = 0.1)
+    assert full.max_error(lin).max() < 0.1
