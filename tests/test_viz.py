@@ -163,6 +163,26 @@ def test_run_recording_blueprint(run_file):
         assert views.get(origin) == kind, origin
 
 
+def test_run_blueprint_axes_show_all_the_data(run_file, engines):
+    bp_chunks = chunks(run_file, blueprint=True)
+    origin_of = {}
+    for entity, batches in bp_chunks.items():
+        for b in batches:
+            if "ViewBlueprint:space_origin" in b.schema.names:
+                origin = b.column("ViewBlueprint:space_origin").to_pylist()[0]
+                origin_of[entity] = origin[0] if isinstance(origin, list) else origin
+    axes = {origin_of[e.rsplit("/", 1)[0]]: static_value(b, "ScalarAxis:range")
+            for e, b in bp_chunks.items() if e.endswith("/ScalarAxis")}
+    for origin, values in (("/series/x1", [t.x1 for t in engines.values()]),
+                           ("/series/phi_deg", [np.degrees(t.phi) for t in engines.values()]),
+                           ("/diff/x2", [engines["scipy-eq14"].x2 - engines["scipy"].x2])):
+        rng = axes[origin]
+        rng = rng[0] if isinstance(rng, list) and isinstance(rng[0], (list, dict)) else rng
+        lo, hi = (rng["min"], rng["max"]) if isinstance(rng, dict) else rng
+        data = np.concatenate(values)
+        assert lo < data.min() and data.max() < hi, origin
+
+
 def test_rerun_cli_verifies_the_recording(run_file):
     res = subprocess.run([str(VENV_BIN / "rerun"), "rrd", "verify", str(run_file)], capture_output=True, text=True,
                          timeout=60)

@@ -78,14 +78,23 @@ def _bounds(box) -> rrb.VisualBounds2D | None:
     return rrb.VisualBounds2D(x_range=[x0, x1], y_range=[y0, y1])
 
 
+def _axis(ranges, key):
+    if not ranges or key not in ranges:
+        return None
+    return rrb.ScalarAxis(range=list(ranges[key]))
+
+
 def run_layout(prefix: str = "", name: str | None = None, rig_eye=None, plane_bounds=None,
-               extra: list | None = None) -> rrb.Container:
+               series_ranges: dict | None = None, extra: list | None = None) -> rrb.Container:
     """The run layout of one subtree (see the module docstring).
 
     rig_eye: (position, look_target) of the 3-D camera; plane_bounds: ((x_min, x_max),
-    (y_min, y_max)) of the configuration plane; extra: more views for the right column.
+    (y_min, y_max)) of the configuration plane; series_ranges: series name ("x1", "x2",
+    "theta_deg", "phi_deg", "diff_x1", "diff_x2") -> (min, max) of its y axis, so that a plot
+    opens showing all of its data; extra: more views for the right column.
     """
     p = paths(prefix)
+    r = series_ranges
     eye = None
     if rig_eye is not None:
         eye = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=rig_eye[0], look_target=rig_eye[1],
@@ -94,13 +103,13 @@ def run_layout(prefix: str = "", name: str | None = None, rig_eye=None, plane_bo
                             line_grid=rrb.LineGrid3D(visible=True, spacing=0.25))
     left = rrb.Vertical(rig, rrb.TextDocumentView(origin=p.info, name="parameters"), row_shares=[3, 1])
     series = rrb.Vertical(
-        rrb.TimeSeriesView(origin=f"{p.series}/x1", name="x1 = theta/theta0"),
-        rrb.TimeSeriesView(origin=f"{p.series}/x2", name="x2 = phi/theta0"),
+        rrb.TimeSeriesView(origin=f"{p.series}/x1", name="x1 = theta/theta0", axis_y=_axis(r, "x1")),
+        rrb.TimeSeriesView(origin=f"{p.series}/x2", name="x2 = phi/theta0", axis_y=_axis(r, "x2")),
         rrb.Tabs(
-            rrb.TimeSeriesView(origin=f"{p.diff}/x1", name="x1 difference"),
-            rrb.TimeSeriesView(origin=f"{p.diff}/x2", name="x2 difference"),
-            rrb.TimeSeriesView(origin=f"{p.series}/theta_deg", name="theta [deg]"),
-            rrb.TimeSeriesView(origin=f"{p.series}/phi_deg", name="phi [deg]"),
+            rrb.TimeSeriesView(origin=f"{p.diff}/x1", name="x1 difference", axis_y=_axis(r, "diff_x1")),
+            rrb.TimeSeriesView(origin=f"{p.diff}/x2", name="x2 difference", axis_y=_axis(r, "diff_x2")),
+            rrb.TimeSeriesView(origin=f"{p.series}/theta_deg", name="theta [deg]", axis_y=_axis(r, "theta_deg")),
+            rrb.TimeSeriesView(origin=f"{p.series}/phi_deg", name="phi [deg]", axis_y=_axis(r, "phi_deg")),
         ),
     )
     right_parts = [
@@ -122,9 +131,10 @@ def _panels(collapse: bool) -> list:
             rrb.TimePanel(timeline=TIMELINE, state="expanded")]
 
 
-def run_blueprint(rig_eye=None, plane_bounds=None) -> rrb.Blueprint:
+def run_blueprint(rig_eye=None, plane_bounds=None, series_ranges=None) -> rrb.Blueprint:
     """The default blueprint of ``record_run``."""
-    return rrb.Blueprint(run_layout("", rig_eye=rig_eye, plane_bounds=plane_bounds), *_panels(True),
+    return rrb.Blueprint(run_layout("", rig_eye=rig_eye, plane_bounds=plane_bounds, series_ranges=series_ranges),
+                         *_panels(True),
                          auto_layout=False, auto_views=False)
 
 
@@ -132,7 +142,8 @@ def validation_blueprint(cases: list[dict], summary_path: str = "/summary") -> r
     """The default blueprint of ``record_validation``.
 
     ``cases``: one dict per case in report order with ``id``, ``has_run`` (trajectories were
-    logged), ``has_curves``, and optionally ``rig_eye``, ``plane_bounds`` and ``curve_bounds``. The first case with
+    logged), ``has_curves``, and optionally ``rig_eye``, ``plane_bounds``, ``series_ranges`` and
+    ``curve_bounds``. The first case with
     trajectories is the tab shown on opening.
     """
     tabs = []
@@ -147,7 +158,8 @@ def validation_blueprint(cases: list[dict], summary_path: str = "/summary") -> r
         if c.get("has_run"):
             extra = [verdict] + ([curves] if curves is not None else [])
             tabs.append(run_layout(p.prefix, name=c["id"], rig_eye=c.get("rig_eye"),
-                                   plane_bounds=c.get("plane_bounds"), extra=extra))
+                                   plane_bounds=c.get("plane_bounds"), series_ranges=c.get("series_ranges"),
+                                   extra=extra))
             if active is None:
                 active = len(tabs) - 1
         else:

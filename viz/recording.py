@@ -312,24 +312,26 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
     for e, tr in trajectories.items():
         _log_rig(rec, p.rig, e, tr, layout, colours[e])
     notes = []
+    ranges: dict[str, list] = {}
     names = list(trajectories)
     ref_name = names[0]
     ref = trajectories[ref_name]
     for e, tr in trajectories.items():
         part = rr.escape_entity_path_part(e)
         c = colours[e]
-        _log_series(rec, f"{p.series}/x1/{part}", tr.t, tr.x[:, 0], c, e)
-        _log_series(rec, f"{p.series}/x2/{part}", tr.t, tr.x[:, 1], c, e)
-        _log_series(rec, f"{p.series}/theta_deg/{part}", tr.t, np.degrees(tr.theta), c, e)
-        _log_series(rec, f"{p.series}/phi_deg/{part}", tr.t, np.degrees(tr.phi), c, e)
+        for key, y in (("x1", tr.x[:, 0]), ("x2", tr.x[:, 1]), ("theta_deg", np.degrees(tr.theta)),
+                       ("phi_deg", np.degrees(tr.phi))):
+            _log_series(rec, f"{p.series}/{key}/{part}", tr.t, y, c, e)
+            ranges.setdefault(key, []).append(y)
         if e != ref_name:
             d = _differences(ref, tr)
             if d is None:
                 notes.append(f"`{e}` shares no time span with `{ref_name}`: no difference series")
             else:
                 label = f"{e} - {ref_name}"
-                _log_series(rec, f"{p.diff}/x1/{part}", d[0], d[1][:, 0], c, label)
-                _log_series(rec, f"{p.diff}/x2/{part}", d[0], d[1][:, 1], c, label)
+                for k, key in enumerate(("x1", "x2")):
+                    _log_series(rec, f"{p.diff}/{key}/{part}", d[0], d[1][:, k], c, label)
+                    ranges.setdefault(f"diff_{key}", []).append(d[1][:, k])
         _log_path_2d(rec, f"{p.plane}/{part}", tr.t, tr.x, c, e)
         _log_path_2d(rec, f"{p.phase}/x1/{part}", tr.t, np.column_stack([tr.x[:, 0], tr.v[:, 0]]), c, e)
         _log_path_2d(rec, f"{p.phase}/x2/{part}", tr.t, np.column_stack([tr.x[:, 1], tr.v[:, 1]]), c, e)
@@ -344,7 +346,8 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
                                                labels=["x1", "x2"]), static=True)
     rec.log(p.info, rr.TextDocument(run_text(name, trajectories, extra_text, notes), media_type=rr.MediaType.MARKDOWN),
             static=True)
-    return {"rig_eye": layout.eye, "plane_bounds": (xr, yr)}
+    return {"rig_eye": layout.eye, "plane_bounds": (xr, yr),
+            "series_ranges": {key: _span(values, margin=0.05) for key, values in ranges.items()}}
 
 
 # ------------------------------------------------------------------ files
