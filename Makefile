@@ -38,3 +38,9 @@ BROWSER_SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 browser-check: $(STAMP)
 	command -v chromium >/dev/null 2>&1 || { $(BROWSER_SUDO) apt-get update && $(BROWSER_SUDO) apt-get install -y chromium; }
 	$(PY) tests/browser/check_web_viewer.py --out build/browser-check
+
+# The rig in MuJoCo's own viewer under a virtual X server, wall force active; a frame is saved.
+viewer-check: $(STAMP)
+	command -v Xvfb >/dev/null || (apt-get update -qq && apt-get install -y -qq xvfb)
+	mkdir -p out
+	xvfb-run -a -s "-screen 0 1280x800x24" env MUJOCO_GL=glfw $(PY) -m sloshval.mujoco_viewer --check out/viewer-check.png

@@ -135,19 +135,22 @@ def _set_inertial(body, mass: float, pos, inertia: float) -> None:
 
 
 def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: float | None = None,
-               native: dict | None = None) -> mujoco.MjSpec:
+               native: dict | None = None, scene: bool = False) -> mujoco.MjSpec:
     """The rig's MjSpec with ``physical`` applied (masses, lengths, springs, wall law).
 
     ``physical.J_rod``/``J_bob`` are the inertias beyond the paper's point masses; 0 means the
     small defaults ``DEFAULT_ROD_INERTIA``/``DEFAULT_BOB_INERTIA`` (a MuJoCo body needs some).
     ``native``: plugin configuration (``sloshval.mujoco_passive.native_config``) to attach the
-    compiled passive plugin; None keeps the model for the Python callback.
+    compiled passive plugin; None keeps the model for the Python callback. ``scene``: load
+    ``scene.xml`` (floor, light, camera around the parallelogram rig) instead of the bare rig.
     """
     check_rig(rig)
     if not isinstance(physical, PhysicalParams):
         raise TypeError(f"`physical` must be a PhysicalParams, got {type(physical).__name__}")
     P = physical
-    spec = mujoco.MjSpec.from_file(model_path(rig))
+    if scene and rig != "parallelogram":
+        raise ValueError(f"`scene` includes the parallelogram rig only, got rig={rig!r}")
+    spec = mujoco.MjSpec.from_file(os.path.join(MODELS_DIR, "scene.xml") if scene else model_path(rig))
     j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA[rig]
     j_bob = P.J_bob if P.J_bob > 0 else DEFAULT_BOB_INERTIA
     L, l = P.L, P.l
