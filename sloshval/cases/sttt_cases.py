@@ -14,6 +14,7 @@ amplitude, "relatively poor" one of more than 10 %.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -255,7 +256,23 @@ def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
         T = o.period
         dt = T / 400
         ex = o.trajectory(T, dt)
-        st = s.trajectory(T, dt)
+        # The paper's analytic solution of Figs. 8-9 is eqs. (42)-(43), X0 + X1, with the period from
+        # eq. (44): a^2 = h0 (1 + gamma1). gamma1 exists even where the full second-order amplitudes
+        # diverge (Fig. 8(b)); the pure first order (a^2 = h0) and the full second order are reported too.
+        s2 = free_sttt(p, branch, detuning=detuning, order=2)
+        g1 = s2.gamma1
+        if not (math.isfinite(g1) and 1.0 + g1 > 0.0):
+            return Measurement(measured=math.nan, expected=math.nan, error=math.nan,
+                               details={"sttt": f"a^2 = h0 (1 + gamma1) is not positive (gamma1 = {g1!r})"})
+        a_paper = math.sqrt(s.h0 * (1.0 + g1))
+        paper = dataclasses.replace(s, a=a_paper, period=4.0 * a_paper, gamma1=g1)
+        st = paper.trajectory(T, dt)
+        st1 = s.trajectory(T, dt)
+        order_errors = {"order1 (a^2 = h0)": _normalised_error(st1, ex)}
+        if s2.valid:
+            order_errors["order2 (X0+X1+X2)"] = _normalised_error(s2.trajectory(T, dt), ex)
+        else:
+            order_errors["order2 (X0+X1+X2)"] = s2.reason
         eq14 = simulate(p, o.x0, o.v0, T, dt_out=dt, model="eq14", rtol=1e-12, atol=1e-13)
         pf = p.replace(theta0=THETA0_FULL)
         full = simulate(pf, o.x0, o.v0, T, dt_out=dt, model="full", rtol=1e-12, atol=1e-13)
@@ -271,14 +288,16 @@ def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
         error = max(errs["scipy-eq14"] / 1e-6, max(v for k, v in errs.items() if k != "scipy-eq14") / 4e-2)
         sttt_vs = {"exact": _normalised_error(st, ex), "scipy-eq14": _normalised_error(st, eq14)}
         # shape error: each history on its own period (phase normalised), for the report
-        st_own = s.trajectory(s.period, s.period / 400)
+        st_own = paper.trajectory(paper.period, paper.period / 400)
         shape = float(np.max(np.max(np.abs(st_own.x - ex.x[: len(st_own)]), axis=0) / np.max(np.abs(ex.x), axis=0)))
         return Measurement(
             measured=sttt_vs["exact"], expected=0.0, error=error,
             claim_values=sttt_vs if claim_good is not None else {},
             details={"orbit_vs_engines_normalised": errs, "sttt_vs": sttt_vs,
                      "sttt_vs_exact_own_period_normalised": shape,
-                     "period": {"sttt_order1": s.period, "exact": T, "rel": (s.period - T) / T},
+                     "sttt_vs_exact_by_order": order_errors,
+                     "period": {"sttt_eq44": paper.period, "sttt_order1": s.period, "exact": T,
+                                "rel_eq44": (paper.period - T) / T, "rel_order1": (s.period - T) / T},
                      "amplitude": {"sttt_order1": s.amplitude.tolist(), "exact": o.amplitude.tolist()},
                      "floquet_max_modulus": o.max_modulus, "stable": o.stable,
                      "mujoco": "ran" if sim is not None else why,
@@ -307,8 +326,8 @@ for fig, branch, D, good in (("Fig. 8(a)", "in", 0.001, None), ("Fig. 8(b)", "in
     tag = fig.replace("Fig. ", "fig").replace("(", "").replace(")", "")
     register(Case(
         id=f"{tag}.{branch}-phase-time-history", figure=fig,
-        title=f"{branch}-phase time history, Omega0^2 - omega_i^2 = {D:g}: first-order STTT against the exact "
-              "orbit and rollouts started on it",
+        title=f"{branch}-phase time history, Omega0^2 - omega_i^2 = {D:g}: the paper's analytic solution "
+              "(eqs. 42-44) against the exact orbit and rollouts started on it",
         engines=("sttt", "exact", "scipy-eq14", "scipy", "mujoco", "mujoco-tree"),
         quantity="measured: max |x_sttt - x_exact| / max |x_exact| over one exact period at equal t_bar "
                  "(claim value, also against the eq. 14 rollout); error: the rollouts against the exact orbit",
