@@ -126,6 +126,8 @@ def _fmt(v) -> str:
         return str(v)
     if isinstance(v, (int, float)):
         return f"{v:.6g}"
+    if isinstance(v, dict):
+        return " ".join(f"{k}={_fmt(x)}" for k, x in v.items())
     if isinstance(v, list):
         if len(v) > 3:
             return "[" + ", ".join(_fmt(x) for x in v[:3]) + ", ...]"
