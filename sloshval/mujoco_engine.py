@@ -26,7 +26,7 @@ from .mujoco_model import (RIGS, SOURCES, build_model, build_spec, check_rig, jo
                            rig_physical_from_model, set_state, tank_tilt)
 from .mujoco_passive import native_config, native_status, python_passive
 from .params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
-from .trajectory import EngineError, Trajectory
+from .trajectory import EngineError, Trajectory, output_grid
 
 __all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "rig_physical_params",
            "native_available", "native_status", "DEFAULT_TIMESTEP", "Job", "output_grid", "step_plan"]
@@ -43,16 +43,6 @@ DEFAULT_TIMESTEP = {"tree": 1e-3, "parallelogram": 5e-4}
 def native_available() -> bool:
     """Whether the compiled passive plugin is available; ``native_status()`` also gives the reason."""
     return native_status()[0]
-
-
-def output_grid(t_end: float, dt_out: float) -> np.ndarray:
-    """t_bar = k dt_out for k = 0, 1, ... while k dt_out <= t_end (+1e-9) (DESIGN.md)."""
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"`t_end` must be a finite number > 0, got {t_end!r}")
-    if not (isinstance(dt_out, (int, float)) and math.isfinite(dt_out) and dt_out > 0):
-        raise ValueError(f"`dt_out` must be a finite number > 0, got {dt_out!r}")
-    count = int(math.floor((t_end + 1e-9) / dt_out)) + 1
-    return np.arange(count) * dt_out
 
 
 def step_plan(physical: PhysicalParams, dt_out: float, timestep: float | None, rig: str) -> tuple[float, int]:

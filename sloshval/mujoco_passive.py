@@ -39,6 +39,7 @@ import numpy as np
 from .excitation import physical_force
 from .mujoco_model import wall_declaration
 from .params import PhysicalParams
+from .sawtooth import tau as sawtooth_tau
 from .wall import WallLaw
 
 __all__ = ["PLUGIN_NAME", "PythonPassive", "python_passive", "native_available", "native_status",
@@ -187,13 +188,6 @@ def native_available() -> bool:
 
 def native_status() -> tuple[bool, str]:
     return _load_native()
-
-
-def sawtooth_tau(s):
-    """The paper's saw-tooth sine tau(s): period 4, tau = s on [-1, 1] (as the plugin computes it)."""
-    s = np.asarray(s, dtype=float)
-    r = s - 4.0 * np.round(s / 4.0)
-    return np.where(r > 1.0, 2.0 - r, np.where(r < -1.0, -2.0 - r, r))
 
 
 def native_excitation_formula(config: dict, t_bar):

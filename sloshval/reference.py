@@ -16,22 +16,12 @@ from scipy.integrate import solve_ivp
 
 from .equations import Eq14, FullModel
 from .params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
-from .trajectory import EngineError, Trajectory
+from .trajectory import EngineError, Trajectory, output_grid
 
 __all__ = ["simulate", "output_grid", "ENGINES", "METHODS"]
 
 ENGINES = {"scipy": "full", "scipy-eq14": "eq14"}
 METHODS = ("DOP853", "Radau", "RK45", "LSODA", "BDF")
-
-
-def output_grid(t_end: float, dt_out: float) -> np.ndarray:
-    """t_bar = k dt_out for k = 0, 1, ... while k dt_out <= t_end (+1e-9) (DESIGN.md)."""
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"`t_end` must be a finite number > 0, got {t_end!r}")
-    if not (math.isfinite(dt_out) and dt_out > 0):
-        raise ValueError(f"`dt_out` must be a finite number > 0, got {dt_out!r}")
-    count = int(math.floor((t_end + 1e-9) / dt_out)) + 1
-    return np.arange(count) * dt_out
 
 
 def _check_state(name: str, value) -> np.ndarray:

@@ -18,9 +18,19 @@ import numpy as np
 
 from .params import DimensionlessParams, PhysicalParams
 
-__all__ = ["Trajectory", "EngineError", "CSV_HEADER"]
+__all__ = ["Trajectory", "EngineError", "CSV_HEADER", "output_grid"]
 
 CSV_HEADER = ("t", "x1", "x2", "v1", "v2")
+
+
+def output_grid(t_end: float, dt_out: float) -> np.ndarray:
+    """t_bar = k dt_out for k = 0, 1, ... while k dt_out <= t_end (+1e-9) (DESIGN.md)."""
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"`t_end` must be a finite number > 0, got {t_end!r}")
+    if not (math.isfinite(dt_out) and dt_out > 0):
+        raise ValueError(f"`dt_out` must be a finite number > 0, got {dt_out!r}")
+    count = int(math.floor((t_end + 1e-9) / dt_out)) + 1
+    return np.arange(count) * dt_out
 
 
 class EngineError(RuntimeError):
