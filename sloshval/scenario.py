@@ -12,6 +12,8 @@
     x = [0.0, 0.0]                   # x1, x2
     v = [0.1, 0.0]                   # dx/dt_bar
     orbit = { branch = "in", detuning = 0.001 }   # optional: a periodic orbit (for `sttt`)
+    # forced: the excitation fixes Omega0; root = "largest" | "smallest" | index picks the
+    # forced root; start = "sttt" (default) | "exact" is where the other engines start
     [excitation]                     # one table, or [[excitation]] entries that add up
     kind = "sawtooth"
     ...
@@ -45,7 +47,9 @@ __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "ENGINE_NAMES", "O
 #: every engine `sloshval run` knows (sloshval.engines runs them)
 ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "sttt")
 ORBIT_BRANCHES = ("in", "out")
-ORBIT_KEYS = ("branch", "detuning", "amplitude", "Omega0", "order")
+ORBIT_KEYS = ("branch", "detuning", "amplitude", "Omega0", "order", "root", "start")
+ORBIT_ROOTS = ("largest", "smallest")  #: or an index: which forced root (sloshval.sttt.sttt_trajectory)
+ORBIT_STARTS = ("sttt", "exact")  #: the other engines start on the series' state or on the exact orbit
 
 #: [run] options beside t_end, dt_out, engines: name -> (check, default, doc)
 RUN_OPTIONS = {
@@ -116,6 +120,15 @@ def check_orbit(orbit, where: str = "[initial] orbit") -> dict:
         if isinstance(order, bool) or not isinstance(order, numbers.Integral) or order < 1:
             raise ValueError(f"{where}.order must be an integer >= 1, got {order!r}")
         orbit["order"] = int(order)
+    if "root" in orbit:
+        root = orbit["root"]
+        if not (root in ORBIT_ROOTS or (isinstance(root, numbers.Integral) and not isinstance(root, bool)
+                                        and root >= 0)):
+            raise ValueError(f"{where}.root must be \"largest\", \"smallest\" (by |A01|) or an index >= 0 into "
+                             f"the branch's forced roots, got {root!r}")
+    if "start" in orbit and orbit["start"] not in ORBIT_STARTS:
+        raise ValueError(f"{where}.start must be \"sttt\" (the series' state at t_bar = 0) or \"exact\" (the exact "
+                         f"periodic orbit), got {orbit['start']!r}")
     return orbit
 
 
@@ -204,14 +217,14 @@ class Scenario:
         return self.replace(excitation=as_excitation(excitation))
 
     def initial_state(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        """(x0, v0): the given state, or the orbit's state at t_bar = 0 (from the STTT series)."""
+        """(x0, v0): the given state, or the orbit's state at t_bar = 0: of the STTT series, or of
+        the exact orbit with ``start = "exact"`` (``sloshval.sttt.orbit_initial_state``)."""
         if self.x0 is not None:
             return self.x0, self.v0
-        from .sttt import sttt_trajectory  # lazy: only orbit scenarios need the series
+        from .sttt import orbit_initial_state  # lazy: only orbit scenarios need the series
 
-        traj = sttt_trajectory(self.params, dict(self.orbit), t_end=self.dt_out, dt_out=self.dt_out,
-                               excitation=None if self.excitation.is_zero else self.excitation)
-        return (float(traj.x[0, 0]), float(traj.x[0, 1])), (float(traj.v[0, 0]), float(traj.v[0, 1]))
+        return orbit_initial_state(self.params, dict(self.orbit),
+                                   excitation=None if self.excitation.is_zero else self.excitation)
 
     def summary(self) -> dict:
         """Plain data describing the scenario (for JSON output and recordings)."""
@@ -305,6 +318,8 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
     orbit = initial.get("orbit")
     if orbit is not None:
         orbit = check_orbit(orbit)
+    if orbit is not None and "start" in orbit and ("x" in initial or "v" in initial):
+        raise ValueError("[initial]: orbit.start chooses the initial state; give it or `x` and `v`, not both")
     if orbit is not None and "x" not in initial and "v" not in initial:
         x0 = v0 = None
     else:
