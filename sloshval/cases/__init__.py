@@ -36,6 +36,7 @@ CASE_MODULES = (
     "sloshval.cases.sttt_cases",
     "sloshval.cases.mujoco_cases",
     "sloshval.cases.forced_cases",
+    "sloshval.cases.forced_mujoco_cases",
 )
 
 
