@@ -10,8 +10,6 @@ import numpy as np
 
 from . import Case, Measurement, register
 
-_P = None
-
 
 def _params():
     from ..params import DimensionlessParams
