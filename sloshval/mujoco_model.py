@@ -232,14 +232,6 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
     return spec
 
 
-def set_connect_timeconst(m: mujoco.MjModel, timeconst: float) -> None:
-    """Set the parallelogram connect's solref time constant on a compiled model (critically damped)."""
-    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "parallelogram")
-    if i < 0:
-        raise ValueError("the model has no `parallelogram` equality")
-    m.eq_solref[i] = [float(timeconst), 1.0]
-
-
 def build_model(physical: PhysicalParams, rig: str = "parallelogram", timestep: float | None = None,
                 native: dict | None = None) -> mujoco.MjModel:
     return build_spec(physical, rig, timestep, native).compile()
