@@ -52,10 +52,9 @@ from .equations import Eq14, matrix_B, matrix_K, vector_N
 from .excitation import Harmonic, Sawtooth
 from .floquet import FloquetResult, floquet, monodromy
 from .params import DimensionlessParams
-from .reference import output_grid
 from .sawtooth import e as saw_e
 from .sawtooth import tau as saw_tau
-from .trajectory import EngineError, Trajectory
+from .trajectory import EngineError, Trajectory, output_grid
 
 __all__ = [
     "KINDS", "quarter_period", "forcing", "forcing_period", "forcing_omega", "parametric_p",

@@ -29,8 +29,7 @@ import numpy as np
 from .equations import Eq14
 from .modes import linear_modes
 from .params import DimensionlessParams
-from .reference import output_grid
-from .trajectory import EngineError, Trajectory
+from .trajectory import EngineError, Trajectory, output_grid
 
 __all__ = ["FreeOrbit", "free_orbit", "backbone", "Backbone", "quarter_shoot", "SHOOT_RTOL"]
 

@@ -51,10 +51,9 @@ import numpy as np
 from .equations import jacobian_N, matrix_B, matrix_K, vector_N
 from .modes import linear_modes
 from .params import DimensionlessParams
-from .reference import output_grid
 from .sawtooth import e as sawtooth_e
 from .sawtooth import tau as sawtooth_tau
-from .trajectory import Trajectory
+from .trajectory import Trajectory, output_grid
 
 __all__ = ["FreeSTTT", "free_sttt", "sttt_trajectory", "component_first_order", "branch_interval",
            "first_order_A0", "forced_route", "forced_root", "orbit_initial_state", "ROOT_CHOICES", "START_CHOICES"]
