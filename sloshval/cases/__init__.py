@@ -26,7 +26,7 @@ from typing import Any, Callable
 import numpy as np
 
 __all__ = ["Claim", "Case", "Measurement", "Result", "register", "all_cases", "get_case", "decide",
-           "run_case", "CASE_MODULES", "STATUSES"]
+           "run_case", "mujoco_simulate", "CASE_MODULES", "STATUSES"]
 
 STATUSES = ("pass", "fail", "skipped", "discrepancy")
 
@@ -211,6 +211,19 @@ def run_case(case_id: str, quick: bool = False) -> Result:
         m = Measurement(details={"traceback": traceback.format_exc(limit=8)})
         status, note = "fail", f"{type(exc).__name__}: {exc}"
     return Result(case=case, measurement=m, status=status, note=note, wall_s=time.perf_counter() - start)
+
+
+def mujoco_simulate():
+    """(``simulate_mujoco``, None), or (None, reason) when the MuJoCo engine cannot be imported.
+
+    Only an import failure makes a case ``skipped``; any other error raised while importing
+    the engine is a bug and propagates (``run_case`` reports it as a fail).
+    """
+    try:
+        from ..mujoco_engine import simulate_mujoco
+    except ImportError as exc:
+        return None, f"MuJoCo engine not importable: {type(exc).__name__}: {exc}"
+    return simulate_mujoco, None
 
 
 def rel_error(a, b) -> float:

@@ -38,6 +38,7 @@ from ..params import DimensionlessParams
 from ..reference import simulate
 from ..trajectory import EngineError
 from . import Case, Claim, Measurement, register
+from . import mujoco_simulate as _mujoco
 
 FIG10 = DimensionlessParams(beta=1.0, lam=1.0, mu=0.5, nu=0.5, n=6)
 FIG10_P0 = 1.07
@@ -45,14 +46,6 @@ FIG11 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=1.0, n=6, p=6, delta1=
 FIG11_P0 = 1.07
 FIG12 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=0.5, n=6)
 FIG12_P0 = 0.07
-
-
-def _mujoco():
-    try:
-        from ..mujoco_engine import simulate_mujoco
-    except Exception as exc:  # optional engine: say why it is missing
-        return None, f"MuJoCo engine not importable: {type(exc).__name__}: {exc}"
-    return simulate_mujoco, None
 
 
 # ---------------------------------------------------------------- Fig. 10: omega_p

@@ -34,7 +34,7 @@ from ..excitation import Sawtooth
 from ..forced import forced_orbit
 from ..params import DimensionlessParams
 from ..trajectory import EngineError
-from . import Case, Measurement, register
+from . import Case, Measurement, mujoco_simulate, register
 
 FIG12_DAMPED = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=0.5, n=6, p=0, delta1=0.01, delta2=0.01,
                                    theta0=0.02)
@@ -55,10 +55,9 @@ def _exact(W, guess):
 
 
 def _run(quick: bool) -> Measurement:
-    try:
-        from ..mujoco_engine import simulate_mujoco
-    except Exception as exc:  # optional engine: say why it is missing
-        return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
+    simulate_mujoco, why = mujoco_simulate()
+    if simulate_mujoco is None:
+        return Measurement(skipped=why)
     up = OMEGAS_QUICK if quick else OMEGAS
     sweep = [(W, "up") for W in up] + [(W, "down") for W in up[-2::-1]]
     # the first run starts on the damped orbit (Newton from rest: near-linear there)

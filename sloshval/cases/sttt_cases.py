@@ -26,20 +26,12 @@ from ..periodic import free_orbit
 from ..reference import simulate
 from ..sttt import component_first_order, free_sttt
 from . import Case, Claim, Measurement, register
+from . import mujoco_simulate as _mujoco
 
 FIG4 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5)
 FIG6 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=1.0)
 FIG7 = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=0.5, n=6)  # also Figs. 8 and 9
 THETA0_FULL = 0.02  #: wall angle of the geometric rollouts: eq. (14) holds to O(theta0^2) = 4e-4
-
-
-def _mujoco():
-    """The MuJoCo engine's simulate function, or (None, reason)."""
-    try:
-        from ..mujoco_engine import simulate_mujoco
-    except Exception as exc:  # the engine is optional for these cases: say why it is missing
-        return None, f"MuJoCo engine not importable: {type(exc).__name__}: {exc}"
-    return simulate_mujoco, None
 
 
 # ---------------------------------------------------------------- Fig. 4
