@@ -77,9 +77,8 @@ def _run(quick: bool) -> Measurement:
         before = np.max(np.abs(tr.x[-2 * SAMPLES - 1:-SAMPLES]), axis=0)
         try:
             orbit, peak = _exact(W, y)
-        except EngineError as exc:
-            return Measurement(skipped=f"no damped exact orbit at Omega0={W!r} from the MuJoCo state: {exc}",
-                               details={"rows": rows})
+        except EngineError as exc:  # the comparison could not be made: a failed case, not a skipped one
+            raise EngineError(f"no damped exact orbit at Omega0={W!r} from the MuJoCo state: {exc}") from exc
         exact_peaks[W] = peak
         err = float(np.max(np.abs(last - peak)) / peak[0])
         errs.append(err)
