@@ -530,12 +530,8 @@ def _general_residual(params, kind, p0, W, y0, rtol):
 
 
 def _initial_guess(params, kind, p0, W, guess):
+    """The shooting unknowns from ``guess`` (``forced_orbit`` has replaced None by the STTT root already)."""
     damped = _damped(params)
-    if guess is None:
-        sttt = forced_sttt(params, kind, p0, W)
-        if not sttt.roots:
-            raise ValueError(f"no guess given and the STTT has no root at Omega0={W!r}: {sttt.reason}")
-        guess = max(sttt.roots, key=lambda r: abs(r.A01))
     if isinstance(guess, ForcedRoot):
         v0 = guess.A0 / guess.a
         return np.array([0.0, 0.0, v0[0], v0[1]]) if damped else np.array(v0)
