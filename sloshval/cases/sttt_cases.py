@@ -278,14 +278,21 @@ def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
                 trajs[name] = tr
         # engines vs the exact orbit: eq. (14) to integration error, the geometric models to O(theta0^2)
         error = max(errs["scipy-eq14"] / 1e-6, max(v for k, v in errs.items() if k != "scipy-eq14") / 4e-2)
-        sttt_vs = {"exact": _normalised_error(st, ex), "scipy-eq14": _normalised_error(st, eq14)}
+        # claim values from independent engines: the eq. (14) rollout is the exact orbit's own
+        # integration again (same equations, integrator and start: they differ by ~1e-13), so it
+        # is reported but not counted as a second engine; the geometric rollouts are independent
+        sttt_vs = {"exact": _normalised_error(st, ex)}
+        for name in ("scipy", "mujoco-tree", "mujoco"):
+            if name in trajs:
+                sttt_vs[name] = _normalised_error(st, trajs[name])
+        sttt_vs_eq14 = _normalised_error(st, eq14)
         # shape error: each history on its own period (phase normalised), for the report
         st_own = paper.trajectory(paper.period, paper.period / 400)
         shape = float(np.max(np.max(np.abs(st_own.x - ex.x[: len(st_own)]), axis=0) / np.max(np.abs(ex.x), axis=0)))
         return Measurement(
             measured=sttt_vs["exact"], expected=0.0, error=error,
             claim_values=sttt_vs if claim_good is not None else {},
-            details={"orbit_vs_engines_normalised": errs, "sttt_vs": sttt_vs,
+            details={"orbit_vs_engines_normalised": errs, "sttt_vs": sttt_vs, "sttt_vs_scipy-eq14": sttt_vs_eq14,
                      "sttt_vs_exact_own_period_normalised": shape,
                      "sttt_vs_exact_by_order": order_errors,
                      "period": {"sttt_eq44": paper.period, "sttt_order1": s.period, "exact": T,
@@ -322,7 +329,8 @@ for fig, branch, D, good in (("Fig. 8(a)", "in", 0.001, None), ("Fig. 8(b)", "in
               "(eqs. 42-44) against the exact orbit and rollouts started on it",
         engines=("sttt", "exact", "scipy-eq14", "scipy", "mujoco", "mujoco-tree"),
         quantity="measured: max |x_sttt - x_exact| / max |x_exact| over one exact period at equal t_bar "
-                 "(claim value, also against the eq. 14 rollout); error: the rollouts against the exact orbit",
+                 "(claim value, also against the independent rollouts started on the orbit: scipy full, MuJoCo); error: the "
+                 "rollouts against the exact orbit",
         tolerance=1.0, reason=_TH_REASON, claim=claim,
         run=_time_history_case(branch, D, good), quick=(D == 0.02),
     ))
