@@ -47,7 +47,7 @@ def test_wall_period_against_integration(n, amplitude):
     def rhs(t, y):
         return [y[1], -law.force(y[0]) / inertia]
 
-    # first return to theta = theta_a with theta' crossing 0 from above: one full period
+    # theta' crosses 0 upward first at theta = -theta_a: half a period
     def back(t, y):
         return y[1]
     back.direction = 1.0
