@@ -279,7 +279,8 @@ def test_unknown_engine_suggests_a_name():
 
 
 def test_orbit_scenario_starts_other_engines_on_the_orbit():
-    sttt = pytest.importorskip("sloshval.sttt")
+    from sloshval import sttt  # part of the package: an import failure is a failure, not a skip
+
     sc = load_scenario(os.path.join(SCENARIOS, "fig09a-out-of-phase.toml")).replace(t_end=1.0)
     series = sttt.sttt_trajectory(sc.params, dict(sc.orbit), 1.0, sc.dt_out)
     x0, v0 = sc.initial_state()
@@ -325,7 +326,6 @@ RIGS = [
 @pytest.mark.parametrize("engine,rig,tol", RIGS, ids=[r[0] for r in RIGS])
 @pytest.mark.parametrize("kind", KINDS)
 def test_scipy_and_mujoco_agree_for_every_excitation_kind(tmp_path, kind, engine, rig, tol):
-    pytest.importorskip("sloshval.mujoco_engine")
     exc = _kind_examples(str(tmp_path))[kind]
     sc = Scenario(name=f"agree-{kind}", params=DimensionlessParams(delta1=0.01), x0=(0.3, 0.0), v0=(0.8, 0.1),
                   excitation=exc, t_end=2.0,
