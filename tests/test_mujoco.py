@@ -116,6 +116,8 @@ def test_parallelogram_default_timestep_accuracy():
     # DEFAULT_TIMESTEP's stated accuracy: 2.0e-6 measured at 0.5 ms; 4e-6 leaves room for the
     # +-10% of platform rounding, not for a change in order
     assert tr.max_state_error(ref) <= 4e-6
+    # the connect's tilt bound (1 - d) tc^2 g / w = 1e-4 (9.8e-4 s)^2 9.81 / 0.6 = 1.6e-9 at the
+    # default timestep (test above; measured 8.1e-10), rounded up
     assert tr.meta["tank_tilt_max"] < 2e-9
 
 
