@@ -113,7 +113,8 @@ register(Case(
     id="fig10.parametric-curves", figure="Fig. 10",
     title="parametric resonance curves A02(Omega0), n = 2 and 6: STTT roots and the exact orbits found from them",
     engines=("sttt", "exact"),
-    quantity="number of STTT roots (Omega0 = 1.75, 2.0, 2.5) for which no exact odd 4a-periodic orbit was found",
+    quantity="number of Omega0 (1.75, 2.0, 2.5) whose first STTT root (the roots come in pairs +-A0, one orbit and "
+             "its image one forcing period later) found no exact odd 4a-periodic orbit of its sign pattern",
     tolerance=0.0,
     reason="existence is structural: every STTT root on the existing branch must have its exact orbit nearby",
     run=_fig10_curves,
