@@ -90,7 +90,7 @@ def test_energy_conservation(model):
     tr = simulate(p, **ORBIT, model=model, rtol=1e-12, atol=1e-13)
     assert tr.amplitude(0) == pytest.approx(1.2, abs=1e-12)
     drift = tr.energy_drift(model)
-    # DOP853 at rtol 1e-12 over 50 time units: measured ~1.3e-10; the bound is 1e-8
+    # DOP853 at rtol 1e-12 over 50 time units: measured ~1.3e-10; the required bound is 1e-8
     assert drift < 1e-8
 
 

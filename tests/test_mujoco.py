@@ -46,7 +46,7 @@ def test_tree_rig_exact_over_ten_periods():
     P = rig_physical_params(P0, rig="tree")
     ref = simulate(P, (1.1, 0.0), (0.0, 0.0), t_end, rtol=1e-13, atol=1e-14)
     tr = simulate_mujoco(P0, (1.1, 0.0), (0.0, 0.0), t_end, rig="tree", timestep=1e-4)
-    # 1e-9: the bound for the tree rig at 1e-4 s (measured 1e-10: RK4 at order 4)
+    # 1e-9: the required accuracy of the tree rig at 1e-4 s (measured 1e-10: RK4 at order 4)
     assert tr.max_state_error(ref) <= 1e-9
 
 

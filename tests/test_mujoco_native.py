@@ -83,6 +83,6 @@ def test_massless_limit():
     # first order in the inertia (a perturbation of the mass matrix); RK4's own error at
     # 2.5e-4 s (1e-9) sits far below the smallest of them
     assert slope == pytest.approx(1.0, abs=0.1), errs
-    assert errs[-1] <= 1e-5  # the issue's bound, at the tree rig's default inertias (1e-8 kg m^2)
+    assert errs[-1] <= 1e-5  # the required massless-limit accuracy, at the tree rig's default inertias (1e-8 kg m^2)
     tr = simulate_mujoco(p, (1.0, 0.0), (0.0, 0.0), 50.0, rig="tree", timestep=2.5e-4)
     assert float(np.max(tr.max_error(ref))) <= 1e-5

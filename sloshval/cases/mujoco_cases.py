@@ -192,7 +192,7 @@ def _run_massless(quick: bool) -> Measurement:
 register(Case(
     id="mujoco-massless-limit", figure="eqs. (8)-(9)", title="Tree rig against the paper's massless equations",
     engines=("mujoco-tree", "scipy"), quantity="max |x1, x2 error| over 50 t_bar at the default inertias (1e-8 kg m^2)",
-    tolerance=1e-5, reason="the issue's bound; the error is first order in the inertias (2.5e-4 per 1e-6 kg m^2)",
+    tolerance=1e-5, reason="the required massless-limit accuracy (1e-5 in x1, x2 over 50 t_bar); the error is first order in the inertias (2.5e-4 per 1e-6 kg m^2)",
     run=_run_massless, slow=True))
 
 
