@@ -259,3 +259,25 @@ def test_forced_command_json(capsys):
 def test_forced_command_bad_omega0(capsys):
     assert cli.main(["forced", "--kind", "lateral", "--p0", "0.07", "--omega0", "-1"]) == 2
     assert "`Omega0`" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- linear parametric stability (Fig. 10)
+def test_fig10_linear_parametric_monodromy_symplectic_and_unforced_limit():
+    from sloshval.cases.forced_cases import _linear_parametric_monodromy, _rho_pair, linear_parametric_scan
+
+    w1, w2 = np.sqrt(frequency_squares(FIG10.nu, FIG10.mu))
+    wf = 2.3
+    # p0 = 0: rho_i = m + 1/m = 2 cos(w_i T), T = 2 pi/wf
+    rho = np.sort(_rho_pair(_linear_parametric_monodromy(FIG10, 0.0, wf)).real)
+    np.testing.assert_allclose(rho, np.sort(2 * np.cos(2 * math.pi * np.array([w1, w2]) / wf)), atol=1e-8)
+    # forced: Hamiltonian, so det Phi = 1 and the multipliers come in pairs m, 1/m whose sums are the rho
+    Phi = _linear_parametric_monodromy(FIG10, 1.07, 3.1)
+    assert np.linalg.det(Phi) == pytest.approx(1.0, abs=1e-8)
+    m = np.linalg.eigvals(Phi)
+    r = _rho_pair(Phi)
+    for z in m:
+        assert np.min(np.abs(r - (z + 1 / z))) < 1e-7
+    # a weak drive opens a narrow principal tongue at 2 w2 and nothing far from the resonances
+    scan = linear_parametric_scan(FIG10, 0.05, np.linspace(2 * w2 - 0.2, 2 * w2 + 0.2, 21))
+    (iv,) = scan["intervals"]
+    assert iv["omega_f"][0] < 2 * w2 < iv["omega_f"][1] and iv["multiplier"][0] < -1.0

@@ -78,6 +78,276 @@ register(Case(
 ))
 
 
+# ---------------------------------------------------------------- Fig. 10: linear parametric stability
+# B x'' + [K + f_y(t) P^] x = 0, f_y = p0 cos(omega_f t): the linearisation of eq. (14) about rest
+# (beta, delta = 0). It is Hamiltonian, so its monodromy Phi over T = 2 pi/omega_f is symplectic:
+# the multipliers come in pairs m, 1/m, and the characteristic polynomial is reciprocal,
+# m^4 - a m^3 + b m^2 - a m + 1. With rho = m + 1/m each pair solves rho^2 - a rho + (b - 2) = 0,
+# and the trivial solution is stable iff both rho are real in [-2, 2]. rho < -2: a negative real
+# multiplier, the principal (period 2T) type that the STTT's response period 4a = 2T describes;
+# rho > 2: a positive real multiplier (period T type); complex rho: a combination resonance.
+LINEAR_RTOL = 1e-10  #: relative tolerance of the direct variational integrations (DOP853)
+LINEAR_MARGIN = 1e-6  #: |m| > 1 + margin is unstable; see the case's reason
+
+
+def _linear_parametric_monodromy(params: DimensionlessParams, p0: float, omega_f: float,
+                                 rtol: float = LINEAR_RTOL) -> np.ndarray:
+    """Phi(T), T = 2 pi/omega_f, of y' = A(t) y for B x'' + [K + p0 cos(omega_f t) P^] x = 0 (y = (x, x'))."""
+    from scipy.integrate import solve_ivp
+
+    Binv = np.linalg.inv(matrix_B(params))
+    S0 = -Binv @ matrix_K(params)
+    S1 = -p0 * Binv @ np.diag([-params.lam, 1.0 / params.mu])
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+
+    def f(t, z):
+        A[2:, :2] = S0 + S1 * math.cos(omega_f * t)
+        return (A @ z.reshape(4, 4)).reshape(-1)
+
+    T = 2.0 * math.pi / omega_f
+    sol = solve_ivp(f, (0.0, T), np.eye(4).reshape(-1), method="DOP853", rtol=rtol, atol=rtol * 1e-2)
+    if sol.status != 0:
+        raise EngineError(f"linear monodromy at omega_f={omega_f!r}: {sol.message}")
+    return sol.y[:, -1].reshape(4, 4)
+
+
+def _rho_pair(Phi: np.ndarray) -> np.ndarray:
+    """rho = m + 1/m of the two multiplier pairs of a symplectic 4x4 monodromy (from its reciprocal polynomial)."""
+    c = np.real(np.poly(Phi))
+    return np.roots([1.0, c[1], c[2] - 2.0]).astype(complex)
+
+
+def _rho_type(rho: np.ndarray) -> str:
+    if np.any(np.abs(rho.imag) > 1e-9 * np.maximum(1.0, np.abs(rho.real))):
+        return "combination (complex rho)"
+    r = rho.real
+    if np.any(r < -2.0) and np.any(r > 2.0):
+        return "both (rho < -2 and rho > 2)"
+    if np.any(r < -2.0):
+        return "principal (negative real multiplier, period 2T)"
+    if np.any(r > 2.0):
+        return "period T (positive real multiplier)"
+    return "stable"
+
+
+def _max_modulus(Phi: np.ndarray) -> tuple[float, complex]:
+    m = np.linalg.eigvals(Phi)
+    i = int(np.argmax(np.abs(m)))
+    return float(abs(m[i])), complex(m[i])
+
+
+def _modal_share_2T(params: DimensionlessParams, p0: float, omega_f: float) -> float:
+    """Out-of-phase share of the modal energy, averaged over 2T, of the 2T-periodic solution at a rho = -2 edge.
+
+    The solution starts on the null vector of Phi + I (the multiplier -1); the modal energy of
+    mode i is m_i (q_i'^2 + w_i^2 q_i^2)/2 with q = H^-1 x, m_i = H_i^T B H_i.
+    """
+    from scipy.integrate import solve_ivp
+
+    Phi = _linear_parametric_monodromy(params, p0, omega_f)
+    _, _, vh = np.linalg.svd(Phi + np.eye(4))
+    y0 = vh[-1]
+    modes = linear_modes(params)
+    H, B = modes.H, matrix_B(params)
+    Hinv = np.linalg.inv(H)
+    mass = np.array([H[:, i] @ B @ H[:, i] for i in range(2)])
+    w2 = np.array(modes.omega_sq)
+    Binv = np.linalg.inv(B)
+    S0 = -Binv @ matrix_K(params)
+    S1 = -p0 * Binv @ np.diag([-params.lam, 1.0 / params.mu])
+
+    def f(t, y):
+        return np.concatenate([y[2:], (S0 + S1 * math.cos(omega_f * t)) @ y[:2]])
+
+    T = 2.0 * math.pi / omega_f
+    t = np.linspace(0.0, 2.0 * T, 401)
+    sol = solve_ivp(f, (0.0, 2.0 * T), y0, method="DOP853", rtol=LINEAR_RTOL, atol=LINEAR_RTOL * 1e-2, t_eval=t)
+    q, dq = Hinv @ sol.y[:2], Hinv @ sol.y[2:]
+    e = 0.5 * mass[:, None] * (dq**2 + w2[:, None] * q**2)
+    e = e.mean(axis=1)
+    return float(e[1] / e.sum())
+
+
+def _unstable(params, p0, w) -> bool:
+    return _max_modulus(_linear_parametric_monodromy(params, p0, w))[0] > 1.0 + LINEAR_MARGIN
+
+
+def _bisect_edge(params, p0, lo, hi, unstable_lo, xtol=1e-7):
+    while hi - lo > xtol:
+        mid = 0.5 * (lo + hi)
+        if _unstable(params, p0, mid) == unstable_lo:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def linear_parametric_scan(params: DimensionlessParams, p0: float, omegas) -> dict:
+    """Floquet scan of the rest state of B x'' + [K + p0 cos(omega_f t) P^] x = 0 over the drive frequencies.
+
+    Returns the grid's max |m| and rho pairs, the unstable intervals (edges refined by
+    bisection on the verdict |m| > 1 + LINEAR_MARGIN, interior ends of the grid left as they
+    are), each with its largest multiplier on the grid and the multiplier types it contains,
+    and the rho = -2 crossings (edges of principal-type tongues) refined by brentq.
+    """
+    from scipy.optimize import brentq
+
+    omegas = np.asarray(omegas, dtype=float)
+    mods, mults, rhos = [], [], []
+    for w in omegas:
+        Phi = _linear_parametric_monodromy(params, p0, float(w))
+        mod, m = _max_modulus(Phi)
+        mods.append(mod)
+        mults.append(m)
+        rhos.append(np.sort_complex(_rho_pair(Phi)))
+    mods = np.array(mods)
+    rhos = np.array(rhos)
+    unst = mods > 1.0 + LINEAR_MARGIN
+    intervals = []
+    i = 0
+    while i < len(omegas):
+        if not unst[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < len(omegas) and unst[j + 1]:
+            j += 1
+        lo = _bisect_edge(params, p0, omegas[i - 1], omegas[i], False) if i > 0 else float(omegas[i])
+        hi = _bisect_edge(params, p0, omegas[j], omegas[j + 1], True) if j + 1 < len(omegas) else float(omegas[j])
+        k = i + int(np.argmax(mods[i:j + 1]))
+        types = sorted({_rho_type(rhos[n]) for n in range(i, j + 1)})
+        intervals.append({"omega_f": [float(lo), float(hi)], "open_below": i == 0, "open_above": j + 1 == len(omegas),
+                          "max_modulus": float(mods[k]), "at_omega_f": float(omegas[k]),
+                          "multiplier": [mults[k].real, mults[k].imag], "types": types})
+        i = j + 1
+
+    def rho_plus_2(w, branch):
+        r = np.sort(_rho_pair(_linear_parametric_monodromy(params, p0, w)).real)
+        return r[branch] + 2.0
+
+    crossings = []
+    real = np.all(np.abs(rhos.imag) <= 1e-9 * np.maximum(1.0, np.abs(rhos.real)), axis=1)
+    r_sorted = np.sort(rhos.real, axis=1)
+    for n in range(len(omegas) - 1):
+        if not (real[n] and real[n + 1]):
+            continue
+        for b in range(2):
+            g0, g1 = r_sorted[n, b] + 2.0, r_sorted[n + 1, b] + 2.0
+            if g0 * g1 < 0.0:
+                crossings.append(float(brentq(rho_plus_2, omegas[n], omegas[n + 1], args=(b,), xtol=1e-12)))
+    return {"omega_f": omegas, "max_modulus": mods, "rho": rhos, "intervals": intervals,
+            "rho_minus2_crossings": sorted(crossings)}
+
+
+def _quasi_static_exponent(params: DimensionlessParams, p0: float, n: int = 4000) -> float:
+    """int_0^2pi sqrt(max(0, -s_min(theta))) dtheta, s_min the least eigenvalue of B^-1 (K + p0 cos(theta) P^).
+
+    For a slow drive the rest state grows like exp(kappa t) where the frozen stiffness is
+    negative, kappa = sqrt(-s_min), so omega_f ln max|m| tends to this integral as omega_f -> 0.
+    """
+    from scipy.linalg import eigh
+
+    K, B, Ph = matrix_K(params), matrix_B(params), np.diag([-params.lam, 1.0 / params.mu])
+    th = (np.arange(n) + 0.5) * 2.0 * math.pi / n
+    s = np.array([eigh(K + p0 * math.cos(x) * Ph, B, eigvals_only=True)[0] for x in th])
+    return float(np.sum(np.sqrt(np.maximum(0.0, -s))) * 2.0 * math.pi / n)
+
+
+def _fig10_linear_stability(quick: bool) -> Measurement:
+    from ..equations import Eq14
+    from ..floquet import floquet
+
+    modes = linear_modes(FIG10)
+    w1, w2 = modes.omega1, modes.omega2
+    p = parametric_p(FIG10_P0)
+    s1, s2 = omega_p_sq(FIG10, p)
+    wp2 = math.sqrt(s2)
+    grid = np.linspace(0.3, 4.5, 421)
+    scan = linear_parametric_scan(FIG10, FIG10_P0, grid)
+    high = [float(w) for w in (6.0, 10.0)]
+    high_mod = [_max_modulus(_linear_parametric_monodromy(FIG10, FIG10_P0, w))[0] for w in high]
+
+    # engine cross-check: the same monodromy from floquet() on Eq14's rhs and Jacobian (beta = 0, Harmonic drive)
+    lin = FIG10.replace(beta=0.0)
+    checks = {"2 omega1": 2 * w1, "omega1 + omega2": w1 + w2, "2 omega2": 2 * w2, "2 omega_p2": 2 * wp2, "4.0": 4.0}
+    rows, err = {}, 0.0
+    for name, w in checks.items():
+        direct = _max_modulus(_linear_parametric_monodromy(FIG10, FIG10_P0, w))[0]
+        eq = Eq14(lin, Harmonic(axis="y", amplitude=FIG10_P0, omega=w))
+        fq = floquet(eq.rhs, eq.jac, np.zeros(4), 2.0 * math.pi / w, rtol=1e-11)
+        rows[name] = {"omega_f": w, "max_modulus_variational": direct, "max_modulus_floquet_eq14": fq.max_modulus,
+                      "floquet_margin": fq.margin, "floquet_stable": fq.stable,
+                      "rho": [[complex(r).real, complex(r).imag] for r in
+                              _rho_pair(_linear_parametric_monodromy(FIG10, FIG10_P0, w))]}
+        err = max(err, abs(direct - fq.max_modulus) / fq.max_modulus)
+
+    # the out-of-phase principal tongue: the unstable interval around 2 omega2
+    out = next((iv for iv in scan["intervals"] if iv["omega_f"][0] <= 2 * w2 <= iv["omega_f"][1]), None)
+    crossings = scan["rho_minus2_crossings"]
+    edge_rows = [{"omega_f": w, "out_of_phase_energy_share": _modal_share_2T(FIG10, FIG10_P0, w)} for w in crossings]
+    # first-order harmonic balance x = c sin(omega_f t/2) or c cos(omega_f t/2): det(K -+ p0/2 P^ - (omega_f/2)^2 B) = 0
+    hb = {"sin (p = -p0/2)": omega_p_sq(FIG10, -0.5 * FIG10_P0), "cos (p = +p0/2)": omega_p_sq(FIG10, 0.5 * FIG10_P0)}
+    hb_edges = {k: [2.0 * math.sqrt(s) if s > 0 else None for s in v] for k, v in hb.items()}
+    sttt_drive = {"2 omega_p2": 2 * wp2, "pi/sqrt(2) omega_p2 (first-order a = sqrt(2)/Omega0)": math.pi / math.sqrt(2) * wp2}
+    sttt_inside = {k: bool(out is not None and out["omega_f"][0] <= v <= out["omega_f"][1]) for k, v in sttt_drive.items()}
+
+    # in-phase: is there a principal-type (rho < -2) sub-band near 2 omega1 whose 2T solution is in-phase?
+    near = (grid > 0.6 * w1 * 2) & (grid < 1.4 * w1 * 2)
+    types_near = sorted({_rho_type(scan["rho"][n]) for n in np.flatnonzero(near)})
+    in_phase_edges = [r for r in edge_rows if r["out_of_phase_energy_share"] < 0.5]
+    at2w1 = _linear_parametric_monodromy(FIG10, FIG10_P0, 2 * w1)
+
+    # quasi-static limit: omega_f ln max|m| -> the frozen-stiffness exponent as omega_f -> 0
+    qs = _quasi_static_exponent(FIG10, FIG10_P0)
+    slow = [0.1, 0.15, 0.2]
+    slow_growth = [w * math.log(_max_modulus(_linear_parametric_monodromy(FIG10, FIG10_P0, w))[0]) for w in slow]
+    K, Ph = matrix_K(FIG10), np.diag([-FIG10.lam, 1.0 / FIG10.mu])
+    frozen = {"K11 - p0 lam": float(K[0, 0] - FIG10_P0 * FIG10.lam), "K22 - p0/mu": float(K[1, 1] - FIG10_P0 / FIG10.mu)}
+
+    details = {
+        "omega1": w1, "omega2": w2, "2 omega1": 2 * w1, "2 omega2": 2 * w2, "omega1 + omega2": w1 + w2,
+        "omega_p_sq (STTT, p = -4 p0/pi^2)": [s1, s2], "STTT drive estimates": sttt_drive,
+        "STTT drive estimates inside the out-of-phase tongue": sttt_inside,
+        "unstable_intervals (grid 0.3..4.5, step 0.01)": scan["intervals"],
+        "stable_at": dict(zip(map(str, high), high_mod)),
+        "rho=-2 crossings (edges of principal tongues)": edge_rows,
+        "out_of_phase_tongue": out,
+        "harmonic_balance_tongue_edges (2 sqrt of the roots)": hb_edges,
+        "near 2 omega1 (0.6..1.4 x): multiplier types on the grid": types_near,
+        "at 2 omega1": {"max_modulus": _max_modulus(at2w1)[0], "rho": [[complex(r).real, complex(r).imag]
+                                                                       for r in _rho_pair(at2w1)],
+                        "type": _rho_type(_rho_pair(at2w1))},
+        "principal edges with an in-phase 2T solution": in_phase_edges,
+        "in_phase_principal_tongue_near_2omega1": bool(any(0.6 * 2 * w1 < r["omega_f"] < 1.4 * 2 * w1
+                                                          for r in in_phase_edges)),
+        "frozen stiffness at the peak drive (indefinite)": frozen,
+        "quasi-static: omega_f ln max|m| at omega_f = 0.1, 0.15, 0.2": slow_growth,
+        "quasi-static: frozen-stiffness exponent int sqrt(-s_min) dtheta": qs,
+        "engine_check": rows,
+    }
+    return Measurement(measured=[r["max_modulus_variational"] for r in rows.values()],
+                       expected=[r["max_modulus_floquet_eq14"] for r in rows.values()], error=err, details=details,
+                       curves={"max|m| (variational)": (grid, scan["max_modulus"])})
+
+
+register(Case(
+    id="fig10.linear-parametric-stability", figure="Fig. 10",
+    title="Floquet stability of the rest state under f_y = 1.07 cos(omega_f t) (beta = 0): instability tongues "
+          "against the STTT's omega_p",
+    engines=("floquet-variational", "floquet-eq14", "sttt", "harmonic-balance", "quasi-static"),
+    quantity="largest Floquet multiplier modulus over one drive period at omega_f = 2 omega1, omega1 + omega2, "
+             "2 omega2, 2 omega_p2, 4: a direct integration of Phi' = A(t) Phi against floquet() on Eq14's own "
+             "rhs and Jacobian (relative difference); the tongue map, its multipliers and the STTT, harmonic-"
+             "balance and quasi-static comparisons are in the details",
+    tolerance=1e-6,
+    reason="two DOP853 integrations of one linear system at rtol 1e-10 and 1e-11 over a single period whose "
+           "largest multiplier is at most ~15 at the check frequencies: their multipliers differ by ~1e-9 relative or less; "
+           "1e-6 equals the instability margin LINEAR_MARGIN, so an agreement within it cannot change a verdict",
+    run=_fig10_linear_stability,
+))
+
+
 # ---------------------------------------------------------------- Fig. 10: curves
 FIG10_OMEGAS = (1.75, 2.0, 2.5)
 
