@@ -31,7 +31,7 @@ from .modes import linear_modes
 from .params import DimensionlessParams
 from .trajectory import EngineError, Trajectory, output_grid
 
-__all__ = ["FreeOrbit", "free_orbit", "backbone", "Backbone", "quarter_shoot", "SHOOT_RTOL"]
+__all__ = ["FreeOrbit", "free_orbit", "backbone", "Backbone", "quarter_shoot", "amplitude_fold", "SHOOT_RTOL"]
 
 SHOOT_RTOL = 1e-12  #: default relative tolerance of the shooting integrations (DOP853)
 
@@ -400,3 +400,50 @@ def backbone(params: DimensionlessParams, branch: str, amplitudes=None, *, ampli
             st.append(False)
     return Backbone(params=params, branch=branch, amplitude=np.array(amp), period=np.array(per), v0=np.array(v0s),
                     max_modulus=np.array(mm), stable=np.array(st, dtype=bool), message=message)
+
+
+def amplitude_fold(params: DimensionlessParams, branch: str, *, start: float = 0.3, ds: float = 0.05,
+                   rtol: float = 1e-11, max_steps: int = 200, stability: bool = True) -> FreeOrbit | None:
+    """The first turning point of x1(T/4) on the family continued from the near-linear orbit.
+
+    Pseudo-arclength continuation (``sloshval.continuation``) of u = (v01, v02, a, A) from the
+    orbit with x1(T/4) = ``start`` in the direction of growing A, stopped once A has turned;
+    the fold is located by bisection on the sign of dA/ds. None if A grows for all
+    ``max_steps`` steps (no fold within them). Amplitudes above the fold belong to no orbit of
+    this family before it: an orbit found there by shooting lies on a later part of the
+    branch (or on another branch).
+    """
+    params = _free_params(params)
+    _check_branch(branch)
+    from .continuation import continue_branch
+
+    eq = Eq14(params)
+    first = free_orbit(params, branch, amplitude=start, rtol=rtol, stability=False)
+
+    def F(w):
+        yT, _, _ = quarter_shoot(eq, w[:2], w[2], rtol)
+        return np.array([yT[2], yT[3], yT[0] - w[3]])
+
+    def J(w):
+        yT, dv, f = quarter_shoot(eq, w[:2], w[2], rtol)
+        return np.column_stack([dv[[2, 3, 0]], f[[2, 3, 0]], [0.0, 0.0, -1.0]])
+
+    top = [start]
+
+    def turned(w):
+        top[0] = max(top[0], float(w[3]))
+        return float(w[3]) < top[0]
+
+    u0 = np.array([first.v0[0], first.v0[1], first.a, start])
+    br = continue_branch(F, u0, jac=J, ds=ds, ds_min=1e-6, ds_max=4 * ds, param_index=3,
+                         bounds={2: (1e-6, 1e6)}, tol=1e-11, max_steps=max_steps, stop=turned)
+    if len(br.turning_points) == 0:
+        if br.message == "stopped by the user criterion":  # turned, but the bisection failed
+            raise EngineError("the amplitude turned but its fold could not be located")
+        return None
+    w = br.turning_points[0]
+    yT, _, _ = quarter_shoot(eq, w[:2], w[2], rtol)
+    res = float(np.max(np.abs(F(w))))
+    return _finish(params, branch, w[:3], yT, res, rtol, stability,
+                   {"guess": "pseudo-arclength continuation to the first fold of x1(T/4)",
+                    "continuation": br.message})

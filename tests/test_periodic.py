@@ -10,7 +10,7 @@ import pytest
 from sloshval import DimensionlessParams, simulate
 from sloshval.equations import matrix_B
 from sloshval.modes import linear_modes
-from sloshval.periodic import backbone, free_orbit
+from sloshval.periodic import amplitude_fold, backbone, free_orbit
 from sloshval.sttt import free_sttt
 
 FIG = DimensionlessParams(nu=0.5)

@@ -22,7 +22,7 @@ import numpy as np
 from ..equations import matrix_B
 from ..modes import eigh_check, linear_modes
 from ..params import DimensionlessParams
-from ..periodic import free_orbit
+from ..periodic import amplitude_fold, backbone, free_orbit
 from ..reference import simulate
 from ..sttt import component_first_order, free_sttt
 from . import Case, Claim, Measurement, register
@@ -237,6 +237,53 @@ def _normalised_error(a, b):
     return float(np.max(np.max(np.abs(a.x - b.x), axis=0) / np.max(np.abs(b.x), axis=0)))
 
 
+def _orbit_row(o) -> dict:
+    B = matrix_B(o.params)
+    return {"x_T4": o.amplitude.tolist(), "period": o.period, "energy": 0.5 * float(o.v0 @ B @ o.v0),
+            "v0": o.v0.tolist(), "floquet_max_modulus": o.max_modulus, "stable": o.stable}
+
+
+def _reference_orbit(p, branch: str, s):
+    """The exact orbit a first-order STTT solution ``s`` is compared with, and why.
+
+    The orbit of the family continued from the linear mode with x1(T/4) = x1hat, if x1hat is
+    below that family's first fold of x1(T/4); otherwise the orbit of that family with the
+    STTT's energy. Measured at the Fig. 7-9 parameters: the in-phase family folds at
+    x1(T/4) = 0.728 (x2 = 1.82, E = 1.79); Fig. 8(b)'s x1hat = 1.067 lies above it, and the
+    orbit shooting finds there (x2 = 3.46, E = 6.44, |m| = 1.98) is reached from the linear
+    mode only past the fold, through orbits with x1(T/4) x2(T/4) < 0 and extra zero crossings
+    of x1 (periods near 3 out-of-phase periods): at five times the STTT's energy (1.20) it is
+    not the orbit the series describes. Along the family the energy grows monotonically
+    through the fold, so the energy picks one orbit of it. The out-of-phase backbone has no
+    fold (Fig. 7: almost straight), so the amplitude match is kept there.
+    """
+    B = matrix_B(p)
+    v = s.dX(0.0) / s.a
+    energy = 0.5 * float(v @ B @ v)
+    x1hat = float(s.amplitude[0])
+    info = {"sttt_order1": {"x_T4": s.amplitude.tolist(), "period": s.period, "energy": energy}}
+    fold = amplitude_fold(p, branch) if branch == "in" else None
+    if fold is not None:
+        info["family_fold"] = _orbit_row(fold)
+    if fold is None or x1hat <= fold.amplitude[0]:
+        o = free_orbit(p, branch, amplitude=x1hat)
+        info["choice"] = "amplitude: the linear-mode family's orbit with x1(T/4) = x1hat (below any fold)"
+        return o, info
+    far = free_orbit(p, branch, amplitude=x1hat)
+    info["amplitude_matched_orbit_not_used"] = {
+        **_orbit_row(far), "why": f"x1hat = {x1hat:.4g} is above the linear-mode family's fold at x1(T/4) = "
+                                  f"{fold.amplitude[0]:.4g}: this orbit lies on the branch far past the fold"}
+    o = free_orbit(p, branch, energy=energy)
+    info["choice"] = ("energy: the linear-mode family's orbit with the STTT's energy (x1hat lies above the "
+                      "family's fold of x1(T/4))")
+    try:
+        per = free_orbit(p, branch, period=s.period, guess=np.array([*o.v0, o.a]))
+        info["period_matched_orbit"] = _orbit_row(per)
+    except Exception as exc:  # reported: the STTT period may not be a period of the family
+        info["period_matched_orbit"] = f"none found from the energy-matched orbit: {type(exc).__name__}: {exc}"
+    return o, info
+
+
 def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
     def run(quick: bool) -> Measurement:
         p = FIG7
@@ -244,7 +291,7 @@ def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
         if not s.valid:
             return Measurement(measured=math.nan, expected=math.nan, error=math.nan,
                                details={"sttt": s.reason})
-        o = free_orbit(p, branch, amplitude=float(s.amplitude[0]))
+        o, reference = _reference_orbit(p, branch, s)
         T = o.period
         dt = T / 400
         ex = o.trajectory(T, dt)
@@ -265,6 +312,12 @@ def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
             order_errors["order2 (X0+X1+X2)"] = _normalised_error(s2.trajectory(T, dt), ex)
         else:
             order_errors["order2 (X0+X1+X2)"] = s2.reason
+        # the paper's "numerical solution" read as eq. (14) rolled out from the STTT's own initial
+        # state (x = 0, v = dX/dtau(0)/a), against the STTT (reported, not a claim engine)
+        v_sttt = paper.dX(0.0) / paper.a
+        from_sttt = simulate(p, np.zeros(2), v_sttt, T, dt_out=dt, model="eq14", rtol=1e-12, atol=1e-13)
+        reference["sttt_vs_eq14_from_sttt_initial_state"] = _normalised_error(st, from_sttt)
+        reference["eq14_from_sttt_initial_state_vs_exact"] = _normalised_error(from_sttt, ex)
         eq14 = simulate(p, o.x0, o.v0, T, dt_out=dt, model="eq14", rtol=1e-12, atol=1e-13)
         pf = p.replace(theta0=THETA0_FULL)
         full = simulate(pf, o.x0, o.v0, T, dt_out=dt, model="full", rtol=1e-12, atol=1e-13)
@@ -298,7 +351,7 @@ def _time_history_case(branch: str, detuning: float, claim_good: bool | None):
                      "period": {"sttt_eq44": paper.period, "sttt_order1": s.period, "exact": T,
                                 "rel_eq44": (paper.period - T) / T, "rel_order1": (s.period - T) / T},
                      "amplitude": {"sttt_order1": s.amplitude.tolist(), "exact": o.amplitude.tolist()},
-                     "floquet_max_modulus": o.max_modulus, "stable": o.stable,
+                     "floquet_max_modulus": o.max_modulus, "stable": o.stable, "reference_orbit": reference,
                      "mujoco": "ran" if sim is not None else why,
                      "theta0_full": THETA0_FULL},
             trajectories=trajs)
@@ -337,9 +390,8 @@ for fig, branch, D, good in (("Fig. 8(a)", "in", 0.001, None), ("Fig. 8(b)", "in
 
 
 # ---------------------------------------------------------------- stability (section 3.3, conclusions)
-STAB_AMPLITUDE = float(free_sttt(FIG7, "in", detuning=0.005, order=1).amplitude[0])  # Fig. 8(b): x1hat ~ 1.07
 PERTURBATION = 1e-6  #: size (state norm, paper units) of the initial perturbation along the leading Floquet direction
-HORIZON = {"in": 10, "out": 30}  #: periods of the perturbed runs: |m|^10 ~ 900 keeps the in-phase run linear
+HORIZON = {"in": 10, "out": 30}  #: periods of the perturbed runs (10 was sized for an unstable in-phase orbit: |m|^10 ~ 900 stays linear)
 THETA0_STAB = 5e-4  #: MuJoCo wall angle: the eq. (14) orbit is then an orbit of the rig to theta0^2 = 2.5e-7
 
 
@@ -362,7 +414,12 @@ def _stability(quick: bool) -> Measurement:
     if sim is not None:
         per_engine["mujoco-tree"] = {}
     for branch in ("in", "out"):
-        o = free_orbit(p, branch, amplitude=STAB_AMPLITUDE if branch == "in" else 1.0)
+        if branch == "in":
+            # the Fig. 8(b) reference (``_reference_orbit``): x1hat = 1.07 lies above the fold of the
+            # linear-mode in-phase family, so the orbit is that family's with the STTT's energy
+            o, ref_info = _reference_orbit(p, "in", free_sttt(p, "in", detuning=0.005, order=1))
+        else:
+            o = free_orbit(p, branch, amplitude=1.0)
         m = o.nontrivial[np.argmax(np.abs(o.nontrivial))]
         eq = Eq14(p)
         y0 = np.concatenate([o.x0, o.v0])
@@ -381,25 +438,38 @@ def _stability(quick: bool) -> Measurement:
             runs = [sim(pf, y0[:2] + s * vec[:2], y0[2:] + s * vec[2:], K * o.period, dt, rig="tree")
                     for s in (0.0, 1.0)]
             per_engine["mujoco-tree"][branch] = _growth(*runs, o.period, K)
-        rows[branch] = {"amplitude": o.amplitude.tolist(), "period": o.period, "multipliers":
+        rows[branch] = {"family": "linear-mode in-phase family, STTT energy of Fig. 8(b)" if branch == "in"
+                        else "linear-mode out-of-phase family, x1(T/4) = 1", "amplitude": o.amplitude.tolist(), "period": o.period, "multipliers":
                         [[float(z.real), float(z.imag)] for z in o.floquet], "max_modulus": o.max_modulus,
                         "margin": o.margin, "stable": o.stable, "robust": o.robust, "horizon_periods": K}
     for eng, d in per_engine.items():
         claim_vals[eng] = d["in"] - d["out"]
     ref = per_engine["exact"]
     err = max(abs(per_engine[e][b] - ref[b]) for e in per_engine for b in ("in", "out"))
+    # stability of the linear-mode in-phase family up to its fold (natural continuation below it)
+    fold_x1 = ref_info["family_fold"]["x_T4"][0]
+    bb = backbone(p, "in", np.linspace(0.1, 0.99 * fold_x1, 8), stability=True)
+    family = {"family": "in-phase family continued from the linear mode (the Fig. 8(b) reference orbit)",
+              "x1_T4_sampled": bb.amplitude[:, 0].tolist(), "max_modulus": bb.max_modulus.tolist(),
+              "all_stable_up_to_fold": bool(np.all(bb.stable)), "fold": ref_info["family_fold"],
+              "amplitude_matched_orbit_not_used": ref_info.get("amplitude_matched_orbit_not_used"),
+              "note": "the linear-mode family is stable up to and at its fold; |m| > 1 appears only far past the "
+                      "fold (e.g. the amplitude-matched orbit x1(T/4) = 1.07, x2 = 3.46)"
+              if np.all(bb.stable) and ref_info["family_fold"]["stable"] else "see max_modulus"}
     return Measurement(measured={e: d for e, d in per_engine.items()}, expected=ref, error=err,
                        claim_values=claim_vals,
-                       details={"orbits": rows, "perturbation": PERTURBATION,
+                       details={"orbits": rows, "perturbation": PERTURBATION, "in_phase_family": family,
                                 "mujoco": f"ran (tree rig, theta0 = {THETA0_STAB})" if sim is not None else why})
 
 
 register(Case(
     id="stability.in-vs-out-of-phase", figure="section 3.3, conclusions",
-    title="the out-of-phase mode is more stable than the in-phase one (Floquet multipliers and perturbed runs)",
+    title="the out-of-phase mode is more stable than the in-phase one (Floquet multipliers and perturbed runs; "
+          "in-phase: the linear-mode family's orbit with the Fig. 8(b) STTT energy, x1(T/4) = 0.70)",
     engines=("exact", "scipy-eq14", "mujoco-tree"),
-    quantity="largest nontrivial Floquet modulus |m| of the in-phase orbit at the Fig. 8(b) amplitude "
-             "(x1 = 1.07) and of the out-of-phase orbit at x1 = 1; the same measured from runs perturbed by 1e-6 "
+    quantity="largest nontrivial Floquet modulus |m| of the in-phase orbit of the Fig. 8(b) comparison (the "
+             "family continued from the linear in-phase mode, at the STTT's energy 1.20: x1(T/4) = 0.70, x2 = 1.47; "
+             "the STTT's x1hat = 1.07 lies above that family's fold at 0.728) and of the out-of-phase orbit at x1 = 1; the same measured from runs perturbed by 1e-6 "
              "along the leading Floquet direction, (max|delta| over the last period / over the first)^(1/(K-1)), "
              "K = 10 (in) and 30 (out) periods; claim value |m|_in - |m|_out",
     tolerance=0.05,
