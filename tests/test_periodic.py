@@ -156,3 +156,13 @@ def test_bad_input(kwargs, match):
 def test_damped_system_refused():
     with pytest.raises(ValueError, match="undamped.*delta1=0.1"):
         free_orbit(FIG.replace(delta1=0.1), "out", amplitude=0.5)
+
+
+def test_amplitude_fold_of_the_in_phase_family():
+    # the in-phase family's x1(T/4) turns near 0.73 (see the backbone test); the located fold is an
+    # orbit (quarter-period conditions to shooting accuracy) at or above the sampled maximum
+    fold = amplitude_fold(FIG, "in", stability=False)
+    bb = backbone(FIG, "in", amplitude_range=(0.3, 1.2), ds=0.15, max_steps=60)
+    assert fold is not None and fold.residual < 1e-10
+    assert fold.amplitude[0] >= bb.amplitude[:, 0].max() - 1e-9
+    assert 0.6 < fold.amplitude[0] < 0.8 and fold.amplitude[1] > 0
