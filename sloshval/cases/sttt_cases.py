@@ -415,9 +415,18 @@ def _stability(quick: bool) -> Measurement:
         per_engine["mujoco-tree"] = {}
     for branch in ("in", "out"):
         if branch == "in":
-            # the Fig. 8(b) reference (``_reference_orbit``): x1hat = 1.07 lies above the fold of the
-            # linear-mode in-phase family, so the orbit is that family's with the STTT's energy
-            o, ref_info = _reference_orbit(p, "in", free_sttt(p, "in", detuning=0.005, order=1))
+            # The claim is about the impact regime ("due to impact non-linearity the in-phase periodic
+            # regime is not stable"), so the in-phase orbit must reach the walls (max |x1| >= 1). The
+            # Fig. 8(b) time-history reference (``_reference_orbit``: the linear-mode family's orbit at the
+            # STTT energy 1.20) has x1(T/4) = 0.70 and does not impact; it is reported in the details. The
+            # orbit used is the in-phase orbit at the STTT amplitude x1(T/4) = x1hat = 1.067: on the same
+            # family, far past its fold (energy 6.44), and impacting.
+            s8b = free_sttt(p, "in", detuning=0.005, order=1)
+            low, ref_info = _reference_orbit(p, "in", s8b)
+            o = free_orbit(p, "in", amplitude=float(s8b.amplitude[0]))
+            non_impacting = {"amplitude": low.amplitude.tolist(), "period": low.period,
+                             "max_modulus": low.max_modulus, "stable": low.stable,
+                             "note": "the linear-mode family's orbit at the STTT energy of Fig. 8(b): x1 < 1, no impact"}
         else:
             o = free_orbit(p, branch, amplitude=1.0)
         m = o.nontrivial[np.argmax(np.abs(o.nontrivial))]
@@ -438,8 +447,8 @@ def _stability(quick: bool) -> Measurement:
             runs = [sim(pf, y0[:2] + s * vec[:2], y0[2:] + s * vec[2:], K * o.period, dt, rig="tree")
                     for s in (0.0, 1.0)]
             per_engine["mujoco-tree"][branch] = _growth(*runs, o.period, K)
-        rows[branch] = {"family": "linear-mode in-phase family, STTT energy of Fig. 8(b)" if branch == "in"
-                        else "linear-mode out-of-phase family, x1(T/4) = 1", "amplitude": o.amplitude.tolist(), "period": o.period, "multipliers":
+        rows[branch] = {"family": "in-phase family, impacting orbit at x1(T/4) = x1hat of Fig. 8(b) (past the fold)"
+                        if branch == "in" else "linear-mode out-of-phase family, x1(T/4) = 1", "amplitude": o.amplitude.tolist(), "period": o.period, "multipliers":
                         [[float(z.real), float(z.imag)] for z in o.floquet], "max_modulus": o.max_modulus,
                         "margin": o.margin, "stable": o.stable, "robust": o.robust, "horizon_periods": K}
     for eng, d in per_engine.items():
@@ -459,17 +468,19 @@ def _stability(quick: bool) -> Measurement:
     return Measurement(measured={e: d for e, d in per_engine.items()}, expected=ref, error=err,
                        claim_values=claim_vals,
                        details={"orbits": rows, "perturbation": PERTURBATION, "in_phase_family": family,
+                                "in_phase_non_impacting_orbit": non_impacting,
                                 "mujoco": f"ran (tree rig, theta0 = {THETA0_STAB})" if sim is not None else why})
 
 
 register(Case(
     id="stability.in-vs-out-of-phase", figure="section 3.3, conclusions",
-    title="the out-of-phase mode is more stable than the in-phase one (Floquet multipliers and perturbed runs; "
-          "in-phase: the linear-mode family's orbit with the Fig. 8(b) STTT energy, x1(T/4) = 0.70)",
+    title="the out-of-phase mode is more stable than the in-phase one in the impact regime (Floquet multipliers "
+          "and perturbed runs; in-phase: the impacting orbit at the Fig. 8(b) STTT amplitude x1(T/4) = 1.07)",
     engines=("exact", "scipy-eq14", "mujoco-tree"),
-    quantity="largest nontrivial Floquet modulus |m| of the in-phase orbit of the Fig. 8(b) comparison (the "
-             "family continued from the linear in-phase mode, at the STTT's energy 1.20: x1(T/4) = 0.70, x2 = 1.47; "
-             "the STTT's x1hat = 1.07 lies above that family's fold at 0.728) and of the out-of-phase orbit at x1 = 1; the same measured from runs perturbed by 1e-6 "
+    quantity="largest nontrivial Floquet modulus |m| of the impacting in-phase orbit at x1(T/4) = 1.07 (the "
+             "Fig. 8(b) STTT amplitude; x2 = 3.46, energy 6.44, on the linear-mode family far past its fold at 0.728; "
+             "the family's non-impacting orbit at the STTT energy is in the details) and of the out-of-phase orbit "
+             "at x1 = 1; the same measured from runs perturbed by 1e-6 "
              "along the leading Floquet direction, (max|delta| over the last period / over the first)^(1/(K-1)), "
              "K = 10 (in) and 30 (out) periods; claim value |m|_in - |m|_out",
     tolerance=0.05,
