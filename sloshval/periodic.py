@@ -317,6 +317,23 @@ def _finish(params, branch, u, yT, res, rtol, stability, meta) -> FreeOrbit:
                      max_modulus=float(maxmod), residual=res, rtol=rtol, meta=meta)
 
 
+def _family_equations(eq: Eq14, rtol: float):
+    """Quarter-period conditions of an odd orbit as F(w) = 0 for continuation, with their Jacobian.
+
+    w = (v01, v02, a, A): velocities at x = 0, the quarter period and the amplitude x1(a) = A.
+    """
+
+    def F(w):
+        yT, _, _ = quarter_shoot(eq, w[:2], w[2], rtol)
+        return np.array([yT[2], yT[3], yT[0] - w[3]])
+
+    def J(w):
+        yT, dv, f = quarter_shoot(eq, w[:2], w[2], rtol)
+        return np.column_stack([dv[[2, 3, 0]], f[[2, 3, 0]], [0.0, 0.0, -1.0]])
+
+    return F, J
+
+
 @dataclass(frozen=True)
 class Backbone:
     """A family of free orbits: per point the amplitudes x(T/4), period, v0 and (optionally) stability."""
@@ -372,13 +389,7 @@ def backbone(params: DimensionlessParams, branch: str, amplitudes=None, *, ampli
 
         first = free_orbit(params, branch, amplitude=lo, rtol=rtol, stability=False)
 
-        def F(w):
-            yT, _, _ = quarter_shoot(eq, w[:2], w[2], rtol)
-            return np.array([yT[2], yT[3], yT[0] - w[3]])
-
-        def J(w):
-            yT, dv, f = quarter_shoot(eq, w[:2], w[2], rtol)
-            return np.column_stack([dv[[2, 3, 0]], f[[2, 3, 0]], [0.0, 0.0, -1.0]])
+        F, J = _family_equations(eq, rtol)
 
         u0 = np.array([first.v0[0], first.v0[1], first.a, lo])
         br = continue_branch(F, u0, jac=J, ds=ds, ds_min=1e-6, ds_max=4 * ds, param_index=3,
@@ -420,13 +431,7 @@ def amplitude_fold(params: DimensionlessParams, branch: str, *, start: float = 0
     eq = Eq14(params)
     first = free_orbit(params, branch, amplitude=start, rtol=rtol, stability=False)
 
-    def F(w):
-        yT, _, _ = quarter_shoot(eq, w[:2], w[2], rtol)
-        return np.array([yT[2], yT[3], yT[0] - w[3]])
-
-    def J(w):
-        yT, dv, f = quarter_shoot(eq, w[:2], w[2], rtol)
-        return np.column_stack([dv[[2, 3, 0]], f[[2, 3, 0]], [0.0, 0.0, -1.0]])
+    F, J = _family_equations(eq, rtol)
 
     top = [start]
 
