@@ -37,6 +37,8 @@ __all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "ri
 #: inertias: max state error in paper coordinates 1.0e-6 for the tree rig at 1 ms (RK4, order 4:
 #: 6e-8 at 0.5 ms, 1e-10 at 0.1 ms) and 2.0e-6 for the parallelogram at 0.5 ms (its connect
 #: adds an error (1 - d) tc^2 with tc = 2 timesteps: order 2 in the timestep, 5.5e-7 at 0.25 ms).
+#: With dt_out = 0.05 the steps are lowered to 0.941 ms and 0.491 ms (integer divisors of the output
+#: interval); re-measured there with the final inertias (tree 1e-8 kg m^2): 1.04e-6 and 2.02e-6.
 DEFAULT_TIMESTEP = {"tree": 1e-3, "parallelogram": 5e-4}
 
 
