@@ -16,11 +16,11 @@ import pytest
 
 from sloshval import DimensionlessParams, Trajectory, simulate
 
-rr = pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
+import rerun as rr
+from rerun.chunk import RrdReader
 
-from viz import recording, rig  # noqa: E402
-from viz.recording import record_run, record_validation  # noqa: E402
+from viz import recording, rig
+from viz.recording import record_run, record_validation
 
 VENV_BIN = Path(sys.executable).parent
 PARAMS = DimensionlessParams()

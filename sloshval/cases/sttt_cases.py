@@ -25,6 +25,7 @@ from ..params import DimensionlessParams
 from ..periodic import amplitude_fold, backbone, free_orbit
 from ..reference import simulate
 from ..sttt import component_first_order, free_sttt
+from ..trajectory import EngineError
 from . import Case, Claim, Measurement, register
 from . import mujoco_simulate as _mujoco
 
@@ -279,7 +280,7 @@ def _reference_orbit(p, branch: str, s):
     try:
         per = free_orbit(p, branch, period=s.period, guess=np.array([*o.v0, o.a]))
         info["period_matched_orbit"] = _orbit_row(per)
-    except Exception as exc:  # reported: the STTT period may not be a period of the family
+    except EngineError as exc:  # reported: the STTT period may not be a period of the family
         info["period_matched_orbit"] = f"none found from the energy-matched orbit: {type(exc).__name__}: {exc}"
     return o, info
 
