@@ -213,3 +213,23 @@ def test_cli_json_and_report(tmp_path):
     assert sorted(os.listdir(out)) == ["correlation.png", "fit.json", "fit.md", "fit.png"]
     assert json.loads((out / "fit.json").read_text())["estimates"] == d["estimates"]
     assert "| x1 |" in (out / "fit.md").read_text()
+
+
+def test_fit_cases_hold_verdicts_and_coverage_as_named_checks():
+    # the validation cases' checks fail on a wrong verdict or a short share of seeds, and every
+    # regime's tolerance is the joint ellipsoid or the binomial coverage bound it states
+    from sloshval.cases import fit_cases as fc
+    from sloshval.cases import get_case
+
+    ok = fc._verdict_check("c", "identified", "identified", "why")
+    weak = fc._verdict_check("c", "weakly identified", "identified", "why")
+    none = fc._verdict_check("beta", "not identifiable", "not identifiable", "why")
+    wrong = fc._verdict_check("beta", "identified", "not identifiable", "why")
+    assert ok.holds() and not weak.holds() and none.holds() and not wrong.holds()
+    assert not fc._verdict_check("c", None, "identified", "why").holds()  # a missing verdict never holds
+    assert fc._verdict_check("c", None, "identified", "why", share=1.0).holds()
+    assert not fc._verdict_check("c", None, "identified", "why", share=0.95).holds()
+    assert fc.COVERAGE_MIN == 0.8  # 16 of 20 seeds: P(< 16 covered at a true 95 %) = 0.3 %
+    assert get_case("fit.impacting-free-decay").tolerance == pytest.approx(11.3449, abs=1e-4)  # chi2_3(0.99)
+    assert get_case("fit.non-impacting").tolerance == pytest.approx(6.6349, abs=1e-4)  # chi2_1(0.99)
+    assert get_case("fit.physical-x-tank.coverage").tolerance == pytest.approx(0.15)

@@ -12,8 +12,10 @@ intervals) and a coverage case over ``SEEDS`` noise seeds (slow): the truth must
 the 95 % interval for at least ``COVERAGE_MIN`` of them, and the mean reported standard error
 must agree with the scatter of the estimates over the seeds within ``WIDTH_FACTOR``.
 
-A case's error is the number of its checks that failed (tolerance 0); each check, with its
-bound and measured value, is in the details.
+A single-record case compares the estimates with the truth through their joint 99 % confidence
+ellipsoid; a coverage case holds the lowest coverage against its binomial bound. The verdicts,
+the chosen n, whether the record reaches the walls and the widths against the scatter are named
+checks (``Check``), each with its bound and the reason for it.
 """
 
 from __future__ import annotations
@@ -87,13 +89,21 @@ REGIMES = {
         covered=("delta2",),
         title="a record that never reaches the walls: beta and n not identifiable, delta2 identified",
         figure="eqs. (8)-(9)"),
+    # a pluck test: the tank pulled aside by phi = 0.15 rad (150 mm at L = 1 m) with the liquid at rest
+    # (theta = 0) and released; a laser displacement sensor with 0.5 mm white noise (conservative for a
+    # triangulation sensor spanning the +-150 mm travel), 44 Hz, 6.8 s. Released from the pendulum side
+    # instead (x = (1.3, 0), the tank at rest) the rod damping c dissipates 4 % of the energy over the
+    # record (d the rest), c and d correlate at -0.97 and c's expected 95 % half-width is 31 % of it
+    # (weakly identified; a longer record does not help: 26 % at t_bar 90, the motion has decayed).
+    # Plucked, c dissipates 14 %, the correlation is -0.90 and the half-width 3.7 % (docs/fit.md)
     "physical-x-tank": dict(
-        truth={}, x=(1.3, 0.0), v=(0.0, 0.0), t_end=30.0, signals={"x_tank": 5e-4},
+        truth={}, x=(0.0, 1.5), v=(0.0, 0.0), t_end=30.0, signals={"x_tank": 5e-4},
         units="physical", fit=("b", "c", "d"), n_range=(5, 7),
         start={"b": 1.4, "c": 0.12, "d": 0.3},
         verdicts={"b": "identified", "c": "identified", "d": "identified", "n": "identified"},
         covered=("b", "c", "d"),
-        title="physical units, only x_tank = L sin(phi) observed: c, d and the wall law (b, n) recovered",
+        title="physical units, only x_tank = L sin(phi) of a pluck test observed (tank released from "
+              "phi = 0.15 rad): c, d and the wall law (b, n) recovered",
         figure="eqs. (2)-(3), (8)-(9)"),
 }
 
@@ -131,11 +141,49 @@ def _fit(reg: dict, truth_sc, record, profile: bool):
                n_range=reg["n_range"] if profile and reg["n_range"] else None, starts=1, seed=0)
 
 
-def _check(checks: list, name: str, ok: bool, measured, bound: str) -> None:
-    checks.append({"check": name, "pass": bool(ok), "measured": measured, "bound": bound})
+#: a verdict as a number for a Check: its index in VERDICTS (0 identified, 1 weakly identified,
+#: 2 not identifiable)
+def _verdict_code(verdict) -> float:
+    from ..fit.core import VERDICTS
+
+    return float(VERDICTS.index(verdict)) if verdict in VERDICTS else math.nan
+
+
+def _verdict_check(name: str, got, want: str, why: str, share=None):
+    """A Check that ``name``'s verdict is ``want``: the verdict's code (``_verdict_code``) against want's, or,
+    over seeds (``share`` given), the share of seeds with that verdict against 1."""
+    from ..fit.core import BIC_STRONG, WEAK_FRACTION
+    from . import Check
+
+    if name == "n":
+        rule = (f"n is identified when its BIC margin over the next n exceeds {BIC_STRONG:g} (Kass and Raftery: very "
+                f"strong), not identifiable below 2")
+    else:
+        rule = (f"identified when the 95 % half-width is <= {WEAK_FRACTION:g} of the estimate, not identifiable when "
+                f"it exceeds the estimate or the parameter is part of a null singular direction")
+    if share is not None:
+        return Check(f"share of seeds with verdict {name} = {want!r}", share, 1.0, f"{why}; {rule}", relation=">=")
+    code = _verdict_code(want)
+    return Check(f"verdict {name} (0 identified, 1 weakly identified, 2 not identifiable)",
+                 _verdict_code(got), code, f"{why}; {rule}", relation="<=" if code == 0 else ">=")
+
+
+def _why_verdict(reg: dict, name: str, want: str) -> str:
+    if want == "not identifiable":
+        return "the record never reaches the walls, so the wall law does not act and the data cannot determine it"
+    return f"the regime's record must determine {name} (issue's item 5: {reg['title']})"
+
+
+#: chi2_p(0.99), the joint 99 % ellipsoid of p correlated estimates
+def _ellipsoid_bound(p: int) -> float:
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(0.99, p))
 
 
 def _single(regime: str):
+    from . import Check
+
     reg = REGIMES[regime]
 
     def run(quick: bool) -> Measurement:
@@ -144,114 +192,150 @@ def _single(regime: str):
         t_record = time.perf_counter() - t0
         res = _fit(reg, truth_sc, record, profile=True)
         truth = _truth_values(reg, truth_sc)
-        checks = []
-        for name, want in reg["verdicts"].items():
-            _check(checks, f"verdict {name}", res.identifiability.get(name) == want,
-                   res.identifiability.get(name), want)
-        # one record, several correlated estimates: the check is the joint one, the truth inside the
+        # one record, several correlated estimates: the comparison is the joint one, the truth inside the
         # 99 % confidence ellipsoid (x_hat - x)^T Cov^-1 (x_hat - x) <= chi2_p(0.99); the single 95 %
         # intervals of p parameters would raise a false alarm on 1 - 0.95^p of the seeds (14 % for 3)
         # and are what the coverage case checks over many seeds
-        from scipy.stats import chi2
-
         cov = np.array([[res.info["covariance"][a][b] for b in reg["covered"]] for a in reg["covered"]])
         dx = np.array([res.estimates[k] - truth[k] for k in reg["covered"]])
         d2 = float(dx @ np.linalg.solve(cov, dx))
-        bound = float(chi2.ppf(0.99, len(dx)))
-        _check(checks, f"truth of {', '.join(reg['covered'])} inside the joint 99 % ellipsoid", d2 <= bound, d2,
-               f"<= chi2_{len(dx)}(0.99) = {bound:.4g}")
-        inside = {k: bool(res.intervals[k][0] <= truth[k] <= res.intervals[k][1]) for k in reg["covered"]}
+        checks = [_verdict_check(k, res.identifiability.get(k), want, _why_verdict(reg, k, want))
+                  for k, want in reg["verdicts"].items()]
         if reg["n_range"]:
-            _check(checks, "chosen n", res.n == truth_sc.params.n or reg["verdicts"].get("n") == "not identifiable",
-                   res.n, f"{truth_sc.params.n} (unless n is not identifiable)")
-        reaches = record.meta["max_abs_x1"] >= 1.0
+            if reg["verdicts"].get("n") == "not identifiable":
+                pass  # the BIC cannot choose: which n comes out is noise (the verdict check above)
+            else:
+                checks.append(Check(f"|chosen n - true n| (n profiled over {reg['n_range'][0]}..{reg['n_range'][1]} "
+                                    f"by BIC)", abs(res.n - truth_sc.params.n), 0,
+                                    "n is an integer: the profile must choose the record's own exponent"))
         want_walls = reg["verdicts"].get("beta", reg["verdicts"].get("b")) != "not identifiable"
-        _check(checks, "record reaches the walls" if want_walls else "record stays off the walls",
-               reaches == want_walls, record.meta["max_abs_x1"], ">= 1" if want_walls else "< 1")
-        failed = [c["check"] for c in checks if not c["pass"]]
+        x1max = record.meta["max_abs_x1"]
+        if want_walls:
+            checks.append(Check("max |x1| of the record", x1max, 1.0, "the wall law acts only past the wall, "
+                                "x1 = 1: a record that must determine it has to reach the walls", relation=">="))
+        else:
+            checks.append(Check("max |x1| of the record", x1max, 1.0, "the regime is a record that never reaches "
+                                "the walls (x1 = 1)", relation="<"))
+        inside = {k: bool(res.intervals[k][0] <= truth[k] <= res.intervals[k][1]) for k in reg["covered"]}
         details = {"truth": truth, "estimates": res.estimates, "intervals": res.intervals, "stderr": res.stderr,
                    "identifiability": res.identifiability, "reasons": res.reasons, "n": res.n,
                    "n_profile": [{k: e[k] for k in ("n", "bic", "delta_bic")} for e in res.n_profile],
-                   "checks": checks, "failed": failed, "record_s": t_record, "fit_s": res.info["wall_s"],
+                   "correlation": res.correlation, "singular_values": res.singular_values,
+                   "mahalanobis_d2": d2, "record_s": t_record, "fit_s": res.info["wall_s"],
                    "engine_runs": res.info["engine_runs"], "residual_rms": res.residual_rms, "noise": res.noise,
                    "inside_95": inside}
-        return Measurement(measured=len(checks) - len(failed), expected=len(checks), error=float(len(failed)),
+        return Measurement(measured={k: res.estimates[k] for k in reg["covered"]},
+                           expected={k: truth[k] for k in reg["covered"]}, error=d2, checks=tuple(checks),
                            details=details, trajectories={"mujoco-record": res.trajectory})
     return run
 
 
-def _coverage(regime: str):
+def _seed_fit(args):
+    """One seed's fit of a coverage case (a process of its own when ``jobs`` > 1): the numbers only."""
+    regime, truth_sc, rec = args
     reg = REGIMES[regime]
+    res = _fit(reg, truth_sc, rec, profile=False)
+    return {"estimates": {k: res.estimates[k] for k in reg["covered"]},
+            "stderr": {k: res.stderr[k] for k in reg["covered"]},
+            "intervals": {k: list(res.intervals[k]) for k in reg["covered"]},
+            "identifiability": dict(res.identifiability), "engine_runs": res.info["engine_runs"],
+            "wall_s": res.info["wall_s"]}
 
+
+def coverage_measurement(regime: str, jobs: int = 1) -> Measurement:
+    """The coverage case of ``regime`` over ``SEEDS`` noise seeds, its fits in ``jobs`` processes (the
+    registered case uses 1: `validate` already runs cases side by side)."""
+    from . import Check
+
+    reg = REGIMES[regime]
+    seeds = list(range(SEEDS))
+    t0 = time.perf_counter()
+    truth_sc, records = _records(reg, seeds)
+    t_record = time.perf_counter() - t0
+    truth = _truth_values(reg, truth_sc)
+    t1 = time.perf_counter()
+    tasks = [(regime, truth_sc, rec) for rec in records]
+    if jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            fits = list(pool.map(_seed_fit, tasks))
+    else:
+        fits = [_seed_fit(task) for task in tasks]
+    t_fit = time.perf_counter() - t1
+    checks, summary, coverage = [], {}, {}
+    for k in reg["covered"]:
+        est = [f["estimates"][k] for f in fits]
+        se = [f["stderr"][k] for f in fits]
+        inside = [f["intervals"][k][0] <= truth[k] <= f["intervals"][k][1] for f in fits]
+        coverage[k] = float(np.mean(inside))
+        scatter = float(np.std(est, ddof=1))
+        mean_se = float(np.mean(se))
+        ratio = mean_se / scatter if scatter > 0 else math.inf
+        summary[k] = {"truth": truth[k], "mean_estimate": float(np.mean(est)), "scatter": scatter,
+                      "mean_stderr": mean_se, "stderr_over_scatter": ratio, "coverage": coverage[k],
+                      "estimates": est, "intervals": [f["intervals"][k] for f in fits]}
+        checks.append(Check(f"{k}: coverage of the 95 % intervals over {len(seeds)} seeds", coverage[k],
+                            COVERAGE_MIN, f"binomial: a true 95 % interval covers fewer than {COVERAGE_MIN:g} of "
+                                          f"{len(seeds)} seeds with probability < {FALSE_ALARM:g}",
+                            relation=">="))
+        checks.append(Check(f"{k}: mean stderr / scatter of the estimates (upper)", ratio, WIDTH_FACTOR,
+                            _WIDTH_REASON))
+        checks.append(Check(f"{k}: mean stderr / scatter of the estimates (lower)", ratio, 1 / WIDTH_FACTOR,
+                            _WIDTH_REASON, relation=">="))
+    for k, want in reg["verdicts"].items():
+        if k == "n":
+            continue  # n is fixed in the coverage fits (profiled in the single-record case)
+        share = float(np.mean([f["identifiability"][k] == want for f in fits]))
+        checks.append(_verdict_check(k, None, want, _why_verdict(reg, k, want), share=share))
+    worst = min(coverage.values())
+    details = {"seeds": len(seeds), "summary": summary, "record_s": t_record, "fit_s": t_fit, "jobs": jobs,
+               "engine_runs": sum(f["engine_runs"] for f in fits), "fit_s_each": [f["wall_s"] for f in fits],
+               "verdicts": [f["identifiability"] for f in fits]}
+    return Measurement(measured=coverage, expected=0.95, error=0.95 - worst, checks=tuple(checks), details=details)
+
+
+def _coverage(regime: str):
     def run(quick: bool) -> Measurement:
-        seeds = list(range(4 if quick else SEEDS))
-        t0 = time.perf_counter()
-        truth_sc, records = _records(reg, seeds)
-        t_record = time.perf_counter() - t0
-        truth = _truth_values(reg, truth_sc)
-        est = {k: [] for k in reg["covered"]}
-        se = {k: [] for k in reg["covered"]}
-        inside = {k: [] for k in reg["covered"]}
-        verdicts = {k: [] for k in reg["verdicts"] if k != "n"}
-        t1 = time.perf_counter()
-        for rec in records:
-            res = _fit(reg, truth_sc, rec, profile=False)
-            for k in reg["covered"]:
-                lo, hi = res.intervals[k]
-                est[k].append(res.estimates[k])
-                se[k].append(res.stderr[k])
-                inside[k].append(bool(lo <= truth[k] <= hi))
-            for k in verdicts:
-                verdicts[k].append(res.identifiability[k])
-        t_fit = time.perf_counter() - t1
-        checks = []
-        summary = {}
-        for k in reg["covered"]:
-            cov = float(np.mean(inside[k]))
-            scatter = float(np.std(est[k], ddof=1))
-            mean_se = float(np.mean(se[k]))
-            ratio = mean_se / scatter if scatter > 0 else math.inf
-            summary[k] = {"truth": truth[k], "mean_estimate": float(np.mean(est[k])), "scatter": scatter,
-                          "mean_stderr": mean_se, "stderr_over_scatter": ratio, "coverage": cov,
-                          "estimates": est[k]}
-            need = coverage_min(len(seeds))
-            _check(checks, f"{k}: coverage of the 95 % intervals", cov >= need, cov, f">= {need:g}")
-            if not quick:
-                _check(checks, f"{k}: mean stderr / scatter of the estimates",
-                       1 / WIDTH_FACTOR <= ratio <= WIDTH_FACTOR, ratio, f"in [1/{WIDTH_FACTOR}, {WIDTH_FACTOR}]")
-        for k, got in verdicts.items():
-            want = reg["verdicts"][k]
-            share = float(np.mean([g == want for g in got]))
-            _check(checks, f"verdict {k} = {want!r} on every seed", share == 1.0, share, "1.0")
-        failed = [c["check"] for c in checks if not c["pass"]]
-        details = {"seeds": len(seeds), "summary": summary, "checks": checks, "failed": failed,
-                   "record_s": t_record, "fit_s": t_fit}
-        return Measurement(measured=len(checks) - len(failed), expected=len(checks), error=float(len(failed)),
-                           details=details)
+        # no shorter form: a coverage over fewer seeds cannot be held to the 20-seed bounds; the
+        # short case of a regime is its single-record case
+        return coverage_measurement(regime)
     return run
 
 
-_REASON = ("the count of failed checks: each check's bound is stated with it (the truth inside the joint 99 % "
-           "ellipsoid of one record; the true value inside the 95 % interval; coverage >= 0.8 of 20 seeds, a 0.3 % "
-           "false alarm at a true 95 %; stderr against "
-           "the scatter over 20 seeds within a factor 1.6, three times the scatter's own 16 % sampling error; "
-           "the verdicts the regime must give). The record's engine error (~1e-7) is four decades under its noise")
+_WIDTH_REASON = (f"the sample standard deviation of {SEEDS} estimates has a relative scatter 1/sqrt(2 ({SEEDS} - 1)) "
+                 f"= {1 / math.sqrt(2 * (SEEDS - 1)):.0%}: a factor {WIDTH_FACTOR} either way is three of those")
+_SINGLE_REASON = ("one record's estimates are correlated: the truth must lie inside their joint 99 % confidence "
+                  "ellipsoid, (x_hat - x)^T Cov^-1 (x_hat - x) <= chi2_p(0.99) (p the compared parameters); the "
+                  "single 95 % intervals are held over many seeds by the coverage case. The record's engine error "
+                  "(~1e-7) is four decades under its noise")
+_COVERAGE_REASON = (f"the error is 0.95 minus the lowest coverage of the 95 % intervals over {SEEDS} seeds: a true "
+                    f"95 % interval covers fewer than {COVERAGE_MIN:g} of them with probability < {FALSE_ALARM:g} "
+                    f"(binomial), so the tolerance is 0.95 - {COVERAGE_MIN:g}")
+
 
 for _regime, _reg in REGIMES.items():
+    _p = len(_reg["covered"])
     register(Case(
         id=f"fit.{_regime}", figure=_reg["figure"], title=f"fit: {_reg['title']}",
         engines=("mujoco", "scipy"),
-        quantity="checks passed when the scipy full model is fitted to one noisy record of the parallelogram "
-                 "MuJoCo rig (0.1 ms, irregular sampling): verdicts, true values inside the joint 99 % ellipsoid"
-                 + (", n chosen by BIC" if _reg["n_range"] else ""),
-        tolerance=0.0, reason=_REASON, run=_single(_regime), slow=True, extended=True,
+        quantity=f"the scipy full model fitted to one noisy record of the parallelogram MuJoCo rig (0.1 ms, irregular "
+                 f"sampling): Mahalanobis distance^2 of the true ({', '.join(_reg['covered'])}) from the estimates "
+                 f"under the reported covariance; checks: the verdicts"
+                 + (", n chosen by BIC" if _reg["n_range"] and _reg["verdicts"].get("n") != "not identifiable"
+                    else "") + ", whether the record reaches the walls",
+        tolerance=_ellipsoid_bound(_p), reason=f"{_SINGLE_REASON}; here p = {_p}: chi2_{_p}(0.99)",
+        run=_single(_regime), slow=True, extended=True,
     ))
     register(Case(
         id=f"fit.{_regime}.coverage", figure=_reg["figure"], title=f"fit coverage over {SEEDS} seeds: {_reg['title']}",
         engines=("mujoco", "scipy"),
-        quantity=f"checks passed over {SEEDS} noise seeds of one MuJoCo record (4 with --quick): coverage of the "
-                 f"95 % intervals, mean stderr against the scatter of the estimates, verdicts on every seed",
-        tolerance=0.0, reason=_REASON, run=_coverage(_regime), slow=True, extended=True,
+        quantity=f"0.95 minus the lowest coverage of the 95 % intervals of ({', '.join(_reg['covered'])}) over {SEEDS} "
+                 f"noise seeds of one MuJoCo record (n fixed); checks: each coverage, mean stderr against the scatter "
+                 f"of the estimates, the verdicts on every seed",
+        tolerance=round(0.95 - COVERAGE_MIN, 12), reason=_COVERAGE_REASON, run=_coverage(_regime), slow=True,
+        extended=True,
     ))
 
 
@@ -259,7 +343,9 @@ def _combination(quick: bool) -> Measurement:
     # with p = 0 the wall force b (theta/theta0)^(2n-1) depends on b and theta0 only through
     # b/theta0^(2n-1): asked for both, the fit must say so and give that combination
     from ..fit import fit
+    from ..fit.core import NULL_RATIO
     from ..fit.synth import synthetic_records
+    from . import Check
 
     t0 = time.perf_counter()
     truth_sc = _scenario({}, (1.3, 0.0), (0.0, 0.0), 20.0)
@@ -272,31 +358,34 @@ def _combination(quick: bool) -> Measurement:
     start = truth_sc.replace(params=P.replace(b=1.3 * P.b, theta0=0.11).to_dimensionless(),
                              x0=tuple(np.array(truth_sc.x0) * ratio), v0=tuple(np.array(truth_sc.v0) * ratio))
     res = fit(start, record, ["b", "theta0"], engine="scipy", starts=1, growing=False)
-    checks = []
-    for k in ("b", "theta0"):
-        _check(checks, f"verdict {k}", res.identifiability[k] == "not identifiable", res.identifiability[k],
-               "not identifiable")
+    why = "with p = 0 the wall force depends on b and theta0 only through b/theta0^(2n-1)"
+    checks = [_verdict_check(k, res.identifiability[k], "not identifiable", why) for k in ("b", "theta0")]
     corr = res.correlation["b"]["theta0"]
-    _check(checks, "|correlation(b, theta0)|", abs(corr) > 0.999, corr, "> 0.999 (one combination)")
+    checks.append(Check("|correlation(b, theta0)|", abs(corr), 0.999, f"{why}: one combination, so the two "
+                        f"estimates move together", relation=">"))
     sv = res.singular_values
-    _check(checks, "smallest / largest singular value", sv[-1] / sv[0] < 1e-3, sv[-1] / sv[0],
-           "< 1e-3 (NULL_RATIO)")
+    checks.append(Check("smallest / largest singular value of the scaled Jacobian", sv[-1] / sv[0], NULL_RATIO,
+                        f"{why}: a null direction; NULL_RATIO is where a direction is within a factor 10 of the "
+                        f"finite-difference noise of the Jacobian", relation="<"))
     combos = res.info["combinations"]
     combo = next(iter(combos.values())) if combos else None
-    _check(checks, "a determined combination is reported", combo is not None, list(combos), "one")
     true = P.b / P.theta0 ** (2 * P.n - 1)
+    err, measured = math.nan, None
     if combo is not None:
-        _check(checks, "measured exponent of theta0",
-               abs(combo["exponent_measured"] + (2 * P.n - 1)) < 0.01 * (2 * P.n - 1),
-               combo["exponent_measured"], f"-(2n - 1) = {-(2 * P.n - 1)} within 1 % (finite differences)")
+        checks.append(Check("|measured exponent of theta0 + (2n - 1)| / (2n - 1)",
+                            abs(combo["exponent_measured"] + (2 * P.n - 1)) / (2 * P.n - 1), 0.01,
+                            "the exponent is read off a forward-difference Jacobian (relative error ~1e-3); 1 % is "
+                            "ten of those"))
         lo, hi = combo["interval"]
-        _check(checks, f"b/theta0^11 = {true:.6g} inside the 95 % interval", lo <= true <= hi, [lo, hi],
-               "contains the true value")
-    failed = [c["check"] for c in checks if not c["pass"]]
-    return Measurement(measured=len(checks) - len(failed), expected=len(checks), error=float(len(failed)),
-                       details={"checks": checks, "failed": failed, "truth": {"b": P.b, "theta0": P.theta0,
-                                                                                "b/theta0^11": true},
+        measured = combo["estimate"]
+        # distance of the truth from the estimate in units of the interval's half-width (in ln, where it is
+        # symmetric): <= 1 means inside the 95 % interval
+        half = 0.5 * (math.log(hi) - math.log(lo))
+        err = abs(math.log(measured) - math.log(true)) / half if half > 0 else math.inf
+    return Measurement(measured=measured, expected=true, error=err, checks=tuple(checks),
+                       details={"truth": {"b": P.b, "theta0": P.theta0, "b/theta0^11": true},
                                 "estimates": res.estimates, "intervals": res.intervals,
+                                "identifiability": res.identifiability, "correlation": corr,
                                 "combinations": combos, "singular_values": sv,
                                 "wall_s": time.perf_counter() - t0})
 
@@ -305,8 +394,11 @@ register(Case(
     id="fit.b-theta0-combination", figure="eq. (2)",
     title="fit: with p = 0, b and theta0 are seen only through b/theta0^(2n-1)",
     engines=("mujoco", "scipy"),
-    quantity="checks passed fitting b and theta0 (physical units, theta and x_tank of a MuJoCo record): both "
-             "not identifiable, |correlation| > 0.999, a null singular direction, the combination's exponent "
-             "-(2n - 1) and its interval",
-    tolerance=0.0, reason=_REASON, run=_combination, quick=True,
+    quantity="fitting b and theta0 (physical units, theta and x_tank of a MuJoCo record): distance of the true "
+             "b/theta0^11 from the reported combination in half-widths of its 95 % interval (ln scale); checks: "
+             "both not identifiable, |correlation| > 0.999, a null singular direction, the combination's exponent "
+             "-(2n - 1)",
+    tolerance=1.0, reason="<= 1: the true combination lies inside the reported 95 % interval (the record's engine "
+                          "error, ~1e-7, is four decades under its noise)",
+    run=_combination, quick=True,
 ))
