@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import math
 
-from ._common import CommandError, add_json_option, emit
+import argparse
+
+from ._common import CommandError, add_json_option, check_rrd, emit, positive_int
 
 
 def register(subparsers) -> None:
@@ -83,18 +85,13 @@ def handle(args) -> int:
                       settle_time=_num("settle-time", args.settle_time),
                       measure_time=_num("measure-time", args.measure_time), timestep=_num("timestep", args.timestep),
                       bound=_num("bound", args.bound))
-    workers = None if args.workers is None else _int("workers", args.workers)
-    if workers is not None and workers < 1:
-        raise CommandError(f"--workers must be an integer >= 1, got {args.workers!r}")
+    try:
+        workers = None if args.workers is None else positive_int("--workers")(args.workers)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(str(exc), field="--workers", value=args.workers) from None
     scheduler = check_scheduler(args.scheduler)
     if args.rrd is not None:
-        import os
-
-        if not args.rrd.endswith(".rrd"):
-            raise CommandError(f"--rrd must name a .rrd file, got {args.rrd!r}")
-        folder = os.path.dirname(os.path.abspath(args.rrd))
-        if not os.path.isdir(folder):
-            raise CommandError(f"--rrd {args.rrd!r}: the folder {folder!r} does not exist")
+        check_rrd("--rrd", args.rrd)
     client = connect(scheduler) if scheduler != "local" else None
     try:
         if args.out:
