@@ -17,9 +17,9 @@ What a point reports (over the measured window, from samples at most the scenari
 apart, an integer number per forcing period): ``x1_max``, ``x2_max`` (max |x|), ``x1_rms``,
 ``x2_rms``, ``impacts`` (outward crossings of |x1| = 1, the walls), ``poincare`` (x1 once per
 forcing period), ``period`` (the smallest k <= 8 for which the section repeats every k periods
-within PERIOD_TOL, else None), ``diverged`` (a non-finite state, an engine failure, or |x|
-beyond ``bound``; reported, never dropped: the next point of the chain restarts from the
-scenario's initial state and says so in ``start``).
+within PERIOD_TOL of the point's x1_max, its k points distinct, else None), ``diverged`` (a
+non-finite state, an engine failure, or |x| beyond ``bound``; reported, never dropped: the
+next point of the chain restarts from the scenario's initial state and says so in ``start``).
 
 Jumps: between neighbouring points of a chain where ``x1_max`` changes by more than
 JUMP_FACTOR times the local trend (the median step of the JUMP_WINDOW steps on either side)
@@ -55,19 +55,32 @@ from .scenario import Scenario, load_scenario
 from .trajectory import EngineError
 
 __all__ = ["Vary", "SweepPlan", "SweepResult", "sweep", "plan_sweep", "valid_paths", "parse_vary", "set_value",
-           "forcing_period", "SWEEP_ENGINES", "DIRECTIONS", "PERIOD_TOL", "PERIOD_MAX", "JUMP_FACTOR",
-           "JUMP_MIN_RATIO", "DEFAULT_BOUND", "MAX_POINTS"]
+           "forcing_period", "SWEEP_ENGINES", "DIRECTIONS", "PERIOD_TOL", "PERIOD_FLOOR", "PERIOD_DISTINCT",
+           "PERIOD_MAX", "JUMP_FACTOR", "JUMP_MIN_RATIO", "DEFAULT_BOUND", "MAX_POINTS"]
 
 SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14")
 DIRECTIONS = ("up", "down", "both")
 STARTS = ("previous", "scenario")
 
 #: A point's Poincare section (x1 once per forcing period) repeats every k periods when every
-#: pair k periods apart differs by at most this, in x1 (units of the wall angle theta0). After
-#: the settle periods the transient left under light damping (delta ~ 0.01, e^{-delta t} over
-#: 150 periods ~ 1e-3 .. 1e-2 near resonance) is of this order; a quasi-periodic or chaotic
-#: response differs by far more.
+#: pair k periods apart differs by at most PERIOD_TOL times the response's own scale, its x1_max
+#: over the measured window (not the section's values: the section may sit near a zero crossing
+#: of x1). Relative, because what is left of a transient after the settle periods is a fraction
+#: of the change of the steady orbit from the previous point, which scales with the response:
+#: measured on the shipped demo (damped, delta1 = delta2 = 0.01, 150 settle periods), the
+#: period-1 low branch repeats to 3e-4 .. 2e-3 of its x1_max, while the period-2 and
+#: non-periodic motions differ by 3e-2 .. 0.5 of it between neighbouring periods. The former
+#: absolute 2e-3 in x1 was 2.5 % of the motion at x1_max = 0.08 and let a decaying transient
+#: pass as period 3 (omega = 2.42). Below PERIOD_FLOOR (wall angles) the scale is the floor:
+#: a response that small is roundoff around rest.
 PERIOD_TOL = 2e-3
+PERIOD_FLOOR = 1e-9
+#: A period k > 1 also needs the k section points to be distinct: every pair j < k periods apart
+#: differs by more than PERIOD_DISTINCT times the tolerance. A section that nearly repeats every
+#: period but not within the tolerance is a period-1 orbit with a transient left (beating with a
+#: free mode near a fraction of the forcing frequency makes every 3rd point close), reported as
+#: not periodic, not as period k.
+PERIOD_DISTINCT = 10.0
 PERIOD_MAX = 8
 #: A jump is a step of log x1_max larger than JUMP_FACTOR times the local trend (the median
 #: |step| of the JUMP_WINDOW neighbouring steps on either side) and a change by more than the
@@ -496,17 +509,23 @@ def _metrics(spec: ChainSpec, job: _PointJob, x: np.ndarray | None, error: str |
     if job.per_period is not None:
         section = x[::job.per_period, 0]
         out["poincare"] = [float(s) for s in section]
-        out["period"] = _section_period(section)
+        out["period"] = _section_period(section, float(peak[0]))
     return out
 
 
-def _section_period(section: np.ndarray) -> int | None:
+def _section_period(section: np.ndarray, scale: float) -> int | None:
+    """The smallest k <= PERIOD_MAX for which the section repeats every k periods within
+    PERIOD_TOL * max(scale, PERIOD_FLOOR), its k points distinct (PERIOD_DISTINCT); else None."""
+    tol = PERIOD_TOL * max(float(scale), PERIOD_FLOOR)
     M = section.size - 1
+    nearest = math.inf  # the smallest difference j < k periods apart seen so far
     for k in range(1, PERIOD_MAX + 1):
         if M < 2 * k:
             break
-        if float(np.max(np.abs(section[k:] - section[:-k]))) <= PERIOD_TOL:
-            return k
+        d = float(np.max(np.abs(section[k:] - section[:-k])))
+        if d <= tol:
+            return k if nearest > PERIOD_DISTINCT * tol else None
+        nearest = min(nearest, d)
     return None
 
 
@@ -743,7 +762,8 @@ def _summary(plan: SweepPlan, chains: list[dict], reused: int, wall: float, sche
         "diverged": sum(1 for c in chains for p in c["points"] if p["diverged"]),
         "reused_chains": reused, "computed_chains": len(chains) - reused,
         "jumps": jumps,
-        "tolerances": {"period": PERIOD_TOL, "period_max": PERIOD_MAX, "jump_factor": JUMP_FACTOR,
+        "tolerances": {"period": PERIOD_TOL, "period_relative_to": "x1_max", "period_floor": PERIOD_FLOOR,
+                       "period_distinct": PERIOD_DISTINCT, "period_max": PERIOD_MAX, "jump_factor": JUMP_FACTOR,
                        "jump_window": JUMP_WINDOW, "jump_min_ratio": JUMP_MIN_RATIO, "bound": plan.bound},
         "meta": {"wall_s": wall, "scheduler": scheduler, "workers": workers, **meta},
     }

@@ -298,13 +298,14 @@ def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, capsys):
     (["--vary", "excitation.omega=1,2", "--start", "zero"], "--start must be 'previous'"),
     (["--vary", "excitation.omega=1,2", "--timestep", "0"], "--timestep must be a finite number > 0"),
     (["--vary", "excitation.omega=1,2", "--bound", "inf"], "--bound must be a finite number > 0"),
-    (["--vary", "excitation.omega=1,2", "--workers", "0"], "--workers must be an integer >= 1, got '0'"),
+    (["--vary", "excitation.omega=1,2", "--workers", "0"], "--workers must be an integer >= 1, got 0"),
+    (["--vary", "excitation.omega=1,2", "--workers", "two"], "--workers must be an integer >= 1, got 'two'"),
     (["--vary", "excitation.omega=1,2", "--settle-time", "3"], "are for non-periodic excitations"),
     (["--vary", "excitation.omega=1,2", "--scheduler", "nowhere"], "--scheduler must be 'local' or a Dask"),
     (["--vary", "excitation.omega=1,2", "--scheduler", "tcp://127.0.0.1:99999"], "--scheduler must be 'local'"),
     (["--vary", "excitation.omega=-1,2"], r"--vary excitation.omega=-1.0: `harmonic.omega` must be >= 0"),
-    (["--vary", "excitation.omega=1,2", "--rrd", "x.txt"], r"--rrd must name a .rrd file, got 'x.txt'"),
-    (["--vary", "excitation.omega=1,2", "--rrd", "/nonexistent-folder/x.rrd"], r"--rrd .* does not exist"),
+    (["--vary", "excitation.omega=1,2", "--rrd", "x.txt"], r"--rrd 'x.txt': the file name must end in .rrd"),
+    (["--vary", "excitation.omega=1,2", "--rrd", "/nonexistent-folder/x.rrd"], r"--rrd '/nonexistent-folder/x.rrd': the folder '/nonexistent-folder' does not exist"),
     ([], "--vary is needed"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(scenario, tmp_path, capsys, extra, match):
@@ -348,3 +349,35 @@ def test_rrd_holds_the_curves_and_each_points_orbit(scenario, tmp_path, capsys):
     assert code == 0, err
     paths = {c.entity_path for c in RrdReader(str(rrd)).stream().to_chunks()}
     assert {"/sweep/curves/up", "/sweep/curves/down", "/sweep/orbits/up/0000", "/sweep/orbits/down/0001"} <= paths
+
+
+def _old_absolute_period(section, tol=2e-3):
+    """The former rule: absolute 2e-3 in x1, whatever the response's size."""
+    for k in range(1, sw.PERIOD_MAX + 1):
+        if section.size - 1 < 2 * k:
+            break
+        if np.max(np.abs(section[k:] - section[:-k])) <= tol:
+            return k
+    return None
+
+
+def test_period_is_relative_to_the_response_scale():
+    j = np.arange(31)
+    # a small period-1 orbit (x1_max 0.079, its section near 0.05) with a decaying transient of 2.8e-3 beating with
+    # a free mode at a third of the forcing frequency, as measured at omega = 2.42 just after the up jump of the demo:
+    # every 3rd section point is close, so the absolute rule called it period 3
+    transient = 2.8e-3 * 0.97 ** j * np.cos(2 * np.pi * j / 3 + 0.4) + 1e-4 * np.sin(0.2 * j)
+    section = 0.05 + transient
+    assert _old_absolute_period(section) == 3
+    assert sw._section_period(section, 0.079) is None  # 3.5 % of its amplitude: a transient, not period 3
+    # a small genuine period-2 orbit (x1_max 0.01): the absolute rule calls it period 1
+    small2 = 5e-3 + 8e-4 * (-1.0) ** j
+    assert _old_absolute_period(small2) == 1
+    assert sw._section_period(small2, 0.01) == 2
+    # the verdict does not depend on the units of x1: the same sections scaled up or down
+    for f in (1e-3, 1.0, 1e3):
+        assert sw._section_period(f * small2, f * 0.01) == 2
+        assert sw._section_period(f * section, f * 0.079) is None
+        assert sw._section_period(f * (0.05 + 1e-5 * np.sin(0.3 * j)), f * 0.079) == 1
+    # a response at rest is period 1 (the floor keeps the tolerance from vanishing with the scale)
+    assert sw._section_period(np.zeros(31), 0.0) == 1
