@@ -7,9 +7,8 @@ same command again reuses them.
 
 from __future__ import annotations
 
-import math
-
 import argparse
+import math
 
 from ._common import CommandError, add_json_option, check_rrd, emit, positive_int
 
