@@ -14,11 +14,19 @@ periodic shooting over the response period, y(4a) = y(0) (four equations for y(0
 Newton uses the variational equations of Eq14's own right-hand side and Jacobian. Floquet
 multipliers come from the monodromy over the response period 4a (no trivial pair: the
 system is not autonomous).
+
+Any periodic excitation. ``forced_response_curve`` also takes, in place of the paper's kind, a
+periodic ``Excitation`` (harmonic in x or y, a saw-tooth, sums of commensurate ones): its
+curve is continued in the excitation's fundamental angular frequency 2 pi/T (every term's
+frequency scaled together, so the sum stays commensurate), for the response of ``periods``
+forcing periods, by ``sloshval.forced_periodic`` (general shooting y(kT) = y(0) on eq. (14)).
 """
 
 from __future__ import annotations
 
 import contextvars
+import dataclasses
+import importlib
 import math
 from dataclasses import dataclass
 
@@ -27,6 +35,7 @@ from scipy.integrate import solve_ivp
 
 from .continuation import continue_branch
 from .equations import Eq14
+from .excitation import Excitation, Harmonic, NoExcitation, Sawtooth, Sum
 from .floquet import SHOOT_RTOL, FloquetResult, floquet, monodromy
 from .forced_sttt import ForcedRoot, forced_sttt
 from .forcing import (
@@ -40,7 +49,7 @@ from .forcing import (
 from .params import DimensionlessParams
 from .trajectory import EngineError, Trajectory, output_grid
 
-__all__ = ["ForcedOrbit", "forced_orbit", "ForcedCurve", "forced_response_curve", "SHOOT_RTOL"]
+__all__ = ["ForcedOrbit", "forced_orbit", "ForcedCurve", "forced_response_curve", "scale_frequency", "SHOOT_RTOL"]
 
 #: samples per response period where a peak max |x| is read off the dense solution
 PEAK_SAMPLES = 2001
@@ -297,6 +306,10 @@ class ForcedCurve:
     Omega0: (N,); amplitude: (N, 2) [x1, x2] at t_bar = a; peak: (N, 2); state0: (N, 2 or 4)
     the shooting unknowns; stable: (N,) Floquet verdicts (None entries when not computed);
     max_modulus: (N,); turning_points: Omega0 of the folds; message: how the branch ended.
+    For a general periodic excitation (``excitation`` set, ``kind`` its kind, ``p0`` NaN):
+    Omega0 is its fundamental angular frequency 2 pi/T, amplitude x at a quarter of the
+    response period (the paper's t_bar = a is a quarter of its 4a), state0 (N, 4) the state at
+    t_bar = 0, and ``periods`` the response period in forcing periods.
     """
 
     params: DimensionlessParams
@@ -311,24 +324,120 @@ class ForcedCurve:
     turning_points: np.ndarray
     message: str
     converged: bool
+    excitation: Excitation | None = None
+    periods: int = 1
 
     def as_dict(self) -> dict:
-        return {"kind": self.kind, "p0": self.p0, "Omega0": self.Omega0.tolist(),
-                "amplitude": self.amplitude.tolist(), "peak": self.peak.tolist(), "stable": self.stable.tolist(),
-                "max_modulus": self.max_modulus.tolist(), "turning_points": self.turning_points.tolist(),
-                "message": self.message, "converged": self.converged}
+        out = {"kind": self.kind, "p0": self.p0, "Omega0": self.Omega0.tolist(),
+               "amplitude": self.amplitude.tolist(), "peak": self.peak.tolist(), "stable": self.stable.tolist(),
+               "max_modulus": self.max_modulus.tolist(), "turning_points": self.turning_points.tolist(),
+               "message": self.message, "converged": self.converged}
+        if self.excitation is not None:
+            out.update(excitation=self.excitation.to_spec(), periods=self.periods)
+        return out
 
 
-def forced_response_curve(params: DimensionlessParams, kind: str, p0: float, Omega0_range, start=None,
+def _forcing_period(excitation) -> float | None:
+    return importlib.import_module("sloshval.sweep").forcing_period(excitation)
+
+
+def scale_frequency(excitation: Excitation, factor: float) -> Excitation:
+    """``excitation`` run ``factor`` times faster, f(factor t_bar): every harmonic's omega times
+    factor, every saw-tooth's a over it (a sum stays commensurate, its period T/factor)."""
+    if isinstance(excitation, Sum):
+        return Sum(tuple(scale_frequency(t, factor) for t in excitation.terms()))
+    if isinstance(excitation, Harmonic):
+        return dataclasses.replace(excitation, omega=excitation.omega * factor)
+    if isinstance(excitation, Sawtooth):
+        return dataclasses.replace(excitation, a=excitation.a / factor)
+    if isinstance(excitation, NoExcitation):
+        return excitation
+    raise ValueError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
+                     f"(harmonic, saw-tooth or commensurate sums of them)")
+
+
+def _general_curve(params, excitation, p0, value_range, start, ds, ds_max, max_steps, rtol, stability, direction,
+                   periods) -> ForcedCurve:
+    """The curve of a general periodic excitation, continued by ``forced_periodic`` (see forced_response_curve)."""
+    from .forced_periodic import continue_periodic
+
+    if p0 is not None:
+        raise ValueError(f"`p0` must be None with an excitation as `kind` (its amplitude is the excitation's own), "
+                         f"got {p0!r}")
+    if isinstance(periods, bool) or not (isinstance(periods, int) and periods >= 1):
+        raise ValueError(f"`periods` must be an integer >= 1 (the response period in forcing periods), got {periods!r}")
+    T_ref = _forcing_period(excitation)
+    if T_ref is None:
+        raise ValueError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
+                         f"(harmonic, saw-tooth or commensurate sums of them)")
+    lo, hi = (float(v) for v in value_range)
+    if not (0.0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {value_range!r}")
+    w_ref = 2.0 * math.pi / T_ref
+
+    def excitation_at(w):
+        return scale_frequency(excitation, w / w_ref)
+
+    def system_at(w):
+        return params, excitation_at(w), periods * 2.0 * math.pi / w, None
+
+    guess = None
+    if start is not None:
+        guess = np.asarray(start, dtype=float).reshape(-1)
+        if guess.size != 4 or not np.all(np.isfinite(guess)):
+            raise ValueError(f"`start` must be a state y0 = (x1, x2, v1, v2) of finite numbers or None with an "
+                             f"excitation as `kind`, got {start!r}")
+    w0 = lo if direction > 0 else hi
+    branch = continue_periodic(system_at, (lo, hi), w0, samples_at=lambda w: PEAK_SAMPLES - 1, model="eq14",
+                               guess=guess, ds=ds, ds_max=ds_max, max_steps=max_steps, rtol=rtol,
+                               direction=direction)
+    amps, stab, mods = [], [], []
+    for w, y0 in zip(branch.values, branch.state0):
+        eq = Eq14(params, excitation_at(float(w)))
+        T = periods * 2.0 * math.pi / float(w)
+        sol = solve_ivp(eq.rhs, (0.0, 0.25 * T), y0, method="DOP853", rtol=rtol, atol=rtol * 0.1)
+        amps.append(sol.y[:2, -1])
+        if stability:  # the verdict of the paper's curves (floquet), not the branch's plain |m| < 1
+            fq = floquet(eq.rhs, eq.jac, y0, T, rtol=rtol)
+            stab.append(fq.stable)
+            mods.append(fq.max_modulus)
+        else:
+            stab.append(None)
+            mods.append(math.nan)
+    return ForcedCurve(params=params, kind=excitation.kind, p0=math.nan, Omega0=np.array(branch.values),
+                       amplitude=np.array(amps), peak=np.column_stack([branch.x1_max, branch.x2_max]),
+                       state0=np.array(branch.state0), stable=np.array(stab, dtype=object),
+                       max_modulus=np.array(mods), turning_points=np.array([f["value"] for f in branch.folds]),
+                       message=branch.message, converged=branch.converged, excitation=excitation, periods=periods)
+
+
+def forced_response_curve(params: DimensionlessParams, kind, p0: float | None, Omega0_range, start=None,
                           ds: float = 0.02, ds_max: float = 0.1, max_steps: int = 400, rtol: float = SHOOT_RTOL,
-                          stability: bool = True, direction: float = 1.0) -> ForcedCurve:
+                          stability: bool = True, direction: float = 1.0, periods: int = 1) -> ForcedCurve:
     """Pseudo-arclength continuation of the exact forced response over Omega0 in ``Omega0_range``.
 
-    The branch starts at ``start`` (a ``ForcedOrbit``, or by default the orbit found by Newton
-    from the STTT root of smallest |A01| at the end of the range it leaves from: the low end
-    with ``direction`` > 0) and follows u = (shooting unknowns, Omega0) through turning points
-    until it leaves the range. Undamped: unknowns v0 with v(a) = 0; damped: y0 with y(4a) = y0.
+    The paper's forcings (``kind`` 'lateral' or 'parametric', amplitude ``p0``): the branch
+    starts at ``start`` (a ``ForcedOrbit``, or by default the orbit found by Newton from the
+    STTT root of smallest |A01| at the end of the range it leaves from: the low end with
+    ``direction`` > 0) and follows u = (shooting unknowns, Omega0) through turning points until
+    it leaves the range. Undamped: unknowns v0 with v(a) = 0; damped: y0 with y(4a) = y0.
+
+    Any periodic excitation (``kind`` an ``Excitation``: harmonic in x or y, saw-tooth, sums of
+    commensurate ones; ``p0`` None): Omega0 is its fundamental angular frequency 2 pi/T, the
+    excitation given is the one at 2 pi/T and is scaled in time along the range
+    (``scale_frequency``); the orbit has ``periods`` forcing periods (2 for the principal
+    parametric response of a vertical harmonic). ``start``: a state y0 at t_bar = 0, or None
+    (the orbit the motion from rest settles on at the end the branch leaves from). The
+    continuation is ``sloshval.forced_periodic.continue_periodic`` on eq. (14); stability is
+    ``floquet``'s verdict, as for the paper's forcings.
     """
+    if isinstance(kind, Excitation):
+        params = _check_params(params)
+        return _general_curve(params, kind, p0, Omega0_range, start, ds, ds_max, max_steps, rtol, stability,
+                              direction, periods)
+    if periods != 1:
+        raise ValueError(f"`periods` is for an excitation as `kind`; the paper's forcings fix their response period "
+                         f"4a, got {periods!r}")
     params = _check_params(params)
     kind = _check_kind(kind)
     p0 = _check_p0(p0)
