@@ -19,8 +19,9 @@ one call, which a MuJoCo engine runs as one ``simulate_mujoco_batch`` on threads
   residuals, RSS their sum of squares, k fitted parameters plus n).
 * **Starts**: ``starts`` seeded starting points (the scenario's values first, the others
   drawn log-uniformly inside the bounds, at most ``START_ITER`` iterations each) are fitted on
-  the first window at the scenario's n; the best goes on, and is where the other n of the
-  profile start.
+  the first window at the scenario's n; the best goes on through the growing windows, and its
+  estimate on the whole record is where the other n of the profile start (on the whole record:
+  its phase is locked already, and a neighbouring n shares it).
 * **Growing window**: the first window covers two periods of the slowest linear mode or a
   quarter of the record, whichever is longer; each next window doubles it, started from the
   previous estimate, up to the whole record. A long record is then never fitted from a start
@@ -80,6 +81,8 @@ BIC_STRONG, BIC_WEAK = 10.0, 2.0
 FD_STEP = 1e-4
 #: iterations allowed to each start beyond the first on the first window
 START_ITER = 12
+#: residual vectors kept per fit (``recent``): a Jacobian's columns and a few trial steps
+RECENT = 32
 #: relative singular value below which a direction counts as unresolved by the data: there the
 #: direction's own size is within a factor 10 of the finite-difference noise of the Jacobian's
 #: columns (~1e-4 relative, FD_STEP), so the linearised interval along it measures that noise
@@ -558,6 +561,10 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     ends = _windows(tbar, period) if growing else [tbar.size]
     say = progress or (lambda line: None)
 
+    # the residuals of the last RECENT parameter points (per window and n): the optimiser's final
+    # point, and the optimum's residual for the statistics, are not run again
+    recent = {}
+
     def weighted(sig: dict, m: int) -> np.ndarray:
         return np.concatenate([sig[s] / noise[s] for s in record.names])
 
@@ -567,12 +574,18 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
 
         def resid(Z):
             Z = np.asarray(Z, float).reshape(len(names), -1)
-            sigs = model.evaluate([Z[:, c] * scale for c in range(Z.shape[1])], m, n)
             out = np.empty((target.size, Z.shape[1]))
-            for c, sig in enumerate(sigs):
+            keys = [(m, n, Z[:, c].tobytes()) for c in range(Z.shape[1])]
+            todo = [c for c, key in enumerate(keys) if key not in recent]
+            sigs = model.evaluate([Z[:, c] * scale for c in todo], m, n) if todo else []
+            for c, sig in zip(todo, sigs):
                 # a point where the engine diverged gets a residual far above any fit's, so the
                 # optimiser steps back from it
-                out[:, c] = 1e6 if sig is None else weighted(sig, m) - target
+                recent[keys[c]] = np.full(target.size, 1e6) if sig is None else weighted(sig, m) - target
+                while len(recent) > RECENT:
+                    del recent[next(iter(recent))]
+            for c, key in enumerate(keys):
+                out[:, c] = recent[key]
             return out
         return resid
 
@@ -583,8 +596,8 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
         z, trace = minimize.least_squares(np.asarray(z0, float), resid, bounds=[space.lo / scale, space.hi / scale],
                                           eps=FD_STEP, max_iter=its_max, verbose=0, xtol=1e-6, gtol=1e-10,
                                           x_scale="jac", mu_factor=10.0 ** 0.5)
-        r = resid(z.reshape(-1, 1))[:, 0]
-        return z.reshape(-1), float(r @ r), len(trace)
+        r = resid(z.reshape(-1, 1))[:, 0]  # the optimiser's last point: from ``recent``, not run again
+        return z.reshape(-1), float(r @ r), len(trace), r
 
     rng = np.random.default_rng(seed)
     starting = [space.start / scale]
@@ -599,33 +612,41 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     profile = []
     best = None
     iterations = 0
-    # the starts are tried at the scenario's n (or the middle of the range); every other n of the
-    # profile starts from the best first-window estimate found there (the minima that impacts
-    # create are a matter of phase, which a neighbouring n shares)
+    # the starts are tried at the scenario's n (or the middle of the range) on the growing windows;
+    # every other n of the profile starts from the estimate found there on the whole record (the
+    # minima that impacts create are a matter of phase, which a neighbouring n shares, and that
+    # estimate has its phase locked over the whole record already)
     n_first = n0 if n0 in n_values else n_values[len(n_values) // 2]
     order = [n_first] + sorted((v for v in n_values if v != n_first), key=lambda v: (abs(v - n_first), v))
     warm = None
     for n in order:
         runs = []
-        for k, z0 in enumerate(starting if warm is None else [warm]):
-            # an extra start only has to show that it beats the others on the first window
-            its_max = max_iter if k == 0 else min(max_iter, START_ITER)
-            z, cost, its = solve(z0, ends[0], n, its_max)
-            iterations += its
-            runs.append({"start": dict(zip(names, (z0 * scale).tolist())), "cost": cost,
-                         "estimate": dict(zip(names, (z * scale).tolist()))})
-            say(f"n = {n}: start {k + 1}/{len(runs) if warm is not None else len(starting)} on t_bar <= "
-                f"{tbar[ends[0] - 1]:.4g}: cost {cost:.6g} ({its} iterations, {model.runs} engine runs so far)")
-        kbest = int(np.argmin([r["cost"] for r in runs]))
-        z = np.array([runs[kbest]["estimate"][k] for k in names]) / scale
-        cost = runs[kbest]["cost"]
         if warm is None:
+            found = []
+            for k, z0 in enumerate(starting):
+                # an extra start only has to show that it beats the others on the first window
+                its_max = max_iter if k == 0 else min(max_iter, START_ITER)
+                z, cost, its, r = solve(z0, ends[0], n, its_max)
+                iterations += its
+                found.append((z, cost, r))
+                runs.append({"start": dict(zip(names, (z0 * scale).tolist())), "cost": cost,
+                             "estimate": dict(zip(names, (z * scale).tolist()))})
+                say(f"n = {n}: start {k + 1}/{len(starting)} on t_bar <= {tbar[ends[0] - 1]:.4g}: cost {cost:.6g} "
+                    f"({its} iterations, {model.runs} engine runs so far)")
+            z, cost, r = found[int(np.argmin([f[1] for f in found]))]
+            for m in ends[1:]:
+                z, cost, its, r = solve(z, m, n, max_iter)
+                iterations += its
+                say(f"n = {n}: window t_bar <= {tbar[m - 1]:.4g}: cost {cost:.6g} ({its} iterations, "
+                    f"{model.runs} engine runs so far)")
             warm = z.copy()
-        for m in ends[1:]:
-            z, cost, its = solve(z, m, n, max_iter)
+        else:
+            z, cost, its, r = solve(warm, tbar.size, n, max_iter)
             iterations += its
-            say(f"n = {n}: window t_bar <= {tbar[m - 1]:.4g}: cost {cost:.6g} ({its} iterations, "
-                f"{model.runs} engine runs so far)")
+            runs.append({"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
+                         "estimate": dict(zip(names, (z * scale).tolist()))})
+            say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
+                f"({its} iterations, {model.runs} engine runs so far)")
         N = data_vec.size
         k_par = len(names) + (1 if profile_n else 0)
         bic = N * math.log(max(cost, 1e-300) / N) + k_par * math.log(N)
@@ -633,18 +654,17 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
                  "starts": runs}
         profile.append(entry)
         if best is None or bic < best[0]["bic"]:
-            best = (entry, z)
+            best = (entry, z, r)
     profile.sort(key=lambda e: e["n"])
     bics = np.array([e["bic"] for e in profile])
     for e in profile:
         e["delta_bic"] = float(e["bic"] - bics.min())
-    entry, z = best
+    entry, z, r = best
     n = entry["n"]
 
-    # statistics at the optimum, on the whole record
+    # statistics at the optimum (r: its residuals), on the whole record
     m = tbar.size
     resid = resid_fn(m, n)
-    r = resid(z.reshape(-1, 1))[:, 0]
     from mujoco import minimize
 
     lo_z, hi_z = (space.lo / scale).reshape(-1, 1), (space.hi / scale).reshape(-1, 1)
