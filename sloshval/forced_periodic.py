@@ -34,7 +34,7 @@ from .equations import Eq14, FullModel
 from .floquet import monodromy
 from .trajectory import EngineError
 
-__all__ = ["PeriodicBranch", "periodic_orbit", "continue_periodic", "STABILITY_MARGIN", "ORBIT_RTOL",
+__all__ = ["PeriodicBranch", "periodic_orbit", "continue_periodic", "phase_grid", "STABILITY_MARGIN", "ORBIT_RTOL",
            "CONTINUATION_RTOL"]
 
 ORBIT_RTOL = 1e-10  #: relative tolerance of the shooting integrations (DOP853)
@@ -45,6 +45,14 @@ CONTINUATION_RTOL = 1e-9
 #: |m| <= 1 - margin: stable; the monodromy at rtol 1e-9 over one period is good to ~1e-7,
 #: so a verdict within 1e-6 of the unit circle is a fold or a flip, not a decided stability
 STABILITY_MARGIN = 1e-6
+
+
+def phase_grid(period: float, samples: int) -> np.ndarray:
+    """``samples`` + 1 times k T/samples over one period, the last exactly T (as t_eval for solve_ivp: the
+    product k * (T/samples) can overshoot T by one rounding, which solve_ivp refuses)."""
+    t = np.linspace(0.0, float(period), int(samples) + 1)
+    t[-1] = float(period)
+    return t
 
 
 def _system(model: str, params, excitation, scale=None):
@@ -188,8 +196,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
         params, exc, T, scale = system_at(s)
         rhs, jac_ = _system(model, params, exc, scale)
         K = samples_at(s)
-        t = np.arange(K + 1) * (T / K)
-        sol = solve_ivp(rhs, (0.0, T), u[:4], method="DOP853", t_eval=t, rtol=rtol, atol=rtol * 0.1)
+        sol = solve_ivp(rhs, (0.0, T), u[:4], method="DOP853", t_eval=phase_grid(T, K), rtol=rtol, atol=rtol * 0.1)
         peak = np.max(np.abs(sol.y[:2]), axis=1)
         Phi = evaluate(np.asarray(u, dtype=float))[2]
         if Phi is None:

@@ -47,3 +47,15 @@ def test_continuation_over_omega_follows_the_linear_curve_and_is_stable():
     assert br.folds == [] and bool(np.all(br.stable))  # damped linear response: no fold, all stable
     for w, y in zip(br.values, br.state0):
         assert np.allclose(y, _linear(w, A), atol=1e-7)  # continuation corrector tol 1e-9, rtol 1e-9
+
+
+def test_phase_grid_ends_exactly_on_the_period():
+    # the saw-tooth of a = 0.468213192462 sampled 94 times a period (dt_out 0.02): k * (T/K) overshoots T by one
+    # rounding at k = K, which solve_ivp refuses as t_eval (the continuation beside such a sweep failed on it)
+    from sloshval.forced_periodic import phase_grid
+
+    T, K = 4 * 0.468213192462, 94
+    assert (np.arange(K + 1) * (T / K))[-1] > T
+    t = phase_grid(T, K)
+    assert t.size == K + 1 and t[0] == 0.0 and t[-1] == T and np.all(np.diff(t) > 0)
+    assert np.allclose(t, np.arange(K + 1) * (T / K), rtol=1e-15, atol=0)
