@@ -317,11 +317,19 @@ def _versions(engine: str) -> dict:
 
     from . import __version__
 
-    out = {"sloshval": __version__, "numpy": np.__version__, "scipy": scipy.__version__}
+    out = {"sloshval": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
+           # the rules a chain file's metrics were computed by (a file made under other rules is not reused)
+           "rules": {"period_tol": PERIOD_TOL, "period_floor": PERIOD_FLOOR, "period_distinct": PERIOD_DISTINCT,
+                     "period_max": PERIOD_MAX}}
     if engine.startswith("mujoco"):
         import mujoco
 
+        from . import mujoco_engine as me
+
         out["mujoco"] = mujoco.__version__
+        # the default timestep follows the wall by this rule, checked by step doubling at this tolerance: a
+        # chain run under another rule is another computation
+        out["timestep_rule"] = {"default": me.DEFAULT_TIMESTEP, "wall_coef": me.WALL_STEP_COEF, "tol": me.DEFAULT_TOL}
     return out
 
 

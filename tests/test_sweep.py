@@ -381,3 +381,20 @@ def test_period_is_relative_to_the_response_scale():
         assert sw._section_period(f * (0.05 + 1e-5 * np.sin(0.3 * j)), f * 0.079) == 1
     # a response at rest is period 1 (the floor keeps the tolerance from vanishing with the scale)
     assert sw._section_period(np.zeros(31), 0.0) == 1
+
+
+def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenario, monkeypatch):
+    # a chain file holds metrics (period) and a trajectory made under the rules of its day: a rerun under other rules
+    # must compute the chain again, not reuse it
+    from sloshval import mujoco_engine
+
+    def key(engine):
+        return sw.plan_sweep(scenario, "excitation.omega=1.8,2.0", direction="up", engine=engine).chains[0].key
+
+    base_scipy, base_mujoco = key("scipy-eq14"), key("mujoco-tree")
+    monkeypatch.setattr(sw, "PERIOD_TOL", 1e-3)
+    assert key("scipy-eq14") != base_scipy
+    monkeypatch.undo()
+    assert key("scipy-eq14") == base_scipy and key("mujoco-tree") == base_mujoco
+    monkeypatch.setattr(mujoco_engine, "WALL_STEP_COEF", 0.05)
+    assert key("mujoco-tree") != base_mujoco and key("scipy-eq14") == base_scipy
