@@ -88,9 +88,10 @@ def _newton(rhs, jac, y0, T, rtol, tol=1e-10, max_iter=30):
 
 
 def periodic_orbit(params, excitation, period: float, guess=None, *, model: str = "eq14", scale=None,
-                   rtol: float = ORBIT_RTOL, settle_periods: int = 200):
+                   rtol: float = ORBIT_RTOL, settle_periods: int = 200, tol: float = 1e-10):
     """(y0, residual): the period-T orbit near ``guess`` (a state), or, without one, the orbit the
-    motion from rest settles on after ``settle_periods`` periods. Raises EngineError."""
+    motion from rest settles on after ``settle_periods`` periods. Newton stops when its step is
+    below ``tol`` (relative to max(1, |y|)). Raises EngineError."""
     rhs, jac = _system(model, params, excitation, scale)
     T = float(period)
     if guess is None:
@@ -98,7 +99,7 @@ def periodic_orbit(params, excitation, period: float, guess=None, *, model: str 
         if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
             raise EngineError(f"periodic orbit: settling from rest failed: {sol.message}")
         guess = sol.y[:, -1]
-    y0, res, _ = _newton(rhs, jac, guess, T, rtol)
+    y0, res, _ = _newton(rhs, jac, guess, T, rtol, tol=tol)
     return y0, res
 
 
