@@ -188,7 +188,7 @@ def test_claim_tolerances_follow_one_rule():
     half a unit in the last digit of the number the paper states, and says so."""
     ruled = {c.id for c in CASES if c.claim is not None and c.claim.unit is not None}
     assert ruled == {"fig7.out-of-phase-tank-amplitude", "fig7.out-of-phase-straight", "fig7.in-phase-slope",
-                     "fig11.parametric-histories", "fig12.lateral-out-of-phase"}
+                     "fig11.parametric-histories", "fig12.lateral-out-of-phase", "sweep.fig12-lateral"}
     for cid in ruled:
         c = get_case(cid)
         assert c.tolerance == claim_tolerance(c.claim) == 0.5 * c.claim.unit, cid
