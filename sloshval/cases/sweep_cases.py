@@ -51,7 +51,8 @@ from .forced_cases import FIG12_CLAIM
 
 SCENARIO = os.path.join(os.path.dirname(__file__), "..", "..", "models", "scenarios", "sweep-lateral-harmonic.toml")
 GRID = "excitation.omega=1.8:2.5:0.02"
-GRID_QUICK = "excitation.omega=1.94:2.42:0.08"
+#: No quick variant: measured, a coarser grid (1.94:2.42:0.08) leaves the down sweep's low-branch points unsettled
+#: after 150 periods (1 of 7 period 1, the lower fold's jump not found) and fails (b) and (c); ``quick`` runs GRID.
 #: two directions on different branches differ by far more than the amplitude tolerance: the
 #: impacting branch has x1_max > 0.95 there, the low one < 0.6 (measured: 0.99 .. 1.13 against 0.06 .. 0.57)
 DISTINCT = 0.1
@@ -59,7 +60,6 @@ DISTINCT = 0.1
 #: down sweep's low branch alone is period 1 from omega = 1.98 to 2.46 (measured: 24 points, and 1 of the up
 #: sweep), so fewer than this would mean the comparison (a) was made on a handful of points
 MIN_COMPARED = 10
-MIN_COMPARED_QUICK = 3
 TOL = 5e-3  #: the case's tolerance (a); see ``reason`` below
 
 
@@ -87,8 +87,8 @@ def _run(quick: bool) -> Measurement:
     from ..forced_periodic import STABILITY_MARGIN, _system, periodic_orbit, phase_grid
 
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
-    out = os.path.join(cache, "sweep.harmonic-hysteresis" + ("-quick" if quick else "")) if cache else None
-    res = sw.sweep(os.path.normpath(SCENARIO), GRID_QUICK if quick else GRID, engine="mujoco-tree", out=out)
+    out = os.path.join(cache, "sweep.harmonic-hysteresis") if cache else None
+    res = sw.sweep(os.path.normpath(SCENARIO), GRID, engine="mujoco-tree", out=out)
     theory = res.continuation or {}
     if not theory.get("available"):
         raise RuntimeError(f"no continuation beside the sweep: {theory.get('reason') or theory.get('branches')}")
@@ -131,8 +131,7 @@ def _run(quick: bool) -> Measurement:
         gaps.append(up["x1_max"] - pts[("down", w)]["x1_max"] if not up["diverged"] else math.nan)
     unstable = sum(1 for r in rows if not r["exact_stable"])
     checks = (
-        Check("period-1 points compared with the exact orbits (both directions)", len(rows),
-              MIN_COMPARED_QUICK if quick else MIN_COMPARED,
+        Check("period-1 points compared with the exact orbits (both directions)", len(rows), MIN_COMPARED,
               "the low branch is period 1 over most of the grid in both directions; fewer compared points would "
               "make (a) a check of a handful of points", relation=">="),
         Check("period-1 MuJoCo points whose exact orbit through their final state is unstable", unstable, 0,
@@ -171,7 +170,7 @@ def _run(quick: bool) -> Measurement:
                                 "up_periods_inside_window": up_periods if len(folds) >= 2 else None,
                                 "hysteresis_window": folds[:1] + folds[-1:] if len(folds) >= 2 else None,
                                 "wall_s": res.summary["meta"]["wall_s"],
-                                "continuation_wall_s": theory.get("wall_s"), "grid": GRID_QUICK if quick else GRID})
+                                "continuation_wall_s": theory.get("wall_s"), "grid": GRID})
 
 
 register(Case(
@@ -243,7 +242,9 @@ def _fig12_sweep(quick: bool) -> Measurement:
     sw = importlib.import_module("sloshval.sweep")
     params = _fig12_params()
     w2 = linear_modes(params).omega2
-    Ws = np.linspace(1.1 * w2, 2.0 * w2, 3 if quick else FIG12_SWEEP_POINTS)
+    # no quick variant: fewer points make bigger steps, and the transient left grows with the step (measured with 3
+    # points and 750 settle periods: 5.6 % and 26 % of x1_max left); ``quick`` runs the full sweep
+    Ws = np.linspace(1.1 * w2, 2.0 * w2, FIG12_SWEEP_POINTS)
     a_values = [round(math.sqrt(2.0) / W, 12) for W in Ws]  # a = sqrt(2)/Omega0; Omega0 ascending = a descending
     dt_out = 0.02
     # the chain starts on the damped exact orbit of its first Omega0 (from rest it would start 100 % off)
@@ -253,7 +254,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
                         v0=(float(y0[2]), float(y0[3])),
                         excitation=exc0, t_end=4.0 * a_values[0], dt_out=dt_out, engines=("mujoco-tree",))
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
-    out = os.path.join(cache, "sweep.fig12-lateral" + ("-quick" if quick else "")) if cache else None
+    out = os.path.join(cache, "sweep.fig12-lateral") if cache else None
     res = sw.sweep(scenario, ("excitation.a", a_values), direction="down", engine="mujoco-tree",
                    settle=FIG12_SWEEP_SETTLE, measure=FIG12_SWEEP_MEASURE, out=out)
     theory = res.continuation or {}
