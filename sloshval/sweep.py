@@ -981,8 +981,11 @@ def execute(plan: SweepPlan, *, out_dir: str | None = None, scheduler: str = "lo
         theory = store.load_theory(plan)
         if theory is None:
             theory = _continue_theory(plan)
-            store.save_theory(plan, theory)
-        theory["wall_s"] = time.perf_counter() - t0
+            theory["compute_wall_s"] = time.perf_counter() - t0
+            # a branch that failed is not kept: a rerun (perhaps under fixed code, the same key) tries it again
+            if theory.get("branches") and all(b.get("available") for b in theory["branches"]):
+                store.save_theory(plan, theory)
+        theory["wall_s"] = time.perf_counter() - t0  # this call's: loading a kept continuation, or computing it
         summary["folds"] = theory.get("folds", [])
         summary["continuation"] = {k: v for k, v in theory.items() if k != "branches"}
     return SweepResult(plan=plan, chains=chains, summary=summary, continuation=theory)

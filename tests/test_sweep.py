@@ -398,3 +398,29 @@ def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenar
     assert key("scipy-eq14") == base_scipy and key("mujoco-tree") == base_mujoco
     monkeypatch.setattr(mujoco_engine, "WALL_STEP_COEF", 0.05)
     assert key("mujoco-tree") != base_mujoco and key("scipy-eq14") == base_scipy
+
+
+def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scenario, tmp_path, monkeypatch):
+    calls = []
+
+    def failing(plan):
+        calls.append("failed")
+        return {"available": False, "model": "eq14", "folds": [],
+                "branches": [{"available": False, "reason": "shooting failed"}]}
+
+    kw = dict(engine="scipy-eq14", direction="up", settle=2, measure=2, workers=1, out=str(tmp_path / "out"))
+    monkeypatch.setattr(sw, "_continue_theory", failing)
+    sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw)
+    sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw)
+    assert calls == ["failed", "failed"]  # computed again, not reused
+    assert not list((tmp_path / "out").glob("continuation-*.json"))
+
+    def ok(plan):  # a continuation that succeeded (its content does not matter to the store)
+        calls.append("ok")
+        return {"available": True, "model": "eq14", "folds": [], "branches": [{"available": True, "values": [1.8, 1.9], "x1_max": [0.1, 0.1], "x2_max": [0.1, 0.1], "max_modulus": [0.5, 0.5], "stable": [True, True], "folds": [], "message": "", "converged": True, "model": "eq14"}]}
+
+    monkeypatch.setattr(sw, "_continue_theory", ok)
+    first = sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
+    again = sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
+    assert calls[2:] == ["ok"] and first["available"] and len(list((tmp_path / "out").glob("continuation-*.json"))) == 1
+    assert again["compute_wall_s"] == first["compute_wall_s"] >= 0  # the cost of computing it, kept with it

@@ -170,7 +170,7 @@ def _run(quick: bool) -> Measurement:
                                 "up_periods_inside_window": up_periods if len(folds) >= 2 else None,
                                 "hysteresis_window": folds[:1] + folds[-1:] if len(folds) >= 2 else None,
                                 "wall_s": res.summary["meta"]["wall_s"],
-                                "continuation_wall_s": theory.get("wall_s"), "grid": GRID})
+                                "continuation_wall_s": theory.get("compute_wall_s"), "grid": GRID})
 
 
 register(Case(
@@ -311,7 +311,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
                                 "p0": FIG12_SWEEP_P0, "params": params.as_dict(), "settle_periods": FIG12_SWEEP_SETTLE,
                                 "measure_periods": FIG12_SWEEP_MEASURE, "jumps": res.jumps,
                                 "continuation_points": len(branch["values"]) if branch else 0,
-                                "continuation_wall_s": theory.get("wall_s"),
+                                "continuation_wall_s": theory.get("compute_wall_s"),
                                 "wall_s": res.summary["meta"]["wall_s"],
                                 "timestep": res.summary["meta"].get("timestep")})
 
