@@ -42,7 +42,7 @@ from .trajectory import EngineError, Trajectory, output_grid
 
 __all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "rig_physical_params",
            "native_available", "native_status", "DEFAULT_TIMESTEP", "DEFAULT_TOL", "AccuracyWarning", "Job",
-           "output_grid", "step_plan", "wall_timestep", "reach_amplitude"]
+           "output_grid", "step_plan", "wall_timestep", "accuracy_timestep", "reach_amplitude"]
 
 #: Largest default RK4 timestep [s] per rig: what the rig's own (linear) dynamics allow at the
 #: stated accuracy. Measured on the paper's default set (n = 6, theta0 = 0.1, scale M = 2 kg,
@@ -121,6 +121,23 @@ def wall_timestep(n: int, beta: float, amplitude: float, rig: str, time_scale: f
     log_k = math.log(beta) + 0.5 * math.log(2 * n - 1) + (2 * n - 2) * math.log(a)
     h_bar = WALL_STEP_COEF * math.exp(-min(log_k, 700.0))
     return min(base, h_bar / time_scale)
+
+
+#: ``accuracy_timestep`` grows the wall rule's timestep by at most this factor: beyond it RK4 leaves
+#: its asymptotic range on the rigs' own linear modes, and a step-doubling estimate misleads.
+MAX_STEP_GROWTH = 8.0
+
+
+def accuracy_timestep(physical: PhysicalParams, rig: str, tol: float, amplitude: float = 1.0) -> float:
+    """A first guess [s] of the timestep whose error is ``tol`` (paper coordinates): the default
+    (``wall_timestep`` at ``amplitude``, error about WALL_RULE_ERROR) times
+    (tol / WALL_RULE_ERROR)^(1/order), the order of the rig's global error (ERROR_ORDER), the
+    factor kept within [1/MAX_STEP_GROWTH, MAX_STEP_GROWTH]. A guess only: a caller that needs
+    the accuracy checks it (step doubling), as ``sloshval sweep --tol`` does."""
+    beta = physical.b / (physical.L * physical.m * physical.g * physical.theta0)  # eq. (13)
+    base = wall_timestep(physical.n, beta, amplitude, rig, physical.time_scale)
+    grow = (float(tol) / WALL_RULE_ERROR) ** (1.0 / ERROR_ORDER.get(rig, 4))
+    return base * min(MAX_STEP_GROWTH, max(1.0 / MAX_STEP_GROWTH, grow))
 
 
 def step_plan(physical: PhysicalParams, dt_out: float, timestep: float | None, rig: str,

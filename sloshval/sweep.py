@@ -43,6 +43,7 @@ import os
 import re
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
@@ -282,6 +283,7 @@ class ChainSpec:
     measure_time: float | None
     timestep: float | None
     bound: float
+    tol: float | None = None  #: --tol: the chain's timestep is chosen on its first point (MuJoCo)
 
     def key_data(self) -> dict:
         s = self.scenario.summary()
@@ -290,7 +292,7 @@ class ChainSpec:
         return {"scenario": s, "engine": self.engine, "swept": self.swept, "values": [repr(v) for v in self.values],
                 "outer": [[p, repr(v)] for p, v in self.outer], "direction": self.direction, "start": self.start,
                 "settle": self.settle, "measure": self.measure, "settle_time": self.settle_time,
-                "measure_time": self.measure_time, "timestep": self.timestep, "bound": self.bound,
+                "measure_time": self.measure_time, "timestep": self.timestep, "bound": self.bound, "tol": self.tol,
                 "versions": _versions(self.engine)}
 
     @property
@@ -329,6 +331,7 @@ class SweepPlan:
     bound: float
     chains: tuple
     period: float | None  #: the forcing period at the scenario's own values (None: not periodic)
+    tol: float | None = None  #: the accuracy asked in x1_max (None: the engine's default timestep)
 
     @property
     def npoints(self) -> int:
@@ -352,7 +355,7 @@ def _positive(name: str, value) -> float | None:
 def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree", start: str = "previous",
                settle: int = DEFAULT_SETTLE, measure: int = DEFAULT_MEASURE, settle_time: float | None = None,
                measure_time: float | None = None, timestep: float | None = None,
-               bound: float = DEFAULT_BOUND) -> SweepPlan:
+               bound: float = DEFAULT_BOUND, tol: float | None = None) -> SweepPlan:
     """Check every input and lay out the chains (nothing runs)."""
     if isinstance(scenario, (str, os.PathLike)):
         scenario = load_scenario(scenario)
@@ -373,6 +376,13 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     measure_time = _positive("measure-time", measure_time)
     timestep = _positive("timestep", timestep)
     bound = _positive("bound", bound)
+    tol = _positive("tol", tol)
+    if tol is not None and not engine.startswith("mujoco"):
+        raise ValueError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
+                         f"accuracy is the scenario's [run] scipy_rtol, got --tol {tol!r} with --engine {engine}")
+    if tol is not None and timestep is not None:
+        raise ValueError(f"--tol chooses the timestep for the accuracy asked; give it or --timestep, not both "
+                         f"(got --tol {tol!r} and --timestep {timestep!r})")
     if isinstance(vary, (str, Vary)) or (isinstance(vary, tuple) and len(vary) == 2 and isinstance(vary[0], str)):
         vary = [vary]
     if isinstance(vary, dict):
@@ -424,10 +434,10 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
             chains.append(ChainSpec(scenario=scenario, engine=engine, swept=swept.path, values=values, outer=outer,
                                     direction=d, start=start, settle=settle, measure=measure,
                                     settle_time=settle_time, measure_time=measure_time, timestep=timestep,
-                                    bound=bound))
+                                    bound=bound, tol=tol))
     return SweepPlan(scenario=scenario, vary=axes, engine=engine, direction=direction, start=start, settle=settle,
                      measure=measure, settle_time=settle_time, measure_time=measure_time, timestep=timestep,
-                     bound=bound, chains=tuple(chains), period=forcing_period(scenario.excitation))
+                     bound=bound, chains=tuple(chains), period=forcing_period(scenario.excitation), tol=tol)
 
 
 def _product(lists):
@@ -530,38 +540,115 @@ def _run_scipy_point(spec: ChainSpec, job: _PointJob):
     return traj.x, (tuple(traj.x[-1]), tuple(traj.v[-1]))
 
 
-def _mujoco_jobs(spec: ChainSpec, jobs: list[_PointJob]) -> list[dict]:
+def _mujoco_job(spec: ChainSpec, job: _PointJob, timestep: float | None = None) -> dict:
+    """The ``simulate_mujoco_batch`` job of one point; ``timestep``: the chain's chosen one (--tol)."""
     rig = "tree" if spec.engine == "mujoco-tree" else "parallelogram"
-    out = []
-    for job in jobs:
-        sc = job.scenario
-        out.append({"params": sc.params, "x0": job.x0, "v0": job.v0, "t_end": job.t_end, "dt_out": job.dt,
-                    "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale, "rig": rig,
-                    "timestep": spec.timestep if spec.timestep is not None else sc.mujoco_timestep})
+    sc = job.scenario
+    if timestep is None:
+        timestep = spec.timestep if spec.timestep is not None else sc.mujoco_timestep
+    out = {"params": sc.params, "x0": job.x0, "v0": job.v0, "t_end": job.t_end, "dt_out": job.dt,
+           "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale, "rig": rig,
+           "timestep": timestep}
+    if spec.tol is not None:
+        out["tol"] = spec.tol  # each point still checks its own hardest stretch at the accuracy asked
     return out
 
 
-def _run_mujoco_points(specs: list[ChainSpec], jobs: list[_PointJob], nthread: int):
-    """One lockstep step: every job in one batch; on a failure each job alone, to tell which."""
+def _mujoco_batch(batch: list[dict], nthread: int) -> list:
+    """Trajectories of one batch; on a failure each job alone, to tell which (its EngineError)."""
     from .mujoco_engine import simulate_mujoco_batch
 
-    batch = [j for s, job in zip(specs, jobs) for j in _mujoco_jobs(s, [job])]
     try:
-        trajs = simulate_mujoco_batch(batch, nthread=nthread)
+        return simulate_mujoco_batch(batch, nthread=nthread)
     except EngineError:
-        trajs = []
+        out = []
         for b in batch:
             try:
-                trajs.append(simulate_mujoco_batch([b], nthread=1)[0])
+                out.append(simulate_mujoco_batch([b], nthread=1)[0])
             except EngineError as exc:
-                trajs.append(exc)
+                out.append(exc)
+        return out
+
+
+def _point_result(job: _PointJob, tr):
+    """(measured window x, final (x, v), meta) of a point's trajectory, or its EngineError."""
+    if isinstance(tr, Exception):
+        return tr
+    n = job.n_measure + 1
+    return tr.x[-n:], (tuple(tr.x[-1]), tuple(tr.v[-1])), tr.meta
+
+
+def _run_mujoco_points(specs: list[ChainSpec], jobs: list[_PointJob], nthread: int, timesteps=None):
+    """One lockstep step: every job in one batch (``timesteps``: each chain's chosen one, or None)."""
+    timesteps = timesteps or [None] * len(jobs)
+    batch = [_mujoco_job(s, job, h) for s, job, h in zip(specs, jobs, timesteps)]
+    return [_point_result(job, tr) for job, tr in zip(jobs, _mujoco_batch(batch, nthread))]
+
+
+# ---------------------------------------------------------------- the timestep for --tol
+#: --tol: a chain's first point runs at a candidate timestep h and at 2h (step doubling, in one
+#: batch); the error of x1_max at h is estimated as |x1_max(h) - x1_max(2h)| / (2^p - 1), p the
+#: rig's order (ERROR_ORDER: RK4 on the tree rig, 2 on the parallelogram's soft connect). Above
+#: tol, h shrinks by TOL_SAFETY (tol / estimate)^(1/p) (by 4 when a run diverged), at most
+#: TOL_TRIES times; the accepted run is the chain's first point and its h every later point's.
+TOL_TRIES = 5
+TOL_SAFETY = 0.8
+
+
+def _even_step(job: _PointJob, physical, h: float) -> float:
+    """h lowered so that an even number of steps fills each output interval (then 2h divides it too)."""
+    interval = job.dt / physical.time_scale
+    nsub = 2 * max(1, int(math.ceil(interval / (2.0 * h) - 1e-9)))
+    return interval / nsub
+
+
+def _choose_timesteps(specs: list[ChainSpec], jobs: list[_PointJob], nthread: int) -> list[tuple]:
+    """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
+    from .mujoco_engine import ERROR_ORDER, accuracy_timestep
+
+    rig = "tree" if specs[0].engine == "mujoco-tree" else "parallelogram"
+    order = ERROR_ORDER[rig]
+    state = []
+    for spec, job in zip(specs, jobs):
+        physical = job.scenario.params.to_physical(job.scenario.scale)
+        h = _even_step(job, physical, accuracy_timestep(physical, rig, spec.tol))
+        state.append({"physical": physical, "h": h, "tries": [], "done": None})
+    for _ in range(TOL_TRIES):
+        todo = [k for k, st in enumerate(state) if st["done"] is None]
+        if not todo:
+            break
+        batch = []
+        for k in todo:
+            h = state[k]["h"]
+            # (the pair is this point's own step-doubling check: the engine's is not needed on top)
+            batch += [dict(_mujoco_job(specs[k], jobs[k], h), tol=None),
+                      dict(_mujoco_job(specs[k], jobs[k], 2.0 * h), tol=None)]
+        trajs = _mujoco_batch(batch, nthread)
+        for i, k in enumerate(todo):
+            st, spec, job = state[k], specs[k], jobs[k]
+            fine, coarse = _point_result(job, trajs[2 * i]), _point_result(job, trajs[2 * i + 1])
+            m = [math.nan if isinstance(r, Exception) or not np.all(np.isfinite(r[0])) else
+                 float(np.max(np.abs(r[0][:, 0]))) for r in (fine, coarse)]
+            est = abs(m[0] - m[1]) / (2.0 ** order - 1.0) if all(map(math.isfinite, m)) else math.inf
+            st["tries"].append({"timestep": st["h"], "x1_max": m[0], "x1_max_2h": m[1], "estimate": est})
+            if est <= spec.tol or len(st["tries"]) == TOL_TRIES:
+                st["done"] = fine  # (a run that failed is reported as a diverged point)
+            else:
+                factor = TOL_SAFETY * (spec.tol / est) ** (1.0 / order) if math.isfinite(est) else 0.25
+                st["h"] = _even_step(job, st["physical"], st["h"] * min(factor, TOL_SAFETY))
     out = []
-    for job, tr in zip(jobs, trajs):
-        if isinstance(tr, Exception):
-            out.append(tr)
-            continue
-        n = job.n_measure + 1
-        out.append((tr.x[-n:], (tuple(tr.x[-1]), tuple(tr.v[-1])), tr.meta))
+    for spec, st in zip(specs, state):
+        est = st["tries"][-1]["estimate"]
+        met = est <= spec.tol
+        if not met:
+            from .mujoco_engine import AccuracyWarning
+
+            warnings.warn(f"sweep --tol {spec.tol:g}: after {TOL_TRIES} timesteps down to {st['h']:.3g} s the "
+                          f"x1_max error estimate is still {est:.2g} on the first point of the {spec.direction} "
+                          f"chain{''.join(f' {p}={v:g}' for p, v in spec.outer)}", AccuracyWarning, stacklevel=3)
+        choice = {"tol": spec.tol, "timestep": st["h"], "error_estimate": est, "met": met, "order": order,
+                  "tries": st["tries"]}
+        out.append((st["h"], choice, st["done"]))
     return out
 
 
@@ -576,6 +663,8 @@ class _Chain:
         self.states: list[list] = []  #: each point's final state (x1, x2, v1, v2): where the next one starts
         self.state = None
         self.meta: dict = {}
+        self.timestep = None  #: --tol: the timestep chosen on the first point
+        self.choice = None  #: --tol: how it was chosen (``_choose_timesteps``)
         self.started = time.perf_counter()
 
     @property
@@ -613,22 +702,41 @@ class _Chain:
     def result(self) -> dict:
         return {"key": self.spec.key, "direction": self.spec.direction, "outer": [list(o) for o in self.spec.outer],
                 "swept": self.spec.swept, "values": list(self.spec.values), "points": self.points,
-                "orbits": self.orbits, "states": self.states, "meta": self.meta,
+                "orbits": self.orbits, "states": self.states, "meta": self.meta, "timestep_choice": self.choice,
                 "wall_s": time.perf_counter() - self.started}
+
+
+def _advance_mujoco(chains: list[_Chain], nthread: int) -> None:
+    """One lockstep step of MuJoCo chains: each active chain's next point, in one batch (a chain
+    with --tol and no timestep yet has it chosen on this, its first, point)."""
+    jobs = [c.next_job() for c in chains]
+    results: list = [None] * len(chains)
+    pending = [k for k, c in enumerate(chains) if c.spec.tol is not None and c.timestep is None]
+    if pending:
+        chosen = _choose_timesteps([chains[k].spec for k in pending], [jobs[k] for k in pending], nthread)
+        for k, (h, choice, r) in zip(pending, chosen):
+            chains[k].timestep, chains[k].choice, results[k] = h, choice, r
+    rest = [k for k in range(len(chains)) if results[k] is None]
+    if rest:
+        got = _run_mujoco_points([chains[k].spec for k in rest], [jobs[k] for k in rest], nthread,
+                                 [chains[k].timestep for k in rest])
+        for k, r in zip(rest, got):
+            results[k] = r
+    for c, r in zip(chains, results):
+        if isinstance(r, Exception):
+            c.finish(None, None, error=str(r))
+        else:
+            c.finish(r[0], r[1], meta=r[2])
 
 
 def run_chain(spec: ChainSpec, progress: Callable[[int], None] | None = None) -> dict:
     """Run one chain alone (a process or a Dask task); MuJoCo on one thread."""
     chain = _Chain(spec)
     while not chain.done:
-        job = chain.next_job()
         if spec.engine.startswith("mujoco"):
-            (r,) = _run_mujoco_points([spec], [job], nthread=1)
-            if isinstance(r, Exception):
-                chain.finish(None, None, error=str(r))
-            else:
-                chain.finish(r[0], r[1], meta=r[2])
+            _advance_mujoco([chain], 1)
         else:
+            job = chain.next_job()
             try:
                 x, final = _run_scipy_point(spec, job)
                 chain.finish(x, final)
@@ -647,13 +755,8 @@ def run_lockstep(specs: list[ChainSpec], nthread: int, on_done: Callable[[dict],
         active = [c for c in chains if not c.done]
         if not active:
             break
-        jobs = [c.next_job() for c in active]
-        results = _run_mujoco_points([c.spec for c in active], jobs, nthread)
-        for c, r in zip(active, results):
-            if isinstance(r, Exception):
-                c.finish(None, None, error=str(r))
-            else:
-                c.finish(r[0], r[1], meta=r[2])
+        _advance_mujoco(active, nthread)
+        for c in active:
             if c.done:
                 on_done(c.result())
         if progress is not None:
@@ -729,6 +832,13 @@ def _summary(plan: SweepPlan, chains: list[dict], reused: int, wall: float, sche
     for c in chains:
         meta.update(c.get("meta", {}))
     npts = sum(len(c["points"]) for c in chains)
+    timestep = None
+    if plan.tol is not None:
+        picked = [c.get("timestep_choice") or {} for c in chains]
+        timestep = {"tol": plan.tol, "on": "x1_max", "check": "step doubling on the first point of each chain",
+                    "chains": [{"direction": c["direction"], **{p: v for p, v in c["outer"]},
+                                **{k: ch.get(k) for k in ("timestep", "error_estimate", "met")},
+                                "tries": len(ch.get("tries", []))} for c, ch in zip(chains, picked)]}
     return {
         "scenario": plan.scenario.name,
         "engine": plan.engine,
@@ -743,6 +853,7 @@ def _summary(plan: SweepPlan, chains: list[dict], reused: int, wall: float, sche
         "diverged": sum(1 for c in chains for p in c["points"] if p["diverged"]),
         "reused_chains": reused, "computed_chains": len(chains) - reused,
         "jumps": jumps,
+        "timestep": timestep,
         "tolerances": {"period": PERIOD_TOL, "period_max": PERIOD_MAX, "jump_factor": JUMP_FACTOR,
                        "jump_window": JUMP_WINDOW, "jump_min_ratio": JUMP_MIN_RATIO, "bound": plan.bound},
         "meta": {"wall_s": wall, "scheduler": scheduler, "workers": workers, **meta},
@@ -997,7 +1108,7 @@ def sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree
           start: str = "previous", settle: int = DEFAULT_SETTLE, measure: int = DEFAULT_MEASURE,
           settle_time: float | None = None, measure_time: float | None = None, timestep: float | None = None,
           bound: float = DEFAULT_BOUND, workers: int | None = None, out: str | None = None,
-          progress: bool = False, continuation: bool = True) -> SweepResult:
+          progress: bool = False, continuation: bool = True, tol: float | None = None) -> SweepResult:
     """Stepped-sine sweep (or 2-D map) of ``scenario`` over ``vary``; see the module docstring.
 
     ``vary``: 'PATH=START:STOP:STEP', 'PATH=v1,v2,...', (PATH, values) or a list of them (the
@@ -1006,12 +1117,14 @@ def sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree
     chain files, points.parquet, sweep.json and sweep.png (finished chains there are reused).
     ``continuation``: also continue the exact period-T orbit over the swept range (Floquet
     stability, folds) where the excitation is periodic; it is drawn under the points.
+    ``tol`` (MuJoCo engines): the accuracy asked in x1_max; each chain's timestep is chosen for it
+    by step doubling on the chain's first point (see TOL_TRIES) and stated in the summary.
     """
     from .sweep_output import write_outputs
 
     plan = plan_sweep(scenario, vary, direction=direction, engine=engine, start=start, settle=settle,
                       measure=measure, settle_time=settle_time, measure_time=measure_time, timestep=timestep,
-                      bound=bound)
+                      bound=bound, tol=tol)
     scheduler = check_scheduler(scheduler)
     if workers is not None:
         _count("workers", workers, 1)

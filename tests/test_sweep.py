@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 import sloshval
+from sloshval import mujoco_engine
 from sloshval.cli import main
 from sloshval.excitation import Harmonic, Sawtooth
 from sloshval.scenario import load_scenario
@@ -233,6 +234,38 @@ def test_results_do_not_depend_on_thread_or_process_count(scenario):
     assert c.points[cols].equals(d.points[cols]) and [x["states"] for x in c.chains] == [x["states"] for x in d.chains]
 
 
+def test_tol_chooses_each_chains_timestep_by_step_doubling(scenario, monkeypatch):
+    """--tol: the first point of each chain at h and 2h; the chosen h meets the tolerance asked, is
+    coarser than the default, and its x1_max agrees with a run at a quarter of it within tol; an
+    impossible-looking tol makes the chooser shrink h (more tries); thread counts do not matter."""
+    kw = dict(settle=6, measure=3, direction="both", continuation=False)
+    vary = ["excitation.omega=1.9,2.1", "excitation.amplitude=0.4"]
+    default = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, **kw)
+    tol = 1e-3  # an engineering tolerance in x1_max (wall angles): the one the sweep benchmark asks for
+    a = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, tol=tol, **kw)
+    b = sw.sweep(scenario, vary, engine="mujoco-tree", workers=2, tol=tol, **kw)
+    ts = a.summary["timestep"]
+    assert ts["tol"] == tol and len(ts["chains"]) == 2
+    for chain, choice in zip(a.chains, ts["chains"]):
+        assert choice["met"] and choice["error_estimate"] <= tol
+        assert choice["timestep"] > 2 * default.chains[0]["meta"]["timestep"]
+        # later points keep it, lowered to a divisor of their own sampling interval (dt = T/K)
+        assert 0.5 * choice["timestep"] < chain["meta"]["timestep"] <= choice["timestep"]
+    assert [c["states"] for c in a.chains] == [c["states"] for c in b.chains]
+    # the truth at a quarter of the chosen step: within tol (RK4's error at h/4 is 1/256 of that at h)
+    fine = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, timestep=ts["chains"][0]["timestep"] / 4, **kw)
+    err = (a.points["x1_max"] - fine.points["x1_max"]).abs().max()
+    assert err <= tol, err
+    # a first guess far too coarse (half the sampling interval) is refined until the estimate meets tol
+    monkeypatch.setattr(mujoco_engine, "accuracy_timestep", lambda *a, **k: 1.0)
+    tight = sw.sweep(scenario, ["excitation.omega=1.9", "excitation.amplitude=0.4"], engine="mujoco-tree",
+                     workers=1, tol=1e-7, direction="up", **{k: v for k, v in kw.items() if k != "direction"})
+    (choice,) = tight.summary["timestep"]["chains"]
+    first = tight.chains[0]["timestep_choice"]["tries"][0]
+    assert choice["tries"] > 1 and choice["met"] and choice["error_estimate"] <= 1e-7 < first["estimate"]
+    assert choice["timestep"] < first["timestep"]
+
+
 def test_python_api_returns_points_jumps_and_a_plot(scenario, tmp_path):
     res = sloshval.sweep(scenario, vary="excitation.omega=1.9,2.1", direction="up", engine="scipy-eq14",
                          settle=2, measure=2, workers=1, continuation=False)
@@ -297,6 +330,10 @@ def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, capsys):
     (["--vary", "excitation.omega=1,2", "--direction", "sideways"], "--direction must be one of up, down, both"),
     (["--vary", "excitation.omega=1,2", "--start", "zero"], "--start must be 'previous'"),
     (["--vary", "excitation.omega=1,2", "--timestep", "0"], "--timestep must be a finite number > 0"),
+    (["--vary", "excitation.omega=1,2", "--tol", "nan"], "--tol must be a finite number > 0, got 'nan'"),
+    (["--vary", "excitation.omega=1,2", "--tol", "1e-3", "--engine", "scipy"],
+     "--tol chooses the MuJoCo timestep .* got --tol 0.001 with --engine scipy"),
+    (["--vary", "excitation.omega=1,2", "--tol", "1e-3", "--timestep", "1e-3"], "give it or --timestep, not both"),
     (["--vary", "excitation.omega=1,2", "--bound", "inf"], "--bound must be a finite number > 0"),
     (["--vary", "excitation.omega=1,2", "--workers", "0"], "--workers must be an integer >= 1, got '0'"),
     (["--vary", "excitation.omega=1,2", "--settle-time", "3"], "are for non-periodic excitations"),

@@ -39,6 +39,9 @@ def register(subparsers) -> None:
     p.add_argument("--measure-time", default=None, help="t_bar measured (non-periodic excitations)")
     p.add_argument("--engine", default="mujoco-tree", help=f"one of {', '.join(SWEEP_ENGINES)} (default mujoco-tree)")
     p.add_argument("--timestep", default=None, help="MuJoCo timestep [s] (default: the scenario's, else the rig's)")
+    p.add_argument("--tol", default=None,
+                   help="MuJoCo: the accuracy asked in x1_max (wall angles); each chain's timestep is chosen for it "
+                        "by step doubling on its first point and stated in the summary (instead of --timestep)")
     p.add_argument("--bound", default=str(DEFAULT_BOUND),
                    help=f"|x| beyond which a point counts as diverged (default {DEFAULT_BOUND:g})")
     p.add_argument("--workers", default=None,
@@ -82,7 +85,7 @@ def handle(args) -> int:
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
                       settle_time=_num("settle-time", args.settle_time),
                       measure_time=_num("measure-time", args.measure_time), timestep=_num("timestep", args.timestep),
-                      bound=_num("bound", args.bound))
+                      bound=_num("bound", args.bound), tol=_num("tol", args.tol))
     workers = None if args.workers is None else _int("workers", args.workers)
     if workers is not None and workers < 1:
         raise CommandError(f"--workers must be an integer >= 1, got {args.workers!r}")
@@ -132,6 +135,15 @@ def _text(s: dict) -> str:
         lines.append(f"  jump {j['kind']:<4} in the {j['direction']} sweep{outer}: "
                      f"{swept} {j['from']:g} -> {j['to']:g}, "
                      f"x1_max {j['x1_max_from']:.4g} -> {j['x1_max_to']:.4g}")
+    if s.get("timestep"):
+        ts = s["timestep"]
+        hs = [c["timestep"] for c in ts["chains"] if c.get("timestep")]
+        est = max((c["error_estimate"] for c in ts["chains"] if c.get("error_estimate") is not None), default=None)
+        missed = sum(1 for c in ts["chains"] if c.get("met") is False)
+        if hs:
+            lines.append(f"  timestep for --tol {ts['tol']:g} in x1_max (step doubling on each chain's first point): "
+                         f"{min(hs) * 1e3:.4g}..{max(hs) * 1e3:.4g} ms, largest estimate {est:.2g}"
+                         + (f"; {missed} chains did not meet it" if missed else ""))
     for f in s.get("folds", []):
         lines.append(f"  fold of the exact orbits at {swept} = {f['value']:.5g} (x1_max {f['x1_max']:.4g})")
     for name, path in s.get("outputs", {}).items():
