@@ -364,6 +364,7 @@ class _Chain:
         self.state = _initial_state(job)
         self.qpos[0], self.qvel[0] = self.state[1:1 + self.nq], self.state[1 + self.nq:1 + self.nq + self.nv]
         self.done = 0  # steps taken
+        self.steps_taken = 0  # every RK4 step run for this job: the run, its step-doubling partners
         self.coarse_states = None  # (check_steps/2, nstate) when the error is estimated
         self.diff = 0.0
         decl = wall_declaration(m)
@@ -415,19 +416,22 @@ class _Chain:
         self.done += L
 
 
+def _segment(remaining: int) -> int:
+    """The next segment of a chain with ``remaining`` steps left: SEGMENT_STEPS while that many
+    are left, then the binary digits of the rest, the largest first. A chain's boundaries follow
+    from its own step count alone, and chains whose rests share a digit advance together."""
+    return SEGMENT_STEPS if remaining >= SEGMENT_STEPS else 1 << (remaining.bit_length() - 1)
+
+
 def _rollout_calls(pool, chains: list[_Chain], nthread: int, models_of, steps_of, sink) -> None:
     """Advance chains in lockstep calls of equal length, every thread busy: all chains with a full
-    segment left advance together; the shorter final segments go by length."""
+    segment left advance together; then, digit by digit of their rests (``_segment``), every
+    chain with that digit (rests of 3000 and 1000 steps share the calls of 512, 256, 128, 32 and 8)."""
     active = [c for c in chains if steps_of(c) > 0]
     datas = {}
     while active:
-        full = [c for c in active if steps_of(c) >= SEGMENT_STEPS]
-        groups = [(SEGMENT_STEPS, full)] if full else []
-        if not full:
-            by_len: dict = {}
-            for c in active:
-                by_len.setdefault(steps_of(c), []).append(c)
-            groups = sorted(by_len.items(), reverse=True)
+        length = max(_segment(steps_of(c)) for c in active)
+        groups = [(length, [c for c in active if _segment(steps_of(c)) == length])]
         for length, group in groups:
             models = [models_of(c) for c in group]
             key = id(models[0])
@@ -436,6 +440,7 @@ def _rollout_calls(pool, chains: list[_Chain], nthread: int, models_of, steps_of
             state0 = np.array([c.state if sink is None else c.coarse_state for c in group])
             out, _ = pool.rollout(models, datas[key], state0, nstep=length, initial_warmstart=None)
             for c, states in zip(group, out):
+                c.steps_taken += length
                 if sink is None:
                     c.take(states)
                 else:
@@ -590,6 +595,7 @@ def _run_rollout(jobs: list[_Prepared], nthread: int | None = None):
         for c in group:
             c.job.meta["threads"] = 1 if passive == "python" else min(nthread, len(group))
     for c in chains:
+        c.job.meta["steps"] = c.steps_taken
         _finish_estimate(c)
     return [(c.qpos, c.qvel, c.wall_max) for c in chains]
 

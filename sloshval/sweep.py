@@ -589,10 +589,14 @@ def _run_mujoco_points(specs: list[ChainSpec], jobs: list[_PointJob], nthread: i
 #: --tol: a chain's first point runs at a candidate timestep h and at 2h (step doubling, in one
 #: batch); the error of x1_max at h is estimated as |x1_max(h) - x1_max(2h)| / (2^p - 1), p the
 #: rig's order (ERROR_ORDER: RK4 on the tree rig, 2 on the parallelogram's soft connect). Above
-#: tol, h shrinks by TOL_SAFETY (tol / estimate)^(1/p) (by 4 when a run diverged), at most
-#: TOL_TRIES times; the accepted run is the chain's first point and its h every later point's.
-TOL_TRIES = 5
+#: tol, h shrinks by TOL_SAFETY (tol / estimate)^(1/p) (by 4 when a run diverged); below
+#: tol / (TOL_GROW_MARGIN 2^p), where twice h should still meet tol with a margin of
+#: TOL_GROW_MARGIN, h doubles (up to half the sampling interval: samples fall on steps of h and
+#: 2h), and a doubled h that misses tol falls back to the last one that met it. At most TOL_TRIES
+#: pairs; the accepted run is the chain's first point and its h every later point's.
+TOL_TRIES = 6
 TOL_SAFETY = 0.8
+TOL_GROW_MARGIN = 2.0
 
 
 def _even_step(job: _PointJob, physical, h: float) -> float:
@@ -604,17 +608,19 @@ def _even_step(job: _PointJob, physical, h: float) -> float:
 
 def _choose_timesteps(specs: list[ChainSpec], jobs: list[_PointJob], nthread: int) -> list[tuple]:
     """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
-    from .mujoco_engine import ERROR_ORDER, accuracy_timestep
+    from .mujoco_engine import ERROR_ORDER, AccuracyWarning, accuracy_timestep
 
     rig = "tree" if specs[0].engine == "mujoco-tree" else "parallelogram"
     order = ERROR_ORDER[rig]
+    gain = 2.0 ** order - 1.0
     state = []
     for spec, job in zip(specs, jobs):
         physical = job.scenario.params.to_physical(job.scenario.scale)
         h = _even_step(job, physical, accuracy_timestep(physical, rig, spec.tol))
-        state.append({"physical": physical, "h": h, "tries": [], "done": None})
+        state.append({"physical": physical, "h": h, "tries": [], "best": None, "last": None, "done": False,
+                      "steps": 0})
     for _ in range(TOL_TRIES):
-        todo = [k for k, st in enumerate(state) if st["done"] is None]
+        todo = [k for k, st in enumerate(state) if not st["done"]]
         if not todo:
             break
         batch = []
@@ -626,29 +632,38 @@ def _choose_timesteps(specs: list[ChainSpec], jobs: list[_PointJob], nthread: in
         trajs = _mujoco_batch(batch, nthread)
         for i, k in enumerate(todo):
             st, spec, job = state[k], specs[k], jobs[k]
-            fine, coarse = _point_result(job, trajs[2 * i]), _point_result(job, trajs[2 * i + 1])
+            pair = trajs[2 * i:2 * i + 2]
+            st["steps"] += sum(int(t.meta.get("steps", 0)) for t in pair if not isinstance(t, Exception))
+            fine, coarse = (_point_result(job, t) for t in pair)
             m = [math.nan if isinstance(r, Exception) or not np.all(np.isfinite(r[0])) else
                  float(np.max(np.abs(r[0][:, 0]))) for r in (fine, coarse)]
-            est = abs(m[0] - m[1]) / (2.0 ** order - 1.0) if all(map(math.isfinite, m)) else math.inf
-            st["tries"].append({"timestep": st["h"], "x1_max": m[0], "x1_max_2h": m[1], "estimate": est})
-            if est <= spec.tol or len(st["tries"]) == TOL_TRIES:
-                st["done"] = fine  # (a run that failed is reported as a diverged point)
+            est = abs(m[0] - m[1]) / gain if all(map(math.isfinite, m)) else math.inf
+            h = st["h"]
+            st["tries"].append({"timestep": h, "x1_max": m[0], "x1_max_2h": m[1], "estimate": est})
+            st["last"] = (h, fine, est)
+            if est <= spec.tol:
+                st["best"] = (h, fine, est)
+                bigger = _even_step(job, st["physical"], 2.0 * h)
+                if bigger > 1.5 * h and est * TOL_GROW_MARGIN * 2.0 ** order <= spec.tol:
+                    st["h"] = bigger
+                else:
+                    st["done"] = True
+            elif st["best"] is not None:
+                st["done"] = True  # a doubled h missed tol: keep the last one that met it
             else:
                 factor = TOL_SAFETY * (spec.tol / est) ** (1.0 / order) if math.isfinite(est) else 0.25
-                st["h"] = _even_step(job, st["physical"], st["h"] * min(factor, TOL_SAFETY))
+                st["h"] = _even_step(job, st["physical"], h * min(factor, TOL_SAFETY))
     out = []
     for spec, st in zip(specs, state):
-        est = st["tries"][-1]["estimate"]
-        met = est <= spec.tol
+        h, result, est = st["best"] or st["last"]  # (a run that failed is reported as a diverged point)
+        met = st["best"] is not None
         if not met:
-            from .mujoco_engine import AccuracyWarning
-
-            warnings.warn(f"sweep --tol {spec.tol:g}: after {TOL_TRIES} timesteps down to {st['h']:.3g} s the "
-                          f"x1_max error estimate is still {est:.2g} on the first point of the {spec.direction} "
-                          f"chain{''.join(f' {p}={v:g}' for p, v in spec.outer)}", AccuracyWarning, stacklevel=3)
-        choice = {"tol": spec.tol, "timestep": st["h"], "error_estimate": est, "met": met, "order": order,
-                  "tries": st["tries"]}
-        out.append((st["h"], choice, st["done"]))
+            warnings.warn(f"sweep --tol {spec.tol:g}: after {TOL_TRIES} timesteps down to {h:.3g} s the x1_max "
+                          f"error estimate is still {est:.2g} on the first point of the {spec.direction} chain"
+                          f"{''.join(f' {p}={v:g}' for p, v in spec.outer)}", AccuracyWarning, stacklevel=3)
+        choice = {"tol": spec.tol, "timestep": h, "error_estimate": est, "met": met, "order": order,
+                  "tries": st["tries"], "steps": st["steps"]}
+        out.append((h, choice, result))
     return out
 
 
@@ -665,6 +680,7 @@ class _Chain:
         self.meta: dict = {}
         self.timestep = None  #: --tol: the timestep chosen on the first point
         self.choice = None  #: --tol: how it was chosen (``_choose_timesteps``)
+        self.steps = 0  #: MuJoCo RK4 steps run for this chain (its points, their checks, the --tol tries)
         self.started = time.perf_counter()
 
     @property
@@ -698,12 +714,13 @@ class _Chain:
             self.orbits.append(x[-(per + 1):].tolist())
         if meta:
             self.meta = {k: meta[k] for k in ("timestep", "passive", "rig", "integrator") if k in meta}
+            self.steps += int(meta.get("steps", 0))
 
     def result(self) -> dict:
         return {"key": self.spec.key, "direction": self.spec.direction, "outer": [list(o) for o in self.spec.outer],
                 "swept": self.spec.swept, "values": list(self.spec.values), "points": self.points,
                 "orbits": self.orbits, "states": self.states, "meta": self.meta, "timestep_choice": self.choice,
-                "wall_s": time.perf_counter() - self.started}
+                "steps": self.steps, "wall_s": time.perf_counter() - self.started}
 
 
 def _advance_mujoco(chains: list[_Chain], nthread: int) -> None:
@@ -716,6 +733,9 @@ def _advance_mujoco(chains: list[_Chain], nthread: int) -> None:
         chosen = _choose_timesteps([chains[k].spec for k in pending], [jobs[k] for k in pending], nthread)
         for k, (h, choice, r) in zip(pending, chosen):
             chains[k].timestep, chains[k].choice, results[k] = h, choice, r
+            if not isinstance(r, Exception):  # finish() adds the kept run's steps: count the others here
+                r = (r[0], r[1], dict(r[2], steps=choice["steps"]))
+                results[k] = r
     rest = [k for k in range(len(chains)) if results[k] is None]
     if rest:
         got = _run_mujoco_points([chains[k].spec for k in rest], [jobs[k] for k in rest], nthread,
@@ -831,6 +851,8 @@ def _summary(plan: SweepPlan, chains: list[dict], reused: int, wall: float, sche
     meta = {}
     for c in chains:
         meta.update(c.get("meta", {}))
+    if plan.engine.startswith("mujoco"):
+        meta["steps"] = sum(int(c.get("steps", 0)) for c in chains)
     npts = sum(len(c["points"]) for c in chains)
     timestep = None
     if plan.tol is not None:

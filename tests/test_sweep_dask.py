@@ -6,9 +6,6 @@ import importlib
 import json
 import os
 import signal
-import socket
-import subprocess
-import sys
 import textwrap
 import threading
 import time
@@ -16,9 +13,9 @@ import time
 import pandas as pd
 import pytest
 
-sw = importlib.import_module("sloshval.sweep")
+from sloshval.dask_local import LocalDaskCluster
 
-DASK = os.path.join(os.path.dirname(sys.executable), "dask")
+sw = importlib.import_module("sloshval.sweep")
 
 SCENARIO = """
     name = "sweep-dask"
@@ -41,55 +38,17 @@ COLUMNS = ["direction", "index", "excitation.omega", "excitation.amplitude", "x1
            "impacts", "period", "diverged"]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _start(args, log):
-    # its own session, so that the finalizer ends exactly this process (and any child it made) by id
-    return subprocess.Popen([DASK, *args], stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                            env={**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"})
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGTERM)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(10)
-
-
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory, request):
-    if not os.path.exists(DASK):
-        pytest.fail(f"the `dask` command is missing beside {sys.executable}: dask[distributed] is a dependency")
-    from distributed import Client
-
+    """A real `dask scheduler` and two single-thread `dask worker` processes (w1, w2) on 127.0.0.1."""
     logs = tmp_path_factory.mktemp("dask")
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    procs = []
-    request.addfinalizer(lambda: [_stop(p) for p in reversed(procs)])
-    procs.append(_start(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                        open(logs / "scheduler.log", "w")))
-    for name in ("w1", "w2"):
-        procs.append(_start(["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
-                             "--no-dashboard", "--name", name, "--death-timeout", "60"],
-                            open(logs / f"{name}.log", "w")))
-    deadline = time.monotonic() + 90
-    with Client(address, timeout=60) as client:
-        while len(client.scheduler_info()["workers"]) < 2:
-            if time.monotonic() > deadline:
-                pytest.fail(f"the Dask workers did not register in 90 s; logs in {logs}")
-            time.sleep(0.3)
-    return {"address": address, "scheduler": procs[0], "workers": {"w1": procs[1], "w2": procs[2]}, "logs": logs}
+    cl = LocalDaskCluster(workers=2, nthreads=1, logs=str(logs))
+    request.addfinalizer(cl.stop)
+    try:
+        cl.start()
+    except RuntimeError as exc:
+        pytest.fail(str(exc))
+    return {"address": cl.address, "scheduler": cl.scheduler, "workers": cl.workers, "logs": logs}
 
 
 @pytest.fixture

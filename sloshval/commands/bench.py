@@ -2,9 +2,10 @@
 
 ``bench`` (or ``bench step``): µs per RK4 step in ``mujoco.rollout``: bare (the rig with no
 passive force beyond its springs), with the Python callback, with the native plugin; one
-thread and two. ``bench sweep``: a map of chains (lateral harmonic forcing over a range of
-frequencies, spans of different lengths) through ``simulate_mujoco_batch`` on one thread and
-two: efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
+thread and two. ``bench sweep``: a stepped-sine map of 8 chains of the shipped lateral-harmonic
+sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a local Dask cluster of
+two single-thread workers, and the scipy peer at equal accuracy (sloshval/sweep_bench.py):
+efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default.
 
@@ -23,7 +24,6 @@ from ._common import add_json_option, add_model_options, emit, params_from_args
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
-TARGET_EFFICIENCY = 0.8
 
 
 def register(subparsers) -> None:
@@ -35,11 +35,16 @@ def register(subparsers) -> None:
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
-    p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch; sweep: chains (default 8)")
+    p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch (default 8)")
     p.add_argument("--nstep", type=int, default=2000, help="step: steps per rollout (default 2000)")
-    p.add_argument("--t-end", type=float, default=40.0, help="sweep: span of the longest chain in t_bar (default 40)")
     p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats of each variant, interleaved (default 5)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="repeats of each variant, interleaved (default 5; sweep 3)")
+    p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
+    p.add_argument("--settle", type=int, default=20, help="sweep: forcing periods settled per point (default 20)")
+    p.add_argument("--measure", type=int, default=5, help="sweep: forcing periods measured per point (default 5)")
+    p.add_argument("--no-dask", action="store_true", help="sweep: leave out the run on a local Dask cluster")
+    p.add_argument("--no-peer", action="store_true", help="sweep: leave out the scipy peer")
     add_json_option(p)
     p.set_defaults(func=run)
 
@@ -150,105 +155,6 @@ def _step_text(res) -> str:
     return "\n".join(lines)
 
 
-# ---------------------------------------------------------------- sweep
-def measure_sweep(params, rig="tree", nchain=8, t_end=40.0, repeats=3) -> dict:
-    """A map of ``nchain`` chains (lateral harmonic forcing, omega over 0.6..1.6, spans from
-    0.6 t_end to t_end) through ``simulate_mujoco_batch`` on 1 and 2 threads, interleaved with
-    the bare step of the same rig measured in the same run."""
-    import mujoco
-    import numpy as np
-    from mujoco import rollout
-
-    from ..excitation import Harmonic
-    from ..mujoco_engine import simulate_mujoco_batch, step_plan
-    from ..mujoco_model import build_model, set_state
-    from ..native import native_status
-
-    _check_count("nroll", nchain, 8)
-    _check_count("repeats", repeats, 3)
-    ok, reason = native_status()
-    if not ok:
-        raise ValueError(f"`bench sweep` measures the native path: {reason}")
-    omegas = np.linspace(0.6, 1.6, nchain)
-    spans = np.linspace(0.6 * t_end, t_end, nchain)[::-1]
-    jobs = [dict(params=params, x0=(0.2, 0.0), t_end=float(T), rig=rig,
-                 excitation=Harmonic(axis="x", amplitude=0.05, omega=float(w))) for w, T in zip(omegas, spans)]
-    # the bare step: the same rig and timestep, no passive force, 1 thread
-    P = params.to_physical()
-    dt, _ = step_plan(P, 0.05, None, rig, 1.0)
-    bare_models = [build_model(P, rig, dt) for _ in range(nchain)]
-    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    d = mujoco.MjData(bare_models[0])
-    init = np.empty((nchain, mujoco.mj_stateSize(bare_models[0], spec_state)))
-    for i in range(nchain):
-        set_state(bare_models[0], d, rig, P.theta0 * 0.2, 0.0, 0.0, 0.0)
-        mujoco.mj_getState(bare_models[0], d, init[i], spec_state)
-    bare_data = [mujoco.MjData(bare_models[0])]
-    bare_steps = 4000
-    pool = rollout.Rollout(nthread=0)
-    runs: dict = {}
-
-    def bare():
-        start = time.perf_counter()
-        pool.rollout(bare_models, bare_data, init, nstep=bare_steps)
-        return (time.perf_counter() - start) * 1e6 / (nchain * bare_steps)
-
-    def batch(nthread):
-        def once():
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                start = time.perf_counter()
-                trs = simulate_mujoco_batch(jobs, nthread=nthread, rig=rig)
-                wall = time.perf_counter() - start
-            runs[nthread] = trs
-            return wall
-        return once
-
-    bare()
-    samples = _interleaved({"bare": bare, "threads1": batch(1), "threads2": batch(2)}, repeats)
-    steps = 0
-    points = 0
-    for tr in runs[1]:
-        fine = (tr.t.size - 1) * tr.meta["steps_per_sample"]
-        coarse = int(round(tr.meta.get("error_stretch", 0.0) / (2 * tr.meta["timestep"] * tr.physical.time_scale)))
-        steps += fine + coarse
-        points += tr.t.size
-    for a, b in zip(runs[1], runs[2]):
-        if not np.array_equal(a.state, b.state):
-            raise AssertionError("bench sweep: 1 and 2 threads gave different results")
-    table = []
-    for nthread in (1, 2):
-        walls = samples[f"threads{nthread}"]
-        # efficiency round by round against that round's bare step
-        eff = [steps * b * 1e-6 / (w * nthread) for w, b in zip(walls, samples["bare"])]
-        table.append({"threads": nthread, "chains": nchain, "points": points, "steps": steps,
-                      "wall_s": _summary(walls), "us_per_step": _summary([w * 1e6 * nthread / steps for w in walls]),
-                      "efficiency": _summary(eff)})
-    speedup = _summary([a / b for a, b in zip(samples["threads1"], samples["threads2"])])
-    return {"rig": rig, "timestep": runs[1][0].meta["timestep"], "repeats": repeats,
-            "bare_us": _summary(samples["bare"]),
-            "table": table, "threads2_speedup": speedup,
-            "targets": {"efficiency_min": TARGET_EFFICIENCY, "threads2_speedup_min": 1.7}}
-
-
-def _sweep_text(res) -> str:
-    b = res["bare_us"]
-    lines = [f"MuJoCo {res['rig']} rig, map of {res['table'][0]['chains']} chains through simulate_mujoco_batch, "
-             f"timestep {res['timestep'] * 1e3:.4g} ms, {res['repeats']} interleaved rounds (min / median)",
-             f"bare step (1 thread, same run): {b['min']:.2f} / {b['median']:.2f} us",
-             f"{'threads':>7}{'chains':>7}{'points':>8}{'steps':>10}{'us/step':>16}{'efficiency':>14}{'wall s':>16}",
-             f"{'':>32}{'min':>8}{'median':>8}{'min':>7}{'median':>7}{'min':>8}{'median':>8}"]
-    for row in res["table"]:
-        u, e, w = row["us_per_step"], row["efficiency"], row["wall_s"]
-        lines.append(f"{row['threads']:>7}{row['chains']:>7}{row['points']:>8}{row['steps']:>10}"
-                     f"{u['min']:>8.2f}{u['median']:>8.2f}{e['min']:>7.2f}{e['median']:>7.2f}"
-                     f"{w['min']:>8.3f}{w['median']:>8.3f}")
-    s = res["threads2_speedup"]
-    lines.append(f"efficiency target >= {TARGET_EFFICIENCY}; 2 threads over 1: min "
-                 f"{s['min']:.2f}, median {s['median']:.2f} (target >= 1.7)")
-    return "\n".join(lines)
-
-
 # ---------------------------------------------------------------- timestep
 def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0) -> list[dict]:
     """Error of the default timestep (and of the former fixed one) against scipy at rtol 1e-12."""
@@ -288,8 +194,16 @@ def _timestep_text(rows) -> str:
 def run(args) -> int:
     params = params_from_args(args)
     if args.what == "sweep":
-        res = measure_sweep(params, args.rig or "tree", args.nroll, args.t_end, args.repeats)
-        emit(args, res, _sweep_text(res))
+        import sys
+
+        from ..sweep_bench import bench_sweep, sweep_text
+
+        if args.tol is not None and not (args.tol > 0 and args.tol < 1):
+            raise ValueError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")
+        res = bench_sweep(repeats=3 if args.repeats is None else args.repeats, tol=args.tol or 1e-3,
+                          settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
+                          log=lambda text: print(text, file=sys.stderr, flush=True))
+        emit(args, res, sweep_text(res))
     elif args.what == "timestep":
         try:
             ns = tuple(int(v) for v in args.ns.split(","))
@@ -299,6 +213,7 @@ def run(args) -> int:
         rows = measure_timestep(params, ns, rigs)
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
-        res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep, args.repeats)
+        res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
+                      5 if args.repeats is None else args.repeats)
         emit(args, res, _step_text(res))
     return 0
