@@ -297,13 +297,27 @@ def _prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, na
 
     model = compile_at(dt)
     coarse = compile_at(2.0 * dt) if tol is not None else None
-    rig_phys = rig_physical_from_model(model) if not wall_only else physical
+    rig_phys = _rig_physical(model, physical, rig) if not wall_only else physical
     w = physical.time_scale
     th0 = physical.theta0
     y0 = np.array([x0a[0] * th0, x0a[1] * th0, v0a[0] * th0 * w, v0a[1] * th0 * w])
     return _Prepared(model=model, rig=rig, physical=rig_phys, excitation=excitation, grid=grid, timestep=dt,
                      nsub=nsub, passive="native" if cfg is not None else "python", passive_note=note, y0=y0,
                      tol=tol, coarse=coarse, default_step=timestep is None, amplitude=float(amplitude))
+
+
+#: rig_physical_from_model per (PhysicalParams, rig): a rig's bodies depend on those alone (not on
+#: the timestep or the excitation), and reading them back costs a few MjData (milliseconds each).
+_RIG_PHYSICAL: dict = {}
+
+
+def _rig_physical(model: mujoco.MjModel, physical: PhysicalParams, rig: str) -> PhysicalParams:
+    key = (physical, rig)
+    if key not in _RIG_PHYSICAL:
+        if len(_RIG_PHYSICAL) > 512:
+            _RIG_PHYSICAL.clear()
+        _RIG_PHYSICAL[key] = rig_physical_from_model(model)
+    return _RIG_PHYSICAL[key]
 
 
 def _to_trajectory(job: _Prepared, y: np.ndarray, tilt: np.ndarray | None, wall_s: float, source: str) -> Trajectory:
@@ -325,9 +339,14 @@ def _to_trajectory(job: _Prepared, y: np.ndarray, tilt: np.ndarray | None, wall_
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
-def _initial_state(job: _Prepared) -> np.ndarray:
+def _initial_state(job: _Prepared, d: mujoco.MjData | None = None) -> np.ndarray:
+    """The job's initial full physics state; ``d``: a scratch MjData of a model of the same rig
+    and passive path (reset from the job's own model first), or None for a new one."""
     m = job.model
-    d = mujoco.MjData(m)
+    if d is None:
+        d = mujoco.MjData(m)
+    else:
+        mujoco.mj_resetData(m, d)
     if job.rig == "wall":
         qa, da = _wall_joint(m)
         d.qpos[qa], d.qvel[da] = job.y0[0], job.y0[2]
@@ -354,14 +373,15 @@ def _paper_state(job: _Prepared, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarr
 class _Chain:
     """One job in the lockstep: its recorded samples, its position and its error estimate."""
 
-    def __init__(self, index: int, job: _Prepared):
+    def __init__(self, index: int, job: _Prepared, scratch: mujoco.MjData | None = None):
         self.index, self.job = index, job
+        self.scratch = scratch
         m = job.model
         self.nq, self.nv = m.nq, m.nv
         nsamp = job.grid.size
         self.qpos = np.empty((nsamp, self.nq))
         self.qvel = np.empty((nsamp, self.nv))
-        self.state = _initial_state(job)
+        self.state = _initial_state(job, scratch)
         self.qpos[0], self.qvel[0] = self.state[1:1 + self.nq], self.state[1 + self.nq:1 + self.nq + self.nv]
         self.done = 0  # steps taken
         self.steps_taken = 0  # every RK4 step run for this job: the run, its step-doubling partners
@@ -423,18 +443,18 @@ def _segment(remaining: int) -> int:
     return SEGMENT_STEPS if remaining >= SEGMENT_STEPS else 1 << (remaining.bit_length() - 1)
 
 
-def _rollout_calls(pool, chains: list[_Chain], nthread: int, models_of, steps_of, sink) -> None:
+def _rollout_calls(pool, chains: list[_Chain], nthread: int, models_of, steps_of, sink, datas=None) -> None:
     """Advance chains in lockstep calls of equal length, every thread busy: all chains with a full
     segment left advance together; then, digit by digit of their rests (``_segment``), every
     chain with that digit (rests of 3000 and 1000 steps share the calls of 512, 256, 128, 32 and 8)."""
     active = [c for c in chains if steps_of(c) > 0]
-    datas = {}
+    datas = {} if datas is None else datas
     while active:
         length = max(_segment(steps_of(c)) for c in active)
         groups = [(length, [c for c in active if _segment(steps_of(c)) == length])]
         for length, group in groups:
             models = [models_of(c) for c in group]
-            key = id(models[0])
+            key = "rollout"  # one set per group: its models are of one rig and passive path, one size
             if key not in datas:
                 datas[key] = [mujoco.MjData(models[0]) for _ in range(max(1, nthread))]
             state0 = np.array([c.state if sink is None else c.coarse_state for c in group])
@@ -448,7 +468,7 @@ def _rollout_calls(pool, chains: list[_Chain], nthread: int, models_of, steps_of
         active = [c for c in active if steps_of(c) > 0]
 
 
-def _estimate_coarse(pool, chains: list[_Chain], nthread: int) -> None:
+def _estimate_coarse(pool, chains: list[_Chain], nthread: int, datas: dict) -> None:
     """Integrate each chain's first stretch at twice its timestep (the step-doubling partner)."""
     todo = [c for c in chains if c.job.check_steps >= 2]
     for c in todo:
@@ -463,13 +483,14 @@ def _estimate_coarse(pool, chains: list[_Chain], nthread: int) -> None:
         c.coarse_state = np.ascontiguousarray(states[-1])
 
     _rollout_calls(pool, todo, nthread, lambda c: c.job.coarse, lambda c: c.job.check_steps // 2 - c.coarse_done,
-                   sink)
+                   sink, datas)
 
 
 def _sample_state(c: _Chain, k: int) -> np.ndarray:
     """The full physics state at output sample k (time, qpos, qvel)."""
     m = c.job.model
-    d = mujoco.MjData(m)
+    d = c.scratch if c.scratch is not None else mujoco.MjData(m)
+    mujoco.mj_resetData(m, d)
     d.time = k * c.job.nsub * c.job.timestep
     d.qpos[:], d.qvel[:] = c.qpos[k], c.qvel[k]
     out = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
@@ -477,7 +498,7 @@ def _sample_state(c: _Chain, k: int) -> np.ndarray:
     return out
 
 
-def _estimate_late(pool, chains: list[_Chain], nthread: int) -> None:
+def _estimate_late(pool, chains: list[_Chain], nthread: int, datas: dict) -> None:
     """Step doubling over LATE_WINDOW t_bar around the largest wall amplitude of each chain whose
     peak came after its first stretch (a forced run may reach the wall harder later on): the
     window restarts from the recorded sample before the peak at the timestep and at twice it."""
@@ -521,17 +542,19 @@ def _estimate_late(pool, chains: list[_Chain], nthread: int) -> None:
         c.coarse_state = np.ascontiguousarray(states[-1])  # _rollout_calls starts a sink's chain here
 
     _rollout_calls(pool, todo, nthread, lambda c: c.job.coarse, lambda c: c.late_window[1] // 2 - c.coarse_done,
-                   coarse_sink)
+                   coarse_sink, datas)
     for c in todo:
         c.coarse_state = c.late_start.copy()
-    _rollout_calls(pool, todo, nthread, lambda c: c.job.model, lambda c: c.late_window[1] - c.fine_done, fine_sink)
+    _rollout_calls(pool, todo, nthread, lambda c: c.job.model, lambda c: c.late_window[1] - c.fine_done, fine_sink,
+                   datas)
 
 
 def _run_group(chains: list[_Chain], nthread: int) -> None:
     with _rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
-        _estimate_coarse(pool, chains, nthread)
-        _rollout_calls(pool, chains, nthread, lambda c: c.job.model, lambda c: c.remaining, None)
-        _estimate_late(pool, chains, nthread)
+        datas: dict = {}  # the threads' MjData, made once for the group (its models have one size)
+        _estimate_coarse(pool, chains, nthread, datas)
+        _rollout_calls(pool, chains, nthread, lambda c: c.job.model, lambda c: c.remaining, None, datas)
+        _estimate_late(pool, chains, nthread, datas)
 
 
 def _finish_estimate(chain: _Chain) -> None:
@@ -580,7 +603,13 @@ def _run_rollout(jobs: list[_Prepared], nthread: int | None = None):
     if nthread is None:
         nthread = min(len(jobs), os.cpu_count() or 1)
     nthread = max(1, int(nthread))
-    chains = [_Chain(i, j) for i, j in enumerate(jobs)]
+    scratch: dict = {}  # one scratch MjData per rig and passive path (initial states, restarts)
+    chains = []
+    for i, j in enumerate(jobs):
+        key = (j.rig, j.passive)
+        if key not in scratch:
+            scratch[key] = mujoco.MjData(j.model)
+        chains.append(_Chain(i, j, scratch[key]))
     groups: dict = {}
     for c in chains:
         groups.setdefault((c.job.passive, c.job.rig), []).append(c)

@@ -177,6 +177,18 @@ def _set_inertial(body, mass: float, pos, inertia: float) -> None:
     body.explicitinertial = True
 
 
+_RIG_SPECS: dict = {}
+
+
+def _rig_spec(rig: str) -> mujoco.MjSpec:
+    """The rig file parsed once (a copy of it is what ``build_spec`` edits: parsing costs more)."""
+    path = model_path(rig)
+    stamp = os.stat(path).st_mtime_ns
+    if _RIG_SPECS.get(rig, (None, None))[0] != stamp:
+        _RIG_SPECS[rig] = (stamp, mujoco.MjSpec.from_file(path))
+    return _RIG_SPECS[rig][1]
+
+
 def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: float | None = None,
                native: dict | None = None, scene: bool = False) -> mujoco.MjSpec:
     """The rig's MjSpec with ``physical`` applied (masses, lengths, springs, wall law).
@@ -195,7 +207,7 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
     P = physical
     if scene and rig != "parallelogram":
         raise ValueError(f"`scene` includes the parallelogram rig only, got rig={rig!r}")
-    spec = mujoco.MjSpec.from_file(os.path.join(MODELS_DIR, "scene.xml") if scene else model_path(rig))
+    spec = mujoco.MjSpec.from_file(os.path.join(MODELS_DIR, "scene.xml")) if scene else _rig_spec(rig).copy()
     j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA[rig]
     j_bob = P.J_bob if P.J_bob > 0 else DEFAULT_BOB_INERTIA
     L, l = P.L, P.l
