@@ -600,9 +600,10 @@ TOL_GROW_MARGIN = 2.0
 
 
 def _even_step(job: _PointJob, physical, h: float) -> float:
-    """h lowered so that an even number of steps fills each output interval (then 2h divides it too)."""
+    """h moved to the nearest step, at most 5 % larger and otherwise smaller, of which an even
+    number fills each output interval (then 2h divides it too)."""
     interval = job.dt / physical.time_scale
-    nsub = 2 * max(1, int(math.ceil(interval / (2.0 * h) - 1e-9)))
+    nsub = 2 * max(1, int(math.ceil(interval / (2.0 * h) - 0.05)))
     return interval / nsub
 
 

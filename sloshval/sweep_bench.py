@@ -1,7 +1,8 @@
 """`sloshval bench sweep`: the speed of a MuJoCo sweep, at a stated accuracy (a benchmark, never a test).
 
-The map: the shipped lateral-harmonic scenario, the forcing frequency swept over 3 values for 4
-amplitudes, up and down: 8 chains of 3 points (``settle`` + ``measure`` forcing periods each),
+The map: the shipped lateral-harmonic scenario, the forcing frequency swept over 4 values for 4
+amplitudes, up and down: 8 chains of 4 points (``settle`` + ``measure`` forcing periods each,
+the sweep's defaults 150 + 30),
 native plugin, the timestep chosen by ``--tol`` (step doubling on each chain's first point).
 
 Accuracy first, so that the comparison is at equal accuracy in x1_max:
@@ -41,7 +42,7 @@ import numpy as np
 __all__ = ["bench_sweep", "sweep_text", "MAP", "PEER_RTOLS", "REFERENCE_RTOL"]
 
 SCENARIO = os.path.join(os.path.dirname(__file__), "..", "models", "scenarios", "sweep-lateral-harmonic.toml")
-MAP = ("excitation.omega=2.0,2.1,2.2", "excitation.amplitude=0.3,0.4,0.5,0.6")
+MAP = ("excitation.omega=2.0,2.1,2.2,2.3", "excitation.amplitude=0.3,0.4,0.5,0.6")
 #: The reference's rtol: four decades below the loosest peer setting that meets 1e-3.
 REFERENCE_RTOL = 1e-10
 PEER_RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
@@ -89,7 +90,7 @@ def _x1_max(result) -> np.ndarray:
     return result.points["x1_max"].to_numpy(dtype=float)
 
 
-def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 20, measure: int = 5, dask: bool = True,
+def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure: int = 30, dask: bool = True,
                 peer: bool = True, scenario: str | None = None, log=None) -> dict:
     """Accuracy, then interleaved timings (see the module docstring); returns the whole record."""
     from .mujoco_engine import native_status

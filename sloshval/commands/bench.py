@@ -2,7 +2,7 @@
 
 ``bench`` (or ``bench step``): µs per RK4 step in ``mujoco.rollout``: bare (the rig with no
 passive force beyond its springs), with the Python callback, with the native plugin; one
-thread and two. ``bench sweep``: a stepped-sine map of 8 chains of the shipped lateral-harmonic
+thread and two. ``bench sweep``: a stepped-sine map of 8 chains of 4 points of the shipped lateral-harmonic
 sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a local Dask cluster of
 two single-thread workers, and the scipy peer at equal accuracy (sloshval/sweep_bench.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
@@ -41,8 +41,8 @@ def register(subparsers) -> None:
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats of each variant, interleaved (default 5; sweep 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
-    p.add_argument("--settle", type=int, default=20, help="sweep: forcing periods settled per point (default 20)")
-    p.add_argument("--measure", type=int, default=5, help="sweep: forcing periods measured per point (default 5)")
+    p.add_argument("--settle", type=int, default=150, help="sweep: forcing periods settled per point (default 150)")
+    p.add_argument("--measure", type=int, default=30, help="sweep: forcing periods measured per point (default 30)")
     p.add_argument("--no-dask", action="store_true", help="sweep: leave out the run on a local Dask cluster")
     p.add_argument("--no-peer", action="store_true", help="sweep: leave out the scipy peer")
     add_json_option(p)
