@@ -335,13 +335,14 @@ def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, capsys):
      "--tol chooses the MuJoCo timestep .* got --tol 0.001 with --engine scipy"),
     (["--vary", "excitation.omega=1,2", "--tol", "1e-3", "--timestep", "1e-3"], "give it or --timestep, not both"),
     (["--vary", "excitation.omega=1,2", "--bound", "inf"], "--bound must be a finite number > 0"),
-    (["--vary", "excitation.omega=1,2", "--workers", "0"], "--workers must be an integer >= 1, got '0'"),
+    (["--vary", "excitation.omega=1,2", "--workers", "0"], "--workers must be an integer >= 1, got 0"),
+    (["--vary", "excitation.omega=1,2", "--workers", "two"], "--workers must be an integer >= 1, got 'two'"),
     (["--vary", "excitation.omega=1,2", "--settle-time", "3"], "are for non-periodic excitations"),
     (["--vary", "excitation.omega=1,2", "--scheduler", "nowhere"], "--scheduler must be 'local' or a Dask"),
     (["--vary", "excitation.omega=1,2", "--scheduler", "tcp://127.0.0.1:99999"], "--scheduler must be 'local'"),
     (["--vary", "excitation.omega=-1,2"], r"--vary excitation.omega=-1.0: `harmonic.omega` must be >= 0"),
-    (["--vary", "excitation.omega=1,2", "--rrd", "x.txt"], r"--rrd must name a .rrd file, got 'x.txt'"),
-    (["--vary", "excitation.omega=1,2", "--rrd", "/nonexistent-folder/x.rrd"], r"--rrd .* does not exist"),
+    (["--vary", "excitation.omega=1,2", "--rrd", "x.txt"], r"--rrd 'x.txt': the file name must end in .rrd"),
+    (["--vary", "excitation.omega=1,2", "--rrd", "/nonexistent-folder/x.rrd"], r"--rrd '/nonexistent-folder/x.rrd': the folder '/nonexistent-folder' does not exist"),
     ([], "--vary is needed"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(scenario, tmp_path, capsys, extra, match):
@@ -385,3 +386,78 @@ def test_rrd_holds_the_curves_and_each_points_orbit(scenario, tmp_path, capsys):
     assert code == 0, err
     paths = {c.entity_path for c in RrdReader(str(rrd)).stream().to_chunks()}
     assert {"/sweep/curves/up", "/sweep/curves/down", "/sweep/orbits/up/0000", "/sweep/orbits/down/0001"} <= paths
+
+
+def _old_absolute_period(section, tol=2e-3):
+    """The former rule: absolute 2e-3 in x1, whatever the response's size."""
+    for k in range(1, sw.PERIOD_MAX + 1):
+        if section.size - 1 < 2 * k:
+            break
+        if np.max(np.abs(section[k:] - section[:-k])) <= tol:
+            return k
+    return None
+
+
+def test_period_is_relative_to_the_response_scale():
+    j = np.arange(31)
+    # a small period-1 orbit (x1_max 0.079, its section near 0.05) with a decaying transient of 2.8e-3 beating with
+    # a free mode at a third of the forcing frequency, as measured at omega = 2.42 just after the up jump of the demo:
+    # every 3rd section point is close, so the absolute rule called it period 3
+    transient = 2.8e-3 * 0.97 ** j * np.cos(2 * np.pi * j / 3 + 0.4) + 1e-4 * np.sin(0.2 * j)
+    section = 0.05 + transient
+    assert _old_absolute_period(section) == 3
+    assert sw._section_period(section, 0.079) is None  # 3.5 % of its amplitude: a transient, not period 3
+    # a small genuine period-2 orbit (x1_max 0.01): the absolute rule calls it period 1
+    small2 = 5e-3 + 8e-4 * (-1.0) ** j
+    assert _old_absolute_period(small2) == 1
+    assert sw._section_period(small2, 0.01) == 2
+    # the verdict does not depend on the units of x1: the same sections scaled up or down
+    for f in (1e-3, 1.0, 1e3):
+        assert sw._section_period(f * small2, f * 0.01) == 2
+        assert sw._section_period(f * section, f * 0.079) is None
+        assert sw._section_period(f * (0.05 + 1e-5 * np.sin(0.3 * j)), f * 0.079) == 1
+    # a response at rest is period 1 (the floor keeps the tolerance from vanishing with the scale)
+    assert sw._section_period(np.zeros(31), 0.0) == 1
+
+
+def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenario, monkeypatch):
+    # a chain file holds metrics (period) and a trajectory made under the rules of its day: a rerun under other rules
+    # must compute the chain again, not reuse it
+    from sloshval import mujoco_engine
+
+    def key(engine):
+        return sw.plan_sweep(scenario, "excitation.omega=1.8,2.0", direction="up", engine=engine).chains[0].key
+
+    base_scipy, base_mujoco = key("scipy-eq14"), key("mujoco-tree")
+    monkeypatch.setattr(sw, "PERIOD_TOL", 1e-3)
+    assert key("scipy-eq14") != base_scipy
+    monkeypatch.undo()
+    assert key("scipy-eq14") == base_scipy and key("mujoco-tree") == base_mujoco
+    monkeypatch.setattr(mujoco_engine, "WALL_STEP_COEF", 0.05)
+    assert key("mujoco-tree") != base_mujoco and key("scipy-eq14") == base_scipy
+
+
+def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scenario, tmp_path, monkeypatch):
+    calls = []
+
+    def failing(plan):
+        calls.append("failed")
+        return {"available": False, "model": "eq14", "folds": [],
+                "branches": [{"available": False, "reason": "shooting failed"}]}
+
+    kw = dict(engine="scipy-eq14", direction="up", settle=2, measure=2, workers=1, out=str(tmp_path / "out"))
+    monkeypatch.setattr(sw, "_continue_theory", failing)
+    sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw)
+    sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw)
+    assert calls == ["failed", "failed"]  # computed again, not reused
+    assert not list((tmp_path / "out").glob("continuation-*.json"))
+
+    def ok(plan):  # a continuation that succeeded (its content does not matter to the store)
+        calls.append("ok")
+        return {"available": True, "model": "eq14", "folds": [], "branches": [{"available": True, "values": [1.8, 1.9], "x1_max": [0.1, 0.1], "x2_max": [0.1, 0.1], "max_modulus": [0.5, 0.5], "stable": [True, True], "folds": [], "message": "", "converged": True, "model": "eq14"}]}
+
+    monkeypatch.setattr(sw, "_continue_theory", ok)
+    first = sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
+    again = sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
+    assert calls[2:] == ["ok"] and first["available"] and len(list((tmp_path / "out").glob("continuation-*.json"))) == 1
+    assert again["compute_wall_s"] == first["compute_wall_s"] >= 0  # the cost of computing it, kept with it
