@@ -376,12 +376,11 @@ def _combination(quick: bool) -> Measurement:
                             abs(combo["exponent_measured"] + (2 * P.n - 1)) / (2 * P.n - 1), 0.01,
                             "the exponent is read off a forward-difference Jacobian (relative error ~1e-3); 1 % is "
                             "ten of those"))
-        lo, hi = combo["interval"]
         measured = combo["estimate"]
-        # distance of the truth from the estimate in units of the interval's half-width (in ln, where it is
-        # symmetric): <= 1 means inside the 95 % interval
-        half = 0.5 * (math.log(hi) - math.log(lo))
-        err = abs(math.log(measured) - math.log(true)) / half if half > 0 else math.inf
+        # distance of the truth from the estimate in standard errors of ln(combination) (its interval is
+        # symmetric in ln): the z-score of the truth
+        sd = combo["stderr"] / measured
+        err = abs(math.log(measured) - math.log(true)) / sd if sd > 0 else math.inf
     return Measurement(measured=measured, expected=true, error=err, checks=tuple(checks),
                        details={"truth": {"b": P.b, "theta0": P.theta0, "b/theta0^11": true},
                                 "estimates": res.estimates, "intervals": res.intervals,
@@ -395,10 +394,11 @@ register(Case(
     title="fit: with p = 0, b and theta0 are seen only through b/theta0^(2n-1)",
     engines=("mujoco", "scipy"),
     quantity="fitting b and theta0 (physical units, theta and x_tank of a MuJoCo record): distance of the true "
-             "b/theta0^11 from the reported combination in half-widths of its 95 % interval (ln scale); checks: "
+             "b/theta0^11 from the reported combination in standard errors (ln scale); checks: "
              "both not identifiable, |correlation| > 0.999, a null singular direction, the combination's exponent "
              "-(2n - 1)",
-    tolerance=1.0, reason="<= 1: the true combination lies inside the reported 95 % interval (the record's engine "
-                          "error, ~1e-7, is four decades under its noise)",
+    tolerance=1.96, reason="<= 1.96, the normal 97.5 % quantile: the true combination lies inside a 95 % interval "
+                           "(the reported one uses t at N - p ~ 400 degrees of freedom, 1.966, a hair wider); the "
+                           "record's engine error, ~1e-7, is four decades under its noise",
     run=_combination, quick=True,
 ))
