@@ -150,6 +150,11 @@ class ViewerProcess:
         self._reader.start()
 
     def _relay(self):
+        # a signal sent to the process may be delivered to any thread that does not block it; one
+        # taken by this thread (blocked in read) leaves the main thread in waitpid, never
+        # interrupted, and Ctrl-C is lost: this thread blocks SIGINT and SIGTERM
+        if hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         for line in self.proc.stdout:
             clean = _ANSI.sub("", line.rstrip("\n"))
             with self._seen:
@@ -160,8 +165,9 @@ class ViewerProcess:
             except (ValueError, OSError):  # our stderr went away: keep draining the pipe
                 pass
 
-    def wait_for(self, pattern: re.Pattern, timeout: float):
-        """The first match of ``pattern`` in the output, or None if the child exits or time runs out."""
+    def wait_for(self, pattern: re.Pattern, timeout: float, stop: threading.Event | None = None):
+        """The first match of ``pattern`` in the output, or None if the child exits, time runs out
+        or ``stop`` is set."""
         deadline = time.monotonic() + timeout
         seen = 0
         with self._seen:
@@ -172,7 +178,7 @@ class ViewerProcess:
                         return m
                 seen = len(self.lines)
                 left = deadline - time.monotonic()
-                if left <= 0 or self.proc.poll() is not None:
+                if left <= 0 or self.proc.poll() is not None or (stop is not None and stop.is_set()):
                     return None
                 self._seen.wait(min(left, 0.2))
 
@@ -199,10 +205,6 @@ class ViewerProcess:
         return self.proc.wait()
 
 
-def _terminate_as_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def view(path, web: bool | None = None, port: int = 9090, out=None, ready_timeout: float = 30.0) -> int:
     """Open ``path`` in rerun and block until the viewer exits or we are interrupted.
 
@@ -217,13 +219,20 @@ def view(path, web: bool | None = None, port: int = 9090, out=None, ready_timeou
     if use_web:
         _check_port_free(port)
     argv = web_command(file, port, free_port()) if use_web else native_command(file)
-    previous = None
+    # Ctrl-C (SIGINT) and SIGTERM only set a flag that the loops below look at: an exception raised
+    # from a signal handler could land inside subprocess's own waiting (between taking its lock and
+    # the try that releases it) and leave every later wait blocked
+    stop = threading.Event()
+    previous = {}
     if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda signum, frame: stop.set())
     viewer = ViewerProcess(argv)
     try:
         if use_web:
-            m = viewer.wait_for(_HOSTING, ready_timeout)
+            m = viewer.wait_for(_HOSTING, ready_timeout, stop)
+            if stop.is_set():
+                return 0
             grpc_port = int(argv[argv.index("--port") + 1])
             if m is None:
                 code = viewer.proc.poll()
@@ -233,17 +242,25 @@ def view(path, web: bool | None = None, port: int = 9090, out=None, ready_timeou
             web_port = int(m.group(1))
             deadline = time.monotonic() + ready_timeout
             while not (_listening(web_port) and _listening(grpc_port)):
+                if stop.is_set():
+                    return 0
                 if viewer.proc.poll() is not None or time.monotonic() > deadline:
                     raise RuntimeError(f"the rerun web viewer is not listening on {HOST}:{web_port} "
                                        f"and {HOST}:{grpc_port}")
                 time.sleep(0.1)
             print(f"serving {file} on {HOST} only; open {web_address(web_port, grpc_port)}", file=out, flush=True)
             print("press Ctrl-C to stop", file=sys.stderr, flush=True)
-        code = viewer.proc.wait()
-        return 0 if code in (0, -signal.SIGINT, -signal.SIGTERM) else code
+        while not stop.is_set():  # waits in short slices, so that a signal is seen within 0.2 s
+            try:
+                code = viewer.proc.wait(timeout=0.2)
+            except subprocess.TimeoutExpired:
+                continue
+            return 0 if code in (0, -signal.SIGINT, -signal.SIGTERM) else code
+        return 0
     except KeyboardInterrupt:
         return 0
     finally:
         viewer.stop()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            if handler is not None:
+                signal.signal(sig, handler)
