@@ -443,32 +443,27 @@ def _segment(remaining: int) -> int:
     return SEGMENT_STEPS if remaining >= SEGMENT_STEPS else 1 << (remaining.bit_length() - 1)
 
 
-def _rollout_calls(pool, chains: list[_Chain], nthread: int, models_of, steps_of, sink, datas=None) -> None:
+def _rollout_calls(pool, chains: list[_Chain], datas: list, models_of, steps_of, sink) -> None:
     """Advance chains in lockstep calls of equal length, every thread busy: all chains with a full
     segment left advance together; then, digit by digit of their rests (``_segment``), every
-    chain with that digit (rests of 3000 and 1000 steps share the calls of 512, 256, 128, 32 and 8)."""
+    chain with that digit (rests of 3000 and 1000 steps share the calls of 512, 256, 128, 32 and 8).
+    ``datas``: the threads' MjData, one per thread (the group's models are of one size)."""
     active = [c for c in chains if steps_of(c) > 0]
-    datas = {} if datas is None else datas
     while active:
         length = max(_segment(steps_of(c)) for c in active)
-        groups = [(length, [c for c in active if _segment(steps_of(c)) == length])]
-        for length, group in groups:
-            models = [models_of(c) for c in group]
-            key = "rollout"  # one set per group: its models are of one rig and passive path, one size
-            if key not in datas:
-                datas[key] = [mujoco.MjData(models[0]) for _ in range(max(1, nthread))]
-            state0 = np.array([c.state if sink is None else c.coarse_state for c in group])
-            out, _ = pool.rollout(models, datas[key], state0, nstep=length, initial_warmstart=None)
-            for c, states in zip(group, out):
-                c.steps_taken += length
-                if sink is None:
-                    c.take(states)
-                else:
-                    sink(c, states)
+        group = [c for c in active if _segment(steps_of(c)) == length]
+        state0 = np.array([c.state if sink is None else c.coarse_state for c in group])
+        out, _ = pool.rollout([models_of(c) for c in group], datas, state0, nstep=length, initial_warmstart=None)
+        for c, states in zip(group, out):
+            c.steps_taken += length
+            if sink is None:
+                c.take(states)
+            else:
+                sink(c, states)
         active = [c for c in active if steps_of(c) > 0]
 
 
-def _estimate_coarse(pool, chains: list[_Chain], nthread: int, datas: dict) -> None:
+def _estimate_coarse(pool, chains: list[_Chain], datas: list) -> None:
     """Integrate each chain's first stretch at twice its timestep (the step-doubling partner)."""
     todo = [c for c in chains if c.job.check_steps >= 2]
     for c in todo:
@@ -482,8 +477,8 @@ def _estimate_coarse(pool, chains: list[_Chain], nthread: int, datas: dict) -> N
         c.coarse_done += L
         c.coarse_state = np.ascontiguousarray(states[-1])
 
-    _rollout_calls(pool, todo, nthread, lambda c: c.job.coarse, lambda c: c.job.check_steps // 2 - c.coarse_done,
-                   sink, datas)
+    _rollout_calls(pool, todo, datas, lambda c: c.job.coarse, lambda c: c.job.check_steps // 2 - c.coarse_done,
+                   sink)
 
 
 def _sample_state(c: _Chain, k: int) -> np.ndarray:
@@ -498,7 +493,7 @@ def _sample_state(c: _Chain, k: int) -> np.ndarray:
     return out
 
 
-def _estimate_late(pool, chains: list[_Chain], nthread: int, datas: dict) -> None:
+def _estimate_late(pool, chains: list[_Chain], datas: list) -> None:
     """Step doubling over LATE_WINDOW t_bar around the largest wall amplitude of each chain whose
     peak came after its first stretch (a forced run may reach the wall harder later on): the
     window restarts from the recorded sample before the peak at the timestep and at twice it."""
@@ -541,20 +536,20 @@ def _estimate_late(pool, chains: list[_Chain], nthread: int, datas: dict) -> Non
         c.fine_done += L
         c.coarse_state = np.ascontiguousarray(states[-1])  # _rollout_calls starts a sink's chain here
 
-    _rollout_calls(pool, todo, nthread, lambda c: c.job.coarse, lambda c: c.late_window[1] // 2 - c.coarse_done,
-                   coarse_sink, datas)
+    _rollout_calls(pool, todo, datas, lambda c: c.job.coarse, lambda c: c.late_window[1] // 2 - c.coarse_done,
+                   coarse_sink)
     for c in todo:
         c.coarse_state = c.late_start.copy()
-    _rollout_calls(pool, todo, nthread, lambda c: c.job.model, lambda c: c.late_window[1] - c.fine_done, fine_sink,
-                   datas)
+    _rollout_calls(pool, todo, datas, lambda c: c.job.model, lambda c: c.late_window[1] - c.fine_done, fine_sink)
 
 
 def _run_group(chains: list[_Chain], nthread: int) -> None:
     with _rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
-        datas: dict = {}  # the threads' MjData, made once for the group (its models have one size)
-        _estimate_coarse(pool, chains, nthread, datas)
-        _rollout_calls(pool, chains, nthread, lambda c: c.job.model, lambda c: c.remaining, None, datas)
-        _estimate_late(pool, chains, nthread, datas)
+        # the threads' MjData, made once for the group: its models (fine and coarse) are of one size
+        datas = [mujoco.MjData(chains[0].job.model) for _ in range(max(1, nthread))]
+        _estimate_coarse(pool, chains, datas)
+        _rollout_calls(pool, chains, datas, lambda c: c.job.model, lambda c: c.remaining, None)
+        _estimate_late(pool, chains, datas)
 
 
 def _finish_estimate(chain: _Chain) -> None:

@@ -569,15 +569,19 @@ def _run_scipy_point(spec: ChainSpec, job: _PointJob):
     return traj.x, (tuple(traj.x[-1]), tuple(traj.v[-1]))
 
 
+def _rig(engine: str) -> str:
+    """The MuJoCo rig of a sweep engine."""
+    return "tree" if engine == "mujoco-tree" else "parallelogram"
+
+
 def _mujoco_job(spec: ChainSpec, job: _PointJob, timestep: float | None = None) -> dict:
     """The ``simulate_mujoco_batch`` job of one point; ``timestep``: the chain's chosen one (--tol)."""
-    rig = "tree" if spec.engine == "mujoco-tree" else "parallelogram"
     sc = job.scenario
     if timestep is None:
         timestep = spec.timestep if spec.timestep is not None else sc.mujoco_timestep
     out = {"params": sc.params, "x0": job.x0, "v0": job.v0, "t_end": job.t_end, "dt_out": job.dt,
-           "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale, "rig": rig,
-           "timestep": timestep}
+           "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale,
+           "rig": _rig(spec.engine), "timestep": timestep}
     if spec.tol is not None:
         out["tol"] = spec.tol  # each point still checks its own hardest stretch at the accuracy asked
     return out
@@ -640,7 +644,7 @@ def _choose_timesteps(specs: list[ChainSpec], jobs: list[_PointJob], nthread: in
     """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
     from .mujoco_engine import ERROR_ORDER, AccuracyWarning, accuracy_timestep
 
-    rig = "tree" if specs[0].engine == "mujoco-tree" else "parallelogram"
+    rig = _rig(specs[0].engine)
     order = ERROR_ORDER[rig]
     gain = 2.0 ** order - 1.0
     state = []
@@ -762,10 +766,9 @@ def _advance_mujoco(chains: list[_Chain], nthread: int) -> None:
     if pending:
         chosen = _choose_timesteps([chains[k].spec for k in pending], [jobs[k] for k in pending], nthread)
         for k, (h, choice, r) in zip(pending, chosen):
-            chains[k].timestep, chains[k].choice, results[k] = h, choice, r
-            if not isinstance(r, Exception):  # finish() adds the kept run's steps: count the others here
-                r = (r[0], r[1], dict(r[2], steps=choice["steps"]))
-                results[k] = r
+            chains[k].timestep, chains[k].choice = h, choice
+            # finish() counts a point's steps from its meta: here every run of the --tol pairs
+            results[k] = r if isinstance(r, Exception) else (r[0], r[1], dict(r[2], steps=choice["steps"]))
     rest = [k for k in range(len(chains)) if results[k] is None]
     if rest:
         got = _run_mujoco_points([chains[k].spec for k in rest], [jobs[k] for k in rest], nthread,
