@@ -31,6 +31,7 @@ import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import ClassVar, final
 
 import numpy as np
@@ -41,7 +42,7 @@ from .textfile import MiB, excerpt, read_text, shorten
 
 __all__ = [
     "Excitation", "NoExcitation", "Harmonic", "Sawtooth", "Chirp", "Pulse", "Random", "Table",
-    "Python", "Sum", "KINDS", "physical_force", "force_array", "as_excitation",
+    "Python", "Sum", "KINDS", "physical_force", "force_array", "as_excitation", "excitation_period",
 ]
 
 _MISSING = dataclasses.MISSING
@@ -695,3 +696,38 @@ def physical_force(excitation, params, t: float) -> tuple[float, float]:
         return 0.0, 0.0
     fx, fy = excitation.force(t * math.sqrt(params.g / params.l))
     return params.g * params.theta0 * fx, params.g * fy
+
+
+# ---------------------------------------------------------------- the period
+def _rational_period(periods: list[float]) -> float | None:
+    """The common period of commensurate periods (ratios rational with denominators <= 64)."""
+    base = periods[0]
+    num = []
+    for p in periods:
+        r = Fraction(p / base).limit_denominator(64)
+        if abs(float(r) - p / base) > 1e-9 * (p / base):
+            return None
+        num.append(r)
+    lcm_den = math.lcm(*(r.denominator for r in num))
+    ints = [int(r * lcm_den) for r in num]
+    return base / lcm_den * math.lcm(*ints)
+
+
+def excitation_period(excitation) -> float | None:
+    """The forcing period in t_bar of a periodic excitation (harmonic, saw-tooth, sums of
+    commensurate ones); None for anything else (not periodic, or not known to be)."""
+    periods = []
+    for term in excitation.terms():
+        if isinstance(term, NoExcitation):
+            continue
+        if isinstance(term, Harmonic) and term.omega > 0:
+            periods.append(2.0 * math.pi / term.omega)
+        elif isinstance(term, Harmonic) and term.omega == 0:
+            continue  # a constant force: any period
+        elif isinstance(term, Sawtooth):
+            periods.append(4.0 * term.a)
+        else:
+            return None
+    if not periods:
+        return None
+    return _rational_period(periods)

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import contextvars
 import dataclasses
-import importlib
 import math
 from dataclasses import dataclass
 
@@ -35,7 +34,7 @@ from scipy.integrate import solve_ivp
 
 from .continuation import continue_branch
 from .equations import Eq14
-from .excitation import Excitation, Harmonic, NoExcitation, Sawtooth, Sum
+from .excitation import Excitation, Harmonic, NoExcitation, Sawtooth, Sum, excitation_period
 from .floquet import SHOOT_RTOL, FloquetResult, floquet, monodromy
 from .forced_sttt import ForcedRoot, forced_sttt
 from .forcing import (
@@ -337,10 +336,6 @@ class ForcedCurve:
         return out
 
 
-def _forcing_period(excitation) -> float | None:
-    return importlib.import_module("sloshval.sweep").forcing_period(excitation)
-
-
 def scale_frequency(excitation: Excitation, factor: float) -> Excitation:
     """``excitation`` run ``factor`` times faster, f(factor t_bar): every harmonic's omega times
     factor, every saw-tooth's a over it (a sum stays commensurate, its period T/factor)."""
@@ -366,7 +361,7 @@ def _general_curve(params, excitation, p0, value_range, start, ds, ds_max, max_s
                          f"got {p0!r}")
     if isinstance(periods, bool) or not (isinstance(periods, int) and periods >= 1):
         raise ValueError(f"`periods` must be an integer >= 1 (the response period in forcing periods), got {periods!r}")
-    T_ref = _forcing_period(excitation)
+    T_ref = excitation_period(excitation)
     if T_ref is None:
         raise ValueError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
                          f"(harmonic, saw-tooth or commensurate sums of them)")

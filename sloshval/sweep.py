@@ -46,11 +46,11 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from fractions import Fraction
 
 import numpy as np
 
-from .excitation import Harmonic, NoExcitation, Sawtooth, Sum
+from .excitation import NoExcitation, Sum
+from .excitation import excitation_period as forcing_period
 from .params import DimensionlessParams
 from .scenario import Scenario, load_scenario
 from .trajectory import EngineError
@@ -244,40 +244,6 @@ def _as_vary(item) -> Vary:
 
 
 # ---------------------------------------------------------------- forcing period
-def _rational_period(periods: list[float]) -> float | None:
-    """The common period of commensurate periods (ratios rational with denominators <= 64)."""
-    base = periods[0]
-    num = []
-    for p in periods:
-        r = Fraction(p / base).limit_denominator(64)
-        if abs(float(r) - p / base) > 1e-9 * (p / base):
-            return None
-        num.append(r)
-    lcm_den = math.lcm(*(r.denominator for r in num))
-    ints = [int(r * lcm_den) for r in num]
-    return base / lcm_den * math.lcm(*ints)
-
-
-def forcing_period(excitation) -> float | None:
-    """The forcing period in t_bar of a periodic excitation (harmonic, saw-tooth, sums of
-    commensurate ones); None for anything else (not periodic, or not known to be)."""
-    periods = []
-    for term in excitation.terms():
-        if isinstance(term, NoExcitation):
-            continue
-        if isinstance(term, Harmonic) and term.omega > 0:
-            periods.append(2.0 * math.pi / term.omega)
-        elif isinstance(term, Harmonic) and term.omega == 0:
-            continue  # a constant force: any period
-        elif isinstance(term, Sawtooth):
-            periods.append(4.0 * term.a)
-        else:
-            return None
-    if not periods:
-        return None
-    return _rational_period(periods)
-
-
 # ---------------------------------------------------------------- the plan
 @dataclass(frozen=True)
 class ChainSpec:
