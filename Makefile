@@ -50,4 +50,4 @@ browser-check: $(STAMP)
 viewer-check: $(STAMP)
 	command -v Xvfb >/dev/null || (apt-get update -qq && apt-get install -y -qq xvfb)
 	mkdir -p out
-	xvfb-run -a -s "-screen 0 1280x800x24" env MUJOCO_GL=glfw $(PY) -m sloshval.mujoco_viewer --check out/viewer-check.png
+	xvfb-run -a -s "-screen 0 1280x800x24" env MUJOCO_GL=glfw $(PY) -m sloshval.engines.mujoco.viewer --check out/viewer-check.png

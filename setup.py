@@ -1,5 +1,5 @@
 """Build of the native part: the passive plugin `sloshval.wall` (native/sloshval_wall.c) as the
-extension module ``sloshval._native``, compiled against the MuJoCo headers and library of the
+extension module ``sloshval.engines.mujoco._native``, compiled against the MuJoCo headers and library of the
 build environment (``mujoco-core`` in ``[build-system] requires``, the same version as the
 runtime ``mujoco``: the plugin ABI follows the MuJoCo version).
 
@@ -30,7 +30,7 @@ def _native_extension():
               file=sys.stderr)
         return []
     return [Extension(
-        "sloshval._native",
+        "sloshval.engines.mujoco._native",
         sources=["native/sloshval_wall.c"],
         include_dirs=[headers],
         library_dirs=[libdir],

@@ -15,7 +15,7 @@
 
   solref/solimp of the connect: time constant 2 timesteps, critically damped, impedance
   0.9999: measured against the exact ODE of the rig, the constraint's error then falls as the
-  time constant squared (sloshval.mujoco_model sets the time constant from the timestep).
+  time constant squared (sloshval.engines.mujoco.model sets the time constant from the timestep).
   Default-softness constraints err by about 3e-4 and a weld-closed loop tilts the tank.
 
   The wall law (eqs. 2-3) is declared in <custom>: sloshval_wall = (b, n, theta0, d, p) and

@@ -11,7 +11,7 @@
   bodies need (rod and tank 5e-9 each, together the rod's 1e-8 kg m^2; pendulum 1e-8 kg m^2),
   the default timestep (1 ms) and the walls drawn at +-theta0; opened on its own (MuJoCo's
   viewer, another engine) the file is the system the engine runs (tests/test_models.py).
-  sloshval.mujoco_model applies any other set through MjSpec.
+  sloshval.engines.mujoco.model applies any other set through MjSpec.
 
   The wall law (eqs. 2-3) is declared in <custom>: sloshval_wall = (b, n, theta0, d, p) and
   sloshval_theta names the joints and coefficients of theta; MuJoCo itself does not read them.

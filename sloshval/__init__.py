@@ -17,7 +17,7 @@ Equations of motion (paper eq. 14, linearised, dimensionless)::
 
     B x'' + 2 D(x) x' + [K + P(t)] x + beta N(x) = Q(t),   x = (theta, phi)/theta0
 
-and the full geometric eqs. (8)-(9) in ``sloshval.equations``.
+and the full geometric eqs. (8)-(9) in ``sloshval.model.equations``.
 """
 
 # ruff: noqa: I001  (the imports are grouped as the public API reads: model, inputs, engines, results)
@@ -26,45 +26,47 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 # parameters and the model
-from .params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
-from .wall import WallLaw, unit_wall_period, wall_only_period
-from .equations import Eq14, FullModel, matrix_B, matrix_K
+from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
+from sloshval.model.wall import WallLaw, unit_wall_period, wall_only_period
+from sloshval.model.equations import Eq14, FullModel, matrix_B, matrix_K
 # excitations and scenarios
-from .excitation import Chirp, Excitation, Harmonic, NoExcitation, Pulse, Python, Random, Sawtooth, Sum, Table
-from .excitation import physical_force
-from .excitation_spec import excitation_from_spec, parse_excitation
-from .sawtooth import e as sawtooth_e
-from .sawtooth import tau as sawtooth_tau
-from .orbit import OrbitSpec
-from .options import RunOptions
-from .scenario import Scenario, load_scenario
+from sloshval.inputs.excitation.profiles import (
+    Chirp, Excitation, Harmonic, NoExcitation, Pulse, Python, Random, Sawtooth, Sum, Table,
+)
+from sloshval.inputs.excitation.profiles import physical_force
+from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
+from sloshval.model.sawtooth import e as sawtooth_e
+from sloshval.model.sawtooth import tau as sawtooth_tau
+from sloshval.inputs.orbit import OrbitSpec
+from sloshval.core.options import RunOptions
+from sloshval.inputs.scenario import Scenario, load_scenario
 # one entry point for every engine
-from .engines import ENGINE_NAMES, ENGINES, EngineUnavailable, run_engine, run_engines, simulate
-# response maps. Not lazy: the function `sweep` is bound after its module is imported, so that
-# `sloshval.sweep` is the function (the module, which loads pandas and Dask only when a sweep
-# runs, is sys.modules["sloshval.sweep"])
-from .sweep import SweepResult, sweep
+from sloshval.engines.registry import ENGINE_NAMES, ENGINES, EngineUnavailable, run_engine, run_engines, simulate
+# response maps (the module loads pandas and Dask only when a sweep runs)
+from sloshval.sweeps.sweep import SweepResult, sweep
 # results
-from .trajectory import EngineError, Trajectory
+from sloshval.model.trajectory import EngineError, Trajectory
 
 #: Names served on first use (PEP 562), so that `import sloshval` (and `sloshval --help`) loads
 #: neither scipy nor MuJoCo: name -> module.
 _LAZY = {
     # analysis: modes, STTT, exact orbits, stability (scipy)
-    "LinearModes": "modes", "linear_modes": "modes",
-    "FreeSTTT": "sttt", "free_sttt": "sttt", "sttt_trajectory": "sttt_engine",
-    "ForcedSTTT": "forced_sttt", "lateral_sttt": "forced_sttt", "parametric_sttt": "forced_sttt",
-    "FreeOrbit": "periodic", "free_orbit": "periodic", "backbone": "periodic",
-    "ForcedOrbit": "forced", "forced_orbit": "forced", "forced_response_curve": "forced",
-    "FloquetResult": "floquet", "floquet": "floquet",
+    "LinearModes": "model.modes", "linear_modes": "model.modes",
+    "FreeSTTT": "theory.sttt.free", "free_sttt": "theory.sttt.free", "sttt_trajectory": "engines.sttt",
+    "ForcedSTTT": "theory.sttt.forced", "lateral_sttt": "theory.sttt.forced",
+    "parametric_sttt": "theory.sttt.forced",
+    "FreeOrbit": "theory.orbits.periodic", "free_orbit": "theory.orbits.periodic", "backbone": "theory.orbits.periodic",
+    "ForcedOrbit": "theory.orbits.forced", "forced_orbit": "theory.orbits.forced",
+    "forced_response_curve": "theory.orbits.forced",
+    "FloquetResult": "theory.orbits.floquet", "floquet": "theory.orbits.floquet",
     # identification from a record
     "fit": "fit", "FitResult": "fit", "read_record": "fit",
     # the MuJoCo engine's own functions
-    "simulate_mujoco": "mujoco_engine", "simulate_mujoco_batch": "mujoco_engine",
-    "simulate_wall_only": "mujoco_engine", "rig_physical_params": "mujoco_engine",
-    "native_available": "mujoco_engine",
+    "simulate_mujoco": "engines.mujoco.engine", "simulate_mujoco_batch": "engines.mujoco.engine",
+    "simulate_wall_only": "engines.mujoco.engine", "rig_physical_params": "engines.mujoco.engine",
+    "native_available": "engines.mujoco.engine",
 }
-_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v == "mujoco_engine")
+_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v == "engines.mujoco.engine")
 
 
 def __getattr__(name):

@@ -1,4 +1,4 @@
-"""Runs the command line with a fault injected at one stage of sloshval.atomic's writing.
+"""Runs the command line with a fault injected at one stage of sloshval.core.atomic's writing.
 
     python tests/hold_stage.py STAGE ACTION FLAG -- sloshval-args...
 
@@ -12,7 +12,7 @@ import signal
 import sys
 import time
 
-import sloshval.atomic as atomic
+import sloshval.core.atomic as atomic
 from sloshval.cli import main
 
 

@@ -72,8 +72,8 @@ def test_no_import_cycle():
 
 def test_the_series_does_not_import_its_engine():
     graph = _edges()
-    assert "sloshval.sttt_engine" not in graph["sloshval.sttt"] | graph["sloshval.periodic"] | graph["sloshval.forced"]
-    assert "sloshval.periodic" not in graph["sloshval.sttt"]
+    assert "sloshval.engines.sttt" not in graph["sloshval.theory.sttt.free"] | graph["sloshval.theory.orbits.periodic"] | graph["sloshval.theory.orbits.forced"]
+    assert "sloshval.theory.orbits.periodic" not in graph["sloshval.theory.sttt.free"]
 
 
 def test_help_and_excitations_load_neither_scipy_nor_mujoco():

@@ -19,11 +19,10 @@ import time
 
 import numpy as np
 import rerun as rr
+from sloshval.viz.recording import record_run
 
-from sloshval.params import DimensionlessParams
-from sloshval.trajectory import Trajectory
-
-from .recording import record_run
+from sloshval.model.params import DimensionlessParams
+from sloshval.model.trajectory import Trajectory
 
 
 def _trajectory(n: int, source: str, phase: float) -> Trajectory:

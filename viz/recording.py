@@ -26,12 +26,11 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+from sloshval.viz import blueprint as bp
+from sloshval.viz.rig import axis_angle_quaternions, physical_of, rig_geometry, rig_motion
 
-from sloshval import atomic
-from sloshval.trajectory import Trajectory
-
-from . import blueprint as bp
-from .rig import axis_angle_quaternions, physical_of, rig_geometry, rig_motion
+from sloshval.core import atomic
+from sloshval.model.trajectory import Trajectory
 
 __all__ = ["record_run", "record_validation", "engine_colour", "normalise_trajectories", "APPLICATION_ID"]
 
@@ -353,7 +352,7 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
 
 # ------------------------------------------------------------------ files
 class _AtomicRecording:
-    """A recording stream saved to a temporary file beside ``path`` (sloshval.atomic); renamed into place
+    """A recording stream saved to a temporary file beside ``path`` (sloshval.core.atomic); renamed into place
     on success, removed on any error or signal."""
 
     def __init__(self, path, blueprint_factory):

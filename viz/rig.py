@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sloshval.params import DEFAULT_SCALE, PhysicalParams
+from sloshval.model.params import DEFAULT_SCALE, PhysicalParams
 
 __all__ = ["RigGeometry", "RigMotion", "rig_geometry", "rig_motion", "physical_of", "axis_angle_quaternions"]
 

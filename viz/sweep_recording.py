@@ -8,8 +8,7 @@ import math
 
 import numpy as np
 import rerun as rr
-
-from .recording import _AtomicRecording
+from sloshval.viz.recording import _AtomicRecording
 
 __all__ = ["record_sweep"]
 

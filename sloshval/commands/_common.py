@@ -8,8 +8,8 @@ import math
 import re
 import sys
 
-from ..jsonable import to_jsonable
-from ..params import DimensionlessParams
+from sloshval.core.jsonable import to_jsonable
+from sloshval.model.params import DimensionlessParams
 
 __all__ = ["add_model_options", "params_from_args", "add_json_option", "emit", "to_jsonable", "CommandError",
            "UsageError", "report_error", "error_object", "positive_int"]
@@ -120,7 +120,7 @@ def report_error(command: str, exc: BaseException, as_json: bool, status: int = 
 def check_rrd(option: str, path) -> str:
     """The one rule for a recording's name (``run --rrd``, ``validate --rrd``; ``view`` reads one): a file
     name ending in .rrd in a folder that exists and is writable; checked before anything is computed."""
-    from .. import atomic
+    from sloshval.core import atomic
 
     return atomic.check_file(option, path, suffix=".rrd")
 

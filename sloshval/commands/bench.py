@@ -4,7 +4,7 @@
 passive force beyond its springs), with the Python callback, with the native plugin; one
 thread and two. ``bench sweep``: a stepped-sine map of 8 chains of 4 points of the shipped lateral-harmonic
 sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a local Dask cluster of
-two single-thread workers, and the scipy peer at equal accuracy (sloshval/sweep_bench.py):
+two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default.
@@ -20,7 +20,7 @@ import statistics
 import time
 import warnings
 
-from ._common import add_json_option, add_model_options, emit, params_from_args
+from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -73,10 +73,10 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
     import numpy as np
     from mujoco import rollout
 
-    from ..mujoco_engine import step_plan
-    from ..mujoco_model import build_model, set_state
-    from ..mujoco_passive import native_config, python_passive
-    from ..native import native_status
+    from sloshval.engines.mujoco.engine import step_plan
+    from sloshval.engines.mujoco.model import build_model, set_state
+    from sloshval.engines.mujoco.native import native_status
+    from sloshval.engines.mujoco.passive import native_config, python_passive
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
@@ -158,8 +158,8 @@ def _step_text(res) -> str:
 # ---------------------------------------------------------------- timestep
 def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0) -> list[dict]:
     """Error of the default timestep (and of the former fixed one) against scipy at rtol 1e-12."""
-    from ..mujoco_engine import DEFAULT_TIMESTEP, rig_physical_params, simulate_mujoco
-    from ..reference import simulate_scipy as simulate
+    from sloshval.engines.mujoco.engine import DEFAULT_TIMESTEP, rig_physical_params, simulate_mujoco
+    from sloshval.engines.scipy import simulate_scipy as simulate
 
     rows = []
     for rig in rigs:
@@ -196,7 +196,7 @@ def run(args) -> int:
     if args.what == "sweep":
         import sys
 
-        from ..sweep_bench import bench_sweep, sweep_text
+        from sloshval.bench.sweep import bench_sweep, sweep_text
 
         if args.tol is not None and not (args.tol > 0 and args.tol < 1):
             raise ValueError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import inspect
 
-from ..excitation import KINDS
-from ..excitation_spec import kind_fields
-from ._common import add_json_option, emit
+from sloshval.commands._common import add_json_option, emit
+from sloshval.inputs.excitation.profiles import KINDS
+from sloshval.inputs.excitation.spec import kind_fields
 
 _CHECKS = {
     "number": "number", "positive": "number > 0", "nonnegative": "number >= 0", "count": "integer >= 1",

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from ._common import CommandError, add_json_option, emit
+from sloshval.commands._common import CommandError, add_json_option, emit
 
 
 def register(subparsers) -> None:
-    from ..fit.core import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
-    from ..fit.data import SIGNALS
+    from sloshval.fit.core import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
+    from sloshval.fit.data import SIGNALS
 
     p = subparsers.add_parser(
         "fit", help="identify parameters from a measured record, with intervals and identifiability",
@@ -43,9 +43,9 @@ def register(subparsers) -> None:
 
 
 def handle(args) -> int:
-    from ..engines import EngineUnavailable
-    from ..fit.core import fit
-    from ..trajectory import EngineError
+    from sloshval.engines.registry import EngineUnavailable
+    from sloshval.fit.core import fit
+    from sloshval.model.trajectory import EngineError
 
     quiet = args.json or not sys.stderr.isatty()
 
@@ -63,13 +63,13 @@ def handle(args) -> int:
     except EngineError as exc:
         raise CommandError(f"the engine failed at the start values: {exc}") from None
     if args.report:
-        from ..fit.report import write_report
+        from sloshval.fit.report import write_report
 
         try:
             write_report(result, args.report)
         except OSError as exc:
             raise CommandError(f"--report {args.report!r}: cannot write: {exc.strerror or exc}") from None
-    from ..fit.report import format_table
+    from sloshval.fit.report import format_table
 
     d = result.to_dict()
     lines = [f"fit of {d['scenario']} to {d['data']} ({result.engine}, {d['samples']} samples, "

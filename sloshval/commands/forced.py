@@ -7,7 +7,7 @@ tau(t/a), period 4a; parametric: f_y = p0 cos(pi t/a), period 2a); the response 
 
 from __future__ import annotations
 
-from . import _common
+from sloshval.commands import _common
 
 
 def register(sub) -> None:
@@ -27,10 +27,10 @@ def register(sub) -> None:
 
 def run(args) -> int:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
-    from ..forced import forced_orbit
-    from ..forced_sttt import forced_sttt
-    from ..forcing import forcing_omega, forcing_period
-    from ..trajectory import EngineError
+    from sloshval.inputs.excitation.forcing import forcing_omega, forcing_period
+    from sloshval.model.trajectory import EngineError
+    from sloshval.theory.orbits.forced import forced_orbit
+    from sloshval.theory.sttt.forced import forced_sttt
 
     params = _common.params_from_args(args)
     sttt = forced_sttt(params, args.kind, args.p0, args.omega0)

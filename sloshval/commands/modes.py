@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import _common
+from sloshval.commands import _common
 
 
 def register(sub) -> None:
@@ -16,7 +16,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
-    from ..modes import eigh_check, linear_modes
+    from sloshval.model.modes import eigh_check, linear_modes
 
     params = _common.params_from_args(args)
     m = linear_modes(params)

@@ -8,13 +8,13 @@ import sys
 
 import numpy as np
 
-from .. import atomic
-from ..engines import EngineUnavailable, run_engine
-from ..options import ENGINE_NAMES, check_engine_name
-from ..scenario import load_scenario
-from ..trajectory import EngineError
-from . import _common
-from ._common import CommandError, add_json_option, emit
+from sloshval.commands import _common
+from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.core import atomic
+from sloshval.core.options import ENGINE_NAMES, check_engine_name
+from sloshval.engines.registry import EngineUnavailable, run_engine
+from sloshval.inputs.scenario import load_scenario
+from sloshval.model.trajectory import EngineError
 
 
 def register(subparsers) -> None:

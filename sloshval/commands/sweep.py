@@ -10,11 +10,11 @@ from __future__ import annotations
 import argparse
 import math
 
-from ._common import CommandError, add_json_option, check_rrd, emit, positive_int
+from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
 
 
 def register(subparsers) -> None:
-    from ..sweep import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES
+    from sloshval.sweeps.sweep import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES
 
     p = subparsers.add_parser(
         "sweep", help="stepped-sine sweeps up/down and 2-D response maps over any scenario value",
@@ -79,8 +79,8 @@ def _num(name: str, text):
 
 
 def handle(args) -> int:
-    from ..sweep import Progress, check_scheduler, connect, execute, plan_sweep
-    from ..sweep_output import prepare_dir, write_outputs
+    from sloshval.sweeps.output import prepare_dir, write_outputs
+    from sloshval.sweeps.sweep import Progress, check_scheduler, connect, execute, plan_sweep
 
     plan = plan_sweep(args.scenario, args.vary, direction=args.direction, engine=args.engine, start=args.start,
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
@@ -106,7 +106,7 @@ def handle(args) -> int:
             client.close()
     paths = write_outputs(result, args.out) if args.out else {}
     if args.rrd is not None:
-        from ..viz.sweep_recording import record_sweep  # rerun only when a recording is asked for
+        from sloshval.viz.sweep_recording import record_sweep  # rerun only when a recording is asked for
 
         record_sweep(args.rrd, result)
         paths["recording"] = args.rrd

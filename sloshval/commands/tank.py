@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from . import _common
+from sloshval.commands import _common
 
 
 def register(sub) -> None:
-    from ..tank import SHAPES, THETA0_APPROXIMATION
+    from sloshval.tank.geometry import SHAPES, THETA0_APPROXIMATION
 
     p = sub.add_parser(
         "tank", help="the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
@@ -30,7 +30,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..tank import Tank, tank_model
+    from sloshval.tank.geometry import Tank, tank_model
 
     tank = Tank(shape=args.shape, length=args.length, width=args.width, height=args.height, radius=args.radius,
                 fill_ratio=args.fill_ratio, fill_depth=args.fill_depth, density=args.density)

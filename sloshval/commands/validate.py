@@ -10,7 +10,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-from . import _common
+from sloshval.commands import _common
 
 STATUS_ORDER = ("pass", "discrepancy", "skipped", "fail")
 
@@ -41,14 +41,14 @@ def versions() -> dict:
     import numpy
     import scipy
 
-    from .. import __version__
+    from sloshval import __version__
 
     return {"sloshval": __version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__,
             "scipy": scipy.__version__, "python": platform.python_version()}
 
 
 def select_cases(patterns, quick: bool, extended: bool = False):
-    from ..cases import all_cases
+    from sloshval.validation.cases import all_cases
 
     cases = all_cases()
     if patterns:
@@ -64,7 +64,7 @@ def select_cases(patterns, quick: bool, extended: bool = False):
 
 def _worker(case_id: str, quick: bool, keep_data: bool):
     """Runs in a child process: MuJoCo's passive callback is global to a process."""
-    from ..cases import run_case
+    from sloshval.validation.cases import run_case
 
     result = run_case(case_id, quick)
     m = result.measurement
@@ -204,8 +204,8 @@ def run(args) -> int:
             print(_cut(f"{c.id:<34} {c.figure:<14} {flags:<10} {c.title}", TABLE_WIDTH))
         return 0
     if args.report:  # every output target is checked before the cases run
-        from .. import atomic
-        from ..report import REPORT_ENTRIES
+        from sloshval.core import atomic
+        from sloshval.validation.report import REPORT_ENTRIES
 
         atomic.check_folder("--report", args.report, REPORT_ENTRIES)
     if args.rrd:
@@ -217,7 +217,7 @@ def run(args) -> int:
     report = {"versions": versions(), "cases": rows, "summary": summarize(rows), "wall_s": wall,
               "quick": bool(args.quick)}
     if args.report:
-        from .. import report as report_mod
+        from sloshval.validation import report as report_mod
 
         report_mod.write_report(args.report, report, data)
     if args.rrd:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-from ._common import CommandError
+from sloshval.commands._common import CommandError
 
 __all__ = ["register", "handler", "DEFAULT_PORT"]
 

@@ -10,8 +10,8 @@ earlier ``import sloshval.fit`` does not change what ``sloshval.fit(...)`` does.
 import sys as _sys
 import types as _types
 
-from .core import FIT_ENGINES, FitResult, FitSpec, fit, load_fit_scenario
-from .data import SIGNALS, Record, read_record, write_record
+from sloshval.fit.core import FIT_ENGINES, FitResult, FitSpec, fit, load_fit_scenario
+from sloshval.fit.data import SIGNALS, Record, read_record, write_record
 
 __all__ = ["fit", "FitResult", "FitSpec", "load_fit_scenario", "FIT_ENGINES", "Record", "read_record",
            "write_record", "SIGNALS"]

@@ -58,10 +58,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..params import DimensionlessParams
-from ..scenario import Scenario, scenario_from_dict
-from ..trajectory import EngineError, Trajectory
-from .data import UNITS, Record, model_signals, noise_level, read_record
+from sloshval.fit.data import UNITS, Record, model_signals, noise_level, read_record
+from sloshval.inputs.scenario import Scenario, scenario_from_dict
+from sloshval.model.params import DimensionlessParams
+from sloshval.model.trajectory import EngineError, Trajectory
 
 __all__ = ["fit", "FitResult", "FitSpec", "load_fit_scenario", "FIT_ENGINES", "DIMENSIONLESS_NAMES",
            "PHYSICAL_NAMES", "INITIAL_NAMES", "WEAK_FRACTION", "VERDICTS"]
@@ -111,7 +111,7 @@ class FitSpec:
 
 def load_fit_scenario(path) -> tuple[Scenario, FitSpec]:
     """A scenario file with an optional [fit] table (keys ``_FIT_KEYS``); the rest is an ordinary
-    scenario (``sloshval.scenario``)."""
+    scenario (``sloshval.inputs.scenario``)."""
     path = os.fspath(path)
     try:
         with open(path, "rb") as fh:
@@ -347,7 +347,7 @@ class _Model:
         return [self._scipy(b, tq, t_end) for b in built]
 
     def _scipy(self, built, tq, t_end):
-        from ..reference import simulate_scipy
+        from sloshval.engines.scipy import simulate_scipy
 
         params, x0, v0 = built
         sc = self._scenario(params, x0, v0, t_end)
@@ -355,7 +355,7 @@ class _Model:
         if inertia == "paper":
             given = params
         else:  # the rig's own small rod and bob inertias: masses and inertias only, no dynamics
-            from ..mujoco_engine import rig_physical_params
+            from sloshval.engines.mujoco.engine import rig_physical_params
 
             given = rig_physical_params(sc.physical, sc.scale, inertia)
         acc_h = 1e-4
@@ -381,7 +381,7 @@ class _Model:
         return self._signals(tr, tq, acc)
 
     def _mujoco(self, built, tq, t_end):
-        from ..mujoco_engine import Job, simulate_mujoco_batch
+        from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch
 
         sc0 = self.space.scenario
         dt = sc0.dt_out
@@ -462,7 +462,7 @@ class FitResult:
 
 # ---------------------------------------------------------------- the fit
 def _first_window(tbar: np.ndarray, params: DimensionlessParams) -> float:
-    from ..modes import linear_modes
+    from sloshval.model.modes import linear_modes
 
     period = 2 * math.pi / linear_modes(params).omega1
     return period
@@ -676,7 +676,7 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     fitted = {s: sigs[s] for s in record.names}
     residual_rms = {s: float(np.sqrt(np.mean((fitted[s] - record.signals[s]) ** 2))) for s in record.names}
     params, x0, v0 = space.build(x_hat, n)
-    from ..engines import simulate
+    from sloshval.engines.registry import simulate
 
     trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
                           excitation=None if scenario.excitation.is_zero else scenario.excitation,

@@ -19,7 +19,7 @@ __all__ = ["write_report", "plot_fit", "markdown", "format_table"]
 
 
 def _jsonable(obj):
-    from ..commands._common import to_jsonable
+    from sloshval.commands._common import to_jsonable
 
     return to_jsonable(obj)
 

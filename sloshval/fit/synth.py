@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scenario import Scenario
-from .data import Record, model_signals
+from sloshval.fit.data import Record, model_signals
+from sloshval.inputs.scenario import Scenario
 
 __all__ = ["synthetic_record", "synthetic_records"]
 
@@ -47,13 +47,13 @@ def synthetic_records(scenario: Scenario, signals: dict, *, seeds=(0,), t_end: f
     x0, v0 = sc.initial_state()
     exc = None if sc.excitation.is_zero else sc.excitation
     if engine.startswith("mujoco"):
-        from ..mujoco_engine import simulate_mujoco
+        from sloshval.engines.mujoco.engine import simulate_mujoco
 
         tr = simulate_mujoco(sc.params, x0, v0, sc.t_end, dt_out=dt_fine, excitation=exc,
                              rig="parallelogram" if engine == "mujoco" else "tree", timestep=timestep,
                              scale=sc.scale)
     else:
-        from ..engines import run_engine
+        from sloshval.engines.registry import run_engine
 
         tr = run_engine(engine, sc)
     a = np.gradient(tr.v, tr.t, axis=0)

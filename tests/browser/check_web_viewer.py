@@ -178,7 +178,7 @@ def _make_recording(path: Path) -> None:
     from scipy.linalg import eigh
 
     from sloshval import DimensionlessParams, matrix_B, matrix_K, simulate
-    from sloshval.cases import Case, Measurement, Result, decide
+    from sloshval.validation.cases import Case, Measurement, Result, decide
     from sloshval.viz.recording import record_validation
 
     p = DimensionlessParams()

@@ -1,0 +1,1 @@
+"""Benchmarks (never tests): the sweep bench and a real local Dask cluster."""

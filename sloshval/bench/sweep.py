@@ -1,0 +1,242 @@
+"""`sloshval bench sweep`: the speed of a MuJoCo sweep, at a stated accuracy (a benchmark, never a test).
+
+The map: the shipped lateral-harmonic scenario, the forcing frequency swept over 4 values for 4
+amplitudes, up and down: 8 chains of 4 points (``settle`` + ``measure`` forcing periods each,
+the sweep's defaults 150 + 30),
+native plugin, the timestep chosen by ``--tol`` (step doubling on each chain's first point).
+
+Accuracy first, so that the comparison is at equal accuracy in x1_max:
+- the reference: the scipy engine (DOP853) at rtol ``REFERENCE_RTOL`` with the tree rig's own
+  inertias (the exact equations of the rig MuJoCo steps), point by point;
+- MuJoCo's error: max over the points of |x1_max - reference|;
+- the peer a researcher would write, the project's scipy engine point by point in one process:
+  the loosest rtol of PEER_RTOLS whose error meets the same tolerance.
+
+Then the timings, every variant once per round, ``repeats`` rounds, interleaved (A B C A B C ...),
+each reported by its min and median:
+- ``bare``: ``mujoco.rollout`` of the same tree rig at the same timestep without wall force or
+  excitation (8 rollouts), on 1 and on 2 threads: the cost of a step and nothing else;
+- ``map``: the sweep on 1 and on 2 threads (lockstep, ``simulate_mujoco_batch``), run afresh;
+- ``dask``: the sweep through a real Dask cluster on this machine, two single-thread workers
+  (``dask scheduler`` / ``dask worker`` processes, started once before the rounds);
+- ``peer``: the scipy engine, one process.
+
+    efficiency = MuJoCo steps taken (summary meta "steps": points, checks, --tol tries)
+                 x bare us per step (1 thread, the same round) / (wall x threads)
+
+The same with the bare step on as many threads as the map ("against bare at n threads") separates
+the sweep's own overhead from how the machine scales a bare rollout to 2 threads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import os
+import statistics
+import time
+import warnings
+
+import numpy as np
+
+__all__ = ["bench_sweep", "sweep_text", "MAP", "PEER_RTOLS", "REFERENCE_RTOL"]
+
+SCENARIO = os.path.join(os.path.dirname(__file__), "..", "..", "models", "scenarios", "sweep-lateral-harmonic.toml")
+MAP = ("excitation.omega=2.0,2.1,2.2,2.3", "excitation.amplitude=0.3,0.4,0.5,0.6")
+#: The reference's rtol: four decades below the loosest peer setting that meets 1e-3.
+REFERENCE_RTOL = 1e-10
+PEER_RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+TARGETS = {"efficiency_min": 0.8, "threads2_speedup_min": 1.7, "dask_ratio_max": 1.2, "peer_ratio_min": 2.0}
+
+
+def _sw():
+    return importlib.import_module("sloshval.sweeps.sweep")  # the module (``sloshval.sweeps.sweep`` is the function)
+
+
+def _scipy_scenario(scenario, rtol: float):
+    opts = dataclasses.replace(scenario.options, scipy_rtol=rtol, scipy_atol=rtol * 1e-2, scipy_inertia="tree")
+    return dataclasses.replace(scenario, options=opts)
+
+
+def _summary(values) -> dict:
+    values = list(values)
+    return {"min": min(values), "median": statistics.median(values)}
+
+
+def _bare(physical, timestep: float, nthread: int, nstep: int = 20000, nroll: int = 8):
+    """A timer of the bare tree rig: us per step per thread (wall x threads / steps)."""
+    import mujoco
+    from mujoco import rollout
+
+    from sloshval.engines.mujoco.model import build_model
+
+    m = build_model(physical, "tree", timestep)
+    datas = [mujoco.MjData(m) for _ in range(nthread)]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    s0 = np.zeros((nroll, mujoco.mj_stateSize(m, spec)))
+    mujoco.mj_getState(m, datas[0], s0[0], spec)
+    s0[:] = s0[0]
+    pool = rollout.Rollout(nthread=nthread if nthread > 1 else 0)
+
+    def once():
+        start = time.perf_counter()
+        pool.rollout([m] * nroll, datas, s0, nstep=nstep)
+        return (time.perf_counter() - start) * 1e6 * nthread / (nstep * nroll)
+    once()  # warm-up
+    return once
+
+
+def _x1_max(result) -> np.ndarray:
+    return result.points["x1_max"].to_numpy(dtype=float)
+
+
+def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure: int = 30, dask: bool = True,
+                peer: bool = True, scenario: str | None = None, log=None) -> dict:
+    """Accuracy, then interleaved timings (see the module docstring); returns the whole record."""
+    from sloshval.engines.mujoco.engine import native_status
+    from sloshval.inputs.scenario import load_scenario
+
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 2:
+        raise ValueError(f"`repeats` must be an integer >= 2 (min and median of interleaved rounds), got {repeats!r}")
+    ok, reason = native_status()
+    if not ok:
+        raise ValueError(f"`bench sweep` measures the native path: {reason}")
+    say = log or (lambda text: None)
+    sw = _sw()
+    sc = load_scenario(os.path.normpath(scenario or SCENARIO))
+    kw = dict(settle=settle, measure=measure, continuation=False)
+
+    def mujoco_map(workers=None, scheduler="local"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return sw.sweep(sc, list(MAP), engine="mujoco-tree", tol=tol, workers=workers, scheduler=scheduler, **kw)
+
+    def scipy_map(rtol):
+        return sw.sweep(_scipy_scenario(sc, rtol), list(MAP), engine="scipy", workers=1, **kw)
+
+    # ---- accuracy
+    t0 = time.perf_counter()
+    ref = scipy_map(REFERENCE_RTOL)
+    ref_x = _x1_max(ref)
+    say(f"reference (scipy rtol {REFERENCE_RTOL:g}, tree inertias): {len(ref_x)} points in "
+        f"{time.perf_counter() - t0:.1f} s")
+    first = mujoco_map(workers=2)
+    mj_err = float(np.max(np.abs(_x1_max(first) - ref_x)))
+    timesteps = [c["timestep"] for c in first.summary["timestep"]["chains"]]
+    say(f"MuJoCo --tol {tol:g}: timesteps {min(timesteps) * 1e3:.4g}..{max(timesteps) * 1e3:.4g} ms, "
+        f"x1_max error {mj_err:.2g}")
+    ladder, peer_rtol = [], None
+    if peer:
+        for rtol in PEER_RTOLS:
+            t0 = time.perf_counter()
+            err = float(np.max(np.abs(_x1_max(scipy_map(rtol)) - ref_x)))
+            ladder.append({"rtol": rtol, "x1_max_error": err, "wall_s": time.perf_counter() - t0})
+            say(f"peer scipy rtol {rtol:g}: x1_max error {err:.2g} ({ladder[-1]['wall_s']:.1f} s)")
+            if err <= tol:
+                peer_rtol = rtol
+                break
+
+    # ---- timings, interleaved
+    physical = sc.params.to_physical(sc.scale)
+    variants = {"bare 1 thread": _bare(physical, timesteps[0], 1), "bare 2 threads": _bare(physical, timesteps[0], 2)}
+    maps: dict = {}
+
+    def timed(name, fn):
+        def once():
+            start = time.perf_counter()
+            maps[name] = fn()
+            return time.perf_counter() - start
+        return once
+
+    variants["map 1 thread"] = timed("map 1 thread", lambda: mujoco_map(workers=1))
+    variants["map 2 threads"] = timed("map 2 threads", lambda: mujoco_map(workers=2))
+    cluster = None
+    try:
+        if dask:
+            from sloshval.bench.dask_local import LocalDaskCluster
+
+            cluster = LocalDaskCluster(workers=2, nthreads=1).start()
+            variants["dask 2 workers"] = timed("dask 2 workers", lambda: mujoco_map(scheduler=cluster.address))
+        if peer_rtol is not None:
+            variants["peer scipy"] = timed("peer scipy", lambda: scipy_map(peer_rtol))
+        samples = {name: [] for name in variants}
+        for r in range(repeats):
+            for name, fn in variants.items():
+                samples[name].append(fn())
+            say(f"round {r + 1}/{repeats}: " + ", ".join(f"{k} {v[-1]:.3g}" for k, v in samples.items()))
+    finally:
+        if cluster is not None:
+            cluster.stop()
+
+    steps = int(maps["map 1 thread"].summary["meta"]["steps"])
+    same = {name: bool(_x1_max(maps[name]).tobytes() == _x1_max(maps["map 1 thread"]).tobytes())
+            for name in maps if name != "peer scipy"}
+    table = []
+    for name, n in (("map 1 thread", 1), ("map 2 threads", 2), ("dask 2 workers", 2)):
+        if name not in samples:
+            continue
+        walls = samples[name]
+        bare_n = samples["bare 1 thread" if n == 1 else "bare 2 threads"]
+        table.append({
+            "variant": name, "threads": n, "chains": len(maps[name].chains), "points": len(maps[name].points),
+            "steps": steps, "wall_s": _summary(walls),
+            "us_per_step": _summary(w * 1e6 * n / steps for w in walls),
+            "efficiency": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, samples["bare 1 thread"])),
+            "efficiency_vs_bare_same_threads": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, bare_n)),
+            "identical_to_1_thread": same[name]})
+    ratio = lambda a, b: _summary(x / y for x, y in zip(samples[a], samples[b]))  # noqa: E731
+    out = {
+        "map": list(MAP), "settle": settle, "measure": measure, "tol": tol, "repeats": repeats,
+        "timesteps_s": timesteps, "mujoco_x1_max_error": mj_err, "reference_rtol": REFERENCE_RTOL,
+        "peer_ladder": ladder, "peer_rtol": peer_rtol,
+        "bare_us_per_step": {k: _summary(samples[k]) for k in ("bare 1 thread", "bare 2 threads")},
+        # throughput of a bare rollout on 2 threads over 1: how far this machine scales at all
+        "bare_threads2_scaling": _summary(2 * a / b for a, b in zip(samples["bare 1 thread"],
+                                                                    samples["bare 2 threads"])),
+        "table": table, "wall_s": {k: _summary(v) for k, v in samples.items()},
+        "threads2_speedup": ratio("map 1 thread", "map 2 threads"), "targets": TARGETS,
+    }
+    if "dask 2 workers" in samples:
+        out["dask_over_local"] = ratio("dask 2 workers", "map 2 threads")
+    if "peer scipy" in samples:
+        out["peer_over_mujoco_2_threads"] = ratio("peer scipy", "map 2 threads")
+    return out
+
+
+def sweep_text(res: dict) -> str:
+    """The benchmark's record as the table a reader checks against the targets."""
+    T = res["targets"]
+    b = res["bare_us_per_step"]
+    lines = [f"MuJoCo sweep of {' x '.join(res['map'])}, up and down (settle {res['settle']}, measure "
+             f"{res['measure']} periods), tree rig, native plugin, {res['repeats']} interleaved rounds (min / median)",
+             f"accuracy in x1_max against scipy rtol {res['reference_rtol']:g} (tree inertias): MuJoCo at --tol "
+             f"{res['tol']:g} (timesteps {min(res['timesteps_s']) * 1e3:.4g}..{max(res['timesteps_s']) * 1e3:.4g} ms)"
+             f" {res['mujoco_x1_max_error']:.2g}"
+             + ("" if not res["peer_ladder"] else "; peer scipy " + ", ".join(
+                 f"rtol {r['rtol']:g} {r['x1_max_error']:.2g}" for r in res["peer_ladder"])),
+             f"bare step: 1 thread {b['bare 1 thread']['min']:.2f} / {b['bare 1 thread']['median']:.2f} us, "
+             f"2 threads {b['bare 2 threads']['min']:.2f} / {b['bare 2 threads']['median']:.2f} us per step per "
+             f"thread; a bare rollout on 2 threads runs {res['bare_threads2_scaling']['min']:.2f} / "
+             f"{res['bare_threads2_scaling']['median']:.2f}x one",
+             f"{'variant':<16}{'chains':>7}{'points':>7}{'steps':>9}{'us/step':>15}{'efficiency':>13}"
+             f"{'vs bare n thr':>15}{'wall s':>15}",
+             f"{'':<39}{'min':>7}{'med':>7}{'min':>7}{'med':>6}{'min':>8}{'med':>7}{'min':>7}{'med':>7}"]
+    for r in res["table"]:
+        u, e, e2, w = r["us_per_step"], r["efficiency"], r["efficiency_vs_bare_same_threads"], r["wall_s"]
+        lines.append(f"{r['variant']:<16}{r['chains']:>7}{r['points']:>7}{r['steps']:>9}{u['min']:>7.2f}"
+                     f"{u['median']:>7.2f}{e['min']:>7.2f}{e['median']:>6.2f}{e2['min']:>8.2f}{e2['median']:>7.2f}"
+                     f"{w['min']:>7.2f}{w['median']:>7.2f}" + ("" if r["identical_to_1_thread"] else "  DIFFERS"))
+    s = res["threads2_speedup"]
+    lines.append(f"2 threads over 1: {s['min']:.2f} / {s['median']:.2f} (target >= {T['threads2_speedup_min']}); "
+                 f"efficiency target >= {T['efficiency_min']}")
+    if "dask_over_local" in res:
+        d = res["dask_over_local"]
+        lines.append(f"Dask (2 single-thread workers) over local 2 threads: {d['min']:.2f} / {d['median']:.2f} "
+                     f"(target <= {T['dask_ratio_max']})")
+    if "peer_over_mujoco_2_threads" in res:
+        p, w = res["peer_over_mujoco_2_threads"], res["wall_s"]["peer scipy"]
+        lines.append(f"peer (scipy rtol {res['peer_rtol']:g}, one process, {w['min']:.1f} / {w['median']:.1f} s) "
+                     f"over MuJoCo on 2 threads: {p['min']:.2f} / {p['median']:.2f} (target >= {T['peer_ratio_min']})")
+    elif res["peer_ladder"]:
+        lines.append(f"peer: no rtol of {[r['rtol'] for r in res['peer_ladder']]} met {res['tol']:g}")
+    return "\n".join(lines)

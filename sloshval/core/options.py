@@ -1,0 +1,98 @@
+"""Engine names and engine options: one frozen value, checked once where it is made.
+
+``RunOptions`` holds every engine option a scenario's ``[run]`` table or a call of
+``sloshval.simulate(..., **options)`` may set; each engine reads the fields it knows and
+ignores the others (so one scenario can run several engines)::
+
+    RunOptions(scipy_rtol=1e-12, mujoco_timestep=2e-4)
+
+This module imports nothing heavy: the scenario parser and the command line use it without
+loading scipy or MuJoCo.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass
+
+from sloshval.core.checks import choice, positive
+
+__all__ = ["ENGINE_NAMES", "check_engine_name", "check_rtol", "MAX_RTOL", "RunOptions", "SCIPY_METHODS", "INERTIAS",
+           "RUN_OPTION_DOCS"]
+
+#: every engine ``sloshval.simulate`` runs (the registry is ``sloshval.engines.registry.ENGINES``)
+ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "sttt")
+#: the ``solve_ivp`` methods of the scipy engines (Radau, BDF and LSODA get the analytic Jacobian)
+SCIPY_METHODS = ("DOP853", "Radau", "RK45", "LSODA", "BDF")
+#: the inertias the scipy full model is given: the paper's limit or those of a MuJoCo rig
+INERTIAS = ("paper", "parallelogram", "tree")
+#: the loosest relative tolerance accepted (scipy's own default): looser settings give no trajectory worth
+#: the name. Measured on the paper's set, n = 6, from x1 = 1.2 over 50 t_bar, DOP853 with atol 1e-6 against
+#: rtol 1e-12: max |x error| 0.69 at rtol 1e-3, 0.051 at 1e-4, 5.2e-3 at 1e-6.
+MAX_RTOL = 1e-3
+
+RUN_OPTION_DOCS = {
+    "mujoco_timestep": "MuJoCo timestep [s] (default: chosen from the wall law by the MuJoCo engine); lowered to "
+                       "the nearest integer divisor of the output interval",
+    "scipy_method": f"solve_ivp method of the scipy engines: {', '.join(SCIPY_METHODS)}",
+    "scipy_rtol": f"relative tolerance of the scipy engines, in (0, {MAX_RTOL:g}]",
+    "scipy_atol": "absolute tolerance of the scipy engines (paper coordinates), > 0",
+    "scipy_inertia": '"paper" (massless rods, point bob), or "parallelogram"/"tree": the small inertias of that '
+                     "MuJoCo rig, for a tight comparison",
+}
+
+
+def check_rtol(name: str, value) -> float:
+    """A relative tolerance in (0, MAX_RTOL]."""
+    rtol = positive(name, value)
+    if rtol > MAX_RTOL:
+        raise ValueError(f"{name} must lie in (0, {MAX_RTOL:g}] (looser steps do not follow the wall), got {rtol!r}")
+    return rtol
+
+
+def check_engine_name(name) -> str:
+    if not isinstance(name, str) or name not in ENGINE_NAMES:
+        close = difflib.get_close_matches(str(name), ENGINE_NAMES, n=1, cutoff=0.5)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"unknown engine {name!r}{hint} (known: {', '.join(ENGINE_NAMES)})")
+    return name
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Engine options (the ``[run]`` keys beside t_end, dt_out and engines)."""
+
+    mujoco_timestep: float | None = None
+    scipy_method: str = "DOP853"
+    scipy_rtol: float = 1e-11
+    scipy_atol: float = 1e-12
+    scipy_inertia: str = "paper"
+
+    def __post_init__(self):
+        s = object.__setattr__
+        if self.mujoco_timestep is not None:
+            s(self, "mujoco_timestep", positive("`mujoco_timestep`", self.mujoco_timestep, " (seconds)"))
+        choice("`scipy_method`", self.scipy_method, SCIPY_METHODS)
+        s(self, "scipy_rtol", check_rtol("`scipy_rtol`", self.scipy_rtol))
+        s(self, "scipy_atol", positive("`scipy_atol`", self.scipy_atol))
+        choice("`scipy_inertia`", self.scipy_inertia, INERTIAS)
+
+    @classmethod
+    def from_mapping(cls, options, where: str = "options") -> RunOptions:
+        """From a dict of option names; an unknown name is refused with the allowed ones."""
+        if isinstance(options, cls):
+            return options
+        names = [f.name for f in dataclasses.fields(cls)]
+        for key in options:
+            if key not in names:
+                close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
+                hint = f" (did you mean `{close[0]}`?)" if close else ""
+                raise ValueError(f"{where}: unknown option `{key}`{hint}; allowed: {', '.join(names)}")
+        try:
+            return cls(**options)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)

@@ -1,0 +1,163 @@
+"""The scipy reference engine: ``solve_ivp`` of the paper's equations of motion.
+
+Engine names: ``scipy`` (full geometric eqs. 8-9) and ``scipy-eq14`` (linearised eq. 14).
+DOP853 at rtol 1e-11 by default; Radau (with the analytic Jacobian) for steep walls.
+Both integrate in the paper's coordinates (t_bar, x, x') so that one absolute tolerance
+means the same thing for both models.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from sloshval.core.checks import choice, pair, positive
+from sloshval.core.options import SCIPY_METHODS, check_rtol
+from sloshval.model.equations import Eq14, FullModel
+from sloshval.model.params import (
+    DEFAULT_SCALE,
+    DimensionlessParams,
+    PhysicalParams,
+    Scale,
+    resolve_params,
+)
+from sloshval.model.trajectory import EngineError, Trajectory, output_grid
+
+__all__ = ["simulate_scipy", "MODELS"]
+
+#: model -> engine name
+MODELS = {"full": "scipy", "eq14": "scipy-eq14"}
+#: the implicit methods, which take the analytic Jacobian
+_JAC_METHODS = ("Radau", "BDF", "LSODA")
+assert set(_JAC_METHODS) <= set(SCIPY_METHODS)
+
+
+class _PaperFull:
+    """The full model (8)-(9) rewritten in t_bar and paper coordinates."""
+
+    def __init__(self, model: FullModel):
+        P = model.params
+        self.model = model
+        self.w = model.w
+        self.s = np.array([P.theta0, P.theta0, P.theta0 * self.w, P.theta0 * self.w])
+
+    def rhs(self, tb, yp):
+        return self.model.rhs(tb / self.w, yp * self.s) / (self.s * self.w)
+
+    def jac(self, tb, yp):
+        J = self.model.jac(tb / self.w, yp * self.s)
+        return J * self.s[None, :] / (self.s[:, None] * self.w)
+
+
+#: a scipy run that would take longer than this (projected from its pace, checked after _PACE_AFTER_S of
+#: wall time) is stopped with an error instead of running for hours: a long ordinary run (20000 t_bar,
+#: n = 6) takes minutes
+MAX_SCIPY_SECONDS = 3600.0
+_PACE_AFTER_S = 10.0
+
+
+class _FiniteRhs:
+    """``rhs`` that answers NaN for a state that is no longer finite, instead of handing an inf to a math
+    function that would answer only 'math domain error': the solver then rejects the step and retries
+    a shorter one, and a run that truly diverges ends with scipy's own failure, which ``simulate_scipy``
+    reports with the last state the equations saw."""
+
+    def __init__(self, rhs, size: int, source: str, t_end: float):
+        self.rhs = rhs
+        self.nan = np.full(size, np.nan)
+        self.last = None
+        self.source, self.t_end = source, t_end
+        self.calls = 0
+        self.start = time.perf_counter()
+
+    def __call__(self, t, y):
+        s = y.sum()
+        if s - s != 0.0:  # inf or nan somewhere in y
+            return self.nan
+        self.last = (t, y)
+        self.calls += 1
+        if not self.calls & 4095:
+            self._pace(t)
+        return self.rhs(t, y)
+
+    def _pace(self, t) -> None:
+        """Stop a run that, at its pace so far, would take more than MAX_SCIPY_SECONDS."""
+        elapsed = time.perf_counter() - self.start
+        if elapsed < _PACE_AFTER_S or t <= 0.0:
+            return
+        projected = elapsed * self.t_end / float(t)
+        if projected > MAX_SCIPY_SECONDS:
+            raise EngineError(f"{self.source}: at its pace so far (t_bar={float(t):.4g} of {self.t_end:g} after "
+                              f"{elapsed:.0f} s, {self.calls} evaluations) the run would take about {projected:.2g} s, "
+                              f"more than the {MAX_SCIPY_SECONDS:g} s allowed: the wall is too steep for this "
+                              f"amplitude (lower n or the initial state, or shorten t_end)")
+
+    def describe(self) -> str:
+        if self.last is None:
+            return ""
+        t, y = self.last
+        big = float(np.max(np.abs(y)))
+        hint = " (the run diverges: a wall force or an excitation too large for the equations)" if big > 1e6 else ""
+        return f"; last state reached at t_bar={float(t)!r}: x = {y[:2].tolist()}, x' = {y[2:].tolist()}{hint}"
+
+
+def simulate_scipy(
+    params: DimensionlessParams | PhysicalParams,
+    x0,
+    v0,
+    t_end: float,
+    dt_out: float = 0.05,
+    excitation=None,
+    model: str = "full",
+    scale: Scale = DEFAULT_SCALE,
+    method: str = "DOP853",
+    rtol: float = 1e-11,
+    atol: float = 1e-12,
+    t_eval=None,
+) -> Trajectory:
+    """Integrate eqs. (8)-(9) (``model="full"``) or eq. (14) (``model="eq14"``).
+
+    ``params`` is dimensionless (with ``scale`` giving the physical rig for the full model)
+    or physical (its small inertias J_rod, J_bob then enter the full model). Initial state
+    x0 = (x1, x2), v0 = (x1', x2') and outputs are in paper coordinates. Raises
+    ``EngineError`` when the solver fails: no partial or NaN trajectory is returned.
+    """
+    if model not in MODELS:
+        raise ValueError(f"`model` must be 'full' or 'eq14', got {model!r}")
+    choice("`method`", method, SCIPY_METHODS)
+    rtol, atol = check_rtol("`rtol`", rtol), positive("`atol`", atol)
+    dim, physical = resolve_params(params, scale)
+    y0 = np.array([*pair("`x0`", x0), *pair("`v0`", v0)])
+    if t_eval is None:
+        grid = output_grid(t_end, dt_out)
+    else:
+        grid = np.asarray(t_eval, dtype=float).reshape(-1)
+        if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(np.diff(grid) <= 0) or grid[0] < 0:
+            raise ValueError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
+                             f"got {t_eval!r}")
+    t_span = (0.0, float(max(grid[-1], t_end)))
+
+    if model == "full":
+        system = _PaperFull(FullModel(physical, excitation))
+        source = "scipy"
+    else:
+        system = Eq14(dim, excitation)
+        source = "scipy-eq14"
+    kwargs = {"jac": system.jac} if method in _JAC_METHODS else {}
+    rhs = _FiniteRhs(system.rhs, y0.size, source, t_span[1])
+    start = time.perf_counter()
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below, as one error
+        sol = solve_ivp(rhs, t_span, y0, method=method, t_eval=grid, rtol=rtol, atol=atol, **kwargs)
+    wall = time.perf_counter() - start
+    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        reached = float(sol.t[-1]) if len(sol.t) else 0.0
+        raise EngineError(f"{source} ({method}, rtol={rtol:g}) failed at t_bar={reached!r}: {sol.message}"
+                          f"{rhs.describe()}")
+    return Trajectory(
+        t=sol.t, x=sol.y[:2].T, v=sol.y[2:].T, source=source, params=dim,
+        physical=physical if model == "full" else None, excitation=excitation,
+        message=sol.message,
+        meta={"method": method, "rtol": rtol, "atol": atol, "nfev": int(sol.nfev), "wall_s": wall},
+    )

@@ -1,0 +1,1 @@
+"""Excitations: the profiles, their scenario/command-line specs, and the paper's two forcings."""

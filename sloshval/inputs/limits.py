@@ -1,0 +1,113 @@
+"""What one run may cost: refused before anything is allocated or integrated.
+
+A run whose cost cannot be met is refused up front with one line naming the input that sets
+the cost, instead of exhausting memory or running for days:
+
+- output samples: t_end/dt_out + 1 <= ``MAX_SAMPLES``. A trajectory holds 5 doubles per sample
+  (200 MB at the bound) and its CSV about 90 bytes per sample (450 MB).
+- integration steps: any integrator must resolve the fastest motion of the run. Its angular
+  rate (per unit t_bar) is at least the largest of: the forcing frequency, the linear
+  frequencies (about max(1, nu)), and the wall's local frequency sqrt(beta (2n-1)) A^(n-1) at
+  the amplitude A the run reaches at least (the initial |x1|, or the static deflection
+  (F/beta)^(1/(2n-1)) under the largest force F the excitation can exert). At ``STEPS_PER_CYCLE``
+  steps per cycle (RK4 and DOP853 need more than 10 for any accuracy), the estimate is a LOWER
+  bound of the step count; above ``MAX_STEPS`` the run is refused. A fixed MuJoCo timestep gives
+  the step count exactly: t_end sqrt(l/g) / timestep.
+- the wall force beta x1^(2n-1) must be a double at the initial state (|x1|^(2n-1) beta < 1e300).
+
+Bounds of single values (the random excitation's ``count``) sit with the value's check.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sloshval.core.checks import InputError, show
+
+__all__ = ["MAX_SAMPLES", "MAX_STEPS", "STEPS_PER_CYCLE", "check_samples", "check_run_cost", "excitation_bounds"]
+
+MAX_SAMPLES = 5_000_000
+#: 1e8 steps: about 10 minutes of MuJoCo's RK4 on the tree rig (5 us a step), hours of scipy
+MAX_STEPS = 100_000_000
+STEPS_PER_CYCLE = 20
+_HUGE = 1e300
+
+
+def check_samples(t_end: float, dt_out: float, where: str = "") -> int:
+    """The number of output samples, refused above MAX_SAMPLES (``where`` prefixes the field names)."""
+    count = math.floor(t_end / dt_out + 1e-9) + 1
+    if count > MAX_SAMPLES:
+        raise InputError(f"{where}t_end / dt_out = {show(t_end)} / {show(dt_out)} asks for {count:.3g} output samples; "
+                         f"at most {MAX_SAMPLES:.3g} are allowed (raise dt_out or shorten t_end)",
+                         f"{where}dt_out", dt_out)
+    return count
+
+
+def excitation_bounds(excitation) -> tuple[float, float, str]:
+    """(largest |force|, largest angular frequency, what sets the frequency) of an excitation, as far as
+    its kind tells (a user function or a recorded table reports what its parameters allow)."""
+    from sloshval.inputs.excitation import profiles as ex  # noqa: PLC0415  (excitation imports numpy; the limits module stays light)
+
+    force, omega, what = 0.0, 0.0, ""
+    if excitation is None:
+        return force, omega, what
+    for term in excitation.terms():
+        f = w = 0.0
+        if isinstance(term, ex.Harmonic):
+            f, w = abs(term.amplitude), term.omega
+        elif isinstance(term, ex.Chirp):
+            f, w = abs(term.amplitude), max(term.omega_start, term.omega_end)
+        elif isinstance(term, ex.Random):
+            f, w = term.rms * math.sqrt(2.0 * term.count), term.omega_max
+        elif isinstance(term, ex.Sawtooth):
+            f, w = abs(term.p0), 0.5 * math.pi / term.a
+        elif isinstance(term, ex.Pulse):
+            f, w = abs(term.amplitude), 2.0 * math.pi / term.duration
+        force += f
+        if w > omega:
+            omega, what = w, term.describe()
+    return force, omega, what
+
+
+def check_run_cost(dim, x0, t_end: float, excitation=None, engine: str = "", time_scale: float | None = None,
+                   timestep: float | None = None) -> float:
+    """Refuse a run whose integration cannot finish (see the module docstring); returns the estimated steps.
+
+    ``dim``: DimensionlessParams; ``x0``: (x1, x2) or None; ``excitation``: bound or None;
+    ``time_scale`` sqrt(g/l) and ``timestep`` [s] for a MuJoCo run at a fixed step.
+    """
+    prefix = f"engine `{engine}`: " if engine else ""
+    beta, n = dim.beta, dim.n
+    x1 = abs(x0[0]) if x0 is not None else 0.0
+    if x1 > 1.0 and beta > 0.0:
+        log_force = math.log10(beta) + (2 * n - 1) * math.log10(x1)
+        if log_force > math.log10(_HUGE):
+            raise InputError(f"{prefix}the initial x1 = {show(x0[0])} puts the wall force beta x1^(2n-1) at "
+                             f"1e{log_force:.0f} (n = {n}): beyond a double's range; |x1| must stay below "
+                             f"{(_HUGE / beta) ** (1.0 / (2 * n - 1)):.4g}", "x0", list(x0))
+    force, omega_f, what = excitation_bounds(excitation)
+    amplitude, source = max(1.0, x1), "x0"
+    if force > 0.0 and beta > 0.0 and (force / beta) ** (1.0 / (2 * n - 1)) > amplitude:
+        amplitude, source = (force / beta) ** (1.0 / (2 * n - 1)), "excitation"
+    log_wall = 0.5 * math.log10(max(beta * (2 * n - 1), 1e-300)) + (n - 1) * math.log10(amplitude)
+    omega_wall = 10.0 ** min(log_wall, 300.0)
+    rates = {"the linear modes": max(1.0, dim.nu, 1.0 / math.sqrt(dim.lam)),
+             f"the wall at amplitude |x1| ~ {amplitude:.3g} (n = {n}, beta = {beta:g}"
+             f"{'' if source == 'x0' else ', the static deflection under the excitation of size ' + f'{force:.3g}'})":
+             omega_wall}
+    if omega_f > 0.0:
+        rates[f"the forcing {what}"] = omega_f
+    cause, rate = max(rates.items(), key=lambda kv: kv[1])
+    steps = t_end * rate / (2.0 * math.pi) * STEPS_PER_CYCLE
+    if timestep is not None and time_scale is not None:
+        exact = t_end / time_scale / timestep
+        if exact > MAX_STEPS:
+            raise InputError(f"{prefix}t_end = {show(t_end)} at mujoco_timestep = {show(timestep)} s is "
+                             f"{exact:.3g} steps; at most {MAX_STEPS:.3g} are allowed (shorten t_end or raise the "
+                             f"timestep)", "mujoco_timestep", timestep)
+    if steps > MAX_STEPS:
+        field = "excitation" if cause.startswith("the forcing") else (source if "wall" in cause else "t_end")
+        raise InputError(f"{prefix}this run needs at least {steps:.3g} integration steps ({STEPS_PER_CYCLE} a cycle of "
+                         f"{cause}, rate {rate:.3g} per unit t_bar, over t_end = {show(t_end)}); at most "
+                         f"{MAX_STEPS:.3g} are allowed", field, None)
+    return steps

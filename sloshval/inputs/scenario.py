@@ -1,0 +1,286 @@
+"""Scenario files (TOML, schema in docs/design.md): parameters, scale, initial state, excitation, run settings.
+
+::
+
+    name = "lateral-sawtooth"
+    description = "..."              # optional
+    [params]                         # dimensionless (paper eqs. 12-13), or [physical] in SI
+    beta = 1.0
+    ...
+    [scale]                          # optional: M [kg], L [m], g [m/s^2] (not with [physical])
+    [initial]
+    x = [0.0, 0.0]                   # x1, x2
+    v = [0.1, 0.0]                   # dx/dt_bar
+    orbit = { branch = "in", detuning = 0.001 }   # optional: a periodic orbit (for `sttt`)
+    # forced: the excitation fixes Omega0; root = "largest" | "smallest" | index picks the
+    # forced root; start = "sttt" (default) | "exact" is where the other engines start
+    [excitation]                     # one table, or [[excitation]] entries that add up
+    kind = "sawtooth"
+    ...
+    [run]
+    t_end = 100.0
+    dt_out = 0.05
+    engines = ["mujoco", "scipy"]
+    mujoco_timestep = 0.001          # s
+
+Unknown keys are errors that name the key. Relative paths (``table.path``, a file
+``python.target``) resolve against the scenario file's folder. The excitation is bound to
+the rig (``Excitation.bind``) before the scenario is handed to engines, so engines only
+ever call ``force(t_bar)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import os
+import tomllib
+from dataclasses import dataclass, field
+
+from sloshval.core.checks import pair, positive
+from sloshval.core.options import ENGINE_NAMES, RUN_OPTION_DOCS, RunOptions, check_engine_name
+from sloshval.core.textfile import MiB, read_text
+from sloshval.inputs.excitation.profiles import Excitation, NoExcitation, as_excitation
+from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
+from sloshval.inputs.limits import check_samples
+from sloshval.inputs.orbit import OrbitSpec
+from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
+
+__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "ENGINE_NAMES", "RUN_OPTIONS"]
+
+#: [run] options beside t_end, dt_out, engines (the fields of RunOptions): name -> doc
+RUN_OPTIONS = RUN_OPTION_DOCS
+
+#: a scenario is a few short tables (the shipped ones are under 2 KiB); a bigger file is a mistake
+MAX_SCENARIO_BYTES = MiB
+
+_TOP_KEYS = ("name", "description", "params", "physical", "scale", "tank", "rig", "initial", "excitation", "run")
+_PARAM_KEYS = tuple(f.name for f in dataclasses.fields(DimensionlessParams))
+_PHYSICAL_KEYS = tuple(f.name for f in dataclasses.fields(PhysicalParams) if f.name not in ("J_rod", "J_bob"))
+_SCALE_KEYS = ("M", "L", "g")
+_INITIAL_KEYS = ("x", "v", "orbit")
+_RUN_KEYS = ("t_end", "dt_out", "engines", *RUN_OPTIONS)
+
+
+def _unknown(where: str, table: dict, allowed) -> None:
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
+            hint = f" (did you mean `{close[0]}`?)" if close else ""
+            raise ValueError(f"{where}: unknown key `{key}`{hint}; allowed: {', '.join(allowed)}")
+
+
+def _table(where: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be a table, got {value!r} ({type(value).__name__})")
+    return value
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run of the model: what to simulate and how.
+
+    ``x0``/``v0`` are the initial state in paper coordinates; ``orbit`` an optional periodic
+    orbit spec (what the ``sttt`` engine needs). When only ``orbit`` is given, the initial
+    state of the other engines is taken from the orbit (``initial_state``). ``excitation``
+    is bound to the rig already. ``options`` holds the [run] engine options (RUN_OPTIONS).
+    """
+
+    name: str
+    params: DimensionlessParams
+    scale: Scale = DEFAULT_SCALE
+    x0: tuple[float, float] | None = (0.0, 0.0)
+    v0: tuple[float, float] | None = (0.0, 0.0)
+    orbit: OrbitSpec | None = None
+    excitation: Excitation = field(default_factory=NoExcitation)
+    t_end: float = 10.0
+    dt_out: float = 0.05
+    engines: tuple[str, ...] = ("scipy",)
+    options: RunOptions = field(default_factory=RunOptions)
+    description: str = ""
+    path: str | None = None
+    tank: dict | None = None  #: [tank] and [rig] as given and the model they give (sloshval.tank.geometry), or None
+
+    def __post_init__(self):
+        s = object.__setattr__
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ValueError(f"`name` must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.params, DimensionlessParams):
+            raise ValueError(f"`params` must be a DimensionlessParams, got {type(self.params).__name__}")
+        if not isinstance(self.scale, Scale):
+            raise ValueError(f"`scale` must be a Scale, got {type(self.scale).__name__}")
+        if (self.x0 is None) != (self.v0 is None):
+            raise ValueError("`x0` and `v0` go together: give both or neither")
+        if self.x0 is None and self.orbit is None:
+            raise ValueError("the initial state needs `x` and `v`, or an `orbit`")
+        if self.x0 is not None:
+            s(self, "x0", pair("[initial] x", self.x0))
+            s(self, "v0", pair("[initial] v", self.v0))
+        if self.orbit is not None:
+            s(self, "orbit", OrbitSpec.coerce(self.orbit, "[initial] orbit"))
+        s(self, "t_end", positive("[run] t_end", self.t_end))
+        s(self, "dt_out", positive("[run] dt_out", self.dt_out))
+        if self.dt_out > self.t_end:
+            raise ValueError(f"[run] dt_out must be <= t_end = {self.t_end!r}, got {self.dt_out!r}")
+        check_samples(self.t_end, self.dt_out, "[run] ")
+        engines = self.engines
+        if isinstance(engines, str) or not isinstance(engines, (list, tuple)) or not engines:
+            raise ValueError(f"[run] engines must be a non-empty list of names ({', '.join(ENGINE_NAMES)}), "
+                             f"got {engines!r}")
+        for name in engines:
+            check_engine_name(name)
+        if len(set(engines)) != len(engines):
+            raise ValueError(f"[run] engines lists a name twice: {list(engines)!r}")
+        s(self, "engines", tuple(engines))
+        s(self, "options", RunOptions.from_mapping(self.options, "[run]"))
+        exc = as_excitation(self.excitation).bind(self.physical)
+        lo, hi = exc.span()
+        if lo > 1e-12 or hi < self.t_end - 1e-9 * max(1.0, self.t_end):
+            raise ValueError(f"the excitation is defined on t_bar in [{lo!r}, {hi!r}] only; the run needs "
+                             f"[0, {self.t_end!r}] (t_end)")
+        s(self, "excitation", exc)
+
+    @property
+    def physical(self) -> PhysicalParams:
+        """The rig in SI on this scenario's scale (paper limit: no rod or bob inertia)."""
+        return self.params.to_physical(self.scale)
+
+    @property
+    def mujoco_timestep(self) -> float | None:
+        return self.options.mujoco_timestep
+
+    def option(self, name: str):
+        return getattr(self.options, name)
+
+    def replace(self, **changes) -> Scenario:
+        return dataclasses.replace(self, **changes)
+
+    def with_excitation(self, excitation) -> Scenario:
+        """This scenario shaken by ``excitation`` (an Excitation, a one-line spec, or None)."""
+        if isinstance(excitation, str):
+            base = os.path.dirname(self.path) if self.path else None
+            excitation = parse_excitation(excitation, base_dir=base)
+        return self.replace(excitation=as_excitation(excitation))
+
+    def initial_state(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(x0, v0): the given state, or the orbit's state at t_bar = 0: of the STTT series, or of
+        the exact orbit with ``start = "exact"`` (``sloshval.engines.sttt.orbit_initial_state``)."""
+        if self.x0 is not None:
+            return self.x0, self.v0
+        from sloshval.engines.sttt import orbit_initial_state  # noqa: PLC0415  (start-up: only orbit scenarios load the series)
+
+        return orbit_initial_state(self.params, self.orbit,
+                                   excitation=None if self.excitation.is_zero else self.excitation)
+
+    def summary(self) -> dict:
+        """Plain data describing the scenario (for JSON output and recordings)."""
+        return {
+            "name": self.name,
+            "path": self.path,
+            "params": self.params.as_dict(),
+            "scale": dataclasses.asdict(self.scale),
+            "x0": self.x0, "v0": self.v0, "orbit": None if self.orbit is None else self.orbit.as_dict(),
+            "excitation": self.excitation.to_spec(),
+            "t_end": self.t_end, "dt_out": self.dt_out, "engines": list(self.engines),
+            "options": self.options.as_dict(),
+            **({"tank": self.tank} if self.tank is not None else {}),
+        }
+
+
+def scenario_from_dict(data: dict, base_dir=None, where: str = "scenario", path: str | None = None) -> Scenario:
+    """A Scenario from the parsed TOML tables; ``where`` prefixes every error message."""
+    try:
+        return _from_dict(data, base_dir, path)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def _from_dict(data: dict, base_dir, path) -> Scenario:
+    data = _table("the scenario", data)
+    _unknown("top level", data, _TOP_KEYS)
+    name = data.get("name")
+    if name is None:
+        raise ValueError("`name` is missing (a short name for the scenario)")
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"`name` must be a non-empty string, got {name!r}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ValueError(f"`description` must be a string, got {description!r}")
+
+    from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
+
+    tank = tank_tables(data)
+    if tank is not None:
+        params, scale = tank.params, tank.scale
+    elif "params" in data and "physical" in data:
+        raise ValueError("give [params] (dimensionless) or [physical] (SI), not both")
+    elif "physical" in data:
+        if "scale" in data:
+            raise ValueError("[scale] goes with [params] only: [physical] fixes M, L and g itself")
+        table = _table("[physical]", data["physical"])
+        _unknown("[physical]", table, _PHYSICAL_KEYS)
+        try:
+            physical = PhysicalParams(**table)
+        except ValueError as exc:
+            raise ValueError(f"[physical]: {exc}") from None
+        params = physical.to_dimensionless()
+        scale = physical.scale
+    else:
+        table = _table("[params]", data.get("params", {}))
+        _unknown("[params]", table, _PARAM_KEYS)
+        try:
+            params = DimensionlessParams(**table)
+        except ValueError as exc:
+            raise ValueError(f"[params]: {exc}") from None
+        scale_table = _table("[scale]", data.get("scale", {}))
+        _unknown("[scale]", scale_table, _SCALE_KEYS)
+        try:
+            scale = Scale(**scale_table)
+        except ValueError as exc:
+            raise ValueError(f"[scale]: {exc}") from None
+
+    initial = _table("[initial]", data.get("initial", {}))
+    _unknown("[initial]", initial, _INITIAL_KEYS)
+    orbit = initial.get("orbit")
+    if orbit is not None:
+        orbit = OrbitSpec.coerce(orbit, "[initial] orbit")
+    if orbit is not None and "start" in initial["orbit"] and ("x" in initial or "v" in initial):
+        raise ValueError("[initial]: orbit.start chooses the initial state; give it or `x` and `v`, not both")
+    if orbit is not None and "x" not in initial and "v" not in initial:
+        x0 = v0 = None
+    else:
+        x0 = pair("[initial] x", initial.get("x", [0.0, 0.0]))
+        v0 = pair("[initial] v", initial.get("v", [0.0, 0.0]))
+
+    if "excitation" in data:
+        spec = data["excitation"]
+        try:
+            excitation = excitation_from_spec(spec, base_dir=base_dir)
+        except ValueError as exc:
+            raise ValueError(f"[excitation]: {exc}") from None
+    else:
+        excitation = NoExcitation()
+
+    run = _table("[run]", data.get("run", {}))
+    _unknown("[run]", run, _RUN_KEYS)
+    if "t_end" not in run:
+        raise ValueError("[run] t_end is missing (the run's length in t_bar)")
+    options = {k: v for k, v in run.items() if k in RUN_OPTIONS}
+    return Scenario(
+        name=name, params=params, scale=scale, x0=x0, v0=v0, orbit=orbit, excitation=excitation,
+        t_end=run["t_end"], dt_out=run.get("dt_out", 0.05), engines=run.get("engines", ["scipy"]),
+        options=options, description=description, path=path, tank=None if tank is None else tank.summary(),
+    )
+
+
+def load_scenario(path) -> Scenario:
+    """Read a scenario TOML file; every error names the file."""
+    path = os.fspath(path)
+    text = read_text(path, "scenario file", MAX_SCENARIO_BYTES)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ValueError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
+    return scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path)

@@ -1,0 +1,130 @@
+"""What a sweep leaves in ``--out DIR``: points.parquet (one row per point, pandas reads it),
+sweep.json (the summary: axes, jumps, folds, meta) and sweep.png (the response curves).
+Each file is written under a temporary name and renamed into place."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+
+import numpy as np
+
+from sloshval.core import atomic
+from sloshval.core.jsonable import to_jsonable
+
+__all__ = ["prepare_dir", "write_outputs", "plot_sweep", "atomic_write"]
+
+COLOURS = {"up": "tab:red", "down": "tab:blue", "none": "tab:green"}
+
+
+def prepare_dir(out_dir: str) -> None:
+    """Create ``out_dir`` (or accept an existing folder); one-line ValueError otherwise."""
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise ValueError(f"--out {out_dir!r}: exists and is not a folder")
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {out_dir!r}: cannot create the folder: {exc.strerror or exc}") from None
+    if not os.access(out_dir, os.W_OK):
+        raise ValueError(f"--out {out_dir!r}: the folder is not writable")
+
+
+def atomic_write(path: str, data: bytes) -> None:
+    """Write ``data`` to ``path`` whole or not at all (sloshval.core.atomic: a temporary name beside it, synced,
+    the normal mode, renamed; removed on any error or signal)."""
+    atomic.write_bytes(path, data)
+
+
+def _replace(path: str, data: bytes) -> None:
+    atomic_write(path, data)
+
+
+def write_outputs(result, out_dir: str) -> dict:
+    """points.parquet, sweep.json and sweep.png in ``out_dir``; returns their paths."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    df = result.points
+    buf = io.BytesIO()
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), buf)
+    paths = {"points": os.path.join(out_dir, "points.parquet"), "summary": os.path.join(out_dir, "sweep.json"),
+             "plot": os.path.join(out_dir, "sweep.png")}
+    _replace(paths["points"], buf.getvalue())
+    _replace(paths["summary"], json.dumps(to_jsonable(result.summary), indent=2).encode())
+    _replace(paths["plot"], plot_sweep(result))
+    return paths
+
+
+def plot_sweep(result, path=None) -> bytes:
+    """The response curves x1_max over the swept value: up and down in two colours, one line
+    style per outer value; the continuation under them (solid stable, dashed unstable, folds
+    marked) where it was computed. Returns the PNG bytes (and writes ``path`` if given)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plan = result.plan
+    swept = plan.vary[0].path
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=110)
+    cont = result.continuation
+    if cont and cont.get("branches"):
+        drawn = set()
+        for br in cont["branches"]:
+            if not br.get("available"):
+                continue
+            x = np.asarray(br["values"], dtype=float)
+            y = np.asarray(br["x1_max"], dtype=float)
+            st = np.asarray(br["stable"], dtype=bool)
+            for flag, style in ((True, "-"), (False, "--")):
+                yy = np.where(st == flag, y, np.nan)
+                # join each run to its neighbour so the curve has no gap at a change of stability
+                for k in range(1, yy.size):
+                    if st[k] != st[k - 1]:
+                        if st[k] == flag:
+                            yy[k - 1] = y[k - 1]
+                label = None
+                key = ("stable" if flag else "unstable")
+                if key not in drawn:
+                    label = f"exact periodic orbit, {key}"
+                    drawn.add(key)
+                ax.plot(x, yy, style, color="0.35", lw=1.2, label=label, zorder=1)
+        for k, f in enumerate(cont.get("folds", [])):
+            ax.plot([f["value"]], [f["x1_max"]], "kx", ms=8, mew=1.8, zorder=3,
+                    label="fold" if k == 0 else None)
+    outer_styles = ["o", "s", "^", "v", "D", "P", "X", "*"]
+    seen = {}
+    for c in result.chains:
+        pts = c["points"]
+        if not pts:
+            continue
+        key = tuple(tuple(o) for o in c["outer"])
+        if key not in seen:
+            seen[key] = outer_styles[len(seen) % len(outer_styles)]
+        x = [p[swept] for p in pts]
+        y = [p["x1_max"] if not p["diverged"] else math.nan for p in pts]
+        outer = ", ".join(f"{p}={v:g}" for p, v in c["outer"])
+        label = c["direction"] + (f" ({outer})" if outer else "")
+        ax.plot(x, y, marker=seen[key], ms=3.5, lw=0.9, color=COLOURS.get(c["direction"], "k"), label=label,
+                alpha=0.9, zorder=2)
+        bad = [p[swept] for p in pts if p["diverged"]]
+        if bad:
+            ax.plot(bad, [0.0] * len(bad), "kx", ms=6, zorder=3)
+    ax.set_xlabel(swept)
+    ax.set_ylabel("x1_max = max |theta| / theta0 (measured periods)")
+    ax.set_title(f"{plan.scenario.name}: {plan.engine}, settle {plan.settle}, measure {plan.measure}"
+                 if plan.measure_time is None else f"{plan.scenario.name}: {plan.engine}")
+    ax.axhline(1.0, color="0.7", lw=0.8, ls=":", zorder=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    data = buf.getvalue()
+    if path is not None:
+        with open(path, "wb") as fh:
+            fh.write(data)
+    return data

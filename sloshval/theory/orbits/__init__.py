@@ -1,0 +1,1 @@
+"""Exact periodic orbits by shooting, their Floquet stability, and pseudo-arclength continuation."""

@@ -1,0 +1,1 @@
+"""The validation suite: the cases and the report."""

@@ -1,0 +1,147 @@
+"""The validation report: report.json, report.md and PNG figures (matplotlib, no rerun).
+
+Each case with trajectories or curves gets one figure in the manner of the paper's plots:
+time histories x1, x2 of every engine overlaid (STTT, exact orbits, scipy, MuJoCo), and the
+case's analytic curves (backbones, amplitude-frequency, parametric curves) in a second panel.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+
+import numpy as np
+
+from sloshval.core import atomic
+from sloshval.core.jsonable import to_jsonable
+
+__all__ = ["write_report", "figure_for_case", "REPORT_ENTRIES"]
+
+#: what a report folder holds: a new report replaces all of it (other files in the folder are left alone)
+REPORT_ENTRIES = ("report.json", "report.md", "figures/")
+
+STYLE = {
+    "sttt": dict(color="k", ls="-", lw=1.6),
+    "exact": dict(color="tab:orange", ls="--", lw=1.4),
+    "scipy": dict(color="tab:blue", ls="-.", lw=1.2),
+    "scipy-eq14": dict(color="tab:cyan", ls=":", lw=1.4),
+    "mujoco": dict(color="tab:red", ls="--", lw=1.0),
+    "mujoco-tree": dict(color="tab:green", ls=":", lw=1.2),
+}
+
+
+def _safe(case_id: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", case_id)
+
+
+def figure_for_case(case: dict, data: dict, path: str) -> bool:
+    """Draw the figure of one case into ``path``; False when the case has nothing to draw."""
+    trajs = data.get("trajectories") or {}
+    curves = data.get("curves") or {}
+    if not trajs and not curves:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = (2 if trajs else 0) + (1 if curves else 0)
+    fig, axes = plt.subplots(panels, 1, figsize=(7.0, 2.4 * panels), squeeze=False)
+    axes = axes[:, 0]
+    k = 0
+    if trajs:
+        for comp, label in ((0, r"$x_1$"), (1, r"$x_2$")):
+            ax = axes[k]
+            for name, tr in trajs.items():
+                st = STYLE.get(name.split(":")[0], {})
+                ax.plot(tr.t, tr.x[:, comp], label=name, **st)
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+            k += 1
+        axes[0].legend(fontsize=7, loc="upper right")
+        axes[k - 1].set_xlabel(r"$\bar t$")
+    if curves:
+        ax = axes[k]
+        for name, (x, y) in curves.items():
+            ax.plot(np.asarray(x), np.asarray(y), label=name, **STYLE.get(name.split(":")[0], {}))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{case['id']} ({case['figure']}): {case['status']}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def _md_value(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_md_value(x) for x in v[:4]) + (", ..." if len(v) > 4 else "") + "]"
+    if isinstance(v, dict):
+        return "; ".join(f"{k}: {_md_value(x)}" for k, x in v.items())
+    return str(v)
+
+
+def _check_line(ch: dict) -> str:
+    mark = "holds" if ch.get("holds") else "FAILS"
+    return (f"  - {ch['name']}: {_md_value(ch.get('value'))} {ch.get('relation', '<=')} {_md_value(ch.get('bound'))}"
+            f" ({mark}): {ch.get('reason', '')}")
+
+
+def markdown(report: dict, figures: dict) -> str:
+    s = report["summary"]
+    v = report["versions"]
+    lines = [
+        "# sloshval validation report",
+        "",
+        f"{s['total']} cases in {report['wall_s']:.1f} s: **{s['pass']} pass, {s['discrepancy']} discrepancy, "
+        f"{s['skipped']} skipped, {s['fail']} fail**.",
+        "",
+        "Versions: " + ", ".join(f"{k} {val}" for k, val in v.items()),
+        "",
+        "| id | figure | measured | expected | error | tolerance | checks | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for c in report["cases"]:
+        checks = c.get("checks") or []
+        held = f"{sum(1 for ch in checks if ch.get('holds'))}/{len(checks)}" if checks else "-"
+        lines.append(f"| {c['id']} | {c['figure']} | {_md_value(c['measured'])} | {_md_value(c['expected'])} | "
+                     f"{_md_value(c['error'])} | {_md_value(c['tolerance'])} | {held} | {c['status']} |")
+    lines += ["", "## Cases", ""]
+    for c in report["cases"]:
+        lines += [f"### {c['id']}: {c['status']}", "",
+                  f"{c['title']} ({c['figure']}); engines: {', '.join(c['engines'])}.", "",
+                  f"- measured quantity: {c['quantity']}", f"- tolerance {_md_value(c['tolerance'])}: {c['reason']}",
+                  f"- verdict: {c['note']}"]
+        if c.get("checks"):
+            lines.append("- checks:")
+            lines += [_check_line(ch) for ch in c["checks"]]
+        for pair, why in (c.get("not_measured") or {}).items():
+            lines.append(f"- not measured: {pair}: {why}")
+        if "claim" in c:
+            cl = c["claim"]
+            lines.append(f"- paper's claim: {cl['text']} -> interval {cl['interval']} ({cl['wording']}); "
+                         f"measured {cl['values']}")
+        if c["id"] in figures:
+            lines += ["", f"![{c['id']}]({figures[c['id']]})"]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(directory: str, report: dict, data: dict) -> None:
+    """Write report.json, report.md and figures/ into ``directory``: the set is written beside it and
+    committed as a whole (sloshval.core.atomic.OutputFolder), each file with the normal mode."""
+    with atomic.OutputFolder(directory, owned=REPORT_ENTRIES) as out:
+        os.makedirs(out.path("figures"), exist_ok=True)
+        figures = {}
+        for c in report["cases"]:
+            d = data.get(c["id"]) or {}
+            name = f"{_safe(c['id'])}.png"
+            if figure_for_case(c, d, out.path(f"figures/{name}")):
+                figures[c["id"]] = f"figures/{name}"
+        out.write_text("report.json", json.dumps(to_jsonable(report), indent=1))
+        out.write_text("report.md", markdown(report, figures))

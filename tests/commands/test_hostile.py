@@ -1,0 +1,516 @@
+"""Hostile and careless input, one table per class: each case asserts the exit status, one message line
+naming the input, no traceback, no file written (or the whole set), no temporary file left.
+
+Classes: silent wrong results; partial, mixed or stray output; crashes and hangs; messages and
+conventions. The fault injection (two commands interleaved on one --out, a signal at each stage of
+writing) is in tests/test_faults.py, the property-based scenario test in tests/test_scenario_fuzz.py.
+"""
+
+import json
+import os
+import re
+import signal
+import socket
+import stat
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+import sloshval as sv
+from sloshval.cli import main
+from sloshval.core import atomic
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+DATA = os.path.join(ROOT, "tests", "data")
+FUNCS = os.path.join(DATA, "excitation_functions.py")
+VENV_BIN = os.path.dirname(sys.executable)
+
+BASE = """
+    name = "base"
+    [initial]
+    x = [1.1, 0.0]
+    v = [0.0, 0.0]
+    [run]
+    t_end = 2.0
+    dt_out = 0.1
+    engines = ["scipy-eq14"]
+"""
+
+
+def scenario_text(run_extra: str = "", params: str = "", initial: str = "x = [1.1, 0.0]\nv = [0.0, 0.0]",
+                  excitation: str = "") -> str:
+    return (f'name = "case"\n[params]\n{params}\n[initial]\n{initial}\n{excitation}\n'
+            f'[run]\nt_end = 2.0\ndt_out = 0.1\nengines = ["scipy-eq14"]\n{run_extra}\n')
+
+
+def stray(folder) -> list[str]:
+    """Temporary entries left anywhere under ``folder``."""
+    out = []
+    for root, dirs, files in os.walk(folder):
+        out += [os.path.join(root, n) for n in dirs + files if atomic.is_temporary(n) or ".tmp" in n]
+    return out
+
+
+def run_cli(capsys, argv):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, out, err, match, status=2, command="run"):
+    assert code == status, err
+    assert err.startswith(f"sloshval {command}: error: "), err
+    assert err.count("\n") == 1, err  # one line
+    assert "Traceback" not in err
+    assert re.search(match, err), err
+
+
+# ------------------------------------------------------------------ silent wrong results
+SILENT = [
+    ("systemexit-at-import", f'[excitation]\nkind = "python"\ntarget = "{DATA}/exits_on_import.py:force"\n',
+     r"does not import: it called sys.exit\(0\)"),
+    ("systemexit-mid-run", f'[excitation]\nkind = "python"\ntarget = "{FUNCS}:exits_late"\n',
+     r"scenario 'case': engine `scipy-eq14`: .*exits_late.* failed at t_bar=1\.\d+: it called sys\.exit\(0\)"),
+    ("loose-rtol", "", r"`scipy_rtol` must lie in \(0, 0\.001\]"),
+]
+
+
+@pytest.mark.parametrize("name,excitation,match", SILENT, ids=[s[0] for s in SILENT])
+def test_silent_wrong_results_become_errors(tmp_path, capsys, name, excitation, match):
+    extra = "scipy_rtol = 0.5\n" if name == "loose-rtol" else ""
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(run_extra=extra, excitation=excitation))
+    out_dir = tmp_path / "out"
+    code, out, err = run_cli(capsys, ["run", str(path), "--out", str(out_dir)])
+    assert_one_line_error(code, out, err, match)
+    assert not out_dir.exists() and not stray(tmp_path)
+
+
+def test_engines_disagreeing_warn_and_fail_under_strict(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text().replace('engines = ["scipy-eq14"]', 'engines = ["scipy", "mujoco-tree"]')
+                    .replace("t_end = 2.0", "t_end = 0.5"))
+    out_dir = tmp_path / "out"
+    # the two solve the same equations; at the default tolerance they agree (no warning)
+    code, out, err = run_cli(capsys, ["run", str(path), "--json"])
+    assert code == 0 and err == "" and json.loads(out)["disagreements"] == []
+    # at a tolerance far below MuJoCo's RK4 error they disagree: a warning, exit 0, files written
+    code, out, err = run_cli(capsys, ["run", str(path), "--tolerance", "1e-15", "--out", str(out_dir)])
+    assert code == 0 and "warning: engines scipy and mujoco-tree disagree: max |dx|" in err
+    assert sorted(os.listdir(out_dir)) == ["mujoco-tree.csv", "scipy.csv"]
+    # --strict: exit status 1, one error line, nothing written
+    strict_dir = tmp_path / "strict"
+    code, out, err = run_cli(capsys, ["run", str(path), "--tolerance", "1e-15", "--strict", "--out", str(strict_dir),
+                                      "--json"])
+    assert code == 1 and "sloshval run: error: --strict: 1 engine pair(s) disagree" in err
+    assert json.loads(out)["error"]["field"] == "--tolerance"
+    assert not strict_dir.exists() and not stray(tmp_path)
+
+
+# ------------------------------------------------------------------ partial, mixed or stray output
+def _targets(tmp_path):
+    (tmp_path / "out_with_dir").mkdir()
+    (tmp_path / "out_with_dir" / "scipy.csv").mkdir()  # the second engine's file is a folder
+    (tmp_path / "a_dir.rrd").mkdir()
+    (tmp_path / "plain_file").write_text("x")
+    os.mkfifo(tmp_path / "fifo.rrd")
+
+
+OUTPUTS = [
+    (["--engine", "scipy-eq14", "--engine", "scipy", "--out", "out_with_dir"],
+     r"--out '.*out_with_dir': '.*scipy.csv' is a folder, where sloshval writes a file"),
+    (["--out", "plain_file"], r"--out '.*plain_file' is not a folder"),
+    (["--rrd", "a_dir.rrd"], r"--rrd '.*a_dir.rrd' is a folder"),
+    (["--rrd", "fifo.rrd"], r"--rrd '.*fifo.rrd' is not a regular file"),
+    (["--rrd", "missing/run.rrd"], r"--rrd '.*missing/run.rrd': the folder '.*missing' does not exist"),
+    (["--rrd", "run.txt"], r"--rrd '.*run.txt': the file name must end in \.rrd"),
+    (["--rrd", "/proc/sloshval-test.rrd"], r"--rrd '/proc/sloshval-test.rrd': cannot write into the folder '/proc'"),
+    (["--out", "/proc/sloshval-test"], r"--out '/proc/sloshval-test': cannot write into the folder '/proc'"),
+]
+
+
+@pytest.mark.parametrize("extra,match", OUTPUTS, ids=[m for _, m in OUTPUTS])
+def test_output_targets_are_checked_before_computing(tmp_path, capsys, monkeypatch, extra, match):
+    _targets(tmp_path)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text())
+    extra = [str(tmp_path / a) if k and extra[k - 1] in ("--out", "--rrd") and not a.startswith("/") else a
+             for k, a in enumerate(extra)]
+    before = sorted(os.listdir(tmp_path))
+    calls = []
+    monkeypatch.setattr("sloshval.commands.run.run_engine", lambda *a: calls.append(a))
+    code, out, err = run_cli(capsys, ["run", str(path), *extra])
+    assert_one_line_error(code, out, err, match)
+    assert calls == []  # refused before any engine ran
+    assert sorted(os.listdir(tmp_path)) == before and os.listdir(tmp_path / "out_with_dir") == ["scipy.csv"]
+    assert not stray(tmp_path)
+
+
+@pytest.mark.parametrize("argv,match,command", [
+    (["validate", "--case", "energy.scipy", "--report", "PLAIN"], r"--report '.*plain_file' is not a folder",
+     "validate"),
+    (["validate", "--case", "energy.scipy", "--report", "/proc/sloshval-report"],
+     r"--report '/proc/sloshval-report': cannot write into the folder '/proc'", "validate"),
+    (["validate", "--case", "energy.scipy", "--rrd", "DIR"], r"--rrd '.*a_dir.rrd' is a folder", "validate"),
+    (["validate", "--case", "energy.scipy", "--rrd", "v.txt"], r"--rrd 'v.txt': the file name must end in \.rrd",
+     "validate"),
+    (["validate", "--jobs", "0"], r"--jobs must be an integer >= 1, got 0", None),
+    (["validate", "--jobs", "-3"], r"--jobs must be an integer >= 1, got -3", None),
+])
+def test_validate_outputs_and_jobs_are_refused_up_front(tmp_path, capsys, monkeypatch, argv, match, command):
+    _targets(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    argv = [{"PLAIN": str(tmp_path / "plain_file"), "DIR": str(tmp_path / "a_dir.rrd")}.get(a, a) for a in argv]
+    monkeypatch.setattr("sloshval.commands.validate.run_cases", lambda *a, **k: pytest.fail("cases ran"))
+    code, out, err = run_cli(capsys, argv)
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err and re.search(match, err), err
+    assert not stray(tmp_path)
+
+
+def test_report_files_get_the_normal_mode_and_appear_as_a_set(tmp_path):
+    from sloshval.validation.report import write_report
+
+    old = os.umask(0o022)
+    try:
+        report = {"summary": {"total": 0, "pass": 0, "discrepancy": 0, "skipped": 0, "fail": 0}, "wall_s": 0.0,
+                  "versions": {"sloshval": "x"}, "cases": []}
+        write_report(str(tmp_path / "rep"), report, {})
+        write_report(str(tmp_path / "rep"), report, {})  # into an existing report: replaced whole
+    finally:
+        os.umask(old)
+    names = sorted(os.listdir(tmp_path / "rep"))
+    assert names == ["figures", "report.json", "report.md"]
+    for name in ("report.json", "report.md"):
+        assert stat.S_IMODE(os.stat(tmp_path / "rep" / name).st_mode) == 0o644
+    assert stat.S_IMODE(os.stat(tmp_path / "rep").st_mode) == 0o755
+    assert not stray(tmp_path)
+
+
+def test_atomic_helpers_modes_and_no_temporary_on_error(tmp_path):
+    old = os.umask(0o027)
+    try:
+        atomic.write_text(tmp_path / "a.txt", "hello")
+        assert stat.S_IMODE(os.stat(tmp_path / "a.txt").st_mode) == 0o640 and atomic.file_mode() == 0o640
+        with pytest.raises(RuntimeError, match="boom"):
+            with atomic.OutputFolder(tmp_path / "set", owned=["*.csv"]) as out:
+                out.write_text("one.csv", "1")
+                raise RuntimeError("boom")
+        assert not (tmp_path / "set").exists()
+        with pytest.raises(RuntimeError, match="boom"):
+            with atomic.temp_path(tmp_path / "a.txt") as tmp:
+                open(tmp, "w").write("half")
+                raise RuntimeError("boom")
+        assert (tmp_path / "a.txt").read_text() == "hello"
+        # an existing folder: the set replaces the owned entries of the earlier set, others are kept
+        (tmp_path / "set").mkdir()
+        for name in ("old.csv", "keep.txt"):
+            (tmp_path / "set" / name).write_text("earlier")
+        with atomic.OutputFolder(tmp_path / "set", owned=["*.csv"]) as out:
+            out.write_text("new.csv", "2")
+        assert sorted(os.listdir(tmp_path / "set")) == ["keep.txt", "new.csv"]
+    finally:
+        os.umask(old)
+    assert sorted(os.listdir(tmp_path)) == ["a.txt", "set"] and not stray(tmp_path)
+
+
+# ------------------------------------------------------------------ crashes and hangs
+def _files(tmp_path):
+    (tmp_path / "huge.toml").write_bytes(b"# " + b"x" * (2 << 20))
+    (tmp_path / "folder.toml").mkdir()
+    os.mkfifo(tmp_path / "fifo.toml")
+    os.mkfifo(tmp_path / "fifo.csv")
+    (tmp_path / "wide.csv").write_text("t,fx,fy\n0,0,0\n" + "1," + "7" * (129 << 10) + ",0\n")
+    (tmp_path / "latin1.toml").write_bytes('name = "caf\xe9"\n[run]\nt_end = 1.0\n'.encode("latin-1"))
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + BASE.encode())
+    (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbft,fx,fy\n0,0,0\n5,0,0\n")
+    (tmp_path / "latin1.csv").write_bytes(b"t,fx,fy\n0,0,0\n5,0,0\n# caf\xe9\n")
+
+
+def _exc(spec: str) -> str:
+    return f'[excitation]\n{spec}\n'
+
+
+CRASHES = [
+    # (id, scenario file or None for the generated one, scenario pieces, extra argv, message)
+    ("amplitude-1e200", None, dict(excitation=_exc('kind = "harmonic"\naxis = "x"\namplitude = 1e200\nomega = 1.0')),
+     [], r"engine `scipy-eq14`: this run needs at least .* integration steps .*excitation of size 1e\+200"),
+    ("t_end-1e12", None, dict(run_extra=""), ["T_END=1e12"], r"\[run\] t_end / dt_out = 1000000000000.0 / 0.1 asks "
+                                                             r"for 1e\+13 output samples; at most 5e\+06"),
+    ("dt_out-1e-9", None, dict(), ["DT_OUT=1e-9"], r"\[run\] t_end / dt_out = 2.0 / 1e-09 asks for 2e\+09 output"),
+    ("random-count-1e11", None,
+     dict(excitation=_exc('kind = "random"\naxis = "x"\nrms = 0.1\nomega_min = 0.0\nomega_max = 2.0\nseed = 1\n'
+                          'count = 100000000000')),
+     [], r"`random.count` must be an integer in \[1, 10000\] .*got 100000000000"),
+    ("omega-1e300-harmonic", None, dict(excitation=_exc('kind = "harmonic"\naxis = "x"\namplitude = 0.1\n'
+                                                        'omega = 1e300')),
+     [], r"needs at least .* steps \(20 a cycle of the forcing harmonic\(axis=x, amplitude=0.1, omega=1e\+300"),
+    ("omega-1e300-random", None,
+     dict(excitation=_exc('kind = "random"\naxis = "y"\nrms = 0.1\nomega_min = 0.0\nomega_max = 1e300\nseed = 1')),
+     [], r"needs at least .* steps \(20 a cycle of the forcing random\(.*omega_max=1e\+300"),
+    ("x5-n24-scipy", None, dict(params="n = 24", initial="x = [5.0, 0.0]\nv = [0.0, 0.0]"),
+     [], r"the wall at amplitude \|x1\| ~ 5 \(n = 24, beta = 1\)"),
+    ("x1e300-n200", None, dict(params="n = 200", initial="x = [1e300, 0.0]\nv = [0.0, 0.0]"),
+     [], r"the initial x1 = 1e\+300 puts the wall force beta x1\^\(2n-1\) at 1e119700 \(n = 200\)"),
+    ("scenario-dev-zero", "/dev/zero", None, [], r"/dev/zero: is not a regular file \(a device, FIFO or socket\)"),
+    ("scenario-fifo", "fifo.toml", None, [], r"fifo.toml: is not a regular file"),
+    ("scenario-huge", "huge.toml", None, [], r"huge.toml: the scenario file is 2 MiB, more than the 1 MiB allowed"),
+    ("scenario-folder", "folder.toml", None, [], r"folder.toml: is a folder, not a scenario file"),
+    ("table-dev-zero", None, dict(excitation=_exc('kind = "table"\npath = "/dev/zero"')), [],
+     r"`table.path`: /dev/zero: is not a regular file"),
+    ("table-fifo", None, dict(excitation=_exc('kind = "table"\npath = "fifo.csv"')), [], r"fifo.csv: is not a regular"),
+    ("table-cell-129KiB", None, dict(excitation=_exc('kind = "table"\npath = "wide.csv"')), [],
+     r"wide.csv:3: not a CSV row: field larger than field limit \(131072\)"),
+]
+
+
+@pytest.mark.parametrize("name,file,pieces,extra,match", CRASHES, ids=[c[0] for c in CRASHES])
+def test_crashes_and_hangs_become_one_line_errors(tmp_path, capsys, name, file, pieces, extra, match):
+    _files(tmp_path)
+    if file is None:
+        text = scenario_text(**pieces)
+        for item in extra:
+            key, value = item.split("=")
+            text = re.sub(rf"^{key.lower()} = .*$", f"{key.lower()} = {value}", text, flags=re.M)
+        path = tmp_path / "s.toml"
+        path.write_text(text)
+    else:
+        path = file if os.path.isabs(file) else tmp_path / file
+    out_dir = tmp_path / "out"
+    start = time.perf_counter()
+    code, out, err = run_cli(capsys, ["run", str(path), "--out", str(out_dir)])
+    assert time.perf_counter() - start < 60  # refused up front, never a hang
+    assert_one_line_error(code, out, err, match)
+    assert not out_dir.exists() and not stray(tmp_path)
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["modes", "--nu", "1e-300"], r"`nu` must lie in \[0.0001, 10000\] .*got 1e-300"),
+    (["modes", "--mu", "1e-320"], r"`mu` must lie in \(0, 1\) and within \[1e-09, 1 - 1e-09\] .*got 1e-320"),
+    (["modes", "--mu", "0.9999999999999"], r"`mu` must lie .* got 0.9999999999999"),
+])
+def test_modes_degenerate_parameters(capsys, argv, match):
+    code, out, err = run_cli(capsys, argv)
+    assert_one_line_error(code, out, err, match, command="modes")
+
+
+def test_forced_shooting_work_is_bounded(capsys, monkeypatch):
+    # the real budget (MAX_SHOOT_EVALUATIONS) takes about a minute of shooting at p0 = 1e6
+    # (test_forced_huge_p0_finishes in the slow run); a small one shows the same path quickly
+    monkeypatch.setattr("sloshval.theory.orbits.forced.MAX_SHOOT_EVALUATIONS", 3000)
+    code, out, err = run_cli(capsys, ["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
+    assert code == 0 and err == ""
+    exact = json.loads(out)["roots"][0]["exact"]
+    assert exact["valid"] is False and "the shooting spent 3000 evaluations" in exact["reason"]
+    assert "p0=1000000.0" in exact["reason"]
+
+
+@pytest.mark.slow
+def test_forced_huge_p0_finishes(capsys):
+    start = time.perf_counter()
+    code, out, err = run_cli(capsys, ["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
+    assert code == 0 and time.perf_counter() - start < 300
+    assert "the shooting spent 100000 evaluations" in json.loads(out)["roots"][0]["exact"]["reason"]
+
+
+@pytest.mark.slow
+def test_scipy_run_too_slow_for_its_wall_is_stopped():
+    # from x1 = 1.5 with n = 24 the full model needs about 3e6 DOP853 steps per 20 t_bar (hours of
+    # Python): the pace check stops it once its projection passes MAX_SCIPY_SECONDS
+    start = time.perf_counter()
+    with pytest.raises(sv.EngineError, match=r"scipy: at its pace so far .* the run would take about"):
+        sv.simulate(sv.DimensionlessParams(n=24), (1.5, 0.0), (0.0, 0.0), 20.0, engine="scipy")
+    assert time.perf_counter() - start < 300
+
+
+API_MISUSE = [
+    (lambda: sv.simulate(sv.DimensionlessParams(), (0.1, 0), (0, 0), 1.0, excitation=5),
+     r"an excitation must be an Excitation, a callable of t_bar or None, got 5 \(int\)"),
+    (lambda: __import__("sloshval.engines.scipy", fromlist=["x"]).simulate_scipy(
+        sv.DimensionlessParams(), (0.1, 0), (0, 0), 1.0, t_eval=[]), r"`t_eval` must be a non-empty"),
+    (lambda: sv.simulate(sv.DimensionlessParams(), (0.1, 0), (0, 0), 1e9, dt_out=1.0),
+     r"t_end / dt_out = 1000000000.0 / 1.0 asks for 1e\+09 output samples"),
+    (lambda: sv.simulate(sv.DimensionlessParams(), (0.1, 0), (0, 0), 1e7, dt_out=10.0, engine="mujoco-tree",
+                         mujoco_timestep=1e-5),
+     r"t_end = 10000000.0 at mujoco_timestep = 1e-05 s is .* steps; at most 1e\+08"),
+]
+
+
+@pytest.mark.parametrize("call,match", API_MISUSE, ids=[m for _, m in API_MISUSE])
+def test_api_misuse_is_a_value_error(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_plain_function_as_scenario_excitation_runs():
+    sc = sv.Scenario(name="f", params=sv.DimensionlessParams(), x0=(0.5, 0.0), v0=(0.0, 0.0), t_end=1.0,
+                     dt_out=0.5, excitation=lambda t: (0.01 * t, 0.0), engines=("scipy-eq14",))
+    tr = sv.run_engine("scipy-eq14", sc)
+    assert len(tr) == 3 and sc.excitation.kind == "python" and "python(target=" in sc.excitation.describe()
+    json.dumps(sc.summary())
+
+
+# ------------------------------------------------------------------ messages and conventions
+MESSAGES = [
+    ("latin1.toml", r"latin1.toml:1:12: the scenario file is not UTF-8 text \(bytes E9\)"),
+    ("bom.toml", r"bom.toml: the scenario file starts with a UTF-8 byte-order mark \(BOM, bytes EF BB BF\)"),
+    ("TABLE:bom.csv", r"bom.csv: the table starts with a UTF-8 byte-order mark"),
+    ("TABLE:latin1.csv", r"latin1.csv:4:6: the table is not UTF-8 text \(bytes E9\)"),
+    ("PY:raises", r"failed at t_bar=0.0: RuntimeError: sensor offline"),
+]
+
+
+@pytest.mark.parametrize("what,match", MESSAGES, ids=[m[0] for m in MESSAGES])
+def test_messages_name_the_file_and_show_numbers_as_numbers(tmp_path, capsys, what, match):
+    _files(tmp_path)
+    if what.startswith("TABLE:"):
+        path = tmp_path / "s.toml"
+        path.write_text(scenario_text(excitation=_exc(f'kind = "table"\npath = "{what[6:]}"')))
+    elif what.startswith("PY:"):
+        path = tmp_path / "s.toml"
+        path.write_text(scenario_text(excitation=_exc(f'kind = "python"\ntarget = "{FUNCS}:{what[3:]}"')))
+    else:
+        path = tmp_path / what
+    code, out, err = run_cli(capsys, ["run", str(path), "--out", str(tmp_path / "out")])
+    assert_one_line_error(code, out, err, match)
+    assert "np.float64" not in err and len(err) < 600  # short excerpts only
+    assert not (tmp_path / "out").exists()
+
+
+def test_mid_run_numbers_are_numbers(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(excitation=_exc(f'kind = "python"\ntarget = "{FUNCS}:exits_late"\n')))
+    code, out, err = run_cli(capsys, ["run", str(path)])
+    assert code == 2 and "np.float64" not in err and re.search(r"t_bar=1\.\d+:", err)
+
+
+@pytest.mark.parametrize("argv,field,value", [
+    (["modes", "--mu", "1.2", "--json"], "mu", 1.2),
+    (["run", "NOFILE", "--json"], None, None),
+    (["validate", "--jobs", "0", "--json"], "--jobs", 0.0),
+    (["modes", "--beta", "abc", "--json"], "--beta", None),
+])
+def test_json_errors_are_one_object_on_stdout(capsys, argv, field, value):
+    argv = ["/no/such/scenario.toml" if a == "NOFILE" else a for a in argv]
+    code, out, err = run_cli(capsys, argv)
+    assert code == 2 and err.count("\n") == 1
+    obj = json.loads(out)
+    assert set(obj) == {"error"} and set(obj["error"]) == {"message", "field", "value"}
+    assert obj["error"]["message"] in err and obj["error"]["field"] == field and obj["error"]["value"] == value
+
+
+def test_relative_paths_are_documented_in_help(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "relative to the current folder" in text and "to the scenario file's folder" in text
+
+
+def test_scenario_relative_table_path_resolves_against_its_folder(tmp_path, monkeypatch, capsys):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "force.csv").write_text("t,fx,fy\n0,0,0\n5,0.01,0\n")
+    path = tmp_path / "sub" / "s.toml"
+    path.write_text(scenario_text(excitation=_exc('kind = "table"\npath = "force.csv"')))
+    monkeypatch.chdir(tmp_path)  # the current folder holds no force.csv
+    code, out, err = run_cli(capsys, ["run", "sub/s.toml", "--out", "o"])
+    assert code == 0, err
+    assert sorted(os.listdir(tmp_path / "o")) == ["scipy-eq14.csv"]
+
+
+# ------------------------------------------------------------------ the viewer
+@pytest.fixture
+def recording(tmp_path):
+    path = tmp_path / "r.rrd"
+    sc = tmp_path / "s.toml"
+    sc.write_text(scenario_text())
+    assert main(["run", str(sc), "--rrd", str(path)]) == 0
+    return path
+
+
+def test_view_refuses_a_file_that_is_not_a_recording(tmp_path, capsys):
+    fake = tmp_path / "fake.rrd"
+    fake.write_text("hello")
+    code, out, err = run_cli(capsys, ["view", str(fake), "--web"])
+    assert_one_line_error(code, out, err, r"fake.rrd' is not a rerun recording", command="view")
+    code, out, err = run_cli(capsys, ["view", str(tmp_path / "notes.txt")])
+    assert code == 2 and "does not exist" in err
+    (tmp_path / "notes.txt").write_text("x")
+    code, out, err = run_cli(capsys, ["view", str(tmp_path / "notes.txt"), "--web"])
+    assert_one_line_error(code, out, err, r"the file name must end in \.rrd", command="view")
+
+
+def test_view_reports_a_taken_port_at_once(recording, capsys):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        start = time.perf_counter()
+        code, out, err = run_cli(capsys, ["view", str(recording), "--web", "--port", str(port)])
+        assert time.perf_counter() - start < 5
+    assert_one_line_error(code, out, err, rf"`--port {port}`: 127.0.0.1:{port} is in use", command="view")
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(p) for p in fh.read().split()]
+    except OSError:
+        return []
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="reads child processes from Linux /proc")
+def test_viewer_child_dies_with_a_killed_parent(recording):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.Popen([str(os.path.join(VENV_BIN, "sloshval")), "view", str(recording), "--web", "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    child = None
+    try:
+        line = proc.stdout.readline()
+        assert "open http://127.0.0.1:" in line, line
+        kids = _children(proc.pid)
+        assert kids, "no viewer child"
+        child = kids[0]
+        proc.send_signal(signal.SIGKILL)  # no clean-up code of the parent runs
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            try:
+                with open(f"/proc/{child}/stat") as fh:
+                    state = fh.read().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                break
+            if state == "Z":
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail(f"the viewer child {child} outlived its killed parent")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        if child is not None:
+            try:
+                os.kill(child, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def test_rrd_names_follow_one_rule(tmp_path, capsys):
+    sc = tmp_path / "s.toml"
+    sc.write_text(textwrap.dedent(BASE))
+    messages = []
+    for argv in (["run", str(sc), "--rrd", "x.txt"], ["validate", "--case", "energy.scipy", "--rrd", "x.txt"],
+                 ["view", "x.txt"]):
+        (tmp_path / "x.txt").write_text("x") if argv[0] == "view" else None
+        cwd = os.getcwd()
+        os.chdir(tmp_path)
+        try:
+            code, out, err = run_cli(capsys, argv)
+        finally:
+            os.chdir(cwd)
+        assert code == 2, err
+        messages.append(re.sub(r"^sloshval \w+: error: ", "", err).strip())
+    assert messages[0] == messages[1] == "--rrd 'x.txt': the file name must end in .rrd"
+    assert messages[2] == "recording 'x.txt': the file name must end in .rrd (a rerun recording)"
