@@ -41,11 +41,13 @@ from sloshval.inputs.orbit import OrbitSpec
 from sloshval.core.options import RunOptions
 from sloshval.inputs.scenario import Scenario, load_scenario
 # one entry point for every engine
-from sloshval.engines.registry import ENGINE_NAMES, ENGINES, EngineUnavailable, run_engine, run_engines, simulate
+from sloshval.engines.registry import ENGINE_NAMES, ENGINES, run_engine, run_engines, simulate
+from sloshval.core.errors import EngineUnavailable
 # response maps (the module loads pandas and Dask only when a sweep runs)
 from sloshval.sweeps.sweep import SweepResult, sweep
 # results
-from sloshval.model.trajectory import EngineError, Trajectory
+from sloshval.model.trajectory import Trajectory
+from sloshval.core.errors import EngineError
 
 #: Names served on first use (PEP 562), so that `import sloshval` (and `sloshval --help`) loads
 #: neither scipy nor MuJoCo: name -> module.

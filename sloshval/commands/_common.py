@@ -8,6 +8,7 @@ import math
 import re
 import sys
 
+from sloshval.core.errors import SloshvalError
 from sloshval.core.jsonable import to_jsonable
 from sloshval.model.params import DimensionlessParams
 
@@ -27,7 +28,7 @@ MODEL_OPTIONS = (
 )
 
 
-class CommandError(Exception):
+class CommandError(SloshvalError):
     """A user error on the command line: printed as one line, exit status 2.
 
     ``field`` and ``value`` (optional) name the input for ``--json`` errors."""

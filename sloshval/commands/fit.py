@@ -43,9 +43,8 @@ def register(subparsers) -> None:
 
 
 def handle(args) -> int:
-    from sloshval.engines.registry import EngineUnavailable
+    from sloshval.core.errors import EngineError, EngineUnavailable
     from sloshval.fit.core import fit
-    from sloshval.model.trajectory import EngineError
 
     quiet = args.json or not sys.stderr.isatty()
 

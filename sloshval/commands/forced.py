@@ -27,8 +27,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
+    from sloshval.core.errors import EngineError
     from sloshval.inputs.excitation.forcing import forcing_omega, forcing_period
-    from sloshval.model.trajectory import EngineError
     from sloshval.theory.orbits.forced import forced_orbit
     from sloshval.theory.sttt.forced import forced_sttt
 

@@ -43,7 +43,7 @@ def _errors(sol, orbit) -> dict:
 
 def compute(params, branch: str, detuning: float | None = None, amplitude: float | None = None) -> dict:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
-    from sloshval.model.trajectory import EngineError
+    from sloshval.core.errors import EngineError
     from sloshval.theory.orbits.periodic import free_orbit
     from sloshval.theory.sttt.free import free_sttt
 

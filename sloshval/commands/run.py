@@ -11,10 +11,10 @@ import numpy as np
 from sloshval.commands import _common
 from sloshval.commands._common import CommandError, add_json_option, emit
 from sloshval.core import atomic
+from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
-from sloshval.engines.registry import EngineUnavailable, run_engine
+from sloshval.engines.registry import run_engine
 from sloshval.inputs.scenario import load_scenario
-from sloshval.model.trajectory import EngineError
 
 
 def register(subparsers) -> None:

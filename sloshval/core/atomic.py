@@ -55,15 +55,13 @@ import signal
 import stat
 import threading
 
-__all__ = ["OutputError", "Interrupted", "check_file", "check_folder", "write_text", "write_bytes", "temp_path",
+from sloshval.core.errors import OutputError
+
+__all__ = ["Interrupted", "check_file", "check_folder", "write_text", "write_bytes", "temp_path",
            "OutputFolder", "file_mode", "is_temporary"]
 
 _TAG = ".sloshval-"
 _SIGNALS = tuple(s for s in (getattr(signal, n, None) for n in ("SIGTERM", "SIGHUP", "SIGINT")) if s is not None)
-
-
-class OutputError(ValueError):
-    """An output target that cannot be written (one line: the option, the path, why)."""
 
 
 class Interrupted(KeyboardInterrupt):

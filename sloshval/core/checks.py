@@ -1,7 +1,7 @@
 """Value checks shared by every constructor and parser: one wording for one mistake.
 
 Each check takes the field's name (as the user spelt it: ```mu```, ``[run] t_end``) and the
-value, and returns the value converted (float, int, a pair of floats) or raises ``ValueError``
+value, and returns the value converted (float, int, a pair of floats) or raises ``InputError`` (a ``ValueError``)
 naming the field, echoing the value and saying what is allowed.
 """
 
@@ -10,21 +10,9 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["finite", "positive", "pair", "integer", "choice", "show", "InputError"]
+from sloshval.core.errors import InputError
 
-
-class InputError(ValueError):
-    """A bad value: the message names the field, echoes the value and says what is allowed.
-
-    ``field`` and ``value`` keep them apart for machine-readable errors (``--json``); a message
-    prefixed on its way up (``raise ValueError(f"{where}: {exc}") from None``) keeps the original
-    as ``__context__``, where the command line finds them.
-    """
-
-    def __init__(self, message: str, field: str | None = None, value=None):
-        super().__init__(message)
-        self.field = None if field is None else field_name(field)
-        self.value = value
+__all__ = ["finite", "positive", "pair", "integer", "choice", "show"]
 
 
 def show(value) -> str:
@@ -36,11 +24,6 @@ def show(value) -> str:
             pass
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
-
-
-def field_name(name: str) -> str:
-    """The field as data: ``[run] t_end`` or ``mu`` (without the backticks of a message)."""
-    return name.replace("`", "")
 
 
 def finite(name: str, value, what: str = "") -> float:

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sloshval.core.checks import pair, positive
+from sloshval.core.errors import EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
 from sloshval.inputs.excitation.profiles import as_excitation
 from sloshval.inputs.limits import check_run_cost, check_samples
@@ -42,11 +43,7 @@ from sloshval.model.params import (
 )
 from sloshval.model.trajectory import Trajectory
 
-__all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "run_engine", "run_engines", "EngineUnavailable"]
-
-
-class EngineUnavailable(RuntimeError):
-    """The engine's module cannot be imported in this installation."""
+__all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "run_engine", "run_engines"]
 
 
 def _import(module: str, engine: str):

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.core.checks import choice, pair, positive
+from sloshval.core.errors import EngineError
 from sloshval.core.options import SCIPY_METHODS, check_rtol
 from sloshval.model.equations import Eq14, FullModel
 from sloshval.model.params import (
@@ -23,7 +24,7 @@ from sloshval.model.params import (
     Scale,
     resolve_params,
 )
-from sloshval.model.trajectory import EngineError, Trajectory, output_grid
+from sloshval.model.trajectory import Trajectory, output_grid
 
 __all__ = ["simulate_scipy", "MODELS"]
 

@@ -17,10 +17,11 @@ import math
 
 import numpy as np
 
+from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.profiles import Excitation, Harmonic, NoExcitation, Sawtooth
 from sloshval.inputs.orbit import ROOT_CHOICES, OrbitSpec
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError, Trajectory
+from sloshval.model.trajectory import Trajectory
 from sloshval.theory.orbits.forced import forced_orbit
 from sloshval.theory.orbits.periodic import free_orbit
 from sloshval.theory.sttt.forced import forced_sttt

@@ -58,10 +58,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.core.errors import EngineError
 from sloshval.fit.data import UNITS, Record, model_signals, noise_level, read_record
 from sloshval.inputs.scenario import Scenario, scenario_from_dict
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError, Trajectory
+from sloshval.model.trajectory import Trajectory
 
 __all__ = ["fit", "FitResult", "FitSpec", "load_fit_scenario", "FIT_ENGINES", "DIMENSIONLESS_NAMES",
            "PHYSICAL_NAMES", "INITIAL_NAMES", "WEAK_FRACTION", "VERDICTS"]

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 
-from sloshval.core.checks import InputError, show
+from sloshval.core.checks import show
+from sloshval.core.errors import InputError
 
 __all__ = ["MAX_SAMPLES", "MAX_STEPS", "STEPS_PER_CYCLE", "check_samples", "check_run_cost", "excitation_bounds"]
 

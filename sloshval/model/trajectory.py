@@ -17,9 +17,10 @@ from typing import Any
 import numpy as np
 
 from sloshval.core import atomic
+from sloshval.core.errors import EngineError
 from sloshval.model.params import DimensionlessParams, PhysicalParams
 
-__all__ = ["Trajectory", "EngineError", "CSV_HEADER", "output_grid"]
+__all__ = ["Trajectory", "CSV_HEADER", "output_grid"]
 
 CSV_HEADER = ("t", "x1", "x2", "v1", "v2")
 
@@ -32,10 +33,6 @@ def output_grid(t_end: float, dt_out: float) -> np.ndarray:
         raise ValueError(f"`dt_out` must be a finite number > 0, got {dt_out!r}")
     count = int(math.floor((t_end + 1e-9) / dt_out)) + 1
     return np.arange(count) * dt_out
-
-
-class EngineError(RuntimeError):
-    """An engine could not produce a valid trajectory (diverged, NaN, solver failure)."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -49,11 +49,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.profiles import NoExcitation, Sum
 from sloshval.inputs.excitation.profiles import excitation_period as forcing_period
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError
 
 __all__ = ["Vary", "SweepPlan", "SweepResult", "sweep", "plan_sweep", "valid_paths", "parse_vary", "set_value",
            "forcing_period", "SWEEP_ENGINES", "DIRECTIONS", "PERIOD_TOL", "PERIOD_FLOOR", "PERIOD_DISTINCT",
@@ -608,7 +608,8 @@ def _even_step(job: _PointJob, physical, h: float) -> float:
 
 def _choose_timesteps(specs: list[ChainSpec], jobs: list[_PointJob], nthread: int) -> list[tuple]:
     """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
-    from sloshval.engines.mujoco.engine import ERROR_ORDER, AccuracyWarning, accuracy_timestep
+    from sloshval.core.errors import AccuracyWarning
+    from sloshval.engines.mujoco.engine import ERROR_ORDER, accuracy_timestep
 
     rig = _rig(specs[0].engine)
     order = ERROR_ORDER[rig]

@@ -10,8 +10,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from sloshval.core.errors import AccuracyWarning
 from sloshval.engines.mujoco.engine import (
-    AccuracyWarning,
     Job,
     native_available,
     simulate_mujoco,

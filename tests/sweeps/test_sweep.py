@@ -10,10 +10,10 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
-from sloshval.engines.mujoco import engine as mujoco_engine
 
 import sloshval
 from sloshval.cli import main
+from sloshval.engines.mujoco import engine as mujoco_engine
 from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth
 from sloshval.inputs.scenario import load_scenario
 

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as _rollout
 
+from sloshval.core.errors import AccuracyWarning, EngineError
 from sloshval.engines.mujoco.model import (
     SOURCES,
     build_model,
@@ -38,10 +39,10 @@ from sloshval.engines.mujoco.model import (
 from sloshval.engines.mujoco.native import native_available, native_status
 from sloshval.engines.mujoco.passive import native_config, python_passive
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
-from sloshval.model.trajectory import EngineError, Trajectory, output_grid
+from sloshval.model.trajectory import Trajectory, output_grid
 
 __all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "rig_physical_params",
-           "native_available", "native_status", "DEFAULT_TIMESTEP", "DEFAULT_TOL", "AccuracyWarning", "Job",
+           "native_available", "native_status", "DEFAULT_TIMESTEP", "DEFAULT_TOL", "Job",
            "output_grid", "step_plan", "wall_timestep", "accuracy_timestep", "reach_amplitude"]
 
 #: Largest default RK4 timestep [s] per rig: what the rig's own (linear) dynamics allow at the
@@ -72,10 +73,6 @@ SEGMENT_STEPS = 4096
 LATE_WINDOW = 1.0
 #: No run plans more RK4 steps than this (a wall so steep, or a span so long, that it cannot finish).
 MAX_STEPS = 2_000_000_000
-
-
-class AccuracyWarning(UserWarning):
-    """A MuJoCo run's own error estimate exceeds its tolerance (the message says what timestep would do)."""
 
 
 #: c of ``wall_timestep``, and the largest error [state, paper coordinates] its rule gave in the

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.forcing import (
     _check_kind,
     _check_omega0,
@@ -43,7 +44,7 @@ from sloshval.inputs.excitation.forcing import (
 from sloshval.inputs.excitation.profiles import Excitation, Harmonic, NoExcitation, Sawtooth, Sum, excitation_period
 from sloshval.model.equations import Eq14
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError, Trajectory, output_grid
+from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.floquet import SHOOT_RTOL, FloquetResult, floquet, monodromy
 from sloshval.theory.sttt.forced import ForcedRoot, forced_sttt

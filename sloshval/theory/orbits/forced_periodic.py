@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sloshval.core.errors import EngineError
 from sloshval.model.equations import Eq14, FullModel
-from sloshval.model.trajectory import EngineError
 from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.floquet import monodromy
 

@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sloshval.core.errors import EngineError
 from sloshval.model.equations import Eq14
 from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError, Trajectory, output_grid
+from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.floquet import SHOOT_RTOL, floquet, monodromy
 from sloshval.theory.sttt.free import free_sttt

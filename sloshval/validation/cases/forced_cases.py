@@ -30,13 +30,13 @@ import math
 
 import numpy as np
 
+from sloshval.core.errors import EngineError
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.forcing import parametric_p
 from sloshval.inputs.excitation.profiles import Harmonic
 from sloshval.model.equations import matrix_B, matrix_K
 from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError
 from sloshval.theory.orbits.forced import forced_orbit
 from sloshval.theory.sttt.forced import lateral_sttt, omega_p_sq, omega_p_sq_paper, parametric_sttt
 from sloshval.validation.cases import CLAIM_RULE, Case, Check, Claim, Measurement, claim_tolerance, register

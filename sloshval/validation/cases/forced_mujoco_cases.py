@@ -31,9 +31,9 @@ import math
 
 import numpy as np
 
+from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.profiles import Sawtooth
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError
 from sloshval.theory.orbits.forced import forced_orbit
 from sloshval.validation.cases import Case, Check, Measurement, mujoco_simulate, register
 

@@ -19,11 +19,11 @@ import math
 
 import numpy as np
 
+from sloshval.core.errors import EngineError
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.model.equations import matrix_B
 from sloshval.model.modes import eigh_check, linear_modes
 from sloshval.model.params import DimensionlessParams
-from sloshval.model.trajectory import EngineError
 from sloshval.theory.orbits.periodic import amplitude_fold, backbone, free_orbit
 from sloshval.theory.sttt.free import component_first_order, free_sttt
 from sloshval.validation.cases import CLAIM_RULE, Case, Check, Claim, Measurement, claim_tolerance, register

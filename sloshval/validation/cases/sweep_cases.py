@@ -46,10 +46,11 @@ import os
 
 import numpy as np
 
+from sloshval.engines.mujoco.model import MODELS_DIR
 from sloshval.validation.cases import CLAIM_RULE, Case, Check, Measurement, claim_tolerance, register
 from sloshval.validation.cases.forced_cases import FIG12_CLAIM
 
-SCENARIO = os.path.join(os.path.dirname(__file__), "..", "..", "..", "models", "scenarios", "sweep-lateral-harmonic.toml")
+SCENARIO = os.path.join(MODELS_DIR, "scenarios", "sweep-lateral-harmonic.toml")
 GRID = "excitation.omega=1.8:2.5:0.02"
 #: No quick variant: measured, a coarser grid (1.94:2.42:0.08) leaves the down sweep's low-branch points unsettled
 #: after 150 periods (1 of 7 period 1, the lower fold's jump not found) and fails (b) and (c); ``quick`` runs GRID.
