@@ -66,9 +66,9 @@ _LAZY = {
     # the MuJoCo engine's own functions
     "simulate_mujoco": "engines.mujoco.engine", "simulate_mujoco_batch": "engines.mujoco.engine",
     "simulate_wall_only": "engines.mujoco.engine", "rig_physical_params": "engines.mujoco.engine",
-    "native_available": "engines.mujoco.engine",
+    "native_available": "engines.mujoco.native",
 }
-_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v == "engines.mujoco.engine")
+_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v.startswith("engines.mujoco."))
 
 
 def __getattr__(name):

@@ -93,7 +93,7 @@ def _x1_max(result) -> np.ndarray:
 def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure: int = 30, dask: bool = True,
                 peer: bool = True, scenario: str | None = None, log=None) -> dict:
     """Accuracy, then interleaved timings (see the module docstring); returns the whole record."""
-    from sloshval.engines.mujoco.engine import native_status
+    from sloshval.engines.mujoco.native import native_status
     from sloshval.inputs.scenario import load_scenario
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 2:

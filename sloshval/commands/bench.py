@@ -73,10 +73,10 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
     import numpy as np
     from mujoco import rollout
 
-    from sloshval.engines.mujoco.engine import step_plan
     from sloshval.engines.mujoco.model import build_model, set_state
     from sloshval.engines.mujoco.native import native_status
     from sloshval.engines.mujoco.passive import native_config, python_passive
+    from sloshval.engines.mujoco.steps import step_plan
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
@@ -158,7 +158,8 @@ def _step_text(res) -> str:
 # ---------------------------------------------------------------- timestep
 def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0) -> list[dict]:
     """Error of the default timestep (and of the former fixed one) against scipy at rtol 1e-12."""
-    from sloshval.engines.mujoco.engine import DEFAULT_TIMESTEP, rig_physical_params, simulate_mujoco
+    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco
+    from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP
     from sloshval.engines.scipy import simulate_scipy as simulate
 
     rows = []

@@ -292,7 +292,7 @@ def _versions(engine: str) -> dict:
     if engine.startswith("mujoco"):
         import mujoco
 
-        from sloshval.engines.mujoco import engine as me
+        from sloshval.engines.mujoco import steps as me
 
         out["mujoco"] = mujoco.__version__
         # the default timestep follows the wall by this rule, checked by step doubling at this tolerance: a
@@ -609,7 +609,7 @@ def _even_step(job: _PointJob, physical, h: float) -> float:
 def _choose_timesteps(specs: list[ChainSpec], jobs: list[_PointJob], nthread: int) -> list[tuple]:
     """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
     from sloshval.core.errors import AccuracyWarning
-    from sloshval.engines.mujoco.engine import ERROR_ORDER, accuracy_timestep
+    from sloshval.engines.mujoco.steps import ERROR_ORDER, accuracy_timestep
 
     rig = _rig(specs[0].engine)
     order = ERROR_ORDER[rig]

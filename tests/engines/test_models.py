@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sloshval.engines.mujoco.engine import DEFAULT_TIMESTEP, rig_physical_params
+from sloshval.engines.mujoco.engine import rig_physical_params
 from sloshval.engines.mujoco.model import (
     MODELS_DIR,
     RIGS,
@@ -20,6 +20,7 @@ from sloshval.engines.mujoco.model import (
     wall_declaration,
 )
 from sloshval.engines.mujoco.passive import python_passive
+from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP
 from sloshval.model.params import DimensionlessParams
 
 FILES = sorted(glob.glob(os.path.join(MODELS_DIR, "*.xml")))

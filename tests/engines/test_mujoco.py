@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from sloshval.core.errors import EngineError
-from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco, simulate_mujoco_batch, step_plan
+from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco, simulate_mujoco_batch
 from sloshval.engines.mujoco.model import CONNECT_SOLIMP, DEFAULT_BOB_INERTIA, DEFAULT_ROD_INERTIA, build_model
 from sloshval.engines.mujoco.passive import python_passive
+from sloshval.engines.mujoco.steps import step_plan
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.profiles import Sawtooth
 from sloshval.model.params import DimensionlessParams

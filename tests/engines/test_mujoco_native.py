@@ -11,14 +11,9 @@ import numpy as np
 import pytest
 
 from sloshval.core.errors import AccuracyWarning
-from sloshval.engines.mujoco.engine import (
-    Job,
-    native_available,
-    simulate_mujoco,
-    simulate_mujoco_batch,
-    simulate_wall_only,
-)
+from sloshval.engines.mujoco.engine import Job, simulate_mujoco, simulate_mujoco_batch, simulate_wall_only
 from sloshval.engines.mujoco.model import build_model, build_spec, parse_number, wall_declaration
+from sloshval.engines.mujoco.native import native_available
 from sloshval.engines.mujoco.passive import native_config, python_passive
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.profiles import (
@@ -152,20 +147,23 @@ def test_results_do_not_depend_on_the_thread_count_or_the_batch():
 
 def test_chains_longer_than_a_segment_match_a_plain_step_loop():
     """The segmented rollout equals MuJoCo's own mj_step loop on the tree rig (no solver warmstart)."""
-    from sloshval.engines.mujoco import engine as me
+    from sloshval.engines.mujoco.jobs import prepare, to_trajectory
+    from sloshval.engines.mujoco.model import read_state
+    from sloshval.engines.mujoco.rollout import STATE_SPEC, initial_state
+    from sloshval.engines.mujoco.steps import SEGMENT_STEPS
+    from sloshval.model.params import DEFAULT_SCALE
 
     tr = simulate_mujoco(P0, (1.1, 0.0), (0.0, 0.3), 25.0, rig="tree", timestep=5e-4, tol=None)
-    assert (tr.t.size - 1) * tr.meta["steps_per_sample"] > 2 * me.SEGMENT_STEPS
-    job = me._prepare(P0, (1.1, 0.0), (0.0, 0.3), 25.0, 0.05, None, "tree", 5e-4, me.DEFAULT_SCALE, None,
-                      tol=None)
+    assert (tr.t.size - 1) * tr.meta["steps_per_sample"] > 2 * SEGMENT_STEPS
+    job = prepare(P0, (1.1, 0.0), (0.0, 0.3), 25.0, 0.05, None, "tree", 5e-4, DEFAULT_SCALE, None, tol=None)
     m, d = job.model, mujoco.MjData(job.model)
-    mujoco.mj_setState(m, d, me._initial_state(job), me._STATE_SPEC)
+    mujoco.mj_setState(m, d, initial_state(job), STATE_SPEC)
     qpos, qvel = [d.qpos.copy()], [d.qvel.copy()]
     for _ in range(tr.t.size - 1):
         mujoco.mj_step(m, d, job.nsub)
         qpos.append(d.qpos.copy())
         qvel.append(d.qvel.copy())
-    loop = me._to_trajectory(job, me.read_state(m, "tree", np.array(qpos), np.array(qvel)), None, 0.0, "loop")
+    loop = to_trajectory(job, read_state(m, "tree", np.array(qpos), np.array(qvel)), None, 0.0, "loop")
     assert np.array_equal(loop.state, tr.state)
 
 
@@ -284,7 +282,7 @@ def test_step_doubling_estimate_brackets_the_true_error():
 
 
 def test_default_timestep_follows_the_wall():
-    from sloshval.engines.mujoco.engine import wall_timestep
+    from sloshval.engines.mujoco.steps import wall_timestep
 
     steps = [wall_timestep(n, 1.0, 1.1, "tree", 4.43) for n in (6, 12, 24)]
     assert steps[0] > steps[1] > steps[2]

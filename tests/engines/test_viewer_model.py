@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from sloshval.engines.mujoco.engine import native_available
+from sloshval.engines.mujoco.native import native_available
 from sloshval.model.wall import WallLaw
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "..", "models")

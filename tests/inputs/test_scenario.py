@@ -331,7 +331,7 @@ RIGS = [
     # errors of order h^3 |jump f'| ~ 1e-11 each. Measured (t_end 2): at most 3.1e-11 (pulse).
     ("mujoco-tree", "tree", 1e-9),
     # The parallelogram's connect constraint adds an error falling as the timestep squared,
-    # 3e-7 at 5e-4 s (mujoco_engine.DEFAULT_TIMESTEP), so about 1.2e-8 at 1e-4 s. Measured: at most 2.7e-10.
+    # 3e-7 at 5e-4 s (DEFAULT_TIMESTEP, engines.mujoco.steps), so about 1.2e-8 at 1e-4 s. Measured: at most 2.7e-10.
     ("mujoco", "parallelogram", 2e-8),
 ]
 

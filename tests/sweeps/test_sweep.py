@@ -13,7 +13,7 @@ import pytest
 
 import sloshval
 from sloshval.cli import main
-from sloshval.engines.mujoco import engine as mujoco_engine
+from sloshval.engines.mujoco import steps as mujoco_steps
 from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth
 from sloshval.inputs.scenario import load_scenario
 
@@ -257,7 +257,7 @@ def test_tol_chooses_each_chains_timestep_by_step_doubling(scenario, monkeypatch
     err = (a.points["x1_max"] - fine.points["x1_max"]).abs().max()
     assert err <= tol, err
     # a first guess far too coarse (half the sampling interval) is refined until the estimate meets tol
-    monkeypatch.setattr(mujoco_engine, "accuracy_timestep", lambda *a, **k: 1.0)
+    monkeypatch.setattr(mujoco_steps, "accuracy_timestep", lambda *a, **k: 1.0)
     tight = sw.sweep(scenario, ["excitation.omega=1.9", "excitation.amplitude=0.4"], engine="mujoco-tree",
                      workers=1, tol=1e-7, direction="up", **{k: v for k, v in kw.items() if k != "direction"})
     (choice,) = tight.summary["timestep"]["chains"]
@@ -423,7 +423,7 @@ def test_period_is_relative_to_the_response_scale():
 def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenario, monkeypatch):
     # a chain file holds metrics (period) and a trajectory made under the rules of its day: a rerun under other rules
     # must compute the chain again, not reuse it
-    from sloshval.engines.mujoco import engine as mujoco_engine
+    from sloshval.engines.mujoco import steps as mujoco_steps
 
     def key(engine):
         return sw.plan_sweep(scenario, "excitation.omega=1.8,2.0", direction="up", engine=engine).chains[0].key
@@ -433,7 +433,7 @@ def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenar
     assert key("scipy-eq14") != base_scipy
     monkeypatch.undo()
     assert key("scipy-eq14") == base_scipy and key("mujoco-tree") == base_mujoco
-    monkeypatch.setattr(mujoco_engine, "WALL_STEP_COEF", 0.05)
+    monkeypatch.setattr(mujoco_steps, "WALL_STEP_COEF", 0.05)
     assert key("mujoco-tree") != base_mujoco and key("scipy-eq14") == base_scipy
 
 

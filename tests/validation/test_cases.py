@@ -115,8 +115,9 @@ def test_native_case_fails_when_a_run_falls_back(monkeypatch):
     """mujoco-native-equals-python compares the plugin with the callback: a run that silently took the
     Python path would agree to the bit, and the path check fails the case."""
     import sloshval.engines.mujoco.engine as me
+    from sloshval.engines.mujoco.native import native_status
 
-    ok, why = me.native_status()
+    ok, why = native_status()
     if not ok:
         pytest.skip(why)
     real = me.simulate_mujoco

@@ -206,7 +206,8 @@ register(Case(
 
 
 def _run_native(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import native_status, simulate_mujoco
+    from sloshval.engines.mujoco.engine import simulate_mujoco
+    from sloshval.engines.mujoco.native import native_status
     from sloshval.inputs.excitation.profiles import Harmonic
 
     ok, reason = native_status()
