@@ -32,7 +32,8 @@ from sloshval.viz.rig import axis_angle_quaternions, physical_of, rig_geometry, 
 from sloshval.core import atomic
 from sloshval.model.trajectory import Trajectory
 
-__all__ = ["record_run", "record_validation", "engine_colour", "normalise_trajectories", "APPLICATION_ID"]
+__all__ = ["AtomicRecording", "record_run",
+           "record_validation", "engine_colour", "normalise_trajectories", "APPLICATION_ID"]
 
 APPLICATION_ID = "sloshval"
 
@@ -351,7 +352,7 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
 
 
 # ------------------------------------------------------------------ files
-class _AtomicRecording:
+class AtomicRecording:
     """A recording stream saved to a temporary file beside ``path`` (sloshval.core.atomic); renamed into place
     on success, removed on any error or signal."""
 
@@ -394,7 +395,7 @@ def record_run(path, scenario, trajectories, extra_text: str | None = None) -> N
         raise ValueError("`trajectories` is empty: a recording needs at least one engine's trajectory")
     name = str(getattr(scenario, "name", None) or "run")
     hints = {}
-    holder = _AtomicRecording(path, lambda: bp.run_blueprint(**hints))
+    holder = AtomicRecording(path, lambda: bp.run_blueprint(**hints))
     with holder as rec:
         rec.send_recording_name(name)
         hints.update(log_run(rec, "", name, trajs, extra_text))
@@ -491,7 +492,7 @@ def record_validation(path, report: dict, trajectories_by_case: dict, curves_by_
               for cid in ids}
 
     layout_cases = []
-    holder = _AtomicRecording(path, lambda: bp.validation_blueprint(layout_cases))
+    holder = AtomicRecording(path, lambda: bp.validation_blueprint(layout_cases))
     with holder as rec:
         rec.send_recording_name("validation")
         rec.log("/summary", rr.TextDocument(_summary_text(report, cases), media_type=rr.MediaType.MARKDOWN),

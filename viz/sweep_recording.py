@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import rerun as rr
-from sloshval.viz.recording import _AtomicRecording
+from sloshval.viz.recording import AtomicRecording
 
 __all__ = ["record_sweep"]
 
@@ -23,7 +23,7 @@ def _name(chain) -> str:
 def record_sweep(path, result) -> None:
     """Write ``result`` (a SweepResult) to the .rrd file ``path`` (renamed into place when complete)."""
     swept = result.plan.vary[0].path
-    with _AtomicRecording(path, lambda: None) as rec:
+    with AtomicRecording(path, lambda: None) as rec:
         rec.send_recording_name(f"sweep {result.plan.scenario.name}")
         for chain in result.chains:
             name = _name(chain)

@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from sloshval.core.checks import choice, pair, positive
 from sloshval.core.errors import EngineError
 from sloshval.core.options import SCIPY_METHODS, check_rtol
-from sloshval.model.equations import Eq14, FullModel
+from sloshval.model.equations import Eq14, FullModel, PaperFull
 from sloshval.model.params import (
     DEFAULT_SCALE,
     DimensionlessParams,
@@ -33,23 +33,6 @@ MODELS = {"full": "scipy", "eq14": "scipy-eq14"}
 #: the implicit methods, which take the analytic Jacobian
 _JAC_METHODS = ("Radau", "BDF", "LSODA")
 assert set(_JAC_METHODS) <= set(SCIPY_METHODS)
-
-
-class _PaperFull:
-    """The full model (8)-(9) rewritten in t_bar and paper coordinates."""
-
-    def __init__(self, model: FullModel):
-        P = model.params
-        self.model = model
-        self.w = model.w
-        self.s = np.array([P.theta0, P.theta0, P.theta0 * self.w, P.theta0 * self.w])
-
-    def rhs(self, tb, yp):
-        return self.model.rhs(tb / self.w, yp * self.s) / (self.s * self.w)
-
-    def jac(self, tb, yp):
-        J = self.model.jac(tb / self.w, yp * self.s)
-        return J * self.s[None, :] / (self.s[:, None] * self.w)
 
 
 #: a scipy run that would take longer than this (projected from its pace, checked after _PACE_AFTER_S of
@@ -141,7 +124,7 @@ def simulate_scipy(
     t_span = (0.0, float(max(grid[-1], t_end)))
 
     if model == "full":
-        system = _PaperFull(FullModel(physical, excitation))
+        system = PaperFull(FullModel(physical, excitation))
         source = "scipy"
     else:
         system = Eq14(dim, excitation)

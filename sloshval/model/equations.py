@@ -26,10 +26,12 @@ import math
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.model.params import DimensionlessParams, PhysicalParams
 from sloshval.model.wall import WallLaw
 
 __all__ = [
+    "PaperFull", "energy", "energy_drift",
     "matrix_B", "matrix_K", "matrix_D", "matrix_P", "vector_Q", "vector_N", "jacobian_N",
     "wall_law_dimensionless", "wall_law_physical",
     "Eq14", "FullModel",
@@ -230,3 +232,46 @@ class FullModel:
         y = np.asarray(y_paper, dtype=float)
         scale = np.array([P.theta0, P.theta0, P.theta0 * self.w, P.theta0 * self.w])
         return np.asarray(t_bar) / self.w, y * scale
+
+
+class PaperFull:
+    """The full model (8)-(9) rewritten in t_bar and paper coordinates: ``rhs(t_bar, y)`` and ``jac(t_bar, y)``
+    with y = (x1, x2, x1', x2') (eqs. 12-13), as the scipy engine and the forced orbits integrate it."""
+
+    def __init__(self, model: FullModel):
+        P = model.params
+        self.model = model
+        self.w = model.w
+        self.s = np.array([P.theta0, P.theta0, P.theta0 * self.w, P.theta0 * self.w])
+
+    def rhs(self, tb, yp):
+        return self.model.rhs(tb / self.w, yp * self.s) / (self.s * self.w)
+
+    def jac(self, tb, yp):
+        J = self.model.jac(tb / self.w, yp * self.s)
+        return J * self.s[None, :] / (self.s[:, None] * self.w)
+
+
+def energy(trajectory, model: str = "eq14") -> np.ndarray:
+    """Energy of the undamped, unforced system along a `Trajectory`.
+
+    ``"eq14"``: dimensionless energy of eq. (14); ``"full"``: physical energy [J] of eqs. (8)-(9)
+    (needs the trajectory's ``physical`` parameters). It lives here, not on `Trajectory`, so that the
+    result type (which the MuJoCo engine builds) does not import the equations of motion.
+    """
+    if model == "eq14":
+        return Eq14(trajectory.params).energy(trajectory.state)
+    if model == "full":
+        if trajectory.physical is None:
+            raise InputError(f"Trajectory from `{trajectory.source}` has no physical parameters for the full energy",
+                             "model", model)
+        fm = FullModel(trajectory.physical)
+        _, y = fm.from_paper(trajectory.t, trajectory.state)
+        return fm.energy(y)
+    raise InputError(f"`model` must be 'eq14' or 'full', got {model!r}", "model", model)
+
+
+def energy_drift(trajectory, model: str = "eq14") -> float:
+    """max |E(t) - E(0)| / |E(0)| along a `Trajectory`."""
+    e = energy(trajectory, model)
+    return float(np.max(np.abs(e - e[0])) / abs(e[0]))

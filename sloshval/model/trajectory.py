@@ -224,31 +224,6 @@ class Trajectory:
             return float("nan")
         return float((c[-1] - c[0]) / (c.size - 1))
 
-    def energy(self, model: str = "eq14") -> np.ndarray:
-        """Energy of the undamped, unforced system along the trajectory.
-
-        ``"eq14"``: dimensionless energy of eq. (14); ``"full"``: physical energy [J] of
-        eqs. (8)-(9) (needs ``physical``).
-        """
-        # lazy, to keep the engines independent: the MuJoCo engine imports Trajectory and must not load
-        # the equations of motion
-        from sloshval.model.equations import Eq14, FullModel
-
-        if model == "eq14":
-            return Eq14(self.params).energy(self.state)
-        if model == "full":
-            if self.physical is None:
-                raise ValueError(f"Trajectory from `{self.source}` has no physical parameters for the full energy")
-            fm = FullModel(self.physical)
-            _, y = fm.from_paper(self.t, self.state)
-            return fm.energy(y)
-        raise ValueError(f"`model` must be 'eq14' or 'full', got {model!r}")
-
-    def energy_drift(self, model: str = "eq14") -> float:
-        """max |E(t) - E(0)| / |E(0)|."""
-        e = self.energy(model)
-        return float(np.max(np.abs(e - e[0])) / abs(e[0]))
-
     # ------------------------------------------------------------ export
     def to_csv(self, path: str | os.PathLike | None = None) -> str:
         """CSV with header t,x1,x2,v1,v2 at full precision (17 significant digits).

@@ -10,6 +10,7 @@ from sloshval.engines.scipy import simulate_scipy
 from sloshval.model.equations import (
     Eq14,
     FullModel,
+    energy_drift,
     jacobian_N,
     matrix_B,
     matrix_D,
@@ -98,4 +99,4 @@ def test_energy_drift_is_not_zero_by_construction():
     """The drift measure sees a wrong integration: a loose tolerance drifts visibly."""
     p = DimensionlessParams()
     tr = simulate_scipy(p, **ORBIT, model="eq14", method="RK45", rtol=1e-4, atol=1e-6)
-    assert tr.energy_drift("eq14") > 1e-6
+    assert energy_drift(tr, "eq14") > 1e-6

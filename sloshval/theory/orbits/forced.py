@@ -34,10 +34,10 @@ from scipy.integrate import solve_ivp
 
 from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.forcing import (
-    _check_kind,
-    _check_omega0,
-    _check_p0,
-    _check_params,
+    check_kind,
+    check_omega0,
+    check_p0,
+    check_params,
     forcing,
     quarter_period,
 )
@@ -256,10 +256,10 @@ def forced_orbit(params: DimensionlessParams, kind: str = "lateral", p0: float =
     Raises ``EngineError`` when no start converges (or, damped and parametric, every start
     falls onto the rest state).
     """
-    params = _check_params(params)
-    kind = _check_kind(kind)
-    p0 = _check_p0(p0)
-    W = _check_omega0(Omega0)
+    params = check_params(params)
+    kind = check_kind(kind)
+    p0 = check_p0(p0)
+    W = check_omega0(Omega0)
     token = _WORK.set(_Work(f"forced orbit ({kind}, p0={p0!r}, Omega0={W!r})", MAX_SHOOT_EVALUATIONS))
     try:
         return _forced_orbit(params, kind, p0, W, guess, rtol, stability, tol, max_iter)
@@ -428,15 +428,15 @@ def forced_response_curve(params: DimensionlessParams, kind, p0: float | None, O
     ``floquet``'s verdict, as for the paper's forcings.
     """
     if isinstance(kind, Excitation):
-        params = _check_params(params)
+        params = check_params(params)
         return _general_curve(params, kind, p0, Omega0_range, start, ds, ds_max, max_steps, rtol, stability,
                               direction, periods)
     if periods != 1:
         raise ValueError(f"`periods` is for an excitation as `kind`; the paper's forcings fix their response period "
                          f"4a, got {periods!r}")
-    params = _check_params(params)
-    kind = _check_kind(kind)
-    p0 = _check_p0(p0)
+    params = check_params(params)
+    kind = check_kind(kind)
+    p0 = check_p0(p0)
     lo, hi = (float(v) for v in Omega0_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
         raise ValueError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {Omega0_range!r}")

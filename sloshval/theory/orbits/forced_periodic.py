@@ -30,11 +30,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.core.errors import EngineError
-from sloshval.model.equations import Eq14, FullModel
+from sloshval.model.equations import Eq14, FullModel, PaperFull
 from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.floquet import monodromy
 
-__all__ = ["PeriodicBranch", "periodic_orbit", "continue_periodic", "phase_grid", "STABILITY_MARGIN", "ORBIT_RTOL",
+__all__ = ["orbit_system", "PeriodicBranch",
+           "periodic_orbit", "continue_periodic", "phase_grid", "STABILITY_MARGIN", "ORBIT_RTOL",
            "CONTINUATION_RTOL"]
 
 ORBIT_RTOL = 1e-10  #: relative tolerance of the shooting integrations (DOP853)
@@ -55,15 +56,15 @@ def phase_grid(period: float, samples: int) -> np.ndarray:
     return t
 
 
-def _system(model: str, params, excitation, scale=None):
+def orbit_system(model: str, params, excitation, scale=None):
+    """(rhs, jac) in paper coordinates of the model the orbits solve: ``"eq14"`` (eq. 14) or ``"full"``
+    (eqs. 8-9 at ``scale``), under ``excitation``."""
     if model == "eq14":
         eq = Eq14(params, excitation)
         return eq.rhs, eq.jac
     if model == "full":
-        from sloshval.engines.scipy import _PaperFull  # the scipy engine's paper-coordinate form of eqs. (8)-(9)
-
         physical = params.to_physical(scale) if scale is not None else params.to_physical()
-        sys_ = _PaperFull(FullModel(physical, excitation))
+        sys_ = PaperFull(FullModel(physical, excitation))
         return sys_.rhs, sys_.jac
     raise ValueError(f"`model` must be 'eq14' or 'full', got {model!r}")
 
@@ -92,7 +93,7 @@ def periodic_orbit(params, excitation, period: float, guess=None, *, model: str 
     """(y0, residual): the period-T orbit near ``guess`` (a state), or, without one, the orbit the
     motion from rest settles on after ``settle_periods`` periods. Newton stops when its step is
     below ``tol`` (relative to max(1, |y|)). Raises EngineError."""
-    rhs, jac = _system(model, params, excitation, scale)
+    rhs, jac = orbit_system(model, params, excitation, scale)
     T = float(period)
     if guess is None:
         sol = solve_ivp(rhs, (0.0, settle_periods * T), np.zeros(4), method="DOP853", rtol=1e-8, atol=1e-9)
@@ -149,7 +150,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
 
     def shoot(u):
         params, exc, T, scale = system_at(float(u[-1]))
-        rhs, jac = _system(model, params, exc, scale)
+        rhs, jac = orbit_system(model, params, exc, scale)
         return monodromy(rhs, jac, u[:4], T, rtol=rtol, atol=rtol * 0.1)
 
     cache: dict = {}
@@ -171,7 +172,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
 
     def end_state(u):
         params, exc, T, scale = system_at(float(u[-1]))
-        rhs, _ = _system(model, params, exc, scale)
+        rhs, _ = orbit_system(model, params, exc, scale)
         sol = solve_ivp(rhs, (0.0, T), u[:4], method="DOP853", rtol=rtol, atol=rtol * 0.1)
         return sol.y[:, -1] - u[:4]
 
@@ -195,7 +196,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
     def measure(u):
         s = float(u[-1])
         params, exc, T, scale = system_at(s)
-        rhs, jac_ = _system(model, params, exc, scale)
+        rhs, jac_ = orbit_system(model, params, exc, scale)
         K = samples_at(s)
         sol = solve_ivp(rhs, (0.0, T), u[:4], method="DOP853", t_eval=phase_grid(T, K), rtol=rtol, atol=rtol * 0.1)
         peak = np.max(np.abs(sol.y[:2]), axis=1)

@@ -30,10 +30,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from sloshval.inputs.excitation.forcing import (
-    _check_kind,
-    _check_omega0,
-    _check_p0,
-    _check_params,
+    check_kind,
+    check_omega0,
+    check_p0,
+    check_params,
     forcing,
     parametric_p,
     quarter_period,
@@ -59,7 +59,7 @@ def omega_p_sq(params: DimensionlessParams, p: float) -> tuple[float, float]:
 
     The determinant is the quadratic det(B) s^2 - c1 s + det(K + p P^) with det B = 1/mu - 1 > 0.
     """
-    _check_params(params)
+    check_params(params)
     B = matrix_B(params)
     Kp = matrix_K(params) + p * _Phat(params)
     c2 = float(np.linalg.det(B))
@@ -81,7 +81,7 @@ def omega_p_sq_paper(params: DimensionlessParams, p: float) -> tuple[float, floa
     The printed term p (1-lam)/(1-mu) * (nu^2-lam)/(1-lam) is p (nu^2-lam)/(1-mu): with it
     the formula has no singularity. An independent check of ``omega_p_sq``.
     """
-    _check_params(params)
+    check_params(params)
     lam, mu, nu = params.lam, params.mu, params.nu
     w1, w2 = frequency_squares(nu, mu)
     S = 0.5 * (w1 + w2)
@@ -290,9 +290,9 @@ def _real_roots_trinomial(beta: float, n: int, c1: float, c0: float) -> list[flo
 
 def lateral_sttt(params: DimensionlessParams, p0: float, Omega0: float) -> ForcedSTTT:
     """Every real root of the lateral amplitude-frequency relation (64)-(66) at Omega0."""
-    params = _check_params(params)
-    p0 = _check_p0(p0)
-    W = _check_omega0(Omega0)
+    params = check_params(params)
+    p0 = check_p0(p0)
+    W = check_omega0(Omega0)
     W2 = W * W
     lam, mu, nu2, n, beta = params.lam, params.mu, params.nu**2, params.n, params.beta
     note = _damping_note(params)
@@ -320,9 +320,9 @@ def lateral_sttt(params: DimensionlessParams, p0: float, Omega0: float) -> Force
 
 def parametric_sttt(params: DimensionlessParams, p0: float, Omega0: float) -> ForcedSTTT:
     """Every nontrivial real root of the parametric relation (56)-(60) at Omega0, with omega_p^2."""
-    params = _check_params(params)
-    p0 = _check_p0(p0)
-    W = _check_omega0(Omega0)
+    params = check_params(params)
+    p0 = check_p0(p0)
+    W = check_omega0(Omega0)
     W2 = W * W
     lam, mu, nu2, n, beta = params.lam, params.mu, params.nu**2, params.n, params.beta
     p = parametric_p(p0)
@@ -357,5 +357,5 @@ def parametric_sttt(params: DimensionlessParams, p0: float, Omega0: float) -> Fo
 
 
 def forced_sttt(params: DimensionlessParams, kind: str, p0: float, Omega0: float) -> ForcedSTTT:
-    return (lateral_sttt if _check_kind(kind) == "lateral" else parametric_sttt)(params, p0, Omega0)
+    return (lateral_sttt if check_kind(kind) == "lateral" else parametric_sttt)(params, p0, Omega0)
 

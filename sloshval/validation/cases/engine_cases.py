@@ -6,6 +6,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.engines.scipy import simulate_scipy
+from sloshval.model.equations import energy_drift
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.wall import WallLaw, unit_wall_period
 from sloshval.validation.cases import Case, Measurement, register
@@ -44,7 +45,7 @@ register(Case(
 def _energy(model: str):
     def run(quick: bool) -> Measurement:
         tr = simulate_scipy(PAPER, [1.2, 0.0], [0.0, 0.0], 50.0, model=model, rtol=1e-12, atol=1e-13)
-        drift = tr.energy_drift(model)
+        drift = energy_drift(tr, model)
         return Measurement(measured=drift, expected=0.0, error=drift,
                            details={"x1_max": tr.amplitude(0), "t_end": 50.0}, trajectories={tr.source: tr})
     return run

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sloshval.model.equations import energy_drift
 from sloshval.validation.cases import Case, Check, Measurement, register
 
 
@@ -166,7 +167,7 @@ def _run_energy(quick: bool) -> Measurement:
     from sloshval.engines.mujoco.engine import simulate_mujoco
 
     tr = simulate_mujoco(_params(), (1.1, 0.0), (0.0, 0.0), 60.0, rig="tree", timestep=2.5e-4)
-    drift = tr.energy_drift("full")
+    drift = energy_drift(tr, "full")
     return Measurement(measured=drift, expected=0.0, error=drift, trajectories={"mujoco-tree": tr})
 
 

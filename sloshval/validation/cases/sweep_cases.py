@@ -85,7 +85,7 @@ def _run(quick: bool) -> Measurement:
 
     sw = importlib.import_module("sloshval.sweeps.sweep")
     from sloshval.theory.orbits.floquet import monodromy
-    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, _system, periodic_orbit, phase_grid
+    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid
 
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
     out = os.path.join(cache, "sweep.harmonic-hysteresis") if cache else None
@@ -103,7 +103,7 @@ def _run(quick: bool) -> Measurement:
             sc = sw.set_value(res.plan.scenario, "excitation.omega", w)
             T = sw.forcing_period(sc.excitation)
             y0, _ = periodic_orbit(sc.params, sc.excitation, T, np.asarray(state), model="full", scale=sc.scale)
-            rhs, jac = _system("full", sc.params, sc.excitation, sc.scale)
+            rhs, jac = orbit_system("full", sc.params, sc.excitation, sc.scale)
             K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
             from scipy.integrate import solve_ivp
 
@@ -238,7 +238,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
     from sloshval.inputs.scenario import Scenario
     from sloshval.model.modes import linear_modes
     from sloshval.theory.orbits.floquet import monodromy
-    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, _system, periodic_orbit, phase_grid
+    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid
 
     sw = importlib.import_module("sloshval.sweeps.sweep")
     params = _fig12_params()
@@ -269,7 +269,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
         if not p["diverged"]:
             y, _ = periodic_orbit(sc.params, sc.excitation, T, np.asarray(state), model="full", scale=sc.scale,
                                   tol=FIG12_NEWTON_TOL)
-            rhs, jac = _system("full", sc.params, sc.excitation, sc.scale)
+            rhs, jac = orbit_system("full", sc.params, sc.excitation, sc.scale)
             K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
             sol = solve_ivp(rhs, (0.0, T), y, method="DOP853", t_eval=phase_grid(T, K), rtol=1e-10,
                             atol=1e-11)
