@@ -44,7 +44,8 @@ from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.engines.registry import ENGINE_NAMES, ENGINES, run_engine, run_engines, simulate
 from sloshval.core.errors import EngineUnavailable
 # response maps (the module loads pandas and Dask only when a sweep runs)
-from sloshval.sweeps.sweep import SweepResult, sweep
+from sloshval.sweeps.result import SweepResult
+from sloshval.sweeps.sweep import sweep
 # results
 from sloshval.model.trajectory import Trajectory
 from sloshval.core.errors import EngineError

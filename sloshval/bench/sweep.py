@@ -31,13 +31,14 @@ the sweep's own overhead from how the machine scales a bare rollout to 2 threads
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import os
 import statistics
 import time
 import warnings
 
 import numpy as np
+
+from sloshval.sweeps.sweep import sweep
 
 __all__ = ["bench_sweep", "sweep_text", "MAP", "PEER_RTOLS", "REFERENCE_RTOL"]
 
@@ -47,10 +48,6 @@ MAP = ("excitation.omega=2.0,2.1,2.2,2.3", "excitation.amplitude=0.3,0.4,0.5,0.6
 REFERENCE_RTOL = 1e-10
 PEER_RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 TARGETS = {"efficiency_min": 0.8, "threads2_speedup_min": 1.7, "dask_ratio_max": 1.2, "peer_ratio_min": 2.0}
-
-
-def _sw():
-    return importlib.import_module("sloshval.sweeps.sweep")  # the module (``sloshval.sweeps.sweep`` is the function)
 
 
 def _scipy_scenario(scenario, rtol: float):
@@ -102,17 +99,16 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
     if not ok:
         raise ValueError(f"`bench sweep` measures the native path: {reason}")
     say = log or (lambda text: None)
-    sw = _sw()
     sc = load_scenario(os.path.normpath(scenario or SCENARIO))
     kw = dict(settle=settle, measure=measure, continuation=False)
 
     def mujoco_map(workers=None, scheduler="local"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return sw.sweep(sc, list(MAP), engine="mujoco-tree", tol=tol, workers=workers, scheduler=scheduler, **kw)
+            return sweep(sc, list(MAP), engine="mujoco-tree", tol=tol, workers=workers, scheduler=scheduler, **kw)
 
     def scipy_map(rtol):
-        return sw.sweep(_scipy_scenario(sc, rtol), list(MAP), engine="scipy", workers=1, **kw)
+        return sweep(_scipy_scenario(sc, rtol), list(MAP), engine="scipy", workers=1, **kw)
 
     # ---- accuracy
     t0 = time.perf_counter()

@@ -14,7 +14,7 @@ from sloshval.commands._common import CommandError, add_json_option, check_rrd, 
 
 
 def register(subparsers) -> None:
-    from sloshval.sweeps.sweep import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES
+    from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES
 
     p = subparsers.add_parser(
         "sweep", help="stepped-sine sweeps up/down and 2-D response maps over any scenario value",
@@ -80,7 +80,8 @@ def _num(name: str, text):
 
 def handle(args) -> int:
     from sloshval.sweeps.output import prepare_dir, write_outputs
-    from sloshval.sweeps.sweep import Progress, check_scheduler, connect, execute, plan_sweep
+    from sloshval.sweeps.plan import plan_sweep
+    from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
     plan = plan_sweep(args.scenario, args.vary, direction=args.direction, engine=args.engine, start=args.start,
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),

@@ -1,7 +1,6 @@
-"""`sloshval sweep` and `sloshval.sweeps.sweep`: paths, ranges, stepped-sine chains, metrics, jumps,
+"""`sloshval sweep` and `sloshval.sweeps`: paths, ranges, stepped-sine chains, metrics, jumps,
 outputs, resume, independence of the worker count, and bad input that writes nothing."""
 
-import importlib
 import json
 import math
 import os
@@ -14,10 +13,17 @@ import pytest
 import sloshval
 from sloshval.cli import main
 from sloshval.engines.mujoco import engine as mujoco_engine
-from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth
+from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth, excitation_period
 from sloshval.inputs.scenario import load_scenario
-
-sw = importlib.import_module("sloshval.sweeps.sweep")  # the module; `sloshval.sweeps.sweep` is the function
+from sloshval.sweeps import rules as sweep_rules
+from sloshval.sweeps import run as sweep_run
+from sloshval.sweeps.chains import run_chain
+from sloshval.sweeps.jumps import find_jumps
+from sloshval.sweeps.paths import parse_vary, set_value, valid_paths
+from sloshval.sweeps.plan import ChainSpec, plan_sweep
+from sloshval.sweeps.points import PointJob, point_job, point_metrics, run_scipy_point, section_period
+from sloshval.sweeps.rules import PERIOD_MAX
+from sloshval.sweeps.sweep import sweep
 
 SCENARIO = """
     name = "sweep-small"
@@ -91,10 +97,10 @@ def _write(tmp_path, name, text):
 
 # ---------------------------------------------------------------- paths and ranges
 def test_range_includes_stop_on_the_grid_and_lists_keep_their_values():
-    assert sw.parse_vary("excitation.omega=1.6:1.8:0.05").values == (1.6, 1.65, 1.7, 1.75, 1.8)
-    assert sw.parse_vary("excitation.omega=1.6:1.79:0.05").values == (1.6, 1.65, 1.7, 1.75)
-    assert sw.parse_vary("excitation.omega=2:1.8:-0.1").values == (2.0, 1.9, 1.8)
-    assert sw.parse_vary("params.delta1=0.01,0.03").values == (0.01, 0.03)
+    assert parse_vary("excitation.omega=1.6:1.8:0.05").values == (1.6, 1.65, 1.7, 1.75, 1.8)
+    assert parse_vary("excitation.omega=1.6:1.79:0.05").values == (1.6, 1.65, 1.7, 1.75)
+    assert parse_vary("excitation.omega=2:1.8:-0.1").values == (2.0, 1.9, 1.8)
+    assert parse_vary("params.delta1=0.01,0.03").values == (0.01, 0.03)
 
 
 @pytest.mark.parametrize("text, match", [
@@ -110,49 +116,49 @@ def test_range_includes_stop_on_the_grid_and_lists_keep_their_values():
 ])
 def test_bad_ranges_are_refused(text, match):
     with pytest.raises(ValueError, match=match):
-        sw.parse_vary(text)
+        parse_vary(text)
 
 
 def test_bad_path_lists_the_valid_ones(scenario):
     sc = load_scenario(scenario)
     with pytest.raises(ValueError, match=r"unknown PATH 'excitation.omeg' \(did you mean `excitation.omega`\?\).*"
                                          r"params.delta1.*excitation.amplitude"):
-        sw.plan_sweep(sc, "excitation.omeg=1:2:0.5")
+        plan_sweep(sc, "excitation.omeg=1:2:0.5")
     for bad in ("params.gamma=1,2", "excitation[1].omega=1,2", "excitation.axis=1,2", "omega=1,2"):
         with pytest.raises(ValueError, match="unknown PATH"):
-            sw.plan_sweep(sc, bad)
+            plan_sweep(sc, bad)
 
 
 def test_paths_of_a_sum_name_each_entry(tmp_path):
     sc = load_scenario(_write(tmp_path, "sum.toml", SUM))
-    paths = sw.valid_paths(sc)
+    paths = valid_paths(sc)
     assert "excitation[1].omega" in paths and "excitation[0].amplitude" in paths
-    changed = sw.set_value(sc, "excitation[1].omega", 4.0)
+    changed = set_value(sc, "excitation[1].omega", 4.0)
     assert [t.omega for t in changed.excitation.terms()] == [1.0, 4.0]
-    assert [t.omega for t in sw.set_value(sc, "excitation.omega", 2.0).excitation.terms()] == [2.0, 3.0]
-    assert sw.set_value(sc, "params.n", 4.0).params.n == 4
+    assert [t.omega for t in set_value(sc, "excitation.omega", 2.0).excitation.terms()] == [2.0, 3.0]
+    assert set_value(sc, "params.n", 4.0).params.n == 4
     with pytest.raises(ValueError, match=r"params.n: values must be integers, got 4.5"):
-        sw.set_value(sc, "params.n", 4.5)
+        set_value(sc, "params.n", 4.5)
     with pytest.raises(ValueError, match=r"--vary params.mu=1.5: `mu` must lie in \(0, 1\)"):
-        sw.plan_sweep(sc, "params.mu=0.5,1.5")
+        plan_sweep(sc, "params.mu=0.5,1.5")
 
 
-def test_forcing_period_of_periodic_kinds_only():
-    assert sw.forcing_period(Harmonic(axis="x", amplitude=1.0, omega=2.0)) == pytest.approx(math.pi)
-    assert sw.forcing_period(Sawtooth(axis="x", p0=1.0, a=0.8)) == pytest.approx(3.2)
+def test_excitation_period_of_periodic_kinds_only():
+    assert excitation_period(Harmonic(axis="x", amplitude=1.0, omega=2.0)) == pytest.approx(math.pi)
+    assert excitation_period(Sawtooth(axis="x", p0=1.0, a=0.8)) == pytest.approx(3.2)
     two = Harmonic(axis="x", amplitude=1.0, omega=1.0) + Harmonic(axis="x", amplitude=1.0, omega=1.5)
-    assert sw.forcing_period(two) == pytest.approx(4 * math.pi)  # 2 pi and 4 pi / 3: common period 4 pi
+    assert excitation_period(two) == pytest.approx(4 * math.pi)  # 2 pi and 4 pi / 3: common period 4 pi
     odd = Harmonic(axis="x", amplitude=1.0, omega=1.0) + Harmonic(axis="x", amplitude=1.0, omega=math.sqrt(2))
-    assert sw.forcing_period(odd) is None
+    assert excitation_period(odd) is None
 
 
 def test_non_periodic_excitation_needs_start_scenario_and_times(tmp_path):
     path = _write(tmp_path, "random.toml", RANDOM)
     with pytest.raises(ValueError, match="needs a periodic excitation .*random.*--start scenario"):
-        sw.plan_sweep(path, "excitation.rms=0.1,0.2", engine="scipy-eq14")
+        plan_sweep(path, "excitation.rms=0.1,0.2", engine="scipy-eq14")
     with pytest.raises(ValueError, match="give --measure-time"):
-        sw.plan_sweep(path, "excitation.rms=0.1,0.2", engine="scipy-eq14", start="scenario")
-    res = sw.sweep(path, "excitation.rms=0.1,0.2", engine="scipy-eq14", start="scenario", settle_time=2.0,
+        plan_sweep(path, "excitation.rms=0.1,0.2", engine="scipy-eq14", start="scenario")
+    res = sweep(path, "excitation.rms=0.1,0.2", engine="scipy-eq14", start="scenario", settle_time=2.0,
                    measure_time=3.0, workers=1)
     assert res.summary["continuation"]["available"] is False and "not periodic" in res.summary["continuation"]["reason"]
     pts = res.points
@@ -166,71 +172,71 @@ def test_non_periodic_excitation_needs_start_scenario_and_times(tmp_path):
 
 # ---------------------------------------------------------------- the chains
 def test_stepped_sine_continues_state_and_forcing_phase(scenario):
-    plan = sw.plan_sweep(scenario, "excitation.omega=1.8,2.0,2.2", direction="up", engine="scipy-eq14",
+    plan = plan_sweep(scenario, "excitation.omega=1.8,2.0,2.2", direction="up", engine="scipy-eq14",
                          settle=3, measure=2)
     (spec,) = plan.chains
-    res = sw.run_chain(spec)
+    res = run_chain(spec)
     assert [p["start"] for p in res["points"]] == ["scenario", "previous", "previous"]
     # the second point started from the first one's final state: rerun it by hand from there
     x_end = res["states"][0]
-    job = sw._point_job(spec, 1, x_end[:2], x_end[2:], "previous")
-    x, final = sw._run_scipy_point(spec, job)
+    job = point_job(spec, 1, x_end[:2], x_end[2:], "previous")
+    x, final = run_scipy_point(spec, job)
     assert np.array_equal([*final[0], *final[1]], res["states"][1])
     # every point lasts whole forcing periods: the force at its end is the force the next point starts with
     for i in range(3):
-        j = sw._point_job(spec, i, (0, 0), (0, 0), "scenario")
+        j = point_job(spec, i, (0, 0), (0, 0), "scenario")
         f = j.scenario.excitation
         assert f.force(j.t_end)[0] == pytest.approx(f.force(0.0)[0], abs=1e-12)
         assert j.t_end == pytest.approx(5 * 2 * math.pi / spec.values[i], rel=1e-14)
     assert [p["excitation.omega"] for p in res["points"]] == [1.8, 2.0, 2.2]
-    down = sw.plan_sweep(scenario, "excitation.omega=1.8,2.0,2.2", direction="down", engine="scipy-eq14").chains
+    down = plan_sweep(scenario, "excitation.omega=1.8,2.0,2.2", direction="down", engine="scipy-eq14").chains
     assert down[0].values == (2.2, 2.0, 1.8)
 
 
 def test_point_metrics_from_a_known_window():
-    spec = sw.ChainSpec(scenario=None, engine="scipy", swept="s", values=(1.0,), outer=(), direction="up",
+    spec = ChainSpec(scenario=None, engine="scipy", swept="s", values=(1.0,), outer=(), direction="up",
                         start="previous", settle=0, measure=4, settle_time=None, measure_time=None, timestep=None,
                         bound=100.0)
-    job = sw._PointJob(scenario=None, x0=(0, 0), v0=(0, 0), start="scenario", dt=0.25, n_settle=0, n_measure=16,
+    job = PointJob(scenario=None, x0=(0, 0), v0=(0, 0), start="scenario", dt=0.25, n_settle=0, n_measure=16,
                        per_period=4)
     t = np.arange(17) * 0.25
     x1 = 1.5 * np.sin(2 * np.pi * t + 0.2)
     x = np.column_stack([x1, -0.5 * x1])
-    m = sw._metrics(spec, job, x, None)
+    m = point_metrics(spec, job, x, None)
     assert m["x1_max"] == pytest.approx(np.max(np.abs(x1))) and m["x2_max"] == pytest.approx(0.5 * m["x1_max"])
     assert m["impacts"] == 8  # |x1| leaves (-1, 1) twice per period, four periods
     assert m["period"] == 1 and len(m["poincare"]) == 5 and not m["diverged"]
     x2 = x.copy()
     x2[::8, 0] += 0.5  # every other section point moves: period 2
-    assert sw._metrics(spec, job, x2, None)["period"] == 2
+    assert point_metrics(spec, job, x2, None)["period"] == 2
     x3 = x.copy()
     x3[-1, 0] = 150.0
-    m3 = sw._metrics(spec, job, x3, None)
+    m3 = point_metrics(spec, job, x3, None)
     assert m3["diverged"] and "bound" in m3["error"] and math.isnan(m3["x1_max"])
 
 
 def test_jumps_stand_out_against_the_local_trend():
     ys = [0.6, 0.7, 0.8, 0.9, 1.0, 0.25, 0.13, 0.09, 0.07, 0.06]
     pts = [{"direction": "up", "s": 1.0 + 0.1 * i, "x1_max": y} for i, y in enumerate(ys)]
-    (j,) = sw.find_jumps(pts, "s")
+    (j,) = find_jumps(pts, "s")
     assert j["from"] == pytest.approx(1.4) and j["to"] == pytest.approx(1.5) and j["kind"] == "down"
     smooth = [{"direction": "up", "s": float(i), "x1_max": 0.5 + 0.02 * i} for i in range(10)]
-    assert sw.find_jumps(smooth, "s") == []
+    assert find_jumps(smooth, "s") == []
 
 
 def test_results_do_not_depend_on_thread_or_process_count(scenario):
     """MuJoCo lockstep on 1 and 2 threads and each chain alone; scipy in 1 and 2 processes: bit for bit."""
     kw = dict(settle=2, measure=2, direction="both", continuation=False)
     vary = ["excitation.omega=1.9,2.1", "excitation.amplitude=0.3,0.4"]
-    a = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, **kw)
-    b = sw.sweep(scenario, vary, engine="mujoco-tree", workers=2, **kw)
-    alone = [sw.run_chain(spec) for spec in a.plan.chains]
+    a = sweep(scenario, vary, engine="mujoco-tree", workers=1, **kw)
+    b = sweep(scenario, vary, engine="mujoco-tree", workers=2, **kw)
+    alone = [run_chain(spec) for spec in a.plan.chains]
     cols = ["x1_max", "x2_max", "x1_rms", "x2_rms", "impacts"]
     assert len(a.points) == 8
     assert a.points[cols].equals(b.points[cols])
     assert [c["states"] for c in a.chains] == [c["states"] for c in b.chains] == [c["states"] for c in alone]
-    c = sw.sweep(scenario, vary, engine="scipy-eq14", workers=1, **kw)
-    d = sw.sweep(scenario, vary, engine="scipy-eq14", workers=2, **kw)
+    c = sweep(scenario, vary, engine="scipy-eq14", workers=1, **kw)
+    d = sweep(scenario, vary, engine="scipy-eq14", workers=2, **kw)
     assert c.points[cols].equals(d.points[cols]) and [x["states"] for x in c.chains] == [x["states"] for x in d.chains]
 
 
@@ -240,10 +246,10 @@ def test_tol_chooses_each_chains_timestep_by_step_doubling(scenario, monkeypatch
     impossible-looking tol makes the chooser shrink h (more tries); thread counts do not matter."""
     kw = dict(settle=6, measure=3, direction="both", continuation=False)
     vary = ["excitation.omega=1.9,2.1", "excitation.amplitude=0.4"]
-    default = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, **kw)
+    default = sweep(scenario, vary, engine="mujoco-tree", workers=1, **kw)
     tol = 1e-3  # an engineering tolerance in x1_max (wall angles): the one the sweep benchmark asks for
-    a = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, tol=tol, **kw)
-    b = sw.sweep(scenario, vary, engine="mujoco-tree", workers=2, tol=tol, **kw)
+    a = sweep(scenario, vary, engine="mujoco-tree", workers=1, tol=tol, **kw)
+    b = sweep(scenario, vary, engine="mujoco-tree", workers=2, tol=tol, **kw)
     ts = a.summary["timestep"]
     assert ts["tol"] == tol and len(ts["chains"]) == 2
     for chain, choice in zip(a.chains, ts["chains"]):
@@ -253,12 +259,12 @@ def test_tol_chooses_each_chains_timestep_by_step_doubling(scenario, monkeypatch
         assert 0.5 * choice["timestep"] < chain["meta"]["timestep"] <= choice["timestep"]
     assert [c["states"] for c in a.chains] == [c["states"] for c in b.chains]
     # the truth at a quarter of the chosen step: within tol (RK4's error at h/4 is 1/256 of that at h)
-    fine = sw.sweep(scenario, vary, engine="mujoco-tree", workers=1, timestep=ts["chains"][0]["timestep"] / 4, **kw)
+    fine = sweep(scenario, vary, engine="mujoco-tree", workers=1, timestep=ts["chains"][0]["timestep"] / 4, **kw)
     err = (a.points["x1_max"] - fine.points["x1_max"]).abs().max()
     assert err <= tol, err
     # a first guess far too coarse (half the sampling interval) is refined until the estimate meets tol
     monkeypatch.setattr(mujoco_engine, "accuracy_timestep", lambda *a, **k: 1.0)
-    tight = sw.sweep(scenario, ["excitation.omega=1.9", "excitation.amplitude=0.4"], engine="mujoco-tree",
+    tight = sweep(scenario, ["excitation.omega=1.9", "excitation.amplitude=0.4"], engine="mujoco-tree",
                      workers=1, tol=1e-7, direction="up", **{k: v for k, v in kw.items() if k != "direction"})
     (choice,) = tight.summary["timestep"]["chains"]
     first = tight.chains[0]["timestep_choice"]["tries"][0]
@@ -390,7 +396,7 @@ def test_rrd_holds_the_curves_and_each_points_orbit(scenario, tmp_path, capsys):
 
 def _old_absolute_period(section, tol=2e-3):
     """The former rule: absolute 2e-3 in x1, whatever the response's size."""
-    for k in range(1, sw.PERIOD_MAX + 1):
+    for k in range(1, PERIOD_MAX + 1):
         if section.size - 1 < 2 * k:
             break
         if np.max(np.abs(section[k:] - section[:-k])) <= tol:
@@ -406,18 +412,18 @@ def test_period_is_relative_to_the_response_scale():
     transient = 2.8e-3 * 0.97 ** j * np.cos(2 * np.pi * j / 3 + 0.4) + 1e-4 * np.sin(0.2 * j)
     section = 0.05 + transient
     assert _old_absolute_period(section) == 3
-    assert sw._section_period(section, 0.079) is None  # 3.5 % of its amplitude: a transient, not period 3
+    assert section_period(section, 0.079) is None  # 3.5 % of its amplitude: a transient, not period 3
     # a small genuine period-2 orbit (x1_max 0.01): the absolute rule calls it period 1
     small2 = 5e-3 + 8e-4 * (-1.0) ** j
     assert _old_absolute_period(small2) == 1
-    assert sw._section_period(small2, 0.01) == 2
+    assert section_period(small2, 0.01) == 2
     # the verdict does not depend on the units of x1: the same sections scaled up or down
     for f in (1e-3, 1.0, 1e3):
-        assert sw._section_period(f * small2, f * 0.01) == 2
-        assert sw._section_period(f * section, f * 0.079) is None
-        assert sw._section_period(f * (0.05 + 1e-5 * np.sin(0.3 * j)), f * 0.079) == 1
+        assert section_period(f * small2, f * 0.01) == 2
+        assert section_period(f * section, f * 0.079) is None
+        assert section_period(f * (0.05 + 1e-5 * np.sin(0.3 * j)), f * 0.079) == 1
     # a response at rest is period 1 (the floor keeps the tolerance from vanishing with the scale)
-    assert sw._section_period(np.zeros(31), 0.0) == 1
+    assert section_period(np.zeros(31), 0.0) == 1
 
 
 def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenario, monkeypatch):
@@ -426,10 +432,10 @@ def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenar
     from sloshval.engines.mujoco import engine as mujoco_engine
 
     def key(engine):
-        return sw.plan_sweep(scenario, "excitation.omega=1.8,2.0", direction="up", engine=engine).chains[0].key
+        return plan_sweep(scenario, "excitation.omega=1.8,2.0", direction="up", engine=engine).chains[0].key
 
     base_scipy, base_mujoco = key("scipy-eq14"), key("mujoco-tree")
-    monkeypatch.setattr(sw, "PERIOD_TOL", 1e-3)
+    monkeypatch.setattr(sweep_rules, "PERIOD_TOL", 1e-3)
     assert key("scipy-eq14") != base_scipy
     monkeypatch.undo()
     assert key("scipy-eq14") == base_scipy and key("mujoco-tree") == base_mujoco
@@ -446,9 +452,9 @@ def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scen
                 "branches": [{"available": False, "reason": "shooting failed"}]}
 
     kw = dict(engine="scipy-eq14", direction="up", settle=2, measure=2, workers=1, out=str(tmp_path / "out"))
-    monkeypatch.setattr(sw, "_continue_theory", failing)
-    sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw)
-    sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw)
+    monkeypatch.setattr(sweep_run, "continue_theory", failing)
+    sweep(scenario, "excitation.omega=1.8,1.9", **kw)
+    sweep(scenario, "excitation.omega=1.8,1.9", **kw)
     assert calls == ["failed", "failed"]  # computed again, not reused
     assert not list((tmp_path / "out").glob("continuation-*.json"))
 
@@ -456,8 +462,8 @@ def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scen
         calls.append("ok")
         return {"available": True, "model": "eq14", "folds": [], "branches": [{"available": True, "values": [1.8, 1.9], "x1_max": [0.1, 0.1], "x2_max": [0.1, 0.1], "max_modulus": [0.5, 0.5], "stable": [True, True], "folds": [], "message": "", "converged": True, "model": "eq14"}]}
 
-    monkeypatch.setattr(sw, "_continue_theory", ok)
-    first = sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
-    again = sw.sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
+    monkeypatch.setattr(sweep_run, "continue_theory", ok)
+    first = sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
+    again = sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
     assert calls[2:] == ["ok"] and first["available"] and len(list((tmp_path / "out").glob("continuation-*.json"))) == 1
     assert again["compute_wall_s"] == first["compute_wall_s"] >= 0  # the cost of computing it, kept with it

@@ -2,7 +2,6 @@
 `dask worker` processes on 127.0.0.1 (free ports, torn down by the fixture's finalizer). The map
 through the cluster equals the local run bit for bit, also when a worker is killed mid-map."""
 
-import importlib
 import json
 import os
 import signal
@@ -14,8 +13,7 @@ import pandas as pd
 import pytest
 
 from sloshval.bench.dask_local import LocalDaskCluster
-
-sw = importlib.import_module("sloshval.sweeps.sweep")
+from sloshval.sweeps.sweep import sweep
 
 SCENARIO = """
     name = "sweep-dask"
@@ -69,8 +67,8 @@ def _same(a, b):
 def test_map_on_the_cluster_equals_the_local_run(cluster, scenario, tmp_path, engine):
     vary = ["excitation.omega=1.9,2.1", "excitation.amplitude=0.3,0.4"]
     kw = dict(engine=engine, settle=2, measure=2, continuation=False)
-    local = sw.sweep(scenario, vary, workers=1, **kw)
-    remote = sw.sweep(scenario, vary, scheduler=cluster["address"], out=str(tmp_path / "out"), **kw)
+    local = sweep(scenario, vary, workers=1, **kw)
+    remote = sweep(scenario, vary, scheduler=cluster["address"], out=str(tmp_path / "out"), **kw)
     assert remote.summary["meta"]["scheduler"] == cluster["address"] and remote.summary["chains"] == 4
     _same(local, remote)
     assert pd.read_parquet(tmp_path / "out" / "points.parquet")[COLUMNS].equals(local.points[COLUMNS])
@@ -85,7 +83,7 @@ def test_a_worker_killed_mid_map_still_leaves_a_complete_identical_result(cluste
 
     def run():
         try:
-            box["result"] = sw.sweep(scenario, vary, scheduler=cluster["address"], out=str(out), **kw)
+            box["result"] = sweep(scenario, vary, scheduler=cluster["address"], out=str(out), **kw)
         except BaseException as exc:  # handed to the test thread
             box["error"] = exc
 
@@ -103,7 +101,7 @@ def test_a_worker_killed_mid_map_still_leaves_a_complete_identical_result(cluste
     assert "error" not in box, box.get("error")
     remote = box["result"]
     assert remote.summary["chains"] == 3 and remote.summary["point_count"] == 12
-    local = sw.sweep(scenario, vary, workers=1, **kw)
+    local = sweep(scenario, vary, workers=1, **kw)
     _same(local, remote)
     chains = [f for f in os.listdir(out) if f.startswith("chain-")]
     assert len(chains) == 3 and all(json.loads((out / f).read_text())["points"] for f in chains)

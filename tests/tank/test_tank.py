@@ -356,15 +356,14 @@ def test_tank_command_bad_geometry(argv, match, capsys):
 
 
 def test_sweep_path_tank_fill_ratio_rebuilds_the_pendulum():
-    import importlib
+    from sloshval.sweeps.paths import set_value, valid_paths
 
-    sw = importlib.import_module("sloshval.sweeps.sweep")
     sc = load_scenario(ROAD_TANKER)
-    assert "tank.fill_ratio" in sw.valid_paths(sc)
-    moved = sw.set_value(sc, "tank.fill_ratio", 0.85)
+    assert "tank.fill_ratio" in valid_paths(sc)
+    moved = set_value(sc, "tank.fill_ratio", 0.85)
     direct = with_tank_value(sc, "fill_ratio", 0.85).params
     assert moved.params.mu == pytest.approx(direct.mu, rel=1e-10)  # ARPACK's random start: rounding apart
     assert moved.params.lam == pytest.approx(direct.lam, rel=1e-10)
     assert moved.params.theta0 == pytest.approx(math.acos(2 * 0.85 - 1)) and moved.params.mu < sc.params.mu
     with pytest.raises(ValueError, match=r"fill_ratio"):
-        sw.set_value(sc, "tank.fill_ratio", 1.2)
+        set_value(sc, "tank.fill_ratio", 1.2)

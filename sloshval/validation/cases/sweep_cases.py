@@ -81,15 +81,15 @@ def _run(quick: bool) -> Measurement:
         from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401  (the engine the sweep runs on)
     except ImportError as exc:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
-    import importlib
-
-    sw = importlib.import_module("sloshval.sweeps.sweep")
+    from sloshval.inputs.excitation.profiles import excitation_period
+    from sloshval.sweeps.paths import set_value
+    from sloshval.sweeps.sweep import sweep
     from sloshval.theory.orbits.floquet import monodromy
     from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, _system, periodic_orbit, phase_grid
 
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
     out = os.path.join(cache, "sweep.harmonic-hysteresis") if cache else None
-    res = sw.sweep(os.path.normpath(SCENARIO), GRID, engine="mujoco-tree", out=out)
+    res = sweep(os.path.normpath(SCENARIO), GRID, engine="mujoco-tree", out=out)
     theory = res.continuation or {}
     if not theory.get("available"):
         raise RuntimeError(f"no continuation beside the sweep: {theory.get('reason') or theory.get('branches')}")
@@ -100,8 +100,8 @@ def _run(quick: bool) -> Measurement:
             if p["diverged"] or p["period"] != 1:
                 continue
             w = p["excitation.omega"]
-            sc = sw.set_value(res.plan.scenario, "excitation.omega", w)
-            T = sw.forcing_period(sc.excitation)
+            sc = set_value(res.plan.scenario, "excitation.omega", w)
+            T = excitation_period(sc.excitation)
             y0, _ = periodic_orbit(sc.params, sc.excitation, T, np.asarray(state), model="full", scale=sc.scale)
             rhs, jac = _system("full", sc.params, sc.excitation, sc.scale)
             K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
@@ -184,7 +184,7 @@ register(Case(
              "the two motions inside the window are named checks",
     tolerance=TOL,
     reason="residual transient: a point counts as period 1 when its section repeats within 2e-3 of its x1_max "
-           "(sloshval.sweeps.sweep.PERIOD_TOL), so the transient left after 150 periods is of that order; "
+           "(sloshval.sweeps.rules.PERIOD_TOL), so the transient left after 150 periods is of that order; "
            "both amplitudes are sampled at the same phases (no sampling bias between them); the tree rig against "
            "eqs. (8)-(9): its rod and bob inertias of 1e-8 kg m^2 and RK4 at 0.94 ms, below 1e-5",
     run=_run, slow=True, extended=True, seconds=730,
@@ -230,17 +230,16 @@ def _fig12_sweep(quick: bool) -> Measurement:
         from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401  (the engine the sweep runs on)
     except ImportError as exc:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
-    import importlib
-
     from scipy.integrate import solve_ivp
 
-    from sloshval.inputs.excitation.profiles import Sawtooth
+    from sloshval.inputs.excitation.profiles import Sawtooth, excitation_period
     from sloshval.inputs.scenario import Scenario
     from sloshval.model.modes import linear_modes
+    from sloshval.sweeps.paths import set_value
+    from sloshval.sweeps.sweep import sweep
     from sloshval.theory.orbits.floquet import monodromy
     from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, _system, periodic_orbit, phase_grid
 
-    sw = importlib.import_module("sloshval.sweeps.sweep")
     params = _fig12_params()
     w2 = linear_modes(params).omega2
     # no quick variant: fewer points make bigger steps, and the transient left grows with the step (measured with 3
@@ -256,14 +255,14 @@ def _fig12_sweep(quick: bool) -> Measurement:
                         excitation=exc0, t_end=4.0 * a_values[0], dt_out=dt_out, engines=("mujoco-tree",))
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
     out = os.path.join(cache, "sweep.fig12-lateral") if cache else None
-    res = sw.sweep(scenario, ("excitation.a", a_values), direction="down", engine="mujoco-tree",
+    res = sweep(scenario, ("excitation.a", a_values), direction="down", engine="mujoco-tree",
                    settle=FIG12_SWEEP_SETTLE, measure=FIG12_SWEEP_MEASURE, out=out)
     theory = res.continuation or {}
     rows = []
     for p, state in zip(res.chains[0]["points"], res.chains[0]["states"]):
         a = p["excitation.a"]
-        sc = sw.set_value(scenario, "excitation.a", a)
-        T = sw.forcing_period(sc.excitation)
+        sc = set_value(scenario, "excitation.a", a)
+        T = excitation_period(sc.excitation)
         row = {"Omega0": math.sqrt(2.0) / a, "a": a, "mujoco_x1_max": p["x1_max"], "mujoco_x2_max": p["x2_max"],
                "period": p["period"], "impacts": p["impacts"], "diverged": p["diverged"]}
         if not p["diverged"]:

@@ -1,0 +1,224 @@
+"""A checked sweep laid out before anything runs: the engines, directions and defaults, every
+input checked (``plan_sweep``), and the chains (``ChainSpec``, keyed by a hash of all that
+determines one, the rules of its metrics and timestep included)."""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import math
+import numbers
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.inputs.scenario import Scenario, load_scenario
+from sloshval.sweeps import rules
+from sloshval.sweeps.paths import MAX_POINTS, Vary, as_vary, resolve_path, set_value
+
+__all__ = ["SweepPlan", "ChainSpec", "plan_sweep", "check_count", "product", "SWEEP_ENGINES", "DIRECTIONS", "STARTS",
+           "DEFAULT_BOUND", "DEFAULT_SETTLE", "DEFAULT_MEASURE"]
+
+SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14")
+DIRECTIONS = ("up", "down", "both")
+STARTS = ("previous", "scenario")
+DEFAULT_BOUND = 100.0  #: |x| (x1 in wall angles, x2 in theta0) beyond which a point has diverged
+DEFAULT_SETTLE, DEFAULT_MEASURE = 150, 30
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """Everything that determines one chain (its file is keyed by a hash of this)."""
+
+    scenario: Scenario
+    engine: str
+    swept: str
+    values: tuple
+    outer: tuple  #: ((path, value), ...)
+    direction: str  #: up, down or none
+    start: str
+    settle: int
+    measure: int
+    settle_time: float | None
+    measure_time: float | None
+    timestep: float | None
+    bound: float
+    tol: float | None = None  #: --tol: the chain's timestep is chosen on its first point (MuJoCo)
+
+    def key_data(self) -> dict:
+        s = self.scenario.summary()
+        for k in ("name", "path", "t_end", "engines"):
+            s.pop(k, None)
+        return {"scenario": s, "engine": self.engine, "swept": self.swept, "values": [repr(v) for v in self.values],
+                "outer": [[p, repr(v)] for p, v in self.outer], "direction": self.direction, "start": self.start,
+                "settle": self.settle, "measure": self.measure, "settle_time": self.settle_time,
+                "measure_time": self.measure_time, "timestep": self.timestep, "bound": self.bound, "tol": self.tol,
+                "versions": _versions(self.engine)}
+
+    @property
+    def key(self) -> str:
+        text = json.dumps(self.key_data(), sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _versions(engine: str) -> dict:
+    import scipy
+
+    from sloshval import __version__
+
+    out = {"sloshval": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
+           # the rules a chain file's metrics were computed by (a file made under other rules is not reused)
+           "rules": {"period_tol": rules.PERIOD_TOL, "period_floor": rules.PERIOD_FLOOR,
+                     "period_distinct": rules.PERIOD_DISTINCT, "period_max": rules.PERIOD_MAX}}
+    if engine.startswith("mujoco"):
+        import mujoco
+
+        from sloshval.engines.mujoco import engine as me
+
+        out["mujoco"] = mujoco.__version__
+        # the default timestep follows the wall by this rule, checked by step doubling at this tolerance: a
+        # chain run under another rule is another computation
+        out["timestep_rule"] = {"default": me.DEFAULT_TIMESTEP, "wall_coef": me.WALL_STEP_COEF, "tol": me.DEFAULT_TOL,
+                                "segment": [me.SEGMENT_STEPS, "binary rest"],
+                                "tol_search": [rules.TOL_TRIES, rules.TOL_SAFETY, rules.TOL_GROW_MARGIN,
+                                               me.MAX_STEP_GROWTH]}
+    return out
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A checked sweep: the axes and the chains to run."""
+
+    scenario: Scenario
+    vary: tuple
+    engine: str
+    direction: str
+    start: str
+    settle: int
+    measure: int
+    settle_time: float | None
+    measure_time: float | None
+    timestep: float | None
+    bound: float
+    chains: tuple
+    period: float | None  #: the forcing period at the scenario's own values (None: not periodic)
+    tol: float | None = None  #: the accuracy asked in x1_max (None: the engine's default timestep)
+
+    @property
+    def npoints(self) -> int:
+        return sum(len(c.values) for c in self.chains)
+
+
+def check_count(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < minimum:
+        raise ValueError(f"--{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _positive(name: str, value) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
+        raise ValueError(f"--{name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree", start: str = "previous",
+               settle: int = DEFAULT_SETTLE, measure: int = DEFAULT_MEASURE, settle_time: float | None = None,
+               measure_time: float | None = None, timestep: float | None = None,
+               bound: float = DEFAULT_BOUND, tol: float | None = None) -> SweepPlan:
+    """Check every input and lay out the chains (nothing runs)."""
+    if isinstance(scenario, (str, os.PathLike)):
+        scenario = load_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
+    if engine not in SWEEP_ENGINES:
+        close = difflib.get_close_matches(str(engine), SWEEP_ENGINES, n=1, cutoff=0.5)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"--engine must be one of {', '.join(SWEEP_ENGINES)}, got {engine!r}{hint}")
+    if direction not in DIRECTIONS:
+        raise ValueError(f"--direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
+    if start not in STARTS:
+        raise ValueError(f"--start must be 'previous' (stepped sine: each point from the last one's final state) "
+                         f"or 'scenario' (every point from the scenario's initial state), got {start!r}")
+    settle = check_count("settle", settle, 0)
+    measure = check_count("measure", measure, 1)
+    settle_time = _positive("settle-time", settle_time)
+    measure_time = _positive("measure-time", measure_time)
+    timestep = _positive("timestep", timestep)
+    bound = _positive("bound", bound)
+    tol = _positive("tol", tol)
+    if tol is not None and not engine.startswith("mujoco"):
+        raise ValueError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
+                         f"accuracy is the scenario's [run] scipy_rtol, got --tol {tol!r} with --engine {engine}")
+    if tol is not None and timestep is not None:
+        raise ValueError(f"--tol chooses the timestep for the accuracy asked; give it or --timestep, not both "
+                         f"(got --tol {tol!r} and --timestep {timestep!r})")
+    if isinstance(vary, (str, Vary)) or (isinstance(vary, tuple) and len(vary) == 2 and isinstance(vary[0], str)):
+        vary = [vary]
+    if isinstance(vary, dict):
+        vary = list(vary.items())
+    axes = tuple(as_vary(v) for v in (vary or ()))
+    if not axes:
+        raise ValueError("--vary is needed at least once: PATH=START:STOP:STEP or PATH=v1,v2,...")
+    paths = [a.path for a in axes]
+    if len(set(paths)) != len(paths):
+        raise ValueError(f"--vary names a PATH twice: {paths!r}")
+    for a in axes:
+        resolve_path(scenario, a.path)
+    total = math.prod(len(a.values) for a in axes) * (2 if direction == "both" else 1)
+    if total > MAX_POINTS:
+        raise ValueError(f"--vary: the sweep has {total} points; at most {MAX_POINTS} are allowed")
+
+    swept, outer_axes = axes[0], axes[1:]
+    # every value is applied once here, so that a bad one fails before anything runs
+    points = []
+    for combo in product([a.values for a in outer_axes]):
+        sc = scenario
+        for a, v in zip(outer_axes, combo):
+            sc = set_value(sc, a.path, v)
+        for v in swept.values:
+            points.append(set_value(sc, swept.path, v))
+    periods = [excitation_period(p.excitation) for p in points]
+    periodic = all(p is not None for p in periods)
+    if start == "previous" and not periodic:
+        kind = ", ".join(sorted({t.kind for p, T in zip(points, periods) if T is None for t in p.excitation.terms()}))
+        raise ValueError(f"--start previous (a stepped sine) needs a periodic excitation (harmonic, saw-tooth, sums "
+                         f"of commensurate ones); this one ({kind}) is not: use --start scenario with "
+                         f"--settle-time/--measure-time")
+    if not periodic and measure_time is None:
+        raise ValueError("a non-periodic excitation is measured in t_bar: give --measure-time (and --settle-time)")
+    if periodic and (settle_time is not None or measure_time is not None):
+        raise ValueError("--settle-time/--measure-time are for non-periodic excitations; a periodic one is settled "
+                         "and measured in whole forcing periods (--settle, --measure)")
+
+    if start == "scenario":
+        dirs = ("none",)
+    else:
+        dirs = {"up": ("up",), "down": ("down",), "both": ("up", "down")}[direction]
+    ordered = sorted(swept.values)
+    chains = []
+    for combo in product([a.values for a in outer_axes]):
+        outer = tuple((a.path, v) for a, v in zip(outer_axes, combo))
+        for d in dirs:
+            values = tuple(ordered if d in ("up", "none") else ordered[::-1])
+            chains.append(ChainSpec(scenario=scenario, engine=engine, swept=swept.path, values=values, outer=outer,
+                                    direction=d, start=start, settle=settle, measure=measure,
+                                    settle_time=settle_time, measure_time=measure_time, timestep=timestep,
+                                    bound=bound, tol=tol))
+    return SweepPlan(scenario=scenario, vary=axes, engine=engine, direction=direction, start=start, settle=settle,
+                     measure=measure, settle_time=settle_time, measure_time=measure_time, timestep=timestep,
+                     bound=bound, chains=tuple(chains), period=excitation_period(scenario.excitation), tol=tol)
+
+
+def product(lists):
+    if not lists:
+        yield ()
+        return
+    head, *rest = lists
+    for v in head:
+        for tail in product(rest):
+            yield (v, *tail)

@@ -1,0 +1,163 @@
+"""One point of a sweep: its job (the scenario at the point's values, where it starts, the
+settle and measured samples), what it reports (x1_max, rms, impacts, the Poincare section and
+its period, diverged) and how each engine runs it (scipy one point at a time, MuJoCo in batches)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sloshval.core.errors import EngineError
+from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.inputs.scenario import Scenario
+from sloshval.sweeps.paths import set_value
+from sloshval.sweeps.plan import ChainSpec
+from sloshval.sweeps.rules import PERIOD_DISTINCT, PERIOD_FLOOR, PERIOD_MAX, PERIOD_TOL
+
+__all__ = ["PointJob", "point_job", "point_metrics", "section_period", "run_scipy_point", "run_mujoco_points"]
+
+
+@dataclass
+class PointJob:
+    scenario: Scenario  #: the scenario at this point's values
+    x0: tuple
+    v0: tuple
+    start: str  #: where the point started: "previous" point or "scenario"
+    dt: float
+    n_settle: int
+    n_measure: int
+    per_period: int | None  #: samples per forcing period (None: not periodic)
+
+    @property
+    def t_end(self) -> float:
+        return (self.n_settle + self.n_measure) * self.dt
+
+
+def point_job(spec: ChainSpec, index: int, x0, v0, start: str) -> PointJob:
+    sc = spec.scenario
+    for path, v in spec.outer:
+        sc = set_value(sc, path, v)
+    sc = set_value(sc, spec.swept, spec.values[index])
+    T = excitation_period(sc.excitation)
+    if T is not None and spec.measure_time is None:
+        K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
+        dt, ns, nm, per = T / K, spec.settle * K, spec.measure * K, K
+    else:
+        dt = sc.dt_out
+        ns = int(round((spec.settle_time or 0.0) / dt))
+        nm = max(1, int(round(spec.measure_time / dt)))
+        per = None
+    job = PointJob(scenario=sc, x0=tuple(x0), v0=tuple(v0), start=start, dt=dt, n_settle=ns, n_measure=nm,
+                    per_period=per)
+    return job
+
+
+def point_metrics(spec: ChainSpec, job: PointJob, x: np.ndarray | None, error: str | None) -> dict:
+    """Point metrics over the measured window x (n_measure + 1 samples, (x1, x2))."""
+    out = {"x1_max": math.nan, "x2_max": math.nan, "x1_rms": math.nan, "x2_rms": math.nan, "impacts": 0,
+           "poincare": [], "period": None, "diverged": True, "error": error or ""}
+    if x is None:
+        return out
+    if not np.all(np.isfinite(x)):
+        out["error"] = "non-finite state"
+        return out
+    peak = np.max(np.abs(x), axis=0)
+    if np.any(peak > spec.bound):
+        out["error"] = f"|x| reached {float(np.max(peak)):.4g} > bound {spec.bound:g}"
+        return out
+    a1 = np.abs(x[:, 0])
+    out.update(x1_max=float(peak[0]), x2_max=float(peak[1]),
+               x1_rms=float(np.sqrt(np.mean(x[:-1, 0] ** 2))), x2_rms=float(np.sqrt(np.mean(x[:-1, 1] ** 2))),
+               impacts=int(np.count_nonzero((a1[:-1] < 1.0) & (a1[1:] >= 1.0))), diverged=False, error="")
+    if job.per_period is not None:
+        section = x[::job.per_period, 0]
+        out["poincare"] = [float(s) for s in section]
+        out["period"] = section_period(section, float(peak[0]))
+    return out
+
+
+def section_period(section: np.ndarray, scale: float) -> int | None:
+    """The smallest k <= PERIOD_MAX for which the section repeats every k periods within
+    PERIOD_TOL * max(scale, PERIOD_FLOOR), its k points distinct (PERIOD_DISTINCT); else None."""
+    tol = PERIOD_TOL * max(float(scale), PERIOD_FLOOR)
+    M = section.size - 1
+    nearest = math.inf  # the smallest difference j < k periods apart seen so far
+    for k in range(1, PERIOD_MAX + 1):
+        if M < 2 * k:
+            break
+        d = float(np.max(np.abs(section[k:] - section[:-k])))
+        if d <= tol:
+            return k if nearest > PERIOD_DISTINCT * tol else None
+        nearest = min(nearest, d)
+    return None
+
+
+# ---------------------------------------------------------------- engines
+def run_scipy_point(spec: ChainSpec, job: PointJob):
+    """(measured window x, final (x, v)) or raises EngineError."""
+    from sloshval.engines.scipy import simulate_scipy
+
+    sc = job.scenario
+    params = sc.params
+    if sc.option("scipy_inertia") != "paper":  # the small inertias of that MuJoCo rig (read from its model)
+        from sloshval.engines.mujoco.engine import rig_physical_params
+
+        params = rig_physical_params(sc.params, sc.scale, sc.option("scipy_inertia"))
+    idx = np.arange(job.n_settle, job.n_settle + job.n_measure + 1)
+    traj = simulate_scipy(params, job.x0, job.v0, job.t_end, dt_out=job.dt,
+                    excitation=None if sc.excitation.is_zero else sc.excitation,
+                    model="full" if spec.engine == "scipy" else "eq14", scale=sc.scale,
+                    method=sc.option("scipy_method"), rtol=sc.option("scipy_rtol"), atol=sc.option("scipy_atol"),
+                    t_eval=idx * job.dt)
+    return traj.x, (tuple(traj.x[-1]), tuple(traj.v[-1]))
+
+
+def engine_rig(engine: str) -> str:
+    """The MuJoCo rig of a sweep engine."""
+    return "tree" if engine == "mujoco-tree" else "parallelogram"
+
+
+def mujoco_job(spec: ChainSpec, job: PointJob, timestep: float | None = None) -> dict:
+    """The ``simulate_mujoco_batch`` job of one point; ``timestep``: the chain's chosen one (--tol)."""
+    sc = job.scenario
+    if timestep is None:
+        timestep = spec.timestep if spec.timestep is not None else sc.mujoco_timestep
+    out = {"params": sc.params, "x0": job.x0, "v0": job.v0, "t_end": job.t_end, "dt_out": job.dt,
+           "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale,
+           "rig": engine_rig(spec.engine), "timestep": timestep}
+    if spec.tol is not None:
+        out["tol"] = spec.tol  # each point still checks its own hardest stretch at the accuracy asked
+    return out
+
+
+def mujoco_batch(batch: list[dict], nthread: int) -> list:
+    """Trajectories of one batch; on a failure each job alone, to tell which (its EngineError)."""
+    from sloshval.engines.mujoco.engine import simulate_mujoco_batch
+
+    try:
+        return simulate_mujoco_batch(batch, nthread=nthread)
+    except EngineError:
+        out = []
+        for b in batch:
+            try:
+                out.append(simulate_mujoco_batch([b], nthread=1)[0])
+            except EngineError as exc:
+                out.append(exc)
+        return out
+
+
+def point_result(job: PointJob, tr):
+    """(measured window x, final (x, v), meta) of a point's trajectory, or its EngineError."""
+    if isinstance(tr, Exception):
+        return tr
+    n = job.n_measure + 1
+    return tr.x[-n:], (tuple(tr.x[-1]), tuple(tr.v[-1])), tr.meta
+
+
+def run_mujoco_points(specs: list[ChainSpec], jobs: list[PointJob], nthread: int, timesteps=None):
+    """One lockstep step: every job in one batch (``timesteps``: each chain's chosen one, or None)."""
+    timesteps = timesteps or [None] * len(jobs)
+    batch = [mujoco_job(s, job, h) for s, job, h in zip(specs, jobs, timesteps)]
+    return [point_result(job, tr) for job, tr in zip(jobs, mujoco_batch(batch, nthread))]

@@ -1,0 +1,214 @@
+"""Running a plan: the chain files kept in ``--out DIR`` (finished chains reused), the progress
+bar, the scheduler (local threads or processes, or a Dask cluster) and ``execute``."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import sys
+import time
+from collections.abc import Callable
+
+from sloshval.sweeps.chains import run_chain, run_lockstep
+from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
+from sloshval.sweeps.result import SweepResult, summarize
+from sloshval.sweeps.theory import continuation_model, continue_theory
+
+__all__ = ["execute", "Progress", "check_scheduler", "connect"]
+
+
+class _Store:
+    """Chain files in DIR: chain-<key>.json, each written whole and renamed into place."""
+
+    def __init__(self, out_dir: str | None):
+        self.dir = out_dir
+
+    def path(self, spec: ChainSpec) -> str:
+        return os.path.join(self.dir, f"chain-{spec.key}.json")
+
+    def load(self, spec: ChainSpec) -> dict | None:
+        if self.dir is None:
+            return None
+        try:
+            with open(self.path(spec)) as fh:
+                data = json.load(fh)
+        except (OSError, ValueError):
+            return None
+        return data if data.get("key") == spec.key and len(data.get("points", [])) == len(spec.values) else None
+
+    def _theory_path(self, plan: SweepPlan) -> str:
+        data = dict(plan.chains[0].key_data(), direction=None, outer=[[a.path, list(a.values)] for a in plan.vary[1:]],
+                    values=[repr(v) for v in plan.vary[0].values], model=continuation_model(plan.engine))
+        key = hashlib.sha256(json.dumps(data, sort_keys=True, default=repr).encode()).hexdigest()[:20]
+        return os.path.join(self.dir, f"continuation-{key}.json")
+
+    def load_theory(self, plan: SweepPlan) -> dict | None:
+        if self.dir is None:
+            return None
+        try:
+            with open(self._theory_path(plan)) as fh:
+                return json.load(fh)
+        except (OSError, ValueError):
+            return None
+
+    def save_theory(self, plan: SweepPlan, theory: dict) -> None:
+        if self.dir is not None:
+            _atomic_write(self._theory_path(plan), json.dumps(theory, allow_nan=True).encode())
+
+    def save(self, spec: ChainSpec, result: dict) -> None:
+        if self.dir is None:
+            return
+        _atomic_write(self.path(spec), json.dumps(result, allow_nan=True).encode())
+
+
+def _atomic_write(path: str, data: bytes) -> None:
+    from sloshval.sweeps.output import atomic_write
+
+    atomic_write(path, data)
+
+
+class Progress:
+    """Points done, rate and time left, on stderr: a bar redrawn in place on a terminal, else a
+    line every few seconds."""
+
+    def __init__(self, total: int, enabled: bool = True, stream=None):
+        self.total, self.done, self.enabled = total, 0, enabled
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+        self.last = 0.0
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+
+    def __call__(self, n: int) -> None:
+        self.done += n
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not self.tty and now - self.last < 5.0 and self.done < self.total:
+            return
+        self.last = now
+        el = now - self.t0
+        rate = self.done / el if el > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 24
+        fill = int(round(width * self.done / max(self.total, 1)))
+        eta = f"{left:.0f} s left" if math.isfinite(left) else "-- s left"
+        line = f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} points, {rate:.2f}/s, {eta}"
+        self.stream.write(("\r" + line) if self.tty else line + "\n")
+        if self.tty and self.done >= self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def check_scheduler(address) -> str:
+    """'local' or a Dask scheduler address ``[tcp://]HOST:PORT``."""
+    if address == "local":
+        return address
+    m = re.fullmatch(r"(tcp://)?([A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})", str(address))
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ValueError(f"--scheduler must be 'local' or a Dask scheduler address tcp://HOST:PORT, got {address!r}")
+    return address if address.startswith("tcp://") else f"tcp://{address}"
+
+
+def connect(address: str, timeout: float = 5.0):
+    """A dask.distributed Client on a running scheduler, or one-line ValueError."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"--scheduler {address}: cannot connect to a Dask scheduler there "
+                         f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+
+
+def _default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def execute(plan: SweepPlan, *, out_dir: str | None = None, scheduler: str = "local", workers: int | None = None,
+            progress: Callable[[int], None] | None = None, client=None, continuation: bool = True) -> SweepResult:
+    """Run the chains of ``plan`` that ``out_dir`` does not already hold; return the whole result."""
+    if workers is not None:
+        workers = check_count("workers", workers, 1)
+    store = _Store(out_dir)
+    results: dict[int, dict] = {}
+    for i, spec in enumerate(plan.chains):
+        old = store.load(spec)
+        if old is not None:
+            results[i] = old
+    reused = len(results)
+    if progress is not None and reused:
+        progress(sum(len(plan.chains[i].values) for i in results))
+    todo = [i for i in range(len(plan.chains)) if i not in results]
+    start = time.perf_counter()
+
+    def done(i, res):
+        store.save(plan.chains[i], res)
+        results[i] = res
+
+    if todo and scheduler != "local":
+        own = client is None
+        client = client or connect(scheduler)
+        try:
+            _run_dask(client, plan, todo, done, progress)
+        finally:
+            if own:
+                client.close()
+    elif todo and plan.engine.startswith("mujoco"):
+        order = {plan.chains[i].key: i for i in todo}
+        run_lockstep([plan.chains[i] for i in todo], workers or _default_workers(),
+                     lambda res: done(order[res["key"]], res), progress)
+    elif todo:
+        _run_processes(plan, todo, workers or _default_workers(), done, progress)
+    wall = time.perf_counter() - start
+    chains = [results[i] for i in range(len(plan.chains))]
+    summary = summarize(plan, chains, reused, wall, scheduler, workers or _default_workers())
+    theory = None
+    if continuation:
+        t0 = time.perf_counter()
+        theory = store.load_theory(plan)
+        if theory is None:
+            theory = continue_theory(plan)
+            theory["compute_wall_s"] = time.perf_counter() - t0
+            # a branch that failed is not kept: a rerun (perhaps under fixed code, the same key) tries it again
+            if theory.get("branches") and all(b.get("available") for b in theory["branches"]):
+                store.save_theory(plan, theory)
+        theory["wall_s"] = time.perf_counter() - t0  # this call's: loading a kept continuation, or computing it
+        summary["folds"] = theory.get("folds", [])
+        summary["continuation"] = {k: v for k, v in theory.items() if k != "branches"}
+    return SweepResult(plan=plan, chains=chains, summary=summary, continuation=theory)
+
+
+def _run_processes(plan, todo, workers, done, progress):
+    if workers == 1 or len(todo) == 1:
+        for i in todo:
+            done(i, run_chain(plan.chains[i]))
+            if progress is not None:
+                progress(len(plan.chains[i].values))
+        return
+    import concurrent.futures as cf
+
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+        futures = {pool.submit(run_chain, plan.chains[i]): i for i in todo}
+        for fut in cf.as_completed(futures):
+            i = futures[fut]
+            done(i, fut.result())
+            if progress is not None:
+                progress(len(plan.chains[i].values))
+
+
+def _run_dask(client, plan, todo, done, progress):
+    from distributed import as_completed
+
+    # a chain is one task: a worker lost mid-map has its chains rerun elsewhere by the scheduler
+    # (each from the chain's start, so the result is the same); retries cover a task that raised
+    with client.as_current():
+        futures = {client.submit(run_chain, plan.chains[i], key=f"sloshval-chain-{plan.chains[i].key}",
+                                 pure=False, retries=2): i for i in todo}
+        for fut in as_completed(list(futures)):
+            i = futures[fut]
+            done(i, fut.result())
+            if progress is not None:
+                progress(len(plan.chains[i].values))
