@@ -30,10 +30,10 @@ from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalPa
 from sloshval.model.wall import WallLaw, unit_wall_period, wall_only_period
 from sloshval.model.equations import Eq14, FullModel, matrix_B, matrix_K
 # excitations and scenarios
-from sloshval.inputs.excitation.profiles import (
-    Chirp, Excitation, Harmonic, NoExcitation, Pulse, Python, Random, Sawtooth, Sum, Table,
-)
-from sloshval.inputs.excitation.profiles import physical_force
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum, physical_force
+from sloshval.inputs.excitation.python import Python
+from sloshval.inputs.excitation.table import Table
 from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
 from sloshval.model.sawtooth import e as sawtooth_e
 from sloshval.model.sawtooth import tau as sawtooth_tau

@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 
 from sloshval.commands._common import add_json_option, emit
-from sloshval.inputs.excitation.profiles import KINDS
+from sloshval.inputs.excitation.kinds import KINDS
 from sloshval.inputs.excitation.spec import kind_fields
 
 _CHECKS = {

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from sloshval.core.checks import pair, positive
 from sloshval.core.errors import EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
-from sloshval.inputs.excitation.profiles import as_excitation
+from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.limits import check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario

@@ -18,7 +18,8 @@ import math
 import numpy as np
 
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.profiles import Excitation, Harmonic, NoExcitation, Sawtooth
+from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth
+from sloshval.inputs.excitation.base import Excitation, NoExcitation
 from sloshval.inputs.orbit import ROOT_CHOICES, OrbitSpec
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory

@@ -24,6 +24,7 @@ import math
 
 from sloshval.core.checks import show
 from sloshval.core.errors import InputError
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 
 __all__ = ["MAX_SAMPLES", "MAX_STEPS", "STEPS_PER_CYCLE", "check_samples", "check_run_cost", "excitation_bounds"]
 
@@ -47,22 +48,20 @@ def check_samples(t_end: float, dt_out: float, where: str = "") -> int:
 def excitation_bounds(excitation) -> tuple[float, float, str]:
     """(largest |force|, largest angular frequency, what sets the frequency) of an excitation, as far as
     its kind tells (a user function or a recorded table reports what its parameters allow)."""
-    from sloshval.inputs.excitation import profiles as ex  # noqa: PLC0415  (excitation imports numpy; the limits module stays light)
-
     force, omega, what = 0.0, 0.0, ""
     if excitation is None:
         return force, omega, what
     for term in excitation.terms():
         f = w = 0.0
-        if isinstance(term, ex.Harmonic):
+        if isinstance(term, Harmonic):
             f, w = abs(term.amplitude), term.omega
-        elif isinstance(term, ex.Chirp):
+        elif isinstance(term, Chirp):
             f, w = abs(term.amplitude), max(term.omega_start, term.omega_end)
-        elif isinstance(term, ex.Random):
+        elif isinstance(term, Random):
             f, w = term.rms * math.sqrt(2.0 * term.count), term.omega_max
-        elif isinstance(term, ex.Sawtooth):
+        elif isinstance(term, Sawtooth):
             f, w = abs(term.p0), 0.5 * math.pi / term.a
-        elif isinstance(term, ex.Pulse):
+        elif isinstance(term, Pulse):
             f, w = abs(term.amplitude), 2.0 * math.pi / term.duration
         force += f
         if w > omega:

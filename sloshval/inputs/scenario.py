@@ -40,7 +40,8 @@ from dataclasses import dataclass, field
 from sloshval.core.checks import pair, positive
 from sloshval.core.options import ENGINE_NAMES, RUN_OPTION_DOCS, RunOptions, check_engine_name
 from sloshval.core.textfile import MiB, read_text
-from sloshval.inputs.excitation.profiles import Excitation, NoExcitation, as_excitation
+from sloshval.inputs.excitation.base import Excitation, NoExcitation
+from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
 from sloshval.inputs.limits import check_samples
 from sloshval.inputs.orbit import OrbitSpec

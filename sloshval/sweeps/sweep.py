@@ -50,8 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.profiles import NoExcitation, Sum
-from sloshval.inputs.excitation.profiles import excitation_period as forcing_period
+from sloshval.inputs.excitation.analytic import excitation_period as forcing_period
+from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.model.params import DimensionlessParams
 

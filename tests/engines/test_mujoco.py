@@ -9,7 +9,7 @@ from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco,
 from sloshval.engines.mujoco.model import CONNECT_SOLIMP, DEFAULT_BOB_INERTIA, DEFAULT_ROD_INERTIA, build_model
 from sloshval.engines.mujoco.passive import python_passive
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.inputs.excitation.profiles import Sawtooth
+from sloshval.inputs.excitation.analytic import Sawtooth
 from sloshval.model.params import DimensionlessParams
 
 P0 = DimensionlessParams()  # the paper's default set: beta 1, lam 0.5, mu 0.5, nu 1, n 6, theta0 0.1

@@ -21,17 +21,10 @@ from sloshval.engines.mujoco.engine import (
 from sloshval.engines.mujoco.model import build_model, build_spec, parse_number, wall_declaration
 from sloshval.engines.mujoco.passive import native_config, python_passive
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.inputs.excitation.profiles import (
-    Chirp,
-    Harmonic,
-    NoExcitation,
-    Pulse,
-    Python,
-    Random,
-    Sawtooth,
-    Sum,
-    Table,
-)
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import NoExcitation, Sum
+from sloshval.inputs.excitation.python import Python
+from sloshval.inputs.excitation.table import Table
 from sloshval.model.params import DimensionlessParams
 
 P0 = DimensionlessParams(delta1=0.05, p=1)

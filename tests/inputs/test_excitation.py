@@ -7,23 +7,12 @@ import os
 import numpy as np
 import pytest
 
-from sloshval.inputs.excitation.profiles import (
-    KINDS,
-    Chirp,
-    Excitation,
-    Harmonic,
-    NoExcitation,
-    Pulse,
-    Python,
-    Random,
-    Sawtooth,
-    Sum,
-    Table,
-    as_excitation,
-    force_array,
-    physical_force,
-)
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum, physical_force
+from sloshval.inputs.excitation.kinds import KINDS, as_excitation, force_array
+from sloshval.inputs.excitation.python import Python
 from sloshval.inputs.excitation.spec import excitation_from_spec, kind_fields, parse_excitation
+from sloshval.inputs.excitation.table import Table
 from sloshval.model import sawtooth
 from sloshval.model.params import DimensionlessParams
 

@@ -11,17 +11,10 @@ import scipy.linalg
 
 from sloshval.engines.registry import ENGINE_NAMES, run_engine, run_engines
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.inputs.excitation.profiles import (
-    Chirp,
-    Harmonic,
-    NoExcitation,
-    Pulse,
-    Python,
-    Random,
-    Sawtooth,
-    Sum,
-    Table,
-)
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import NoExcitation, Sum
+from sloshval.inputs.excitation.python import Python
+from sloshval.inputs.excitation.table import Table
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.model.params import DimensionlessParams, PhysicalParams, Scale

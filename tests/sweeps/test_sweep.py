@@ -14,7 +14,7 @@ import pytest
 import sloshval
 from sloshval.cli import main
 from sloshval.engines.mujoco import engine as mujoco_engine
-from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth
+from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth
 from sloshval.inputs.scenario import load_scenario
 
 sw = importlib.import_module("sloshval.sweeps.sweep")  # the module; `sloshval.sweeps.sweep` is the function

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sloshval.inputs.excitation.profiles import Harmonic
+from sloshval.inputs.excitation.analytic import Harmonic
 from sloshval.model.equations import matrix_B, matrix_K
 from sloshval.model.params import DimensionlessParams
 from sloshval.theory.orbits.forced_periodic import continue_periodic, periodic_orbit

@@ -19,7 +19,8 @@ from sloshval.engines.sttt import (
     orbit_initial_state,
     sttt_trajectory,
 )
-from sloshval.inputs.excitation.profiles import Chirp, Harmonic, NoExcitation, Pulse, Sawtooth
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Sawtooth
+from sloshval.inputs.excitation.base import NoExcitation
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import load_scenario, scenario_from_dict
 from sloshval.model.params import DimensionlessParams

@@ -37,17 +37,9 @@ import numpy as np
 
 from sloshval.engines.mujoco.model import wall_declaration
 from sloshval.engines.mujoco.native import PLUGIN_NAME, native_available, native_status
-from sloshval.inputs.excitation.profiles import (
-    Chirp,
-    Harmonic,
-    NoExcitation,
-    Pulse,
-    Random,
-    Sawtooth,
-    Sum,
-    Table,
-    physical_force,
-)
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import NoExcitation, Sum, physical_force
+from sloshval.inputs.excitation.table import Table
 from sloshval.model.params import PhysicalParams
 from sloshval.model.wall import WallLaw
 

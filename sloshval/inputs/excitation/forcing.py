@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 from sloshval.core.checks import finite, positive
-from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth
+from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth
 from sloshval.model.params import DimensionlessParams
 
 __all__ = ["FORCING_KINDS", "quarter_period", "forcing", "forcing_period", "forcing_omega", "parametric_p"]

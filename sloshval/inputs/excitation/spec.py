@@ -1,7 +1,7 @@
 """Excitation specs: scenario tables and one-line command-line strings to excitation profiles.
 
-The profiles themselves (one frozen dataclass per kind, in the ``KINDS`` registry) live in
-``sloshval.inputs.excitation.profiles``; this module only reads specs::
+The profiles themselves (one frozen dataclass per kind, in the ``KINDS`` registry of
+``sloshval.inputs.excitation.kinds``) live beside it; this module only reads specs::
 
     [excitation]                       # scenario table, or [[excitation]] entries that add up
     kind = "harmonic"
@@ -25,7 +25,8 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from sloshval.inputs.excitation.profiles import _MISSING, _NUMBER_RE, KINDS, Excitation, Sum
+from sloshval.inputs.excitation.base import MISSING, NUMBER_RE, Excitation, Sum
+from sloshval.inputs.excitation.kinds import KINDS
 
 __all__ = ["FieldInfo", "kind_fields", "excitation_from_spec", "parse_excitation"]
 
@@ -47,7 +48,7 @@ def kind_fields(kind: str) -> list[FieldInfo]:
     for f in dataclasses.fields(cls):
         if not f.metadata.get("spec"):
             continue
-        required = f.default is _MISSING
+        required = f.default is MISSING
         out.append(FieldInfo(f.name, f.metadata["check"], None if required else f.default, required,
                              f.metadata["doc"], f.metadata["choices"]))
     return out
@@ -150,7 +151,7 @@ def _tokens(text: str):
 def _word_value(word: str):
     if _INT_RE.fullmatch(word):
         return int(word)
-    if _NUMBER_RE.fullmatch(word):
+    if NUMBER_RE.fullmatch(word):
         return float(word)
     if word.lower() in _FLOAT_WORDS:
         return _FLOAT_WORDS[word.lower()]

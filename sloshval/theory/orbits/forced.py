@@ -33,6 +33,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.core.errors import EngineError
+from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth, excitation_period
+from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum
 from sloshval.inputs.excitation.forcing import (
     _check_kind,
     _check_omega0,
@@ -41,7 +43,6 @@ from sloshval.inputs.excitation.forcing import (
     forcing,
     quarter_period,
 )
-from sloshval.inputs.excitation.profiles import Excitation, Harmonic, NoExcitation, Sawtooth, Sum, excitation_period
 from sloshval.model.equations import Eq14
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory, output_grid

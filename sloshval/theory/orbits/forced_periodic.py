@@ -3,7 +3,7 @@ a swept scenario value, with Floquet stability and the folds located.
 
 The paper's forced orbits (``sloshval.theory.orbits.forced``) are tied to the saw-tooth and vertical-cosine
 forcings through Omega0. Here the excitation is any periodic one (harmonic in x or y, a
-saw-tooth, sums of commensurate ones: ``sloshval.inputs.excitation.profiles.excitation_period``) and the parameter is
+saw-tooth, sums of commensurate ones: ``sloshval.inputs.excitation.analytic.excitation_period``) and the parameter is
 any scenario value (the forcing frequency, its amplitude, a damping, ...). The orbit has the
 forcing period T (a period-1 response):
 

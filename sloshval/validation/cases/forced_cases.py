@@ -32,8 +32,8 @@ import numpy as np
 
 from sloshval.core.errors import EngineError
 from sloshval.engines.scipy import simulate_scipy
+from sloshval.inputs.excitation.analytic import Harmonic
 from sloshval.inputs.excitation.forcing import parametric_p
-from sloshval.inputs.excitation.profiles import Harmonic
 from sloshval.model.equations import matrix_B, matrix_K
 from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams

@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.profiles import Sawtooth
+from sloshval.inputs.excitation.analytic import Sawtooth
 from sloshval.model.params import DimensionlessParams
 from sloshval.theory.orbits.forced import forced_orbit
 from sloshval.validation.cases import Case, Check, Measurement, mujoco_simulate, register

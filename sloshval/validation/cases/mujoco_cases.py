@@ -75,7 +75,8 @@ register(Case(
 
 
 def _run_forced_order(quick: bool) -> Measurement:
-    from sloshval.inputs.excitation.profiles import Harmonic, Sum
+    from sloshval.inputs.excitation.analytic import Harmonic
+    from sloshval.inputs.excitation.base import Sum
 
     exc = Sum((Harmonic(axis="x", amplitude=0.3, omega=0.8), Harmonic(axis="y", amplitude=0.2, omega=1.7)))
     hs, errs = _sweep("tree", (0.5, 0.0), exc, 20.0, (1e-3, 5e-4, 2.5e-4))
@@ -207,7 +208,7 @@ register(Case(
 
 def _run_native(quick: bool) -> Measurement:
     from sloshval.engines.mujoco.engine import native_status, simulate_mujoco
-    from sloshval.inputs.excitation.profiles import Harmonic
+    from sloshval.inputs.excitation.analytic import Harmonic
 
     ok, reason = native_status()
     if not ok:

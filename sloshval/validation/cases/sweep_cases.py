@@ -234,7 +234,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
 
     from scipy.integrate import solve_ivp
 
-    from sloshval.inputs.excitation.profiles import Sawtooth
+    from sloshval.inputs.excitation.analytic import Sawtooth
     from sloshval.inputs.scenario import Scenario
     from sloshval.model.modes import linear_modes
     from sloshval.theory.orbits.floquet import monodromy
