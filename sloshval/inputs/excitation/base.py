@@ -176,7 +176,6 @@ class Excitation(abc.ABC):
         return Sum((self, other))
 
 
-
 @final
 @dataclass(frozen=True)
 class NoExcitation(Excitation):
@@ -189,7 +188,6 @@ class NoExcitation(Excitation):
 
     def force_array(self, t) -> np.ndarray:
         return np.zeros((np.asarray(t).size, 2))
-
 
 
 @final
@@ -244,7 +242,6 @@ class Sum(Excitation):
 
     def describe(self) -> str:
         return " + ".join(term.describe() for term in self.parts)
-
 
 
 def physical_force(excitation, params, t: float) -> tuple[float, float]:

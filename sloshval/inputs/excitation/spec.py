@@ -123,9 +123,6 @@ _TOKEN_RE = re.compile(
 _FLOAT_WORDS = {"inf": math.inf, "+inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 
 
-
-
-
 def _tokens(text: str):
     pos = 0
     out = []
