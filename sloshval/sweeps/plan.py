@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.sweeps import rules
 from sloshval.sweeps.paths import MAX_POINTS, Vary, as_vary, resolve_path, set_value

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.inputs.scenario import Scenario
 from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import ChainSpec

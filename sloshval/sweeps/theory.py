@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import resolve_path, set_value
 from sloshval.sweeps.plan import SweepPlan, product
 

@@ -81,7 +81,7 @@ def _run(quick: bool) -> Measurement:
         from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401  (the engine the sweep runs on)
     except ImportError as exc:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
-    from sloshval.inputs.excitation.profiles import excitation_period
+    from sloshval.inputs.excitation.analytic import excitation_period
     from sloshval.sweeps.paths import set_value
     from sloshval.sweeps.sweep import sweep
     from sloshval.theory.orbits.floquet import monodromy
@@ -232,7 +232,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
     from scipy.integrate import solve_ivp
 
-    from sloshval.inputs.excitation.profiles import Sawtooth, excitation_period
+    from sloshval.inputs.excitation.analytic import Sawtooth, excitation_period
     from sloshval.inputs.scenario import Scenario
     from sloshval.model.modes import linear_modes
     from sloshval.sweeps.paths import set_value
