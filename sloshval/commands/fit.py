@@ -8,8 +8,8 @@ from sloshval.commands._common import CommandError, add_json_option, emit
 
 
 def register(subparsers) -> None:
-    from sloshval.fit.core import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
     from sloshval.fit.data import SIGNALS
+    from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
 
     p = subparsers.add_parser(
         "fit", help="identify parameters from a measured record, with intervals and identifiability",
@@ -44,7 +44,7 @@ def register(subparsers) -> None:
 
 def handle(args) -> int:
     from sloshval.core.errors import EngineError, EngineUnavailable
-    from sloshval.fit.core import fit
+    from sloshval.fit import fit
 
     quiet = args.json or not sys.stderr.isatty()
 

@@ -15,13 +15,9 @@ import tempfile
 
 import numpy as np
 
+from sloshval.core.jsonable import to_jsonable
+
 __all__ = ["write_report", "plot_fit", "markdown", "format_table"]
-
-
-def _jsonable(obj):
-    from sloshval.commands._common import to_jsonable
-
-    return to_jsonable(obj)
 
 
 def plot_fit(result, path: str) -> None:
@@ -174,7 +170,7 @@ def write_report(result, out_dir: str) -> list[str]:
         if _plot_correlation(result, os.path.join(tmp, "correlation.png")):
             figures["correlation"] = "correlation.png"
         with open(os.path.join(tmp, "fit.json"), "w", encoding="utf-8") as fh:
-            json.dump(_jsonable(result.to_dict()), fh, indent=2, allow_nan=False)
+            json.dump(to_jsonable(result.to_dict()), fh, indent=2, allow_nan=False)
             fh.write("\n")
         with open(os.path.join(tmp, "fit.md"), "w", encoding="utf-8") as fh:
             fh.write(markdown(result, figures))

@@ -8,8 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from sloshval.fit import fit, read_record
-from sloshval.fit.core import load_fit_scenario
+from sloshval.fit import fit, load_fit_scenario, read_record
 from sloshval.fit.data import Record, noise_level, write_record
 from sloshval.fit.synth import synthetic_record
 from sloshval.inputs.scenario import scenario_from_dict

@@ -144,7 +144,7 @@ def _fit(reg: dict, truth_sc, record, profile: bool):
 #: a verdict as a number for a Check: its index in VERDICTS (0 identified, 1 weakly identified,
 #: 2 not identifiable)
 def _verdict_code(verdict) -> float:
-    from sloshval.fit.core import VERDICTS
+    from sloshval.fit.verdict import VERDICTS
 
     return float(VERDICTS.index(verdict)) if verdict in VERDICTS else math.nan
 
@@ -152,7 +152,7 @@ def _verdict_code(verdict) -> float:
 def _verdict_check(name: str, got, want: str, why: str, share=None):
     """A Check that ``name``'s verdict is ``want``: the verdict's code (``_verdict_code``) against want's, or,
     over seeds (``share`` given), the share of seeds with that verdict against 1."""
-    from sloshval.fit.core import BIC_STRONG, WEAK_FRACTION
+    from sloshval.fit.verdict import BIC_STRONG, WEAK_FRACTION
     from sloshval.validation.cases import Check
 
     if name == "n":
@@ -343,8 +343,8 @@ def _combination(quick: bool) -> Measurement:
     # with p = 0 the wall force b (theta/theta0)^(2n-1) depends on b and theta0 only through
     # b/theta0^(2n-1): asked for both, the fit must say so and give that combination
     from sloshval.fit import fit
-    from sloshval.fit.core import NULL_RATIO
     from sloshval.fit.synth import synthetic_records
+    from sloshval.fit.verdict import NULL_RATIO
     from sloshval.validation.cases import Check
 
     t0 = time.perf_counter()

@@ -1,0 +1,160 @@
+"""The engine runs of a fit: the model's signals at the record's times for a batch of parameter
+vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sloshval.core.errors import EngineError
+from sloshval.fit.data import Record, model_signals
+from sloshval.fit.space import Space
+from sloshval.inputs.scenario import Scenario
+from sloshval.model.trajectory import Trajectory
+
+__all__ = ["Model", "Residuals", "RECENT"]
+
+#: residual vectors kept per fit (``recent``): a Jacobian's columns and a few trial steps
+RECENT = 32
+
+
+class Model:
+    """Signals of the model at the record's times, for a batch of parameter vectors."""
+
+    def __init__(self, space: Space, record: Record, tbar: np.ndarray, engine: str, rtol: float):
+        self.space, self.record, self.tbar, self.engine, self.rtol = space, record, tbar, engine, rtol
+        self.names = record.names
+        sc = space.scenario
+        self.L = sc.scale.L
+        self.units = record.units
+        self.runs = 0
+
+    def _scenario(self, params, x0, v0, t_end) -> Scenario:
+        return self.space.scenario.replace(params=params, x0=x0, v0=v0, orbit=None, t_end=t_end,
+                                           dt_out=min(self.space.scenario.dt_out, t_end))
+
+    def _signals(self, tr: Trajectory, tq: np.ndarray, acc) -> dict:
+        p = tr.params
+        w = math.sqrt(self.space.scenario.scale.g / (p.lam * self.space.scenario.scale.L))
+        return model_signals(self.names, tr.x, tr.v, acc, p.theta0, self.units, self.L, w)
+
+    def evaluate(self, vectors, m: int, n: int) -> list:
+        """For each parameter vector: the signals (dict) at the first m record times, or None
+        where the engine failed (diverged) at that point."""
+        tq = self.tbar[:m]
+        t_end = float(tq[-1])
+        built = [self.space.build(vec, n) for vec in vectors]
+        self.runs += len(built)
+        if self.engine.startswith("mujoco"):
+            return self._mujoco(built, tq, t_end)
+        return [self._scipy(b, tq, t_end) for b in built]
+
+    def _scipy(self, built, tq, t_end):
+        from sloshval.engines.scipy import simulate_scipy  # scipy: deferred
+
+        params, x0, v0 = built
+        sc = self._scenario(params, x0, v0, t_end)
+        inertia = sc.option("scipy_inertia")
+        if inertia == "paper":
+            given = params
+        else:  # the rig's own small rod and bob inertias: masses and inertias only, no dynamics
+            from sloshval.engines.mujoco.engine import rig_physical_params  # mujoco: deferred
+
+            given = rig_physical_params(sc.physical, sc.scale, inertia)
+        acc_h = 1e-4
+        t_eval = tq
+        if "a_tank" in self.names:
+            # x'' by central differences of the velocity at t +- h, one-sided at t = 0 (O(h^2) = 1e-8)
+            lo, hi = np.maximum(tq - acc_h, 0.0), tq + acc_h
+            t_eval = np.unique(np.concatenate([lo, tq, hi]))
+        try:
+            tr = simulate_scipy(given, x0, v0, float(t_eval[-1]),
+                                excitation=None if sc.excitation.is_zero else sc.excitation,
+                                model="eq14" if self.engine == "scipy-eq14" else "full", scale=sc.scale,
+                                method=sc.option("scipy_method"), rtol=self.rtol, atol=self.rtol * 0.1,
+                                t_eval=t_eval)
+        except EngineError:
+            return None
+        acc = None
+        if "a_tank" in self.names:
+            def at(t):
+                return np.searchsorted(tr.t, t)
+            acc = (tr.v[at(hi)] - tr.v[at(lo)]) / (hi - lo)[:, None]
+            tr = tr.replace(t=tr.t[at(tq)], x=tr.x[at(tq)], v=tr.v[at(tq)])
+        return self._signals(tr, tq, acc)
+
+    def _mujoco(self, built, tq, t_end):
+        from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # mujoco: deferred
+
+        sc0 = self.space.scenario
+        dt = sc0.dt_out
+        span = dt * math.ceil(t_end / dt - 1e-9)
+        jobs = []
+        for params, x0, v0 in built:
+            sc = self._scenario(params, x0, v0, span)
+            jobs.append(Job(params=params, x0=x0, v0=v0, t_end=span, dt_out=dt,
+                            excitation=None if sc.excitation.is_zero else sc.excitation, scale=sc.scale,
+                            rig="parallelogram" if self.engine == "mujoco" else "tree",
+                            timestep=sc.mujoco_timestep))
+        try:
+            trajs = simulate_mujoco_batch(jobs)
+        except EngineError:
+            if len(jobs) == 1:
+                return [None]
+            out = []
+            for job in jobs:  # find which job diverged: the others are still good
+                try:
+                    out.extend(simulate_mujoco_batch([job]))
+                except EngineError:
+                    out.append(None)
+            trajs = out
+        res = []
+        for tr in trajs:
+            if tr is None:
+                res.append(None)
+                continue
+            acc = None
+            if "a_tank" in self.names:
+                a = np.gradient(tr.v, tr.t, axis=0)  # second order in dt_out
+                acc = np.column_stack([np.interp(tq, tr.t, a[:, 0]), np.interp(tq, tr.t, a[:, 1])])
+            res.append(self._signals(tr.resample(tq), tq, acc))
+        return res
+
+
+class Residuals:
+    """The weighted residuals (model - data) / sigma on the first m record times at exponent n, for
+    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points (per window
+    and n) are kept, so that the optimiser's final point, and the optimum's residual for the
+    statistics, are not run again."""
+
+    def __init__(self, model: Model, record: Record, noise: dict, data_vec: np.ndarray, scale: np.ndarray):
+        self.model, self.record, self.noise, self.data_vec, self.scale = model, record, noise, data_vec, scale
+        self.size = model.tbar.size
+        self.recent = {}
+
+    def weighted(self, sig: dict, m: int) -> np.ndarray:
+        return np.concatenate([sig[s] / self.noise[s] for s in self.record.names])
+
+    def at(self, m: int, n: int):
+        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n."""
+        idx = np.concatenate([np.arange(m) + k * self.size for k in range(len(self.record.names))])
+        target = self.data_vec[idx]
+        recent, scale, p = self.recent, self.scale, self.scale.size
+
+        def resid(Z):
+            Z = np.asarray(Z, float).reshape(p, -1)
+            out = np.empty((target.size, Z.shape[1]))
+            keys = [(m, n, Z[:, c].tobytes()) for c in range(Z.shape[1])]
+            todo = [c for c, key in enumerate(keys) if key not in recent]
+            sigs = self.model.evaluate([Z[:, c] * scale for c in todo], m, n) if todo else []
+            for c, sig in zip(todo, sigs):
+                # a point where the engine diverged gets a residual far above any fit's, so the
+                # optimiser steps back from it
+                recent[keys[c]] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
+                while len(recent) > RECENT:
+                    del recent[next(iter(recent))]
+            for c, key in enumerate(keys):
+                out[:, c] = recent[key]
+            return out
+        return resid

@@ -1,0 +1,147 @@
+"""The inputs of a fit: the names that can be fitted, the engines that can fit, the [fit] table
+of a scenario file (``FitSpec``, ``load_fit_scenario``) and the parsing of ``--fit``, ``--bounds``
+and ``--n-range``."""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+
+from sloshval.inputs.scenario import Scenario, scenario_from_dict
+
+__all__ = ["FitSpec", "load_fit_scenario", "FIT_ENGINES", "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
+           "check_names", "parse_bounds", "parse_n_range", "pair_bounds"]
+
+DIMENSIONLESS_NAMES = ("beta", "delta1", "delta2", "theta0", "nu", "lam", "mu")
+PHYSICAL_NAMES = ("b", "c", "d", "k", "theta0")
+INITIAL_NAMES = ("x1_0", "x2_0", "v1_0", "v2_0")
+FIT_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "mujoco")
+_FIT_KEYS = ("fit", "bounds", "starts", "seed", "n_range", "units", "engine", "rtol", "max_iter", "fit_initial")
+
+
+@dataclass(frozen=True)
+class FitSpec:
+    """The [fit] table of a scenario file: defaults that the command line overrides."""
+
+    fit: tuple = ()
+    bounds: dict = field(default_factory=dict)
+    starts: int = 3
+    seed: int = 0
+    n_range: tuple | None = None
+    units: str = "dimensionless"
+    engine: str = "scipy"
+    rtol: float = 1e-8
+    max_iter: int = 40
+    fit_initial: bool = False
+
+
+def load_fit_scenario(path) -> tuple[Scenario, FitSpec]:
+    """A scenario file with an optional [fit] table (keys ``_FIT_KEYS``); the rest is an ordinary
+    scenario (``sloshval.inputs.scenario``)."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such scenario file") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    table = data.pop("fit", {})
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: [fit] must be a table, got {table!r}")
+    for key in table:
+        if key not in _FIT_KEYS:
+            raise ValueError(f"{path}: [fit]: unknown key `{key}`; allowed: {', '.join(_FIT_KEYS)}")
+    scenario = scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path)
+    kw = dict(table)
+    if "fit" in kw:
+        names = kw["fit"]
+        if isinstance(names, str):
+            names = [s.strip() for s in names.split(",") if s.strip()]
+        kw["fit"] = tuple(names)
+    if "bounds" in kw:
+        b = kw["bounds"]
+        if not isinstance(b, dict):
+            raise ValueError(f"{path}: [fit] bounds must be a table NAME = [LO, HI], got {b!r}")
+        kw["bounds"] = {k: pair_bounds(f"{path}: [fit] bounds.{k}", v) for k, v in b.items()}
+    if "n_range" in kw:
+        kw["n_range"] = parse_n_range(kw["n_range"], f"{path}: [fit] n_range")
+    try:
+        return scenario, FitSpec(**kw)
+    except TypeError as exc:
+        raise ValueError(f"{path}: [fit]: {exc}") from None
+
+
+def pair_bounds(where, value) -> tuple[float, float]:
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
+        raise ValueError(f"{where} must be two finite numbers [LO, HI], got {value!r}")
+    lo, hi = float(value[0]), float(value[1])
+    if not lo < hi:
+        raise ValueError(f"{where} must have LO < HI, got [{lo!r}, {hi!r}]")
+    return lo, hi
+
+
+def parse_n_range(value, where) -> tuple[int, int]:
+    if isinstance(value, str):
+        parts = value.split(":")
+        try:
+            value = [int(p) for p in parts]
+        except ValueError:
+            raise ValueError(f"{where} must be LO:HI (integers >= 1), got {value!r}") from None
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+            or not 1 <= value[0] <= value[1] <= 30):
+        raise ValueError(f"{where} must be LO:HI with 1 <= LO <= HI <= 30, got {value!r}")
+    return int(value[0]), int(value[1])
+
+def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
+    if isinstance(names, str):
+        names = [s.strip() for s in names.split(",") if s.strip()]
+    names = list(names)
+    if not names:
+        raise ValueError("--fit needs at least one parameter name")
+    allowed = ("n", *DIMENSIONLESS_NAMES, *[p for p in PHYSICAL_NAMES if p not in DIMENSIONLESS_NAMES],
+               *INITIAL_NAMES)
+    for name in names:
+        if name not in allowed:
+            import difflib
+
+            close = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
+            hint = f" (did you mean `{close[0]}`?)" if close else ""
+            raise ValueError(f"--fit: {name!r} is not a parameter that can be fitted{hint}; allowed: "
+                             f"{', '.join(allowed)} (n is profiled over --n-range)")
+        if names.count(name) > 1:
+            raise ValueError(f"--fit: {name!r} is given twice")
+    profile_n = "n" in names
+    names = [n for n in names if n != "n"]
+    if fit_initial:
+        names += [k for k in INITIAL_NAMES if k not in names]
+    if not names and not profile_n:
+        raise ValueError("--fit needs at least one parameter name")
+    return tuple(names), profile_n
+
+def parse_bounds(bounds) -> dict:
+    """{name: (lo, hi)} from a dict or from 'NAME=LO:HI' strings."""
+    out = {}
+    if isinstance(bounds, dict):
+        for k, v in bounds.items():
+            out[k] = pair_bounds(f"--bounds {k}", v)
+        return out
+    for item in bounds or ():
+        if "=" not in item or ":" not in item.split("=", 1)[1]:
+            raise ValueError(f"--bounds must be NAME=LO:HI, got {item!r}")
+        name, rng = item.split("=", 1)
+        lo, hi = rng.split(":", 1)
+        try:
+            out[name.strip()] = pair_bounds(f"--bounds {item}", [float(lo), float(hi)])
+        except ValueError as exc:
+            if "must" in str(exc):
+                raise
+            raise ValueError(f"--bounds {item!r}: LO and HI must be numbers") from None
+    return out
+

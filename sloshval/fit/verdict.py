@@ -1,0 +1,173 @@
+"""The verdicts of a fit: statistics at the optimum (covariance, intervals, correlation,
+singular values), per-parameter identifiability with its reason, the combinations that a
+near-null direction leaves determined, and n's verdict from its BIC margin."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["statistics", "identifiability", "bic", "VERDICTS", "WEAK_FRACTION", "BIC_STRONG", "BIC_WEAK", "NULL_RATIO",
+           "NULL_SHARE"]
+
+VERDICTS = ("identified", "weakly identified", "not identifiable")
+#: a 95 % half-width above this fraction of the estimate makes a parameter `weakly identified`
+WEAK_FRACTION = 0.2
+#: BIC margins (Kass & Raftery 1995): above STRONG the chosen n is identified, below WEAK it is not
+BIC_STRONG, BIC_WEAK = 10.0, 2.0
+#: relative singular value below which a direction counts as unresolved by the data: there the
+#: direction's own size is within a factor 10 of the finite-difference noise of the Jacobian's
+#: columns (~1e-4 relative, FD_STEP), so the linearised interval along it measures that noise
+NULL_RATIO = 1e-3
+#: share of a parameter in such a direction (a component of the unit singular vector in
+#: ln-parameters) above which the parameter is part of it: b/theta0^11 gives theta0 a share 1/sqrt(122) = 0.09
+NULL_SHARE = 0.02
+
+
+def statistics(names, x_hat, r, J, profile_n) -> dict:
+    from mujoco import sysid  # mujoco: deferred
+
+    p = len(names)
+    N = r.size
+    dof = N - p - (1 if profile_n else 0)
+    d = np.where(np.abs(x_hat) > 0, np.abs(x_hat), 1.0)
+    Js = J * d[None, :]  # relative units: column j is dr/d(ln x_j)
+    # calculate_intervals takes N - p degrees of freedom itself; the profiled n removes one more,
+    # which moves s^2 by 1/(N - p) relative (N is in the hundreds at least): not corrected
+    Sigma_s, half_s = sysid.calculate_intervals([r], Js, alpha=0.05)
+    s2 = float(r @ r / (N - p))
+    cov = Sigma_s * np.outer(d, d)
+    half = np.asarray(half_s) * d
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    sv = np.linalg.svd(Js, compute_uv=False)
+    _, _, Vt = np.linalg.svd(Js, full_matrices=False)
+    return {
+        "estimates": dict(zip(names, x_hat.tolist())),
+        "stderr": dict(zip(names, se.tolist())),
+        "half": half, "se": se, "cov_arr": cov, "Js": Js, "Vt": Vt, "sv": sv, "s2": s2, "dof": dof,
+        "intervals": {k: (float(x - h), float(x + h)) for k, x, h in zip(names, x_hat, half)},
+        "correlation": {a: {b: float(corr[i, j]) for j, b in enumerate(names)} for i, a in enumerate(names)},
+        "covariance": {a: {b: float(cov[i, j]) for j, b in enumerate(names)} for i, a in enumerate(names)},
+        "singular_values": sv.tolist(),
+    }
+
+
+_WALL = {"beta", "b"}
+
+
+def bic(cost: float, N: int, k: int) -> float:
+    """The Bayesian information criterion N ln(RSS/N) + k ln N (RSS = cost, k fitted parameters)."""
+    return N * math.log(max(cost, 1e-300) / N) + k * math.log(N)
+
+
+def identifiability(names, x_hat, st, x1max, family, profile_n, profile, n, params):
+    """(verdicts, reasons, combinations): per parameter (and n when profiled), one of ``VERDICTS``
+    with its reason, and the combinations x_i x_j^e that the near-null directions leave determined."""
+    from scipy import special  # scipy: deferred
+
+    verdicts, reasons, combos = {}, {}, {}
+    half, sv, Vt = st["half"], st["sv"], st["Vt"]
+    corr = st["correlation"]
+    rel_sv = sv / sv[0] if sv.size and sv[0] > 0 else sv
+    null_dirs = [Vt[i] for i in range(len(sv)) if rel_sv[i] < NULL_RATIO]
+    partners = {}
+    for v in null_dirs:
+        big = [names[j] for j in np.argsort(-np.abs(v)) if abs(v[j]) > NULL_SHARE]
+        for a in big:
+            partners.setdefault(a, set()).update(b for b in big if b != a)
+    # the wall force at the record's largest |x1| against its value at the wall: below 1 % the
+    # record stays off the walls and the wall law barely acts
+    walls_missed = x1max ** (2 * n - 1) < 0.01
+    wall_note = (f"the record stays off the walls (max |x1| = {x1max:.3g}), so the wall force "
+                 f"{'beta' if family == 'dimensionless' else 'b'} x1^(2n-1) stays below {x1max ** (2 * n - 1):.2g} "
+                 f"of its value at the wall and n barely acts")
+    dof = max(st["dof"], 1)
+    tq = float(special.stdtrit(dof, 0.975))
+    for j, name in enumerate(names):
+        x, h = float(x_hat[j]), float(half[j])
+        rel = h / abs(x) if x != 0 else math.inf
+        if rel > 1.0 or (name in partners and partners[name]):
+            verdict = "not identifiable"
+        elif rel > WEAK_FRACTION:
+            verdict = "weakly identified"
+        else:
+            verdict = "identified"
+        why = f"95 % half-width {h:.3g} is {rel:.3g} of the estimate" if math.isfinite(rel) else \
+            "the 95 % interval is unbounded (a null direction of J^T J)"
+        if verdict == "identified":
+            why += f" (<= {WEAK_FRACTION:g})"
+        elif verdict == "weakly identified":
+            why += f" (> {WEAK_FRACTION:g}, <= 1)"
+        else:
+            why += " (> 1: the data cannot tell it from zero or from twice its value)"
+        if name in partners and partners[name]:
+            others = sorted(partners[name])
+            why = why.split(" (")[0] + " (read off a null direction: not a measurement)"
+
+            why += f"; the data see it only together with {', '.join(others)} (a singular value " \
+                   f"{rel_sv[-1]:.2g} of the largest; correlation " \
+                   f"{', '.join(f'{corr[name][o]:+.5f}' for o in others)})"
+        if name in _WALL and walls_missed:
+            why += "; " + wall_note
+        verdicts[name] = verdict
+        reasons[name] = why
+    _combinations(names, x_hat, st, null_dirs, rel_sv, tq, reasons, combos)
+    if profile_n:
+        verdicts["n"], reasons["n"] = _n_verdict(profile, n, walls_missed, wall_note)
+    return verdicts, reasons, combos
+
+
+def _combinations(names, x_hat, st, null_dirs, rel_sv, tq, reasons, combos) -> None:
+    """The combination a pair is seen through: x_i x_j^e, with e from the pair's null direction
+    (into ``combos``; each member's reason says so)."""
+    seen = set()
+    for v in null_dirs:
+        big = [j for j in np.argsort(-np.abs(v)) if abs(v[j]) > NULL_SHARE]
+        if len(big) != 2:
+            continue
+        i, j = sorted(big)
+        key = (names[i], names[j])
+        if key in seen:
+            continue
+        seen.add(key)
+        e_measured = -v[i] / v[j]  # u = (1, e) is orthogonal to the null direction (v_i, v_j) in ln-space
+        # the exponent is read off a finite-difference Jacobian (~1e-3 relative); within 1 % of an
+        # integer it is taken as that integer, since an error of 1e-3 in it moves x_i x_j^e by
+        # 1e-3 ln(x_j): more than the combination's own uncertainty when x_j is far from 1
+        e = float(round(e_measured)) if abs(e_measured - round(e_measured)) <= 0.01 * abs(e_measured) else e_measured
+        u = np.zeros(len(names))
+        u[i], u[j] = 1.0, e
+        # variance of u.ln(x) from the pseudo-inverse that leaves the null directions out
+        Js = st["Js"]
+        JtJ_pinv = np.linalg.pinv(Js.T @ Js, rcond=NULL_RATIO**2)
+        var = st["s2"] * float(u @ JtJ_pinv @ u)
+        lv = math.log(abs(x_hat[i])) + e * math.log(abs(x_hat[j]))
+        sd = math.sqrt(max(var, 0.0))
+        label = f"{names[i]}*{names[j]}^({e:.4g})"
+        combos[label] = {"of": [names[i], names[j]], "exponent": e, "exponent_measured": float(e_measured),
+                         "estimate": math.exp(lv), "stderr": math.exp(lv) * sd,
+                         "interval": [math.exp(lv - tq * sd), math.exp(lv + tq * sd)],
+                         "relative_singular_value": float(rel_sv[-1])}
+        for nm in (names[i], names[j]):
+            reasons[nm] += f"; the combination {label} = {math.exp(lv):.6g} is determined " \
+                           f"(95 % [{math.exp(lv - tq * sd):.6g}, {math.exp(lv + tq * sd):.6g}])"
+
+
+def _n_verdict(profile, n, walls_missed, wall_note) -> tuple[str, str]:
+    """n's verdict and reason from its BIC margin over the next best n of the profile."""
+    others = sorted(e["delta_bic"] for e in profile if e["n"] != n)
+    margin = others[0] if others else 0.0
+    if len(profile) < 2:
+        verdict, why = "not identifiable", "only one n was tried"
+    elif margin > BIC_STRONG:
+        verdict, why = "identified", f"BIC margin {margin:.3g} over the next n (> {BIC_STRONG:g})"
+    elif margin > BIC_WEAK:
+        verdict, why = "weakly identified", f"BIC margin {margin:.3g} over the next n ({BIC_WEAK:g}-{BIC_STRONG:g})"
+    else:
+        verdict, why = "not identifiable", f"BIC margin {margin:.3g} over the next n (< {BIC_WEAK:g})"
+    if walls_missed:
+        why += "; " + wall_note
+    return verdict, why
