@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import os
 
-from sloshval.fit.core import load_fit_scenario
 from sloshval.fit.data import write_record
+from sloshval.fit.spec import load_fit_scenario
 from sloshval.fit.synth import synthetic_record
 
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -27,26 +27,13 @@ one call, which a MuJoCo engine runs as one ``simulate_mujoco_batch`` on threads
   previous estimate, up to the whole record. A long record is then never fitted from a start
   whose phase has drifted by more than a fraction of a period.
 
-What is reported
-----------------
-At the optimum, with r the weighted residuals (N of them), J their Jacobian (forward
-differences, one batch) and p the number of fitted parameters:
-s^2 = r.r/(N - p) (the residual variance: it rescales the noise estimates, so that a wrong
-estimate does not make the intervals wrong), Cov = s^2 (J^T J)^-1, stderr = sqrt(diag Cov), and
-the 95 % interval estimate +- t_(0.975, N-p) stderr. The half-widths and Cov come from
-``mujoco.sysid.calculate_intervals``, which evaluates exactly this (an eigen-decomposition of
-J^T J, numerically null eigen-directions giving infinite half-widths), applied to the
-Jacobian scaled column by column to relative units for conditioning. The correlation matrix
-is Cov normalised, the singular values those of that scaled Jacobian.
-
-Verdicts (per parameter): ``not identifiable`` when the 95 % half-width exceeds the estimate
-itself (the data cannot tell the value from zero or from twice it), ``weakly identified``
-when it exceeds ``WEAK_FRACTION`` of it, ``identified`` otherwise; each with a reason. n is
-judged by its BIC margin over the next best n (Kass and Raftery's scale: > 10 very strong,
-2-10 positive, < 2 not worth more than a bare mention). A pair of parameters that the data
-see only through one combination (a near-null singular direction and |correlation| near 1)
-is reported with that combination, x_i x_j^e, e measured from the Jacobian, and its interval.
+What is reported (the statistics and verdicts: ``sloshval.fit.verdict``)
+------------------------------------------------------------------------
+Estimates, 95 % intervals, correlations and singular values from the Jacobian at the optimum,
+and per parameter (and n) whether the data determine it, with the reason.
 """
+
+from __future__ import annotations
 
 import math
 import os

@@ -1,6 +1,27 @@
 """The verdicts of a fit: statistics at the optimum (covariance, intervals, correlation,
 singular values), per-parameter identifiability with its reason, the combinations that a
-near-null direction leaves determined, and n's verdict from its BIC margin."""
+near-null direction leaves determined, and n's verdict from its BIC margin.
+
+What is reported
+----------------
+At the optimum, with r the weighted residuals (N of them), J their Jacobian (forward
+differences, one batch) and p the number of fitted parameters:
+s^2 = r.r/(N - p) (the residual variance: it rescales the noise estimates, so that a wrong
+estimate does not make the intervals wrong), Cov = s^2 (J^T J)^-1, stderr = sqrt(diag Cov), and
+the 95 % interval estimate +- t_(0.975, N-p) stderr. The half-widths and Cov come from
+``mujoco.sysid.calculate_intervals``, which evaluates exactly this (an eigen-decomposition of
+J^T J, numerically null eigen-directions giving infinite half-widths), applied to the
+Jacobian scaled column by column to relative units for conditioning. The correlation matrix
+is Cov normalised, the singular values those of that scaled Jacobian.
+
+Verdicts (per parameter): ``not identifiable`` when the 95 % half-width exceeds the estimate
+itself (the data cannot tell the value from zero or from twice it), ``weakly identified``
+when it exceeds ``WEAK_FRACTION`` of it, ``identified`` otherwise; each with a reason. n is
+judged by its BIC margin over the next best n (Kass and Raftery's scale: > 10 very strong,
+2-10 positive, < 2 not worth more than a bare mention). A pair of parameters that the data
+see only through one combination (a near-null singular direction and |correlation| near 1)
+is reported with that combination, x_i x_j^e, e measured from the Jacobian, and its interval.
+"""
 
 from __future__ import annotations
 
@@ -18,7 +39,7 @@ WEAK_FRACTION = 0.2
 BIC_STRONG, BIC_WEAK = 10.0, 2.0
 #: relative singular value below which a direction counts as unresolved by the data: there the
 #: direction's own size is within a factor 10 of the finite-difference noise of the Jacobian's
-#: columns (~1e-4 relative, FD_STEP), so the linearised interval along it measures that noise
+#: columns (~1e-4 relative, ``core.FD_STEP``), so the linearised interval along it measures that noise
 NULL_RATIO = 1e-3
 #: share of a parameter in such a direction (a component of the unit singular vector in
 #: ln-parameters) above which the parameter is part of it: b/theta0^11 gives theta0 a share 1/sqrt(122) = 0.09
@@ -26,6 +47,8 @@ NULL_SHARE = 0.02
 
 
 def statistics(names, x_hat, r, J, profile_n) -> dict:
+    """At the optimum x_hat (r its weighted residuals, J their Jacobian in the parameters): the
+    estimates, covariance, 95 % half-widths and intervals, correlation and singular values."""
     from mujoco import sysid  # mujoco: deferred
 
     p = len(names)
