@@ -10,7 +10,7 @@ import numbers
 import re
 from dataclasses import dataclass
 
-from sloshval.inputs.excitation.profiles import NoExcitation, Sum
+from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 

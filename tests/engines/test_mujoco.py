@@ -10,7 +10,7 @@ from sloshval.engines.mujoco.model import CONNECT_SOLIMP, DEFAULT_BOB_INERTIA, D
 from sloshval.engines.mujoco.passive import python_passive
 from sloshval.engines.mujoco.steps import step_plan
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.inputs.excitation.profiles import Sawtooth
+from sloshval.inputs.excitation.analytic import Sawtooth
 from sloshval.model.params import DimensionlessParams
 
 P0 = DimensionlessParams()  # the paper's default set: beta 1, lam 0.5, mu 0.5, nu 1, n 6, theta0 0.1

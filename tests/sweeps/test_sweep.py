@@ -13,7 +13,7 @@ import pytest
 import sloshval
 from sloshval.cli import main
 from sloshval.engines.mujoco import steps as mujoco_steps
-from sloshval.inputs.excitation.profiles import Harmonic, Sawtooth, excitation_period
+from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth, excitation_period
 from sloshval.inputs.scenario import load_scenario
 from sloshval.sweeps import rules as sweep_rules
 from sloshval.sweeps import run as sweep_run
