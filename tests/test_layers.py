@@ -22,7 +22,7 @@ def _lint(cwd):
 def test_the_project_keeps_its_layer_contracts():
     out = _lint(ROOT)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "broken" not in out.stdout.split("Contracts:")[-1].split("kept")[-1]
+    assert ", 0 broken." in out.stdout, out.stdout
 
 
 @pytest.mark.parametrize("module, line, contract", [

@@ -43,7 +43,7 @@ from sloshval.model.params import (
 )
 from sloshval.model.trajectory import Trajectory
 
-__all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "run_engine", "run_engines"]
+__all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "initial_state", "run_engine", "run_engines"]
 
 
 def _import(module: str, engine: str):
@@ -182,6 +182,17 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     traj = entry.run(call)
     wall = time.perf_counter() - start
     return traj.replace(meta={**traj.meta, "wall_s": wall, "engine": engine})
+
+
+def initial_state(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float]]:
+    """(x0, v0) of a scenario: its given state, or its orbit's state at t_bar = 0: of the STTT series, or
+    of the exact orbit with ``start = "exact"`` (``sloshval.engines.sttt.orbit_initial_state``). It lives
+    with the engines, not on `Scenario`, because an orbit start runs the theory."""
+    if scenario.x0 is not None:
+        return scenario.x0, scenario.v0
+    eng = _import("sloshval.engines.sttt", "sttt (orbit start)")
+    return eng.orbit_initial_state(scenario.params, scenario.orbit,
+                                   excitation=None if scenario.excitation.is_zero else scenario.excitation)
 
 
 def run_engine(name: str, scenario: Scenario) -> Trajectory:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sloshval.engines.registry import initial_state
 from sloshval.fit.spec import DIMENSIONLESS_NAMES, INITIAL_NAMES, PHYSICAL_NAMES
 from sloshval.inputs.scenario import Scenario
 
@@ -27,7 +28,7 @@ class Space:
     def build(self, values, n: int):
         vals = dict(zip(self.names, (float(v) for v in values)))
         sc = self.scenario
-        x0, v0 = (np.array(a, float) for a in sc.initial_state())
+        x0, v0 = (np.array(a, float) for a in initial_state(sc))
         for j, key in enumerate(INITIAL_NAMES):
             if key in vals:
                 (x0 if j < 2 else v0)[j % 2] = vals[key]
@@ -54,7 +55,7 @@ def _family(names) -> str:
 
 def _value(scenario: Scenario, family: str, name: str) -> float:
     if name in INITIAL_NAMES:
-        x0, v0 = scenario.initial_state()
+        x0, v0 = initial_state(scenario)
         j = INITIAL_NAMES.index(name)
         return float((x0 if j < 2 else v0)[j % 2])
     src = scenario.physical if family == "physical" else scenario.params

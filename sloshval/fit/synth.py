@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sloshval.engines.registry import initial_state
 from sloshval.fit.data import Record, model_signals
 from sloshval.inputs.scenario import Scenario
 
@@ -44,7 +45,7 @@ def synthetic_records(scenario: Scenario, signals: dict, *, seeds=(0,), t_end: f
         tb = np.sort(np.clip(tb, 0.0, t_end))
     span = dt_fine * np.ceil(t_end / dt_fine - 1e-9)
     sc = scenario.replace(t_end=float(span), dt_out=dt_fine)
-    x0, v0 = sc.initial_state()
+    x0, v0 = initial_state(sc)
     exc = None if sc.excitation.is_zero else sc.excitation
     if engine.startswith("mujoco"):
         from sloshval.engines.mujoco.engine import simulate_mujoco

@@ -83,7 +83,7 @@ class Scenario:
 
     ``x0``/``v0`` are the initial state in paper coordinates; ``orbit`` an optional periodic
     orbit spec (what the ``sttt`` engine needs). When only ``orbit`` is given, the initial
-    state of the other engines is taken from the orbit (``initial_state``). ``excitation``
+    state of the other engines is taken from the orbit (``sloshval.engines.registry.initial_state``). ``excitation``
     is bound to the rig already. ``options`` holds the [run] engine options (RUN_OPTIONS).
     """
 
@@ -162,16 +162,6 @@ class Scenario:
             base = os.path.dirname(self.path) if self.path else None
             excitation = parse_excitation(excitation, base_dir=base)
         return self.replace(excitation=as_excitation(excitation))
-
-    def initial_state(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        """(x0, v0): the given state, or the orbit's state at t_bar = 0: of the STTT series, or of
-        the exact orbit with ``start = "exact"`` (``sloshval.engines.sttt.orbit_initial_state``)."""
-        if self.x0 is not None:
-            return self.x0, self.v0
-        from sloshval.engines.sttt import orbit_initial_state  # noqa: PLC0415  (start-up: only orbit scenarios load the series)
-
-        return orbit_initial_state(self.params, self.orbit,
-                                   excitation=None if self.excitation.is_zero else self.excitation)
 
     def summary(self) -> dict:
         """Plain data describing the scenario (for JSON output and recordings)."""

@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable
 
 from sloshval.core.errors import EngineError
+from sloshval.engines.registry import initial_state
 from sloshval.sweeps.plan import ChainSpec
 from sloshval.sweeps.points import PointJob, point_job, point_metrics, run_mujoco_points, run_scipy_point
 from sloshval.sweeps.timestep import choose_timesteps
@@ -39,7 +40,7 @@ class _Chain:
         if self.spec.start == "previous" and self.state is not None:
             (x0, v0), start = self.state, "previous"
         else:
-            (x0, v0), start = self.spec.scenario.initial_state(), "scenario"
+            (x0, v0), start = initial_state(self.spec.scenario), "scenario"
         self.job = point_job(self.spec, i, x0, v0, start)
         return self.job
 

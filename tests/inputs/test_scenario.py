@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from sloshval.engines.registry import ENGINE_NAMES, run_engine, run_engines
+from sloshval.engines.registry import ENGINE_NAMES, initial_state, run_engine, run_engines
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 from sloshval.inputs.excitation.base import NoExcitation, Sum
@@ -289,7 +289,7 @@ def test_orbit_scenario_starts_other_engines_on_the_orbit():
 
     sc = load_scenario(os.path.join(SCENARIOS, "fig09a-out-of-phase.toml")).replace(t_end=1.0)
     series = sttt_engine.sttt_trajectory(sc.params, sc.orbit, 1.0, sc.dt_out)
-    x0, v0 = sc.initial_state()
+    x0, v0 = initial_state(sc)
     assert x0 == tuple(series.x[0]) and v0 == tuple(series.v[0])
     num = run_engine("scipy", sc)
     np.testing.assert_array_equal(num.state[0], series.state[0])

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sloshval.cli import main
-from sloshval.engines.registry import run_engine
+from sloshval.engines.registry import initial_state, run_engine
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.engines.sttt import (
     forced_root,
@@ -212,7 +212,7 @@ def test_fig12_scenarios_run_the_sttt_engine(name):
     series = run_engine("sttt", sc)
     root = forced_root(sc.params, sc.orbit, sc.excitation)
     np.testing.assert_array_equal(series.state, root.trajectory(sc.t_end, sc.dt_out).state)
-    x0, v0 = sc.initial_state()
+    x0, v0 = initial_state(sc)
     o = forced_orbit(sc.params, "lateral", 0.07, math.sqrt(2) / 0.8, guess=root, stability=False)
     assert x0 == tuple(o.x0) and v0 == tuple(o.v0)
 
