@@ -135,12 +135,14 @@ def _text(s: dict) -> str:
     if s.get("timestep"):
         ts = s["timestep"]
         hs = [c["timestep"] for c in ts["chains"] if c.get("timestep")]
+        ran = [h for c in ts["chains"] if c.get("ran") for h in c["ran"]]
         est = max((c["error_estimate"] for c in ts["chains"] if c.get("error_estimate") is not None), default=None)
         missed = sum(1 for c in ts["chains"] if c.get("met") is False)
         if hs:
             lines.append(f"  timestep for --tol {ts['tol']:g} in x1_max (step doubling on each chain's first point): "
                          f"{min(hs) * 1e3:.4g}..{max(hs) * 1e3:.4g} ms, largest estimate {est:.2g}"
-                         + (f"; {missed} chains did not meet it" if missed else ""))
+                         + (f"; {missed} chains did not meet it" if missed else "")
+                         + (f"; the points ran on {min(ran) * 1e3:.4g}..{max(ran) * 1e3:.4g} ms" if ran else ""))
     for f in s.get("folds", []):
         lines.append(f"  fold of the exact orbits at {swept} = {f['value']:.5g} (x1_max {f['x1_max']:.4g})")
     for name, path in s.get("outputs", {}).items():

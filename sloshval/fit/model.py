@@ -146,15 +146,17 @@ class Residuals:
             Z = np.asarray(Z, float).reshape(p, -1)
             out = np.empty((target.size, Z.shape[1]))
             keys = [(m, n, Z[:, c].tobytes()) for c in range(Z.shape[1])]
-            todo = [c for c, key in enumerate(keys) if key not in recent]
-            sigs = self.model.evaluate([Z[:, c] * scale for c in todo], m, n) if todo else []
-            for c, sig in zip(todo, sigs):
+            got = {key: recent[key] for key in keys if key in recent}  # copied before any eviction below
+            todo = list(dict.fromkeys(key for key in keys if key not in got))  # (a column given twice runs once)
+            cols = {key: c for c, key in reversed(list(enumerate(keys)))}
+            sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n) if todo else []
+            for key, sig in zip(todo, sigs):
                 # a point where the engine diverged gets a residual far above any fit's, so the
                 # optimiser steps back from it
-                recent[keys[c]] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
+                got[key] = recent[key] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
                 while len(recent) > RECENT:
                     del recent[next(iter(recent))]
             for c, key in enumerate(keys):
-                out[:, c] = recent[key]
+                out[:, c] = got[key]
             return out
         return resid

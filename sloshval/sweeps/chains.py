@@ -1,16 +1,25 @@
 """Chains: the points of one swept line run one after another, each from the previous one's final
-state (stepped sine), alone (``run_chain``: a process or a Dask task) or MuJoCo chains in
-lockstep (``run_lockstep``: one batch per point step)."""
+state (stepped sine), alone (``run_chain``: a process or a Dask task) or MuJoCo chains side by
+side (``run_lockstep``: each chain on its own thread, the threads kept busy)."""
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
 from collections.abc import Callable
 
 from sloshval.core.errors import EngineError
 from sloshval.engines.registry import initial_state
 from sloshval.sweeps.plan import ChainSpec
-from sloshval.sweeps.points import PointJob, point_job, point_metrics, run_mujoco_points, run_scipy_point
+from sloshval.sweeps.points import (
+    PointJob,
+    chain_step,
+    point_job,
+    point_metrics,
+    run_mujoco_points,
+    run_scipy_point,
+)
 from sloshval.sweeps.timestep import choose_timesteps
 
 __all__ = ["run_chain", "run_lockstep"]
@@ -27,6 +36,8 @@ class _Chain:
         self.state = None
         self.meta: dict = {}
         self.timestep = None  #: --tol: the timestep chosen on the first point
+        self.step = None  #: (timestep [s], steps per sample) every later point keeps (--tol, --timestep)
+        self.ran: list[float] = []  #: the timestep [s] each point ran on
         self.choice = None  #: --tol: how it was chosen (``choose_timesteps``)
         self.steps = 0  #: MuJoCo RK4 steps run for this chain (its points, their checks, the --tol tries)
         self.started = time.perf_counter()
@@ -41,7 +52,7 @@ class _Chain:
             (x0, v0), start = self.state, "previous"
         else:
             (x0, v0), start = initial_state(self.spec.scenario), "scenario"
-        self.job = point_job(self.spec, i, x0, v0, start)
+        self.job = point_job(self.spec, i, x0, v0, start, self.step)
         return self.job
 
     def finish(self, x, final, error: str | None = None, meta: dict | None = None) -> None:
@@ -63,6 +74,12 @@ class _Chain:
         if meta:
             self.meta = {k: meta[k] for k in ("timestep", "passive", "rig", "integrator") if k in meta}
             self.steps += int(meta.get("steps", 0))
+            if "timestep" in meta:
+                self.ran.append(float(meta["timestep"]))
+                # the steps that actually ran, over all the chain's points (not the last point's alone)
+                self.meta["timestep"] = [min(self.ran), max(self.ran)]
+        if self.step is None and self.spec.timestep is not None and self.spec.engine.startswith("mujoco"):
+            self.step = chain_step(job, self.spec.timestep)  # --timestep: the first point's, kept
 
     def result(self) -> dict:
         return {"key": self.spec.key, "direction": self.spec.direction, "outer": [list(o) for o in self.spec.outer],
@@ -81,6 +98,7 @@ def _advance_mujoco(chains: list[_Chain], nthread: int) -> None:
         chosen = choose_timesteps([chains[k].spec for k in pending], [jobs[k] for k in pending], nthread)
         for k, (h, choice, r) in zip(pending, chosen):
             chains[k].timestep, chains[k].choice = h, choice
+            chains[k].step = chain_step(jobs[k], h)
             # finish() counts a point's steps from its meta: here every run of the --tol pairs
             results[k] = r if isinstance(r, Exception) else (r[0], r[1], dict(r[2], steps=choice["steps"]))
     rest = [k for k in range(len(chains)) if results[k] is None]
@@ -114,17 +132,77 @@ def run_chain(spec: ChainSpec, progress: Callable[[int], None] | None = None) ->
     return chain.result()
 
 
+def _run_mujoco_chain(chain: _Chain, nthread: int, report: Callable) -> None:
+    while not chain.done:
+        _advance_mujoco([chain], nthread)
+        report("point", 1)
+    report("done", chain.result())
+
+
+def _all_native(specs: list[ChainSpec]) -> bool:
+    """Whether every chain runs on the native plugin (the Python callback is one global hook that
+    takes the GIL: chains on it run one after another)."""
+    from sloshval.engines.mujoco.native import native_status
+    from sloshval.engines.mujoco.passive import native_config
+
+    if not native_status()[0]:
+        return False
+    for spec in specs:
+        sc = spec.scenario
+        if not sc.excitation.is_zero and native_config(sc.params.to_physical(sc.scale), sc.excitation) is None:
+            return False
+    return True
+
+
 def run_lockstep(specs: list[ChainSpec], nthread: int, on_done: Callable[[dict], None],
                  progress: Callable[[int], None] | None = None) -> None:
-    """MuJoCo chains in lockstep: one batch per point step, every active chain's point in it."""
+    """MuJoCo chains side by side: each chain on one thread of its own, ``nthread`` threads taking
+    the chains in turn (the longest first), so that both cores stay busy while any two chains
+    are left, whatever their points' lengths (``mujoco.rollout`` releases the GIL). A chain's
+    result depends on nothing but its own spec: the same on any thread count. A lone chain, or
+    chains on the Python callback, run one after another (a lone chain's --tol pair on
+    ``nthread`` threads). ``on_done`` and ``progress`` are called on the calling thread."""
     chains = [_Chain(s) for s in specs]
-    while True:
-        active = [c for c in chains if not c.done]
-        if not active:
-            break
-        _advance_mujoco(active, nthread)
-        for c in active:
-            if c.done:
-                on_done(c.result())
-        if progress is not None:
-            progress(len(active))
+    workers = min(max(1, int(nthread)), len(chains))
+    def report(kind, value):
+        if kind == "done":
+            on_done(value)
+        elif progress is not None:
+            progress(value)
+
+    if workers <= 1 or not _all_native(specs):
+        for c in chains:
+            _run_mujoco_chain(c, nthread if len(chains) == 1 else 1, report)
+        return
+    events: queue.Queue = queue.Queue()
+    todo = sorted(chains, key=lambda c: -len(c.spec.values))  # (a chain's cost: its points, about equal each)
+    lock = threading.Lock()
+
+    def worker():
+        while True:
+            with lock:
+                if not todo:
+                    return
+                c = todo.pop(0)
+            try:
+                _run_mujoco_chain(c, 1, lambda kind, value: events.put((kind, value)))
+            except BaseException as exc:  # handed to the calling thread, which raises it
+                events.put(("error", exc))
+                return
+
+    threads = [threading.Thread(target=worker, name=f"sloshval-chain-{i}", daemon=True) for i in range(workers)]
+    for t in threads:
+        t.start()
+    left = len(chains)
+    try:
+        while left:
+            kind, value = events.get()
+            if kind == "error":
+                with lock:
+                    todo.clear()
+                raise value
+            left -= kind == "done"
+            report(kind, value)
+    finally:
+        for t in threads:
+            t.join()

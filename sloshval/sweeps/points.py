@@ -16,7 +16,8 @@ from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import ChainSpec
 from sloshval.sweeps.rules import PERIOD_DISTINCT, PERIOD_FLOOR, PERIOD_MAX, PERIOD_TOL
 
-__all__ = ["PointJob", "point_job", "point_metrics", "section_period", "run_scipy_point", "run_mujoco_points"]
+__all__ = ["PointJob", "point_job", "point_metrics", "section_period", "run_scipy_point", "run_mujoco_points",
+           "chain_step"]
 
 
 @dataclass
@@ -29,28 +30,44 @@ class PointJob:
     n_settle: int
     n_measure: int
     per_period: int | None  #: samples per forcing period (None: not periodic)
+    timestep: float | None = None  #: MuJoCo: the step [s] this point runs on (None: the chain's default)
 
     @property
     def t_end(self) -> float:
         return (self.n_settle + self.n_measure) * self.dt
 
 
-def point_job(spec: ChainSpec, index: int, x0, v0, start: str) -> PointJob:
+def point_job(spec: ChainSpec, index: int, x0, v0, start: str, step: tuple | None = None) -> PointJob:
+    """The job of the chain's point ``index``. ``step``: (timestep [s], steps per sample) the chain
+    keeps (--tol: chosen on its first point): a periodic point's sampling is then fitted to the
+    step, K = ceil(T / (nsub h)) samples per period, and the point runs on T / (K nsub), within
+    a factor K / (K + 1) of h, never above it, every sample on a step (samples off the steps
+    would give RK4 a first-order error). Without ``step``: K = ceil(T / dt_out)."""
     sc = spec.scenario
     for path, v in spec.outer:
         sc = set_value(sc, path, v)
     sc = set_value(sc, spec.swept, spec.values[index])
     T = excitation_period(sc.excitation)
+    timestep = None
     if T is not None and spec.measure_time is None:
-        K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
+        if step is None:
+            K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
+        else:
+            h, nsub = step
+            w = sc.params.to_physical(sc.scale).time_scale
+            # (nsub h is at most the first point's interval, so T / K stays within dt_out)
+            K = max(1, int(math.ceil(T / (nsub * h * w) - 1e-9)))
+            timestep = T / (K * nsub * w)
         dt, ns, nm, per = T / K, spec.settle * K, spec.measure * K, K
     else:
         dt = sc.dt_out
         ns = int(round((spec.settle_time or 0.0) / dt))
         nm = max(1, int(round(spec.measure_time / dt)))
         per = None
+        if step is not None:
+            timestep = step[0]  # (the sampling interval is the scenario's: the step was fitted to it)
     job = PointJob(scenario=sc, x0=tuple(x0), v0=tuple(v0), start=start, dt=dt, n_settle=ns, n_measure=nm,
-                    per_period=per)
+                    per_period=per, timestep=timestep)
     return job
 
 
@@ -123,6 +140,8 @@ def mujoco_job(spec: ChainSpec, job: PointJob, timestep: float | None = None) ->
     """The ``simulate_mujoco_batch`` job of one point; ``timestep``: the chain's chosen one (--tol)."""
     sc = job.scenario
     if timestep is None:
+        timestep = job.timestep
+    if timestep is None:
         timestep = spec.timestep if spec.timestep is not None else sc.mujoco_timestep
     out = {"params": sc.params, "x0": job.x0, "v0": job.v0, "t_end": job.t_end, "dt_out": job.dt,
            "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale,
@@ -130,6 +149,15 @@ def mujoco_job(spec: ChainSpec, job: PointJob, timestep: float | None = None) ->
     if spec.tol is not None:
         out["tol"] = spec.tol  # each point still checks its own hardest stretch at the accuracy asked
     return out
+
+
+def chain_step(job: PointJob, h: float) -> tuple[float, int]:
+    """(timestep [s], steps per sample) of a chain whose first point ``job`` runs on about ``h``:
+    h lowered to the nearest divisor of that point's sampling interval (--tol's step already is
+    one); the chain's later points fit their sampling to it (``point_job``)."""
+    interval = job.dt / job.scenario.params.to_physical(job.scenario.scale).time_scale
+    nsub = max(1, int(math.ceil(interval / h - 1e-9)))
+    return interval / nsub, nsub
 
 
 def mujoco_batch(batch: list[dict], nthread: int) -> list:

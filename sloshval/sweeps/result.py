@@ -53,6 +53,15 @@ class SweepResult:
         return plot_sweep(self, path)
 
 
+def _span(timestep) -> list | None:
+    """[smallest, largest] step [s] a chain ran on (a chain file of an older version: one number)."""
+    if timestep is None:
+        return None
+    if isinstance(timestep, (int, float)):
+        return [float(timestep), float(timestep)]
+    return [float(timestep[0]), float(timestep[1])]
+
+
 def summarize(plan: SweepPlan, chains: list[dict], reused: int, wall: float, scheduler: str, workers) -> dict:
     jumps = []
     for c in chains:
@@ -61,6 +70,10 @@ def summarize(plan: SweepPlan, chains: list[dict], reused: int, wall: float, sch
     meta = {}
     for c in chains:
         meta.update(c.get("meta", {}))
+    ran = [_span(c.get("meta", {}).get("timestep")) for c in chains]
+    ran = [r for r in ran if r is not None]
+    if ran:  # the MuJoCo steps that actually ran, over every chain's points: [smallest, largest] [s]
+        meta["timestep"] = [min(r[0] for r in ran), max(r[1] for r in ran)]
     if plan.engine.startswith("mujoco"):
         meta["steps"] = sum(int(c.get("steps", 0)) for c in chains)
     npts = sum(len(c["points"]) for c in chains)
@@ -70,6 +83,7 @@ def summarize(plan: SweepPlan, chains: list[dict], reused: int, wall: float, sch
         timestep = {"tol": plan.tol, "on": "x1_max", "check": "step doubling on the first point of each chain",
                     "chains": [{"direction": c["direction"], **{p: v for p, v in c["outer"]},
                                 **{k: ch.get(k) for k in ("timestep", "error_estimate", "met")},
+                                "ran": _span(c.get("meta", {}).get("timestep")),
                                 "tries": len(ch.get("tries", []))} for c, ch in zip(chains, picked)]}
     return {
         "scenario": plan.scenario.name,

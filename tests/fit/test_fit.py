@@ -232,3 +232,33 @@ def test_fit_cases_hold_verdicts_and_coverage_as_named_checks():
     assert get_case("fit.impacting-free-decay").tolerance == pytest.approx(11.3449, abs=1e-4)  # chi2_3(0.99)
     assert get_case("fit.non-impacting").tolerance == pytest.approx(6.6349, abs=1e-4)  # chi2_1(0.99)
     assert get_case("fit.physical-x-tank.coverage").tolerance == pytest.approx(0.15)
+
+
+def test_residual_cache_keeps_a_cached_column_its_batch_evicts(monkeypatch):
+    """A column already cached is not run again; storing the batch's new columns may evict it (the
+    cache holds RECENT vectors) before it is copied into the result: the result must still hold
+    it, and every column must equal the model's value (here a cache of 2 and a batch of 3)."""
+    from sloshval.fit import model as fit_model
+
+    class Counting:
+        tbar = np.arange(3.0)
+        runs = 0
+
+        def evaluate(self, vectors, m, n):
+            self.runs += len(vectors)
+            return [{"x1": np.full(m, float(v[0])) * n} for v in vectors]
+
+    class Rec:
+        names = ("x1",)
+
+    monkeypatch.setattr(fit_model, "RECENT", 2)
+    model = Counting()
+    res = fit_model.Residuals(model, Rec(), {"x1": 1.0}, np.zeros(3), np.ones(1))
+    resid = res.at(3, 2)
+    first = resid(np.array([[1.0]]))
+    assert model.runs == 1 and np.array_equal(first[:, 0], np.full(3, 2.0))
+    out = resid(np.array([[1.0, 2.0, 3.0]]))  # 1.0 cached; 2.0 and 3.0 new: storing them evicts 1.0
+    assert model.runs == 3  # the cached column was not run again
+    assert np.array_equal(out, np.array([[2.0, 4.0, 6.0]] * 3))
+    again = resid(np.array([[5.0, 5.0]]))  # one column twice: run once
+    assert model.runs == 4 and np.array_equal(again, np.full((3, 2), 10.0))

@@ -254,9 +254,13 @@ def test_tol_chooses_each_chains_timestep_by_step_doubling(scenario, monkeypatch
     assert ts["tol"] == tol and len(ts["chains"]) == 2
     for chain, choice in zip(a.chains, ts["chains"]):
         assert choice["met"] and choice["error_estimate"] <= tol
-        assert choice["timestep"] > 2 * default.chains[0]["meta"]["timestep"]
-        # later points keep it, lowered to a divisor of their own sampling interval (dt = T/K)
-        assert 0.5 * choice["timestep"] < chain["meta"]["timestep"] <= choice["timestep"]
+        assert choice["timestep"] > 2 * default.chains[0]["meta"]["timestep"][1]
+        # every point keeps it: each point's sampling (K samples a period) is fitted to the step, so a
+        # point runs on T / (K nsub), below h by at most a factor K / (K + 1) (K >= T / dt_out: here
+        # T = 2 pi / 2.1 over dt_out 0.1, K >= 29; plus rounding)
+        lo, hi = chain["meta"]["timestep"]
+        assert choice["ran"] == [lo, hi]
+        assert choice["timestep"] * 29 / 30 < lo <= hi <= choice["timestep"] * (1 + 1e-12)
     assert [c["states"] for c in a.chains] == [c["states"] for c in b.chains]
     # the truth at a quarter of the chosen step: within tol (RK4's error at h/4 is 1/256 of that at h)
     fine = sweep(scenario, vary, engine="mujoco-tree", workers=1, timestep=ts["chains"][0]["timestep"] / 4, **kw)
