@@ -21,6 +21,11 @@ each reported by its min and median:
   (``dask scheduler`` / ``dask worker`` processes, started once before the rounds);
 - ``peer``: the scipy engine, one process.
 
+Each bare call is sized so that its own overhead (a call of one step: waking the threads,
+copying the states) is below ``OVERHEAD_MAX`` of the call (``sized_nstep``): short calls on a
+loaded machine measure the overhead and the scheduler, not the step. Beside every figure: the
+machine's 1-minute load (``os.getloadavg``) when it was taken, min and median.
+
     efficiency = MuJoCo steps taken (summary meta "steps": points, checks, --tol tries)
                  x bare us per step (1 thread, the same round) / (wall x threads)
 
@@ -38,6 +43,7 @@ import warnings
 
 import numpy as np
 
+from sloshval.bench.timing import load, sized_nstep
 from sloshval.sweeps.sweep import sweep
 
 __all__ = ["bench_sweep", "sweep_text", "MAP", "PEER_RTOLS", "REFERENCE_RTOL"]
@@ -60,8 +66,9 @@ def _summary(values) -> dict:
     return {"min": min(values), "median": statistics.median(values)}
 
 
-def _bare(physical, timestep: float, nthread: int, nstep: int = 20000, nroll: int = 8):
-    """A timer of the bare tree rig: us per step per thread (wall x threads / steps)."""
+def _bare(physical, timestep: float, nthread: int, nstep: int | None = None, nroll: int = 8):
+    """A timer of the bare tree rig: us per step per thread (wall x threads / steps), its calls
+    sized by ``sized_nstep`` unless ``nstep`` is given; returns (timer, nstep, overhead share)."""
     import mujoco
     from mujoco import rollout
 
@@ -75,12 +82,18 @@ def _bare(physical, timestep: float, nthread: int, nstep: int = 20000, nroll: in
     s0[:] = s0[0]
     pool = rollout.Rollout(nthread=nthread if nthread > 1 else 0)
 
-    def once():
+    def call(n):
         start = time.perf_counter()
-        pool.rollout([m] * nroll, datas, s0, nstep=nstep)
-        return (time.perf_counter() - start) * 1e6 * nthread / (nstep * nroll)
-    once()  # warm-up
-    return once
+        pool.rollout([m] * nroll, datas, s0, nstep=n)
+        return time.perf_counter() - start
+    call(2000)  # warm-up
+    share = None
+    if nstep is None:
+        nstep, share = sized_nstep(call, 20000)
+
+    def once():
+        return call(nstep) * 1e6 * nthread / (nstep * nroll)
+    return once, nstep, share
 
 
 def _x1_max(result) -> np.ndarray:
@@ -134,7 +147,13 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
 
     # ---- timings, interleaved
     physical = sc.params.to_physical(sc.scale)
-    variants = {"bare 1 thread": _bare(physical, timesteps[0], 1), "bare 2 threads": _bare(physical, timesteps[0], 2)}
+    bare1, n1, share1 = _bare(physical, timesteps[0], 1)
+    bare2, n2, share2 = _bare(physical, timesteps[0], 2)
+    nstep = max(n1, n2)  # both on the same calls: the larger of the two sizes
+    bare1, bare2 = _bare(physical, timesteps[0], 1, nstep)[0], _bare(physical, timesteps[0], 2, nstep)[0]
+    say(f"bare calls: 8 rollouts x {nstep} steps (one-step overhead {share1:.1%} on 1 thread, {share2:.1%} on 2 "
+        f"at the sizes found)")
+    variants = {"bare 1 thread": bare1, "bare 2 threads": bare2}
     maps: dict = {}
 
     def timed(name, fn):
@@ -156,10 +175,13 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
         if peer_rtol is not None:
             variants["peer scipy"] = timed("peer scipy", lambda: scipy_map(peer_rtol))
         samples = {name: [] for name in variants}
+        loads = {name: [] for name in variants}
         for r in range(repeats):
             for name, fn in variants.items():
                 samples[name].append(fn())
-            say(f"round {r + 1}/{repeats}: " + ", ".join(f"{k} {v[-1]:.3g}" for k, v in samples.items()))
+                loads[name].append(load())
+            say(f"round {r + 1}/{repeats}: " + ", ".join(f"{k} {v[-1]:.3g} (load {loads[k][-1]:.1f})"
+                                                        for k, v in samples.items()))
     finally:
         if cluster is not None:
             cluster.stop()
@@ -179,13 +201,15 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
             "us_per_step": _summary(w * 1e6 * n / steps for w in walls),
             "efficiency": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, samples["bare 1 thread"])),
             "efficiency_vs_bare_same_threads": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, bare_n)),
-            "identical_to_1_thread": same[name]})
+            "identical_to_1_thread": same[name], "load": _summary(loads[name])})
     ratio = lambda a, b: _summary(x / y for x, y in zip(samples[a], samples[b]))  # noqa: E731
     out = {
         "map": list(MAP), "settle": settle, "measure": measure, "tol": tol, "repeats": repeats,
         "timesteps_s": timesteps, "mujoco_x1_max_error": mj_err, "reference_rtol": REFERENCE_RTOL,
         "peer_ladder": ladder, "peer_rtol": peer_rtol,
         "bare_us_per_step": {k: _summary(samples[k]) for k in ("bare 1 thread", "bare 2 threads")},
+        "bare_nstep": nstep, "bare_overhead_share": {"1 thread": share1, "2 threads": share2},
+        "load": {k: _summary(v) for k, v in loads.items()}, "cpus": os.cpu_count(),
         # throughput of a bare rollout on 2 threads over 1: how far this machine scales at all
         "bare_threads2_scaling": _summary(2 * a / b for a, b in zip(samples["bare 1 thread"],
                                                                     samples["bare 2 threads"])),
@@ -199,6 +223,11 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
     return out
 
 
+def _load(res: dict, name: str) -> str:
+    lo = res.get("load", {}).get(name)
+    return "" if lo is None else f" (load {lo['min']:.1f} / {lo['median']:.1f} on {res.get('cpus')} CPUs)"
+
+
 def sweep_text(res: dict) -> str:
     """The benchmark's record as the table a reader checks against the targets."""
     T = res["targets"]
@@ -210,18 +239,22 @@ def sweep_text(res: dict) -> str:
              f" {res['mujoco_x1_max_error']:.2g}"
              + ("" if not res["peer_ladder"] else "; peer scipy " + ", ".join(
                  f"rtol {r['rtol']:g} {r['x1_max_error']:.2g}" for r in res["peer_ladder"])),
-             f"bare step: 1 thread {b['bare 1 thread']['min']:.2f} / {b['bare 1 thread']['median']:.2f} us, "
-             f"2 threads {b['bare 2 threads']['min']:.2f} / {b['bare 2 threads']['median']:.2f} us per step per "
-             f"thread; a bare rollout on 2 threads runs {res['bare_threads2_scaling']['min']:.2f} / "
-             f"{res['bare_threads2_scaling']['median']:.2f}x one",
+             f"bare step ({res['bare_nstep']} steps a call, overhead {res['bare_overhead_share']['1 thread']:.1%} / "
+             f"{res['bare_overhead_share']['2 threads']:.1%}): 1 thread {b['bare 1 thread']['min']:.2f} / "
+             f"{b['bare 1 thread']['median']:.2f} us{_load(res, 'bare 1 thread')}, 2 threads "
+             f"{b['bare 2 threads']['min']:.2f} / {b['bare 2 threads']['median']:.2f} us per step per thread"
+             f"{_load(res, 'bare 2 threads')}; a bare rollout on 2 threads runs "
+             f"{res['bare_threads2_scaling']['min']:.2f} / {res['bare_threads2_scaling']['median']:.2f}x one",
              f"{'variant':<16}{'chains':>7}{'points':>7}{'steps':>9}{'us/step':>15}{'efficiency':>13}"
-             f"{'vs bare n thr':>15}{'wall s':>15}",
-             f"{'':<39}{'min':>7}{'med':>7}{'min':>7}{'med':>6}{'min':>8}{'med':>7}{'min':>7}{'med':>7}"]
+             f"{'vs bare n thr':>15}{'wall s':>15}{'load':>13}",
+             f"{'':<39}{'min':>7}{'med':>7}{'min':>7}{'med':>6}{'min':>8}{'med':>7}{'min':>7}{'med':>7}"
+             f"{'min':>7}{'med':>6}"]
     for r in res["table"]:
         u, e, e2, w = r["us_per_step"], r["efficiency"], r["efficiency_vs_bare_same_threads"], r["wall_s"]
         lines.append(f"{r['variant']:<16}{r['chains']:>7}{r['points']:>7}{r['steps']:>9}{u['min']:>7.2f}"
                      f"{u['median']:>7.2f}{e['min']:>7.2f}{e['median']:>6.2f}{e2['min']:>8.2f}{e2['median']:>7.2f}"
-                     f"{w['min']:>7.2f}{w['median']:>7.2f}" + ("" if r["identical_to_1_thread"] else "  DIFFERS"))
+                     f"{w['min']:>7.2f}{w['median']:>7.2f}{r['load']['min']:>7.1f}{r['load']['median']:>6.1f}"
+                     + ("" if r["identical_to_1_thread"] else "  DIFFERS"))
     s = res["threads2_speedup"]
     lines.append(f"2 threads over 1: {s['min']:.2f} / {s['median']:.2f} (target >= {T['threads2_speedup_min']}); "
                  f"efficiency target >= {T['efficiency_min']}")
@@ -231,7 +264,8 @@ def sweep_text(res: dict) -> str:
                      f"(target <= {T['dask_ratio_max']})")
     if "peer_over_mujoco_2_threads" in res:
         p, w = res["peer_over_mujoco_2_threads"], res["wall_s"]["peer scipy"]
-        lines.append(f"peer (scipy rtol {res['peer_rtol']:g}, one process, {w['min']:.1f} / {w['median']:.1f} s) "
+        lines.append(f"peer (scipy rtol {res['peer_rtol']:g}, one process, {w['min']:.1f} / {w['median']:.1f} s"
+                     f"{_load(res, 'peer scipy')}) "
                      f"over MuJoCo on 2 threads: {p['min']:.2f} / {p['median']:.2f} (target >= {T['peer_ratio_min']})")
     elif res["peer_ladder"]:
         lines.append(f"peer: no rtol of {[r['rtol'] for r in res['peer_ladder']]} met {res['tol']:g}")

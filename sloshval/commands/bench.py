@@ -16,10 +16,12 @@ drift over every variant alike.
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 import warnings
 
+from sloshval.bench.timing import load, sized_nstep
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 
 TARGET_NATIVE_RATIO = 1.25
@@ -36,7 +38,9 @@ def register(subparsers) -> None:
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
     p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch (default 8)")
-    p.add_argument("--nstep", type=int, default=2000, help="step: steps per rollout (default 2000)")
+    p.add_argument("--nstep", type=int, default=None,
+                   help="step: steps per rollout (default: sized so that a call's overhead is below 5 %%, at least "
+                        "2000)")
     p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats of each variant, interleaved (default 5; sweep 3)")
@@ -58,17 +62,23 @@ def _summary(samples: list[float]) -> dict:
     return {"min": min(samples), "median": statistics.median(samples)}
 
 
-def _interleaved(variants: dict, repeats: int) -> dict:
-    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds."""
+def _interleaved(variants: dict, repeats: int) -> tuple[dict, dict]:
+    """({name: [seconds ...]}, {name: [1-minute load after each ...]}): every variant once per
+    round, ``repeats`` rounds."""
     out = {name: [] for name in variants}
+    loads = {name: [] for name in variants}
     for _ in range(repeats):
         for name, fn in variants.items():
             out[name].append(fn())
-    return out
+            loads[name].append(load())
+    return out, loads
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict:
+def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5) -> dict:
+    """us per step by passive path on 1 and 2 threads, interleaved; ``nstep`` None: each call
+    sized (``sized_nstep``, on the 2-thread native or bare pool) so that its overhead stays below
+    5 %; the machine's load beside every figure."""
     import mujoco
     import numpy as np
     from mujoco import rollout
@@ -78,8 +88,10 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
     from sloshval.engines.mujoco.passive import native_config, python_passive
     from sloshval.engines.mujoco.steps import step_plan
 
-    for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
+    for name, v, lo in (("nroll", nroll, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
+    if nstep is not None:
+        _check_count("nstep", nstep, 1)
     P = params.to_physical()
     dt, _ = step_plan(P, 0.05, None, rig)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -97,14 +109,20 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
         datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
         pool = rollout.Rollout(nthread=nthread if nthread > 1 else 0)
 
-        def once():
+        def call(n):
             with python_passive() if python else _nothing():
                 start = time.perf_counter()
-                pool.rollout(models, datas, init, nstep=nstep)
-                return (time.perf_counter() - start) * 1e6 / (nroll * nstep)
-        once()  # warm-up
+                pool.rollout(models, datas, init, nstep=n)
+                return time.perf_counter() - start
+
+        def once():
+            return call(size[0]) * 1e6 / (nroll * size[0])
+        call(200)  # warm-up
+        once.call = call
         return once
 
+    size = [nstep or 2000]
+    share = None
     models, init = batch(None)
     variants = {"bare": timer(models, init, 1), "bare_2threads": timer(models, init, 2),
                 "python": timer(models, init, 1, True), "python_2threads": timer(models, init, 2, True)}
@@ -113,9 +131,12 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
         nmodels, ninit = batch(native_config(P, None))
         variants["native"] = timer(nmodels, ninit, 1)
         variants["native_2threads"] = timer(nmodels, ninit, 2)
-    samples = _interleaved(variants, repeats)
+    if nstep is None:
+        size[0], share = sized_nstep(variants["native_2threads" if ok else "bare_2threads"].call, 2000)
+    samples, loads = _interleaved(variants, repeats)
     res = {name: _summary(v) for name, v in samples.items()}
-    out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": nstep, "repeats": repeats, "us_per_step": res,
+    out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": size[0], "overhead_share": share,
+           "load": {name: _summary(v) for name, v in loads.items()}, "repeats": repeats, "us_per_step": res,
            "native": ok, "native_note": reason,
            "targets": {"native_ratio_max": TARGET_NATIVE_RATIO, "threads2_speedup_min": TARGET_SPEEDUP}}
     # ratios round by round (the same round's variants ran within seconds of each other)
@@ -137,12 +158,18 @@ class _nothing:
 
 def _step_text(res) -> str:
     u = res["us_per_step"]
-    cell = lambda name: "-" if name not in u else f"{u[name]['min']:7.2f} {u[name]['median']:7.2f}"  # noqa: E731
+    ld = res.get("load", {})
+    cell = lambda name: "-" if name not in u else (  # noqa: E731
+        f"{u[name]['min']:7.2f} {u[name]['median']:7.2f} ({ld[name]['min']:.1f} {ld[name]['median']:.1f})")
+    share = res.get("overhead_share")
     lines = [f"MuJoCo {res['rig']} rig, RK4 timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
-             f"{res['nroll']} x {res['nstep']} steps, {res['repeats']} interleaved rounds (us per step, min median)",
-             f"{'path':<16}{'1 thread':>16}{'2 threads':>17}"]
+             f"{res['nroll']} x {res['nstep']} steps"
+             + ("" if share is None else f" (a call's overhead {share:.1%})")
+             + f", {res['repeats']} interleaved rounds (us per step, min median; the 1-minute load beside each, "
+               f"min median, {os.cpu_count()} CPUs)",
+             f"{'path':<16}{'1 thread':>28}{'2 threads':>28}"]
     for label, key in (("bare", "bare"), ("python callback", "python"), ("native plugin", "native")):
-        lines.append(f"{label:<16}{cell(key):>16}{cell(key + '_2threads'):>17}")
+        lines.append(f"{label:<16}{cell(key):>28}{cell(key + '_2threads'):>28}")
     r = res["python_ratio"]
     lines.append(f"python / bare (1 thread): min {r['min']:.2f}, median {r['median']:.2f}")
     if res["native"]:
