@@ -24,9 +24,10 @@ def sized_nstep(call, nstep_min: int = 2000, tries: int = 3, nstep_max: int = 40
     ``nstep_min``) give the smallest nstep >= nstep_min with c / (c + nstep s) <= OVERHEAD_MAX /
     2 (half the allowance: the minima of a loaded machine scatter), at most ``nstep_max`` (the
     share returned then says what the overhead still is)."""
-    c = min(call(1) for _ in range(tries))
+    one = min(call(1) for _ in range(tries))
     t = min(call(nstep_min) for _ in range(tries))
-    s = max((t - c) / (nstep_min - 1), 1e-12)
+    s = max((t - one) / (nstep_min - 1), 1e-12)
+    c = max(one - s, 0.0)  # (a one-step call: the overhead and one step)
     share = OVERHEAD_MAX / 2
     n = min(nstep_max, max(nstep_min, int(np.ceil(c * (1 - share) / (share * s)))))
     return n, c / (c + n * s)
