@@ -28,7 +28,8 @@ and by more than the factor JUMP_MIN_RATIO (steps taken in log x1_max).
 Engines: ``mujoco-tree`` (default), ``mujoco``, ``scipy``, ``scipy-eq14``. MuJoCo chains run side
 by side, each on a thread of its own (one ``simulate_mujoco_batch`` call per point, the GIL
 released inside ``mujoco.rollout``); scipy chains run one per process. Every point of every
-chain is computed the same way whatever the number of threads, processes or Dask workers, so results do not depend on them (bit for bit; test).
+chain is computed the same way whatever the number of threads, processes or Dask workers,
+so results do not depend on them (bit for bit; test).
 
 This module holds ``sweep()``; the parts are modules of ``sloshval.sweeps``: ``paths`` (PATHs
 and ranges), ``plan`` (the checked plan and its chains), ``rules`` (the period, jump and --tol
