@@ -7,12 +7,13 @@ naming the field, echoing the value and saying what is allowed.
 
 from __future__ import annotations
 
+import difflib
 import math
 import numbers
 
 from sloshval.core.errors import InputError
 
-__all__ = ["finite", "positive", "pair", "integer", "choice", "show"]
+__all__ = ["finite", "positive", "pair", "integer", "choice", "show", "did_you_mean", "refuse_unknown"]
 
 
 def show(value) -> str:
@@ -77,3 +78,22 @@ def choice(name: str, value, allowed) -> str:
     if not isinstance(value, str) or value not in allowed:
         raise InputError(f"{name} must be one of {', '.join(map(str, allowed))}, got {show(value)}", name, value)
     return value
+
+
+def did_you_mean(given, allowed, *, value: bool = False, cutoff: float = 0.6) -> str:
+    """The hint naming the closest allowed name, or ``""``: `` (did you mean `omega`?)`` for a key or a
+    path, ``; did you mean 'scipy'?`` for a value (``value=True``: engine names, kinds, cases)."""
+    close = difflib.get_close_matches(str(given), [str(a) for a in allowed], n=1, cutoff=cutoff)
+    if not close:
+        return ""
+    return f"; did you mean {close[0]!r}?" if value else f" (did you mean `{close[0]}`?)"
+
+
+def refuse_unknown(where: str, table, allowed, what: str = "key") -> None:
+    """Refuse the first key of ``table`` not in ``allowed``: ``[run]: unknown key `t_edn` (did you mean
+    `t_end`?); allowed: ...`` (an `InputError` naming the key)."""
+    allowed = list(allowed)
+    for key in table:
+        if key not in allowed:
+            raise InputError(f"{where}: unknown {what} `{key}`{did_you_mean(key, allowed)}; allowed: "
+                             f"{', '.join(map(str, allowed))}", f"{where} {key}", key)

@@ -13,10 +13,10 @@ loading scipy or MuJoCo.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from dataclasses import dataclass
 
-from sloshval.core.checks import choice, positive
+from sloshval.core.checks import choice, did_you_mean, positive, refuse_unknown
+from sloshval.core.errors import InputError
 
 __all__ = ["ENGINE_NAMES", "check_engine_name", "check_rtol", "MAX_RTOL", "RunOptions", "SCIPY_METHODS", "INERTIAS",
            "RUN_OPTION_DOCS"]
@@ -53,9 +53,8 @@ def check_rtol(name: str, value) -> float:
 
 def check_engine_name(name) -> str:
     if not isinstance(name, str) or name not in ENGINE_NAMES:
-        close = difflib.get_close_matches(str(name), ENGINE_NAMES, n=1, cutoff=0.5)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown engine {name!r}{hint} (known: {', '.join(ENGINE_NAMES)})")
+        hint = did_you_mean(name, ENGINE_NAMES, value=True, cutoff=0.5)
+        raise InputError(f"unknown engine {name!r}{hint} (known: {', '.join(ENGINE_NAMES)})", "engine", name)
     return name
 
 
@@ -84,11 +83,7 @@ class RunOptions:
         if isinstance(options, cls):
             return options
         names = [f.name for f in dataclasses.fields(cls)]
-        for key in options:
-            if key not in names:
-                close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
-                hint = f" (did you mean `{close[0]}`?)" if close else ""
-                raise ValueError(f"{where}: unknown option `{key}`{hint}; allowed: {', '.join(names)}")
+        refuse_unknown(where, options, names, what="option")
         try:
             return cls(**options)
         except ValueError as exc:

@@ -9,6 +9,8 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 
+from sloshval.core.checks import did_you_mean
+from sloshval.core.errors import InputError
 from sloshval.inputs.scenario import Scenario, scenario_from_dict
 
 __all__ = ["FitSpec", "load_fit_scenario", "FIT_ENGINES", "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
@@ -109,11 +111,8 @@ def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
                *INITIAL_NAMES)
     for name in names:
         if name not in allowed:
-            import difflib
-
-            close = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
-            hint = f" (did you mean `{close[0]}`?)" if close else ""
-            raise ValueError(f"--fit: {name!r} is not a parameter that can be fitted{hint}; allowed: "
+            hint = did_you_mean(name, allowed)
+            raise InputError(f"--fit: {name!r} is not a parameter that can be fitted{hint}; allowed: "
                              f"{', '.join(allowed)} (n is profiled over --n-range)")
         if names.count(name) > 1:
             raise ValueError(f"--fit: {name!r} is given twice")

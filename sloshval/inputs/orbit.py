@@ -20,11 +20,10 @@ periodic orbit found from it by shooting).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import numbers
 from dataclasses import dataclass
 
-from sloshval.core.checks import finite
+from sloshval.core.checks import finite, refuse_unknown
 
 __all__ = ["OrbitSpec", "BRANCHES", "ROOT_CHOICES", "START_CHOICES", "ORBIT_KEYS", "DEFAULT_ORDER"]
 
@@ -84,11 +83,7 @@ class OrbitSpec:
         if not isinstance(value, dict):
             raise ValueError(f"{where} must be a table like {{ branch = \"in\", detuning = 0.001 }}, got {value!r} "
                              f"({type(value).__name__})")
-        for key in value:
-            if key not in ORBIT_KEYS:
-                close = difflib.get_close_matches(str(key), ORBIT_KEYS, n=1, cutoff=0.6)
-                hint = f" (did you mean `{close[0]}`?)" if close else ""
-                raise ValueError(f"{where}: unknown key `{key}`{hint}; allowed: {', '.join(ORBIT_KEYS)}")
+        refuse_unknown(where, value, ORBIT_KEYS)
         if "branch" not in value:
             raise ValueError(f"{where} needs `branch` (\"in\" for the in-phase mode, \"out\" for the out-of-phase one)")
         try:

@@ -32,12 +32,11 @@ ever call ``force(t_bar)``.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import os
 import tomllib
 from dataclasses import dataclass, field
 
-from sloshval.core.checks import pair, positive
+from sloshval.core.checks import pair, positive, refuse_unknown
 from sloshval.core.options import ENGINE_NAMES, RUN_OPTION_DOCS, RunOptions, check_engine_name
 from sloshval.core.textfile import MiB, read_text
 from sloshval.inputs.excitation.base import Excitation, NoExcitation
@@ -61,14 +60,6 @@ _PHYSICAL_KEYS = tuple(f.name for f in dataclasses.fields(PhysicalParams) if f.n
 _SCALE_KEYS = ("M", "L", "g")
 _INITIAL_KEYS = ("x", "v", "orbit")
 _RUN_KEYS = ("t_end", "dt_out", "engines", *RUN_OPTIONS)
-
-
-def _unknown(where: str, table: dict, allowed) -> None:
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
-            hint = f" (did you mean `{close[0]}`?)" if close else ""
-            raise ValueError(f"{where}: unknown key `{key}`{hint}; allowed: {', '.join(allowed)}")
 
 
 def _table(where: str, value) -> dict:
@@ -188,7 +179,7 @@ def scenario_from_dict(data: dict, base_dir=None, where: str = "scenario", path:
 
 def _from_dict(data: dict, base_dir, path) -> Scenario:
     data = _table("the scenario", data)
-    _unknown("top level", data, _TOP_KEYS)
+    refuse_unknown("top level", data, _TOP_KEYS)
     name = data.get("name")
     if name is None:
         raise ValueError("`name` is missing (a short name for the scenario)")
@@ -209,7 +200,7 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
         if "scale" in data:
             raise ValueError("[scale] goes with [params] only: [physical] fixes M, L and g itself")
         table = _table("[physical]", data["physical"])
-        _unknown("[physical]", table, _PHYSICAL_KEYS)
+        refuse_unknown("[physical]", table, _PHYSICAL_KEYS)
         try:
             physical = PhysicalParams(**table)
         except ValueError as exc:
@@ -218,20 +209,20 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
         scale = physical.scale
     else:
         table = _table("[params]", data.get("params", {}))
-        _unknown("[params]", table, _PARAM_KEYS)
+        refuse_unknown("[params]", table, _PARAM_KEYS)
         try:
             params = DimensionlessParams(**table)
         except ValueError as exc:
             raise ValueError(f"[params]: {exc}") from None
         scale_table = _table("[scale]", data.get("scale", {}))
-        _unknown("[scale]", scale_table, _SCALE_KEYS)
+        refuse_unknown("[scale]", scale_table, _SCALE_KEYS)
         try:
             scale = Scale(**scale_table)
         except ValueError as exc:
             raise ValueError(f"[scale]: {exc}") from None
 
     initial = _table("[initial]", data.get("initial", {}))
-    _unknown("[initial]", initial, _INITIAL_KEYS)
+    refuse_unknown("[initial]", initial, _INITIAL_KEYS)
     orbit = initial.get("orbit")
     if orbit is not None:
         orbit = OrbitSpec.coerce(orbit, "[initial] orbit")
@@ -253,7 +244,7 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
         excitation = NoExcitation()
 
     run = _table("[run]", data.get("run", {}))
-    _unknown("[run]", run, _RUN_KEYS)
+    refuse_unknown("[run]", run, _RUN_KEYS)
     if "t_end" not in run:
         raise ValueError("[run] t_end is missing (the run's length in t_bar)")
     options = {k: v for k, v in run.items() if k in RUN_OPTIONS}

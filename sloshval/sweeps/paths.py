@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import numbers
 import re
 from dataclasses import dataclass
 
+from sloshval.core.checks import did_you_mean
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
@@ -57,9 +58,8 @@ def resolve_path(scenario: Scenario, path) -> tuple[str, int | None, str, str]:
     m = _PATH_RE.match(path) if isinstance(path, str) else None
     if m is None or path not in valid and not (m.group(1) == "excitation" and m.group(2) is None
                                                  and f"excitation[0].{m.group(3)}" in valid):
-        close = difflib.get_close_matches(str(path), valid, n=1, cutoff=0.6)
-        hint = f" (did you mean `{close[0]}`?)" if close else ""
-        raise ValueError(f"--vary: unknown PATH {path!r}{hint}; valid for scenario {scenario.name!r}: "
+        hint = did_you_mean(path, valid)
+        raise InputError(f"--vary: unknown PATH {path!r}{hint}; valid for scenario {scenario.name!r}: "
                          f"{', '.join(valid)}")
     table, index, name = m.group(1), m.group(2), m.group(3)
     if table == "params":

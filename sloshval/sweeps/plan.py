@@ -4,7 +4,6 @@ determines one, the rules of its metrics and timestep included)."""
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import json
 import math
@@ -14,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sloshval.core.checks import did_you_mean
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.sweeps import rules
@@ -136,9 +137,8 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     if not isinstance(scenario, Scenario):
         raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     if engine not in SWEEP_ENGINES:
-        close = difflib.get_close_matches(str(engine), SWEEP_ENGINES, n=1, cutoff=0.5)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(f"--engine must be one of {', '.join(SWEEP_ENGINES)}, got {engine!r}{hint}")
+        hint = did_you_mean(engine, SWEEP_ENGINES, value=True, cutoff=0.5)
+        raise InputError(f"--engine must be one of {', '.join(SWEEP_ENGINES)}, got {engine!r}{hint}")
     if direction not in DIRECTIONS:
         raise ValueError(f"--direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
     if start not in STARTS:

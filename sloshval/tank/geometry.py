@@ -37,10 +37,11 @@ what is allowed.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import numbers
 from dataclasses import dataclass
+
+from sloshval.core.checks import refuse_unknown
 
 __all__ = ["Tank", "TankModel", "tank_model", "SHAPES", "XI_11", "TANK_KEYS", "RIG_KEYS", "TankTables",
            "tank_tables", "set_tank_value", "with_tank_value", "THETA0_APPROXIMATION"]
@@ -305,15 +306,6 @@ class TankTables:
         return {"tables": {k: dict(v) for k, v in self.tables.items()}, "model": self.model.as_dict()}
 
 
-def _unknown(where: str, table: dict, allowed) -> None:
-    # the wording of sloshval.inputs.scenario's unknown-key message (scenario imports this module, not the reverse)
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
-            hint = f" (did you mean `{close[0]}`?)" if close else ""
-            raise ValueError(f"{where}: unknown key `{key}`{hint}; allowed: {', '.join(allowed)}")
-
-
 def _pick(rig: dict, physical: str, dimensionless: str):
     if physical in rig and dimensionless in rig:
         raise ValueError(f"[rig]: give `{physical}` or `{dimensionless}`, not both")
@@ -345,8 +337,8 @@ def tank_tables(data: dict) -> TankTables | None:
         if key in rig_t:
             raise ValueError(f"[rig] `{key}` together with [tank]: the tank gives the pendulum's l, m and theta0 "
                              "(an explicit theta0 goes in [tank])")
-    _unknown("[tank]", tank_t, TANK_KEYS)
-    _unknown("[rig]", rig_t, RIG_KEYS)
+    refuse_unknown("[tank]", tank_t, TANK_KEYS)
+    refuse_unknown("[rig]", rig_t, RIG_KEYS)
     try:
         tank = Tank(**{k: v for k, v in tank_t.items() if k != "theta0"})
     except (TypeError, ValueError) as exc:

@@ -18,13 +18,14 @@ scenario file's folder, or the current directory on the command line).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
 import re
 from dataclasses import dataclass
 from typing import Any
 
+from sloshval.core.checks import did_you_mean
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.base import MISSING, NUMBER_RE, Excitation, Sum
 from sloshval.inputs.excitation.kinds import KINDS
 
@@ -58,9 +59,8 @@ def _kind_class(kind) -> type[Excitation]:
     if not isinstance(kind, str):
         raise ValueError(f"excitation `kind` must be a string, got {kind!r} ({type(kind).__name__})")
     if kind not in KINDS:
-        close = difflib.get_close_matches(kind, list(KINDS), n=1, cutoff=0.5)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown excitation kind {kind!r}{hint} (known: {', '.join(KINDS)})")
+        hint = did_you_mean(kind, KINDS, value=True, cutoff=0.5)
+        raise InputError(f"unknown excitation kind {kind!r}{hint} (known: {', '.join(KINDS)})")
     return KINDS[kind]
 
 
@@ -90,9 +90,8 @@ def excitation_from_spec(spec, base_dir=None) -> Excitation:
     given = {k: v for k, v in spec.items() if k != "kind"}
     extra = sorted(set(given) - allowed)
     if extra:
-        close = difflib.get_close_matches(extra[0], sorted(allowed), n=1, cutoff=0.6)
-        hint = f" (did you mean `{close[0]}`?)" if close else ""
-        raise ValueError(f"`{kind}` has no field `{extra[0]}`{hint}; its fields are: "
+        hint = did_you_mean(extra[0], sorted(allowed))
+        raise InputError(f"`{kind}` has no field `{extra[0]}`{hint}; its fields are: "
                          f"{', '.join(f.name for f in fields) or '(none)'}")
     missing = [f.name for f in fields if f.required and f.name not in given]
     if missing:

@@ -26,7 +26,6 @@ If the engines agree but the claim holds for some of them and not for others, th
 
 from __future__ import annotations
 
-import difflib
 import importlib
 import math
 import operator
@@ -35,6 +34,9 @@ import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+from sloshval.core.checks import did_you_mean
+from sloshval.core.errors import InputError
 
 __all__ = ["Check", "Claim", "CLAIM_RULE", "claim_tolerance", "Case", "Measurement", "Result", "register",
            "all_cases", "get_case", "decide", "run_case", "mujoco_simulate", "CASE_MODULES", "STATUSES"]
@@ -265,9 +267,8 @@ def get_case(case_id: str) -> Case:
     try:
         return _REGISTRY[case_id]
     except KeyError:
-        close = difflib.get_close_matches(case_id, list(_REGISTRY), n=1)
-        hint = f"; did you mean `{close[0]}`?" if close else ""
-        raise ValueError(f"no validation case `{case_id}`{hint}") from None
+        hint = did_you_mean(case_id, _REGISTRY)
+        raise InputError(f"no validation case `{case_id}`{hint}") from None
 
 
 def _finite_error(err) -> float:
