@@ -60,22 +60,11 @@ class RigGeometry:
         return np.array([[-self.tank_half_width, 0.0, z], [self.tank_half_width, 0.0, z]])
 
     @property
-    def rod_pivots(self) -> np.ndarray:
-        """(4, 3) lower hinges of the rods in the base frame (the upper ones sit at the same x, y on the tank)."""
-        x, y = self.rod_x, self.rod_y
-        return np.array([[-x, -y, 0.0], [-x, y, 0.0], [x, -y, 0.0], [x, y, 0.0]])
-
-    @property
     def rod_pairs(self) -> dict[str, tuple[float, np.ndarray]]:
         """The rods in two pairs, each turning about one hinge line y-parallel at x = -+rod_x:
         name -> (x of the hinge line, (2,) y of its two rods)."""
         ys = np.array([-self.rod_y, self.rod_y])
         return {"left": (-self.rod_x, ys), "right": (self.rod_x, ys)}
-
-    @property
-    def footprint_depth(self) -> float:
-        """Extent along y that one rig occupies: engines side by side are spaced by more than this."""
-        return 2.0 * max(self.tank_half_depth, self.base_half_size[1])
 
 
 def physical_of(trajectory) -> PhysicalParams:

@@ -220,13 +220,6 @@ class FullModel:
         return kin + pot
 
     # paper coordinates ------------------------------------------------
-    def to_paper(self, t, y):
-        """(t, theta, phi, theta', phi') -> (t_bar, x1, x2, x1', x2')."""
-        P = self.params
-        y = np.asarray(y, dtype=float)
-        scale = np.array([1 / P.theta0, 1 / P.theta0, 1 / (P.theta0 * self.w), 1 / (P.theta0 * self.w)])
-        return np.asarray(t) * self.w, y * scale
-
     def from_paper(self, t_bar, y_paper):
         P = self.params
         y = np.asarray(y_paper, dtype=float)

@@ -116,14 +116,6 @@ class Trajectory:
         """Rod angle from the upward vertical [rad]."""
         return self.x[:, 1] * self.params.theta0
 
-    def time_seconds(self, l: float | None = None, g: float | None = None) -> np.ndarray:
-        """Physical time t = t_bar / sqrt(g/l) [s] (from ``physical`` unless l, g given)."""
-        if l is None or g is None:
-            if self.physical is None:
-                raise ValueError(f"Trajectory from `{self.source}` has no physical parameters: give l and g")
-            l, g = self.physical.l, self.physical.g
-        return self.t / math.sqrt(g / l)
-
     def replace(self, **changes) -> Trajectory:
         return dataclasses.replace(self, **changes)
 
