@@ -7,6 +7,7 @@ import json
 import os
 import platform
 import sys
+import textwrap
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -135,7 +136,8 @@ def summarize(rows) -> dict:
     return counts
 
 
-def _fmt(v) -> str:
+def format_value(v) -> str:
+    """A verdict value as the table shows it: numbers to 6 significant digits, dicts as key=value."""
     if v is None:
         return "-"
     if isinstance(v, bool):
@@ -143,11 +145,11 @@ def _fmt(v) -> str:
     if isinstance(v, (int, float)):
         return f"{v:.6g}"
     if isinstance(v, dict):
-        return " ".join(f"{k}={_fmt(x)}" for k, x in v.items())
+        return " ".join(f"{k}={format_value(x)}" for k, x in v.items())
     if isinstance(v, list):
         if len(v) > 3:
-            return "[" + ", ".join(_fmt(x) for x in v[:3]) + ", ...]"
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+            return "[" + ", ".join(format_value(x) for x in v[:3]) + ", ...]"
+        return "[" + ", ".join(format_value(x) for x in v) + "]"
     return str(v)
 
 
@@ -168,11 +170,12 @@ def _checks_cell(r) -> str:
 
 
 def table(rows, width: int = TABLE_WIDTH) -> str:
-    """The verdicts as a fixed-width table of at most ``width`` columns: long values are shortened
-    (ending in "~"); the report and the JSON have them whole."""
+    """The verdicts as a fixed-width table of at most ``width`` columns. A value too long for its
+    column is not cut: its cell shows a reference ``[k]`` and the whole value follows the table on
+    the lines ``[k] <case> <column>: <value>`` (wrapped, never shortened). Only the case id, when it
+    is too long, ends in "~" (the id is whole in the lines below and in the JSON)."""
     head = ("id", "measured", "expected", "error", "tolerance", "checks", "verdict")
-    body = [(r["id"], _fmt(r["measured"]), _fmt(r["expected"]), _fmt(r["error"]), _fmt(r["tolerance"]),
-             _checks_cell(r), r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"])
+    body = [[r["id"], *(format_value(r[k]) for k in ("measured", "expected", "error", "tolerance")), _checks_cell(r), r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]]
             for r in rows]
     widths = [min(cap, max([len(h)] + [len(b[i]) for b in body])) for i, (h, cap) in enumerate(zip(head, _MAX))]
     gap = 2
@@ -183,10 +186,18 @@ def table(rows, width: int = TABLE_WIDTH) -> str:
         take = min(over, widths[i] - len(head[i]))
         widths[i] -= take
         over -= take
+    below = []
+    for b in body:
+        for i in range(1, 5):  # measured, expected, error, tolerance: referenced, never cut
+            if len(b[i]) > widths[i]:
+                below.append(f"[{len(below) + 1}] {b[0]} {head[i]}: {b[i]}")
+                b[i] = f"[{len(below)}]"
     lines = [(" " * gap).join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
     lines.append((" " * gap).join("-" * w for w in widths))
     for b in body:
         lines.append((" " * gap).join(_cut(c, w).ljust(w) for c, w in zip(b, widths)).rstrip())
+    for text in below:
+        lines += textwrap.wrap(text, width, subsequent_indent="    ", break_on_hyphens=False)
     return "\n".join(lines)
 
 

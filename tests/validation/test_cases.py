@@ -217,13 +217,19 @@ def _long_rows():
 
 
 def test_validate_table_fits_120_columns():
-    from sloshval.commands.validate import notes, table
+    from sloshval.commands.validate import format_value, notes, table
 
     rows = _long_rows()
-    lines = table(rows).splitlines() + notes(rows)
-    assert len(lines) == 2 + 2 * len(rows)
+    text = table(rows)
+    lines = text.splitlines() + notes(rows)
     assert max(len(line) for line in lines) <= 120
     assert all(line.endswith("~") for line in notes(rows))  # shortened, and marked so
+    # no value is hidden: a value too long for its column is referenced and written whole below
+    flat = " ".join(line.strip() for line in text.splitlines())
+    for r in rows:
+        for key in ("measured", "expected", "error"):
+            value = format_value(r[key])
+            assert value in flat, (key, value)
 
 
 def test_validate_terminal_short_json_whole(capsys):
