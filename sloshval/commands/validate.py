@@ -175,7 +175,8 @@ def table(rows, width: int = TABLE_WIDTH) -> str:
     the lines ``[k] <case> <column>: <value>`` (wrapped, never shortened). Only the case id, when it
     is too long, ends in "~" (the id is whole in the lines below and in the JSON)."""
     head = ("id", "measured", "expected", "error", "tolerance", "checks", "verdict")
-    body = [[r["id"], *(format_value(r[k]) for k in ("measured", "expected", "error", "tolerance")), _checks_cell(r), r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]]
+    body = [[r["id"], *(format_value(r[k]) for k in ("measured", "expected", "error", "tolerance")), _checks_cell(r),
+             r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]]
             for r in rows]
     widths = [min(cap, max([len(h)] + [len(b[i]) for b in body])) for i, (h, cap) in enumerate(zip(head, _MAX))]
     gap = 2
