@@ -9,7 +9,6 @@ import types
 import numpy as np
 import pytest
 
-from sloshval.cli import main
 from sloshval.engines.registry import run_engine
 from sloshval.engines.scipy import output_grid
 from sloshval.inputs.scenario import load_scenario
@@ -45,15 +44,10 @@ def scenario(tmp_path):
     return str(path)
 
 
-def run_cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
-
-def test_run_writes_every_engine_and_a_json_summary(tmp_path, scenario, capsys):
+def test_run_writes_every_engine_and_a_json_summary(tmp_path, scenario, cli):
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, "run", scenario, "--out", str(out_dir), "--json")
+    code, out, err = cli("run", scenario, "--out", str(out_dir), "--json")
     assert code == 0 and err == ""  # no progress bar off a terminal or with --json
     summary = json.loads(out)
     assert sorted(os.listdir(out_dir)) == ["scipy-eq14.csv", "scipy.csv"]
@@ -79,23 +73,23 @@ def test_run_writes_every_engine_and_a_json_summary(tmp_path, scenario, capsys):
     assert summary["scenario"] == "short" and summary["excitation"] == "sawtooth(axis=x, p0=0.07, a=2.5)"
 
 
-def test_engine_option_and_text_output(scenario, capsys):
-    code, out, err = run_cli(capsys, "run", scenario, "--engine", "scipy-eq14")
+def test_engine_option_and_text_output(scenario, cli):
+    code, out, err = cli("run", scenario, "--engine", "scipy-eq14")
     assert code == 0 and err == ""
     assert "scipy-eq14" in out and "scipy " not in out and "max |dx|" not in out
 
 
-def test_excitation_option_replaces_the_scenarios(scenario, capsys):
-    code, out, _ = run_cli(capsys, "run", scenario, "--engine", "scipy", "--json",
+def test_excitation_option_replaces_the_scenarios(scenario, cli):
+    code, out, _ = cli("run", scenario, "--engine", "scipy", "--json",
                            "--excitation", "harmonic(axis=x, amplitude=0.07, omega=1.3) + pulse(amplitude=1, duration=1)")
     assert code == 0
     summary = json.loads(out)
     assert summary["excitation"].startswith("harmonic(axis=x, amplitude=0.07, omega=1.3, phase=0.0) + pulse(")
-    code, out2, _ = run_cli(capsys, "run", scenario, "--engine", "scipy", "--json")
+    code, out2, _ = cli("run", scenario, "--engine", "scipy", "--json")
     assert json.loads(out2)["engines"]["scipy"]["max_abs_x1"] != summary["engines"]["scipy"]["max_abs_x1"]
 
 
-def test_rrd_calls_the_recording_with_all_trajectories(tmp_path, scenario, capsys, monkeypatch):
+def test_rrd_calls_the_recording_with_all_trajectories(tmp_path, scenario, cli, monkeypatch):
     calls = []
 
     def record_run(path, sc, trajectories):
@@ -107,7 +101,7 @@ def test_rrd_calls_the_recording_with_all_trajectories(tmp_path, scenario, capsy
     fake.record_run = record_run
     monkeypatch.setitem(sys.modules, "sloshval.viz.recording", fake)
     rrd = tmp_path / "run.rrd"
-    code, _, _ = run_cli(capsys, "run", scenario, "--rrd", str(rrd), "--json")
+    code, _, _ = cli("run", scenario, "--rrd", str(rrd), "--json")
     assert code == 0 and calls == [("short", ["scipy", "scipy-eq14"])]
     assert rrd.read_text() == "rrd" and sorted(os.listdir(tmp_path)) == ["run.rrd", "short.toml"]
 
@@ -132,7 +126,7 @@ BAD_RUNS = [
 
 
 @pytest.mark.parametrize("extra,match", BAD_RUNS, ids=[m for _, m in BAD_RUNS])
-def test_bad_runs_exit_non_zero_and_leave_no_file(tmp_path, scenario, capsys, extra, match):
+def test_bad_runs_exit_non_zero_and_leave_no_file(tmp_path, scenario, cli, extra, match):
     import re
 
     (tmp_path / "bad_header.csv").write_text("time,fx,fy\n0,0,0\n5,0,0\n")
@@ -142,7 +136,7 @@ def test_bad_runs_exit_non_zero_and_leave_no_file(tmp_path, scenario, capsys, ex
     out_dir = tmp_path / "out"
     rrd = tmp_path / "run.rrd"
     before = sorted(os.listdir(tmp_path))
-    code, out, err = run_cli(capsys, "run", scenario, "--out", str(out_dir), "--rrd", str(rrd), "--json", *extra)
+    code, out, err = cli("run", scenario, "--out", str(out_dir), "--rrd", str(rrd), "--json", *extra)
     assert code == 2
     error = json.loads(out)["error"]  # --json: one JSON object on stdout, the message on stderr
     assert err.startswith("sloshval run: error: ") and re.search(match, err) and err.count("\n") == 1
@@ -158,32 +152,32 @@ BAD_SCENARIO_FILES = [
 
 
 @pytest.mark.parametrize("fragment,match", BAD_SCENARIO_FILES)
-def test_bad_scenario_file_exits_non_zero(tmp_path, capsys, fragment, match):
+def test_bad_scenario_file_exits_non_zero(tmp_path, cli, fragment, match):
     import re
 
     text = 'name = "bad"\n' + fragment + ("" if "[run]" in fragment else "[run]\nt_end = 1.0\n")
     path = tmp_path / "bad.toml"
     path.write_text(text)
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, "run", str(path), "--out", str(out_dir))
+    code, out, err = cli("run", str(path), "--out", str(out_dir))
     assert code == 2 and out == "" and re.search(match, err) and str(path) in err
     assert not out_dir.exists()
 
 
-def test_missing_scenario_file(tmp_path, capsys):
-    code, out, err = run_cli(capsys, "run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
+def test_missing_scenario_file(tmp_path, cli):
+    code, out, err = cli("run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
     assert code == 2 and "no such scenario file" in err and not (tmp_path / "o").exists()
 
 
-def test_excitations_lists_every_kind(capsys):
-    code, out, _ = run_cli(capsys, "excitations", "--json")
+def test_excitations_lists_every_kind(cli):
+    code, out, _ = cli("excitations", "--json")
     assert code == 0
     kinds = json.loads(out)["kinds"]
     assert set(kinds) == {"none", "harmonic", "sawtooth", "chirp", "pulse", "random", "table", "python"}
     assert kinds["harmonic"]["fields"]["phase"] == {"type": "number", "required": False, "default": 0.0,
                                                     "doc": "phase [rad]"}
     assert kinds["harmonic"]["fields"]["axis"]["required"] is True
-    code, text, _ = run_cli(capsys, "excitations")
+    code, text, _ = cli("excitations")
     assert code == 0 and all(f"{k}:" in text for k in kinds) and "default 64" in text
-    code, _, err = run_cli(capsys, "excitations", "sawtoth")
+    code, _, err = cli("excitations", "sawtoth")
     assert code == 2 and "did you mean 'sawtooth'" in err

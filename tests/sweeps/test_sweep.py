@@ -11,7 +11,6 @@ import pandas as pd
 import pytest
 
 import sloshval
-from sloshval.cli import main
 from sloshval.engines.mujoco import steps as mujoco_steps
 from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth, excitation_period
 from sloshval.inputs.scenario import load_scenario
@@ -282,18 +281,13 @@ def test_python_api_returns_points_jumps_and_a_plot(scenario, tmp_path):
 
 
 # ---------------------------------------------------------------- the command
-def run_cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
-
-def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, capsys):
+def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, cli):
     out = tmp_path / "out"
     argv = ["sweep", scenario, "--vary", "excitation.omega=1.9:2.0:0.1", "--vary", "excitation.amplitude=0.3,0.4",
             "--engine", "scipy-eq14", "--settle", "2", "--measure", "2", "--out", str(out), "--workers", "1",
             "--no-continuation"]
-    code, text, err = run_cli(capsys, *argv, "--json")
+    code, text, err = cli(*argv, "--json")
     assert code == 0, err
     s = json.loads(text)
     assert s["chains"] == 4 and s["point_count"] == 8 and s["reused_chains"] == 0 and len(s["points"]) == 8
@@ -309,17 +303,17 @@ def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, capsys):
     summary = json.loads((out / "sweep.json").read_text())
     assert [a["path"] for a in summary["axes"]] == ["excitation.omega", "excitation.amplitude"]
     # rerun: everything reused, the same table
-    code, text, err = run_cli(capsys, *argv, "--json")
+    code, text, err = cli(*argv, "--json")
     assert code == 0 and json.loads(text)["reused_chains"] == 4
     # one chain lost: only it is computed again, the result is identical
     os.remove(out / chains[1])
-    code, text, err = run_cli(capsys, *argv)
+    code, text, err = cli(*argv)
     assert code == 0 and "(3 chains reused, 1 computed)" in text
     assert pd.read_parquet(out / "points.parquet").equals(df)
     # a different settle is a different chain: nothing reused
     other = [a if a != "2" or argv[i - 1] != "--settle" else "3" for i, a in enumerate(argv)]
     assert other != argv
-    code, text, err = run_cli(capsys, *other, "--json")
+    code, text, err = cli(*other, "--json")
     assert code == 0 and json.loads(text)["reused_chains"] == 0
 
 
@@ -351,9 +345,9 @@ def test_cli_writes_parquet_json_png_and_resumes(scenario, tmp_path, capsys):
     (["--vary", "excitation.omega=1,2", "--rrd", "/nonexistent-folder/x.rrd"], r"--rrd '/nonexistent-folder/x.rrd': the folder '/nonexistent-folder' does not exist"),
     ([], "--vary is needed"),
 ])
-def test_bad_input_is_one_line_and_writes_nothing(scenario, tmp_path, capsys, extra, match):
+def test_bad_input_is_one_line_and_writes_nothing(scenario, tmp_path, cli, extra, match):
     out = tmp_path / "out"
-    code, text, err = run_cli(capsys, "sweep", scenario, *extra, "--out", str(out), "--quiet")
+    code, text, err = cli("sweep", scenario, *extra, "--out", str(out), "--quiet")
     assert code == 2 and text == ""
     assert len(err.strip().splitlines()) == 1 and err.startswith("sloshval sweep: error: ")
     import re
@@ -362,31 +356,31 @@ def test_bad_input_is_one_line_and_writes_nothing(scenario, tmp_path, capsys, ex
     assert not out.exists()
 
 
-def test_unreachable_scheduler_is_one_line_and_writes_nothing(scenario, tmp_path, capsys):
+def test_unreachable_scheduler_is_one_line_and_writes_nothing(scenario, tmp_path, cli):
     import socket
 
     with socket.socket() as s:  # a free port with nobody listening
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     out = tmp_path / "out"
-    code, text, err = run_cli(capsys, "sweep", scenario, "--vary", "excitation.omega=1,2", "--scheduler",
+    code, text, err = cli("sweep", scenario, "--vary", "excitation.omega=1,2", "--scheduler",
                               f"127.0.0.1:{port}", "--out", str(out), "--quiet")
     assert code == 2 and "cannot connect to a Dask scheduler" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 
-def test_out_that_is_a_file_is_refused(scenario, tmp_path, capsys):
+def test_out_that_is_a_file_is_refused(scenario, tmp_path, cli):
     f = tmp_path / "file"
     f.write_text("x")
-    code, text, err = run_cli(capsys, "sweep", scenario, "--vary", "excitation.omega=1,2", "--out", str(f), "--quiet")
+    code, text, err = cli("sweep", scenario, "--vary", "excitation.omega=1,2", "--out", str(f), "--quiet")
     assert code == 2 and "exists and is not a folder" in err and f.read_text() == "x"
 
 
-def test_rrd_holds_the_curves_and_each_points_orbit(scenario, tmp_path, capsys):
+def test_rrd_holds_the_curves_and_each_points_orbit(scenario, tmp_path, cli):
     from rerun.chunk import RrdReader
 
     rrd = tmp_path / "sweep.rrd"
-    code, text, err = run_cli(capsys, "sweep", scenario, "--vary", "excitation.omega=1.9,2.1", "--engine",
+    code, text, err = cli("sweep", scenario, "--vary", "excitation.omega=1.9,2.1", "--engine",
                               "scipy-eq14", "--settle", "2", "--measure", "2", "--workers", "1", "--no-continuation",
                               "--rrd", str(rrd), "--quiet")
     assert code == 0, err
