@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SOURCES := pyproject.toml $(wildcard setup.py) $(wildcard native/*.c native/*.h)
 
-.PHONY: validate validate-all test test-slow bench lint install clean
+.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers
 
 $(STAMP): $(SOURCES)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -35,6 +35,10 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/sloshval bench
+
+# the README's timings: its shell commands run as written, with the machine, the load and the date
+docs-numbers: $(STAMP)
+	$(PY) -m sloshval.bench.readme
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
