@@ -149,7 +149,7 @@ class DimensionlessParams:
         # The paper (after eq. 35) asks for m l != M L so that det B = 1/(lam mu) - 1 != 0. For B as
         # printed in eq. (15), det B = lam/(lam mu) - 1 = 1/mu - 1 > 0 whenever 0 < mu < 1, and the
         # mass matrix of eqs. (8)-(9) has det = l^2 L^2 m (M - m) > 0: that condition is spurious
-        # (tests/test_params.py::test_det_B_is_positive_even_when_ml_equals_ML), so it is not imposed.
+        # (tests/model/test_params.py::test_det_B_is_positive_even_when_ml_equals_ML), so it is not imposed.
 
     def replace(self, **changes) -> DimensionlessParams:
         return dataclasses.replace(self, **changes)

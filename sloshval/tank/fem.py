@@ -240,7 +240,7 @@ def _richardson(coarse: SloshMode, fine: SloshMode, order: float = 2.0) -> tuple
 @dataclass(frozen=True)
 class SegmentResult:
     """First lateral mode of a section from meshes of size h and h/2, Richardson-extrapolated
-    (P1 eigenvalues converge as h^2: measured in tests/test_tank.py and the validation cases)."""
+    (P1 eigenvalues converge as h^2: measured in tests/tank/test_tank.py and the validation cases)."""
 
     kappa: float  #: omega1^2/g [1/m]
     mass_per_rho: float  #: sloshing mass per unit length over density [m^2]

@@ -3,7 +3,7 @@ naming the input, no traceback, no file written (or the whole set), no temporary
 
 Classes: silent wrong results; partial, mixed or stray output; crashes and hangs; messages and
 conventions. The fault injection (two commands interleaved on one --out, a signal at each stage of
-writing) is in tests/test_faults.py, the property-based scenario test in tests/test_scenario_fuzz.py.
+writing) is in tests/commands/test_faults.py, the property-based scenario test in tests/inputs/test_scenario_fuzz.py.
 """
 
 import json

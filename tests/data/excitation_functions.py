@@ -1,4 +1,4 @@
-"""Functions of t_bar used as `python` excitation targets by tests/test_excitation.py."""
+"""Functions of t_bar used as `python` excitation targets by tests/inputs/test_excitation.py."""
 
 import math
 

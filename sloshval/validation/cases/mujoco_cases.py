@@ -118,7 +118,7 @@ register(Case(
     tolerance=4e-6,
     reason="the connect leaks (1 - d) = 1e-4 of the rod's acceleration into a violation held by a spring of "
            "time constant tc = 2 dt: error ~ (1 - d) tc^2, measured 2.0e-6 at 0.5 ms and scaling as tc^2 "
-           "(tests/test_mujoco.py); tilt bounded by (1 - d) tc^2 g / w",
+           "(tests/engines/test_mujoco.py); tilt bounded by (1 - d) tc^2 g / w",
     run=_run_parallelogram, quick=True, seconds=26))
 
 
