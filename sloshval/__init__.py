@@ -23,6 +23,8 @@ and the full geometric eqs. (8)-(9) in ``sloshval.model.equations``.
 # ruff: noqa: I001  (the imports are grouped as the public API reads: model, inputs, engines, results)
 from __future__ import annotations
 
+import importlib
+
 __version__ = "0.1.0"
 
 # parameters and the model
@@ -76,8 +78,6 @@ def __getattr__(name):
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'sloshval' has no attribute {name!r}")
-    import importlib  # noqa: PLC0415  (only on the first use of a lazy name)
-
     value = getattr(importlib.import_module(f".{module}", __name__), name)
     globals()[name] = value
     return value

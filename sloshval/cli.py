@@ -9,7 +9,7 @@ import pkgutil
 import signal
 import sys
 
-from sloshval import __version__
+from sloshval import __version__, commands
 from sloshval.commands import _common
 
 ORDER = ("validate", "run", "modes", "nnm", "forced", "excitations", "view", "bench")
@@ -31,8 +31,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"sloshval {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    from sloshval import commands  # noqa: PLC0415  (the package of sub-commands, discovered at run time)
-
     names = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
     names.sort(key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
     for name in names:

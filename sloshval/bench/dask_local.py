@@ -77,7 +77,7 @@ class LocalDaskCluster:
             log.close()
 
     def start(self) -> LocalDaskCluster:
-        from distributed import Client
+        from distributed import Client  # noqa: PLC0415  (defers dask, distributed)
 
         if self.logs is None:
             self.logs = tempfile.mkdtemp(prefix="sloshval-dask-")

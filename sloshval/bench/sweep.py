@@ -38,6 +38,9 @@ import warnings
 
 import numpy as np
 
+from sloshval.bench.dask_local import LocalDaskCluster
+from sloshval.engines.mujoco.native import native_status
+from sloshval.inputs.scenario import load_scenario
 from sloshval.sweeps.sweep import sweep
 
 __all__ = ["bench_sweep", "sweep_text", "MAP", "PEER_RTOLS", "REFERENCE_RTOL"]
@@ -62,10 +65,10 @@ def _summary(values) -> dict:
 
 def _bare(physical, timestep: float, nthread: int, nstep: int = 20000, nroll: int = 8):
     """A timer of the bare tree rig: us per step per thread (wall x threads / steps)."""
-    import mujoco
-    from mujoco import rollout
+    import mujoco  # noqa: PLC0415  (defers mujoco)
+    from mujoco import rollout  # noqa: PLC0415  (defers mujoco)
 
-    from sloshval.engines.mujoco.model import build_model
+    from sloshval.engines.mujoco.model import build_model  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
 
     m = build_model(physical, "tree", timestep)
     datas = [mujoco.MjData(m) for _ in range(nthread)]
@@ -90,8 +93,6 @@ def _x1_max(result) -> np.ndarray:
 def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure: int = 30, dask: bool = True,
                 peer: bool = True, scenario: str | None = None, log=None) -> dict:
     """Accuracy, then interleaved timings (see the module docstring); returns the whole record."""
-    from sloshval.engines.mujoco.native import native_status
-    from sloshval.inputs.scenario import load_scenario
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 2:
         raise ValueError(f"`repeats` must be an integer >= 2 (min and median of interleaved rounds), got {repeats!r}")
@@ -149,7 +150,6 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
     cluster = None
     try:
         if dask:
-            from sloshval.bench.dask_local import LocalDaskCluster
 
             cluster = LocalDaskCluster(workers=2, nthreads=1).start()
             variants["dask 2 workers"] = timed("dask 2 workers", lambda: mujoco_map(scheduler=cluster.address))
@@ -180,7 +180,7 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
             "efficiency": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, samples["bare 1 thread"])),
             "efficiency_vs_bare_same_threads": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, bare_n)),
             "identical_to_1_thread": same[name]})
-    ratio = lambda a, b: _summary(x / y for x, y in zip(samples[a], samples[b]))  # noqa: E731
+    ratio = lambda a, b: _summary(x / y for x, y in zip(samples[a], samples[b]))
     out = {
         "map": list(MAP), "settle": settle, "measure": measure, "tol": tol, "repeats": repeats,
         "timesteps_s": timesteps, "mujoco_x1_max_error": mj_err, "reference_rtol": REFERENCE_RTOL,

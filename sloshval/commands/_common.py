@@ -8,6 +8,7 @@ import math
 import re
 import sys
 
+from sloshval.core import atomic
 from sloshval.core.errors import SloshvalError
 from sloshval.core.jsonable import to_jsonable
 from sloshval.model.params import DimensionlessParams
@@ -121,7 +122,6 @@ def report_error(command: str, exc: BaseException, as_json: bool, status: int = 
 def check_rrd(option: str, path) -> str:
     """The one rule for a recording's name (``run --rrd``, ``validate --rrd``; ``view`` reads one): a file
     name ending in .rrd in a folder that exists and is writable; checked before anything is computed."""
-    from sloshval.core import atomic
 
     return atomic.check_file(option, path, suffix=".rrd")
 

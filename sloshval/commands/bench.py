@@ -17,10 +17,15 @@ drift over every variant alike.
 from __future__ import annotations
 
 import statistics
+import sys
 import time
 import warnings
 
+import numpy as np
+
+from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
+from sloshval.engines.mujoco.native import native_status
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -69,14 +74,12 @@ def _interleaved(variants: dict, repeats: int) -> dict:
 
 # ---------------------------------------------------------------- step
 def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict:
-    import mujoco
-    import numpy as np
-    from mujoco import rollout
+    import mujoco  # noqa: PLC0415  (defers mujoco)
+    from mujoco import rollout  # noqa: PLC0415  (defers mujoco)
 
-    from sloshval.engines.mujoco.model import build_model, set_state
-    from sloshval.engines.mujoco.native import native_status
-    from sloshval.engines.mujoco.passive import native_config, python_passive
-    from sloshval.engines.mujoco.steps import step_plan
+    from sloshval.engines.mujoco.model import build_model, set_state  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.mujoco.passive import native_config, python_passive  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.passive loads it)
+    from sloshval.engines.mujoco.steps import step_plan  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
@@ -119,7 +122,7 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
            "native": ok, "native_note": reason,
            "targets": {"native_ratio_max": TARGET_NATIVE_RATIO, "threads2_speedup_min": TARGET_SPEEDUP}}
     # ratios round by round (the same round's variants ran within seconds of each other)
-    ratio = lambda a, b: _summary([x / y for x, y in zip(samples[a], samples[b])])  # noqa: E731
+    ratio = lambda a, b: _summary([x / y for x, y in zip(samples[a], samples[b])])
     out["python_ratio"] = ratio("python", "bare")
     if ok:
         out["native_ratio"] = ratio("native", "bare")
@@ -137,7 +140,7 @@ class _nothing:
 
 def _step_text(res) -> str:
     u = res["us_per_step"]
-    cell = lambda name: "-" if name not in u else f"{u[name]['min']:7.2f} {u[name]['median']:7.2f}"  # noqa: E731
+    cell = lambda name: "-" if name not in u else f"{u[name]['min']:7.2f} {u[name]['median']:7.2f}"
     lines = [f"MuJoCo {res['rig']} rig, RK4 timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
              f"{res['nroll']} x {res['nstep']} steps, {res['repeats']} interleaved rounds (us per step, min median)",
              f"{'path':<16}{'1 thread':>16}{'2 threads':>17}"]
@@ -158,9 +161,9 @@ def _step_text(res) -> str:
 # ---------------------------------------------------------------- timestep
 def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0) -> list[dict]:
     """Error of the default timestep (and of the former fixed one) against scipy at rtol 1e-12."""
-    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco
-    from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP
-    from sloshval.engines.scipy import simulate_scipy as simulate
+    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
+    from sloshval.engines.scipy import simulate_scipy as simulate  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     rows = []
     for rig in rigs:
@@ -195,9 +198,7 @@ def _timestep_text(rows) -> str:
 def run(args) -> int:
     params = params_from_args(args)
     if args.what == "sweep":
-        import sys
 
-        from sloshval.bench.sweep import bench_sweep, sweep_text
 
         if args.tol is not None and not (args.tol > 0 and args.tol < 1):
             raise ValueError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")

@@ -5,12 +5,14 @@ from __future__ import annotations
 import sys
 
 from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.core.errors import EngineError, EngineUnavailable
+from sloshval.fit import fit
+from sloshval.fit.data import SIGNALS
+from sloshval.fit.report import format_table, write_report
+from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
 
 
 def register(subparsers) -> None:
-    from sloshval.fit.data import SIGNALS
-    from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
-
     p = subparsers.add_parser(
         "fit", help="identify parameters from a measured record, with intervals and identifiability",
         description="Weighted nonlinear least squares of the model on a record (CSV with a `t` column and any of "
@@ -43,9 +45,6 @@ def register(subparsers) -> None:
 
 
 def handle(args) -> int:
-    from sloshval.core.errors import EngineError, EngineUnavailable
-    from sloshval.fit import fit
-
     quiet = args.json or not sys.stderr.isatty()
 
     def progress(line: str) -> None:
@@ -62,13 +61,11 @@ def handle(args) -> int:
     except EngineError as exc:
         raise CommandError(f"the engine failed at the start values: {exc}") from None
     if args.report:
-        from sloshval.fit.report import write_report
 
         try:
             write_report(result, args.report)
         except OSError as exc:
             raise CommandError(f"--report {args.report!r}: cannot write: {exc.strerror or exc}") from None
-    from sloshval.fit.report import format_table
 
     d = result.to_dict()
     lines = [f"fit of {d['scenario']} to {d['data']} ({result.engine}, {d['samples']} samples, "

@@ -8,6 +8,8 @@ tau(t/a), period 4a; parametric: f_y = p0 cos(pi t/a), period 2a); the response 
 from __future__ import annotations
 
 from sloshval.commands import _common
+from sloshval.core.errors import EngineError
+from sloshval.inputs.excitation.forcing import forcing_omega, forcing_period
 
 
 def register(sub) -> None:
@@ -27,10 +29,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
-    from sloshval.core.errors import EngineError
-    from sloshval.inputs.excitation.forcing import forcing_omega, forcing_period
-    from sloshval.theory.orbits.forced import forced_orbit
-    from sloshval.theory.sttt.forced import forced_sttt
+    from sloshval.theory.orbits.forced import forced_orbit  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced loads it)
+    from sloshval.theory.sttt.forced import forced_sttt  # noqa: PLC0415  (defers scipy: sloshval.theory.sttt.forced loads it)
 
     params = _common.params_from_args(args)
     sttt = forced_sttt(params, args.kind, args.p0, args.omega0)

@@ -16,7 +16,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
-    from sloshval.model.modes import eigh_check, linear_modes
+    from sloshval.model.modes import eigh_check, linear_modes  # noqa: PLC0415  (defers scipy: sloshval.model.modes loads it)
 
     params = _common.params_from_args(args)
     m = linear_modes(params)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from sloshval.commands import _common
+from sloshval.core.errors import EngineError
 
 #: samples per exact period for the time-history errors
 SAMPLES = 2000
@@ -43,9 +44,8 @@ def _errors(sol, orbit) -> dict:
 
 def compute(params, branch: str, detuning: float | None = None, amplitude: float | None = None) -> dict:
     # start-up: scipy loads only when this command runs (sloshval --help stays light)
-    from sloshval.core.errors import EngineError
-    from sloshval.theory.orbits.periodic import free_orbit
-    from sloshval.theory.sttt.free import free_sttt
+    from sloshval.theory.orbits.periodic import free_orbit  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.periodic loads it)
+    from sloshval.theory.sttt.free import free_sttt  # noqa: PLC0415  (defers scipy: sloshval.theory.sttt.free loads it)
 
     if params.delta1 != 0.0 or params.delta2 != 0.0:
         raise _common.CommandError(f"nnm is for the free undamped system: --delta1 and --delta2 must be 0, got "

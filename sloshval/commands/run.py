@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import math
 import sys
@@ -93,8 +94,6 @@ DEFAULT_TOLERANCE = 1e-3
 
 
 def _tolerance(text: str) -> float:
-    import argparse
-
     try:
         value = float(text)
     except ValueError:
@@ -133,7 +132,7 @@ def handle(args) -> int:
         atomic.check_folder("--out", args.out, [f"{name}.csv" for name in names])
     if args.rrd:
         try:  # fail before the long computation, not after it
-            from sloshval.viz.recording import record_run
+            from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
         except ImportError as exc:
             raise CommandError(f"--rrd needs the viz package (rerun): {exc}") from None
 

@@ -11,11 +11,12 @@ import argparse
 import math
 
 from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
+from sloshval.sweeps.output import prepare_dir, write_outputs
+from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES, plan_sweep
+from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
 
 def register(subparsers) -> None:
-    from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES
-
     p = subparsers.add_parser(
         "sweep", help="stepped-sine sweeps up/down and 2-D response maps over any scenario value",
         description="Sweep a scenario value as a lab does: along the swept axis every point starts from the "
@@ -79,10 +80,6 @@ def _num(name: str, text):
 
 
 def handle(args) -> int:
-    from sloshval.sweeps.output import prepare_dir, write_outputs
-    from sloshval.sweeps.plan import plan_sweep
-    from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
-
     plan = plan_sweep(args.scenario, args.vary, direction=args.direction, engine=args.engine, start=args.start,
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
                       settle_time=_num("settle-time", args.settle_time),
@@ -107,7 +104,7 @@ def handle(args) -> int:
             client.close()
     paths = write_outputs(result, args.out) if args.out else {}
     if args.rrd is not None:
-        from sloshval.viz.sweep_recording import record_sweep  # rerun only when a recording is asked for
+        from sloshval.viz.sweep_recording import record_sweep  # noqa: PLC0415  (defers rerun, pyarrow: rerun only when a recording is asked for)
 
         record_sweep(args.rrd, result)
         paths["recording"] = args.rrd

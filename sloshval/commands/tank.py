@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 from sloshval.commands import _common
+from sloshval.tank.geometry import SHAPES, THETA0_APPROXIMATION, Tank, tank_model
 
 
 def register(sub) -> None:
-    from sloshval.tank.geometry import SHAPES, THETA0_APPROXIMATION
-
     p = sub.add_parser(
         "tank", help="the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
         description="The first lateral sloshing mode of linear potential theory as the paper's pendulum: liquid "
@@ -30,8 +29,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from sloshval.tank.geometry import Tank, tank_model
-
     tank = Tank(shape=args.shape, length=args.length, width=args.width, height=args.height, radius=args.radius,
                 fill_ratio=args.fill_ratio, fill_depth=args.fill_depth, density=args.density)
     model = tank_model(tank, g=args.g)

@@ -10,7 +10,14 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+import numpy
+
+from sloshval import __version__
 from sloshval.commands import _common
+from sloshval.core import atomic
+from sloshval.validation import report as report_mod
+from sloshval.validation.cases import all_cases, run_case
+from sloshval.validation.report import REPORT_ENTRIES
 
 STATUS_ORDER = ("pass", "discrepancy", "skipped", "fail")
 
@@ -37,19 +44,15 @@ def register(sub) -> None:
 
 
 def versions() -> dict:
-    import mujoco
-    import numpy
-    import scipy
+    import mujoco  # noqa: PLC0415  (defers mujoco)
+    import scipy  # noqa: PLC0415  (defers scipy)
 
-    from sloshval import __version__
 
     return {"sloshval": __version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__,
             "scipy": scipy.__version__, "python": platform.python_version()}
 
 
 def select_cases(patterns, quick: bool, extended: bool = False):
-    from sloshval.validation.cases import all_cases
-
     cases = all_cases()
     if patterns:
         chosen = [c for c in cases if any(fnmatch.fnmatchcase(c.id, pat) for pat in patterns)]
@@ -64,7 +67,6 @@ def select_cases(patterns, quick: bool, extended: bool = False):
 
 def _worker(case_id: str, quick: bool, keep_data: bool):
     """Runs in a child process: MuJoCo's passive callback is global to a process."""
-    from sloshval.validation.cases import run_case
 
     result = run_case(case_id, quick)
     m = result.measurement
@@ -204,8 +206,6 @@ def run(args) -> int:
             print(_cut(f"{c.id:<34} {c.figure:<14} {flags:<10} {c.title}", TABLE_WIDTH))
         return 0
     if args.report:  # every output target is checked before the cases run
-        from sloshval.core import atomic
-        from sloshval.validation.report import REPORT_ENTRIES
 
         atomic.check_folder("--report", args.report, REPORT_ENTRIES)
     if args.rrd:
@@ -217,11 +217,10 @@ def run(args) -> int:
     report = {"versions": versions(), "cases": rows, "summary": summarize(rows), "wall_s": wall,
               "quick": bool(args.quick)}
     if args.report:
-        from sloshval.validation import report as report_mod
 
         report_mod.write_report(args.report, report, data)
     if args.rrd:
-        from sloshval.viz.recording import record_validation
+        from sloshval.viz.recording import record_validation  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
 
         record_validation(args.rrd, report,
                           {cid: d["trajectories"] for cid, d in data.items()},

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 
 from sloshval.commands._common import CommandError
+from sloshval.viz.viewer import has_display, view
 
 __all__ = ["register", "handler", "DEFAULT_PORT"]
 
@@ -46,11 +47,9 @@ def handler(args) -> int:
         raise CommandError(f"recording {path!r} is not a file")
     port = DEFAULT_PORT if args.port is None else _port(args.port)
     if args.port is not None and not args.web:
-        from sloshval.viz.viewer import has_display
 
         if has_display():
             raise CommandError(f"`--port {args.port}` applies to the web viewer only: add --web")
-    from sloshval.viz.viewer import view
 
     try:
         return view(path, web=True if args.web else None, port=port)

@@ -31,6 +31,7 @@ from sloshval.core.checks import pair, positive
 from sloshval.core.errors import EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
 from sloshval.inputs.excitation.kinds import as_excitation
+from sloshval.inputs.excitation.spec import parse_excitation
 from sloshval.inputs.limits import check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario
@@ -149,7 +150,6 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     if dt_out > t_end:
         raise ValueError(f"`dt_out` must be <= t_end = {t_end!r}, got {dt_out!r}")
     if isinstance(excitation, str):
-        from sloshval.inputs.excitation.spec import parse_excitation  # noqa: PLC0415  (spec parsing only when a string is given)
 
         excitation = parse_excitation(excitation)
     bound = None

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.engines.registry import simulate
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
 from sloshval.fit.space import Space, make_space
@@ -104,7 +105,7 @@ class FitResult:
 
 # ---------------------------------------------------------------- the fit
 def _first_window(tbar: np.ndarray, params: DimensionlessParams) -> float:
-    from sloshval.model.modes import linear_modes
+    from sloshval.model.modes import linear_modes  # noqa: PLC0415  (defers scipy: sloshval.model.modes loads it)
 
     period = 2 * math.pi / linear_modes(params).omega1
     return period
@@ -259,7 +260,7 @@ def _starting_points(space: Space, scale: np.ndarray, starts: int, seed: int) ->
 def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int):
     """One box-bounded Levenberg-Marquardt fit on the first m record times at n:
     (z, cost, iterations, residuals)."""
-    from mujoco import minimize  # mujoco: deferred
+    from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
 
     resid = residuals.at(m, n)
     z, trace = minimize.least_squares(np.asarray(z0, float), resid, bounds=[space.lo / scale, space.hi / scale],
@@ -349,7 +350,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     # statistics at the optimum (r: its residuals), on the whole record
     m = tbar.size
     resid = residuals.at(m, n)
-    from mujoco import minimize  # mujoco: deferred
+    from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
 
     lo_z, hi_z = (space.lo / scale).reshape(-1, 1), (space.hi / scale).reshape(-1, 1)
     Jz, _ = minimize.jacobian_fd(resid, z.reshape(-1, 1), r.reshape(-1, 1), FD_STEP, 0, [lo_z, hi_z])
@@ -360,7 +361,6 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     fitted = {s: sigs[s] for s in record.names}
     residual_rms = {s: float(np.sqrt(np.mean((fitted[s] - record.signals[s]) ** 2))) for s in record.names}
     params, x0, v0 = space.build(x_hat, n)
-    from sloshval.engines.registry import simulate
 
     trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
                           excitation=None if scenario.excitation.is_zero else scenario.excitation,

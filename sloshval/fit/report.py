@@ -22,10 +22,10 @@ __all__ = ["write_report", "plot_fit", "markdown", "format_table"]
 
 def plot_fit(result, path: str) -> None:
     """Data and fitted model overlaid per signal, residuals underneath."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     rec = result.record
     names = list(rec.signals)
@@ -58,10 +58,10 @@ def plot_fit(result, path: str) -> None:
 def _plot_profile(result, path: str) -> bool:
     if len(result.n_profile) < 2:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     ns = [e["n"] for e in result.n_profile]
     db = [e["delta_bic"] for e in result.n_profile]
@@ -82,10 +82,10 @@ def _plot_correlation(result, path: str) -> bool:
     names = list(result.correlation)
     if len(names) < 2:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     C = np.array([[result.correlation[a][b] for b in names] for a in names], float)
     fig, ax = plt.subplots(figsize=(1.2 + 0.8 * len(names), 1.0 + 0.8 * len(names)))

@@ -4,6 +4,7 @@ and ``--n-range``."""
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 import tomllib
@@ -109,7 +110,6 @@ def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
                *INITIAL_NAMES)
     for name in names:
         if name not in allowed:
-            import difflib
 
             close = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
             hint = f" (did you mean `{close[0]}`?)" if close else ""

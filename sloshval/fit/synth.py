@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sloshval.engines.registry import initial_state
+from sloshval.engines.registry import initial_state, run_engine
 from sloshval.fit.data import Record, model_signals
 from sloshval.inputs.scenario import Scenario
 
@@ -48,13 +48,12 @@ def synthetic_records(scenario: Scenario, signals: dict, *, seeds=(0,), t_end: f
     x0, v0 = initial_state(sc)
     exc = None if sc.excitation.is_zero else sc.excitation
     if engine.startswith("mujoco"):
-        from sloshval.engines.mujoco.engine import simulate_mujoco
+        from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
         tr = simulate_mujoco(sc.params, x0, v0, sc.t_end, dt_out=dt_fine, excitation=exc,
                              rig="parallelogram" if engine == "mujoco" else "tree", timestep=timestep,
                              scale=sc.scale)
     else:
-        from sloshval.engines.registry import run_engine
 
         tr = run_engine(engine, sc)
     a = np.gradient(tr.v, tr.t, axis=0)

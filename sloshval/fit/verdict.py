@@ -49,7 +49,7 @@ NULL_SHARE = 0.02
 def statistics(names, x_hat, r, J, profile_n) -> dict:
     """At the optimum x_hat (r its weighted residuals, J their Jacobian in the parameters): the
     estimates, covariance, 95 % half-widths and intervals, correlation and singular values."""
-    from mujoco import sysid  # mujoco: deferred
+    from mujoco import sysid  # noqa: PLC0415  (defers mujoco, scipy, matplotlib: mujoco: deferred)
 
     p = len(names)
     N = r.size
@@ -89,7 +89,7 @@ def bic(cost: float, N: int, k: int) -> float:
 def identifiability(names, x_hat, st, x1max, family, profile_n, profile, n, params):
     """(verdicts, reasons, combinations): per parameter (and n when profiled), one of ``VERDICTS``
     with its reason, and the combinations x_i x_j^e that the near-null directions leave determined."""
-    from scipy import special  # scipy: deferred
+    from scipy import special  # noqa: PLC0415  (defers scipy: scipy: deferred)
 
     verdicts, reasons, combos = {}, {}, {}
     half, sv, Vt = st["half"], st["sv"], st["Vt"]

@@ -46,6 +46,7 @@ from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitati
 from sloshval.inputs.limits import check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
+from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "ENGINE_NAMES", "RUN_OPTIONS"]
 
@@ -198,7 +199,6 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
     if not isinstance(description, str):
         raise ValueError(f"`description` must be a string, got {description!r}")
 
-    from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
 
     tank = tank_tables(data)
     if tank is not None:

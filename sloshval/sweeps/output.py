@@ -43,8 +43,8 @@ def _replace(path: str, data: bytes) -> None:
 
 def write_outputs(result, out_dir: str) -> dict:
     """points.parquet, sweep.json and sweep.png in ``out_dir``; returns their paths."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
+    import pyarrow.parquet as pq  # noqa: PLC0415  (defers pyarrow)
 
     df = result.points
     buf = io.BytesIO()
@@ -61,10 +61,10 @@ def plot_sweep(result, path=None) -> bytes:
     """The response curves x1_max over the swept value: up and down in two colours, one line
     style per outer value; the continuation under them (solid stable, dashed unstable, folds
     marked) where it was computed. Returns the PNG bytes (and writes ``path`` if given)."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     plan = result.plan
     swept = plan.vary[0].path

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
+from sloshval.tank.geometry import tank_path_keys, with_tank_value
 
 __all__ = ["valid_paths", "resolve_path", "set_value", "Vary", "parse_vary", "as_vary", "MAX_POINTS"]
 
@@ -45,7 +46,6 @@ def valid_paths(scenario: Scenario) -> list[str]:
                 paths.append(f"excitation.{name}")
             paths.append(f"excitation[{i}].{name}")
     if scenario.tank is not None:  # a [tank] scenario: the tank's values, the pendulum rebuilt (docs/tank.md)
-        from sloshval.tank.geometry import tank_path_keys
 
         paths += [f"tank.{key}" for key in tank_path_keys(scenario)]
     return paths
@@ -84,7 +84,6 @@ def set_value(scenario: Scenario, path: str, value) -> Scenario:
         if table == "params":
             return scenario.replace(params=scenario.params.replace(**{name: value}))
         if table == "tank":
-            from sloshval.tank.geometry import with_tank_value
 
             return with_tank_value(scenario, name, value)
         terms = list(_terms(scenario))

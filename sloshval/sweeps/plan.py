@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sloshval import __version__
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.sweeps import rules
@@ -65,18 +66,17 @@ class ChainSpec:
 
 
 def _versions(engine: str) -> dict:
-    import scipy
+    import scipy  # noqa: PLC0415  (defers scipy)
 
-    from sloshval import __version__
 
     out = {"sloshval": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
            # the rules a chain file's metrics were computed by (a file made under other rules is not reused)
            "rules": {"period_tol": rules.PERIOD_TOL, "period_floor": rules.PERIOD_FLOOR,
                      "period_distinct": rules.PERIOD_DISTINCT, "period_max": rules.PERIOD_MAX}}
     if engine.startswith("mujoco"):
-        import mujoco
+        import mujoco  # noqa: PLC0415  (defers mujoco)
 
-        from sloshval.engines.mujoco import steps as me
+        from sloshval.engines.mujoco import steps as me  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco loads it)
 
         out["mujoco"] = mujoco.__version__
         # the default timestep follows the wall by this rule, checked by step doubling at this tolerance: a

@@ -97,12 +97,12 @@ def section_period(section: np.ndarray, scale: float) -> int | None:
 # ---------------------------------------------------------------- engines
 def run_scipy_point(spec: ChainSpec, job: PointJob):
     """(measured window x, final (x, v)) or raises EngineError."""
-    from sloshval.engines.scipy import simulate_scipy
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     sc = job.scenario
     params = sc.params
     if sc.option("scipy_inertia") != "paper":  # the small inertias of that MuJoCo rig (read from its model)
-        from sloshval.engines.mujoco.engine import rig_physical_params
+        from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
         params = rig_physical_params(sc.params, sc.scale, sc.option("scipy_inertia"))
     idx = np.arange(job.n_settle, job.n_settle + job.n_measure + 1)
@@ -134,7 +134,7 @@ def mujoco_job(spec: ChainSpec, job: PointJob, timestep: float | None = None) ->
 
 def mujoco_batch(batch: list[dict], nthread: int) -> list:
     """Trajectories of one batch; on a failure each job alone, to tell which (its EngineError)."""
-    from sloshval.engines.mujoco.engine import simulate_mujoco_batch
+    from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     try:
         return simulate_mujoco_batch(batch, nthread=nthread)

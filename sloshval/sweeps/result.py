@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sloshval.sweeps.jumps import find_jumps
+from sloshval.sweeps.output import plot_sweep
 from sloshval.sweeps.plan import SweepPlan
 from sloshval.sweeps.rules import (
     JUMP_FACTOR,
@@ -32,7 +33,7 @@ class SweepResult:
 
     @property
     def points(self):
-        import pandas as pd
+        import pandas as pd  # noqa: PLC0415  (defers pandas, pyarrow)
 
         rows = [dict(p, chain=i) for i, c in enumerate(self.chains) for p in c["points"]]
         df = pd.DataFrame(rows)
@@ -48,8 +49,6 @@ class SweepResult:
         return self.summary.get("folds", [])
 
     def plot(self, path=None):
-        from sloshval.sweeps.output import plot_sweep
-
         return plot_sweep(self, path)
 
 

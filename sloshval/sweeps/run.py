@@ -3,6 +3,7 @@ bar, the scheduler (local threads or processes, or a Dask cluster) and ``execute
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import hashlib
 import json
 import math
@@ -13,6 +14,7 @@ import time
 from collections.abc import Callable
 
 from sloshval.sweeps.chains import run_chain, run_lockstep
+from sloshval.sweeps.output import atomic_write
 from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
 from sloshval.sweeps.result import SweepResult, summarize
 from sloshval.sweeps.theory import continuation_model, continue_theory
@@ -65,8 +67,6 @@ class _Store:
 
 
 def _atomic_write(path: str, data: bytes) -> None:
-    from sloshval.sweeps.output import atomic_write
-
     atomic_write(path, data)
 
 
@@ -114,7 +114,7 @@ def check_scheduler(address) -> str:
 
 def connect(address: str, timeout: float = 5.0):
     """A dask.distributed Client on a running scheduler, or one-line ValueError."""
-    from distributed import Client
+    from distributed import Client  # noqa: PLC0415  (defers dask, distributed)
 
     try:
         return Client(address, timeout=timeout, set_as_default=False)
@@ -188,7 +188,6 @@ def _run_processes(plan, todo, workers, done, progress):
             if progress is not None:
                 progress(len(plan.chains[i].values))
         return
-    import concurrent.futures as cf
 
     with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
         futures = {pool.submit(run_chain, plan.chains[i]): i for i in todo}
@@ -200,7 +199,7 @@ def _run_processes(plan, todo, workers, done, progress):
 
 
 def _run_dask(client, plan, todo, done, progress):
-    from distributed import as_completed
+    from distributed import as_completed  # noqa: PLC0415  (defers dask, distributed)
 
     # a chain is one task: a worker lost mid-map has its chains rerun elsewhere by the scheduler
     # (each from the chain's start, so the result is the same); retries cover a task that raised

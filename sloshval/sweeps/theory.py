@@ -22,7 +22,7 @@ def continuation_model(engine: str) -> str:
 def continue_theory(plan: SweepPlan) -> dict:
     """The exact period-T orbit continued over the swept range, per outer value (see
     ``sloshval.theory.orbits.forced_periodic``); {"available": False, "reason": ...} where it cannot be."""
-    from sloshval.theory.orbits.forced_periodic import continue_periodic
+    from sloshval.theory.orbits.forced_periodic import continue_periodic  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
 
     if plan.measure_time is not None or plan.period is None:
         return {"available": False, "reason": "the excitation is not periodic: no forced periodic orbit to continue"}

@@ -8,6 +8,7 @@ import warnings
 
 import numpy as np
 
+from sloshval.core.errors import AccuracyWarning
 from sloshval.sweeps.plan import ChainSpec
 from sloshval.sweeps.points import PointJob, engine_rig, mujoco_batch, mujoco_job, point_result
 from sloshval.sweeps.rules import TOL_GROW_MARGIN, TOL_SAFETY, TOL_TRIES
@@ -25,8 +26,7 @@ def _even_step(job: PointJob, physical, h: float) -> float:
 
 def choose_timesteps(specs: list[ChainSpec], jobs: list[PointJob], nthread: int) -> list[tuple]:
     """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
-    from sloshval.core.errors import AccuracyWarning
-    from sloshval.engines.mujoco.steps import ERROR_ORDER, accuracy_timestep
+    from sloshval.engines.mujoco.steps import ERROR_ORDER, accuracy_timestep  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
 
     rig = engine_rig(specs[0].engine)
     order = ERROR_ORDER[rig]

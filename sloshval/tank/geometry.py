@@ -42,6 +42,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from sloshval.model.params import PhysicalParams
+
 __all__ = ["Tank", "TankModel", "tank_model", "SHAPES", "XI_11", "TANK_KEYS", "RIG_KEYS", "TankTables",
            "tank_tables", "set_tank_value", "with_tank_value", "THETA0_APPROXIMATION"]
 
@@ -129,7 +131,7 @@ class Tank:
             s(self, "fill_ratio", ratio)
             s(self, "fill_depth", ratio * top)
         if self.shape == "horizontal-cylinder":
-            from sloshval.tank.fem import SEGMENT_FILL_RANGE
+            from sloshval.tank.fem import SEGMENT_FILL_RANGE  # noqa: PLC0415  (defers scipy: sloshval.tank.fem loads it)
 
             lo, hi = SEGMENT_FILL_RANGE
             if not lo <= self.fill_ratio <= hi:
@@ -228,7 +230,7 @@ def _theta0(tank: Tank) -> float:
         x0 = max(-R, R - H / t)
         return 2.0 * ((H - R * t) * (F0(R) - F0(x0)) + t * (F1(R) - F1(x0)))
 
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq  # noqa: PLC0415  (defers scipy)
 
     target = math.pi * R * R * h
     return math.atan(brentq(lambda t: volume(t) - target, 1e-12, 1e12, xtol=1e-14, rtol=1e-13))
@@ -260,7 +262,7 @@ def tank_model(tank: Tank, g: float = 9.81, n: int = 16) -> TankModel:
         method = ("closed form: omega1^2 = (g xi/R) tanh(xi h/R), m1/m_F = 2 tanh(xi h/R)/(xi (xi^2-1) h/R), "
                   "xi = 1.8412 (NASA SP-106 ch. 6; Ibrahim 2005 ch. 1)")
     else:
-        from sloshval.tank.fem import segment_mode
+        from sloshval.tank.fem import segment_mode  # noqa: PLC0415  (defers scipy: sloshval.tank.fem loads it)
 
         R = tank.radius
         res = segment_mode(tank.fill_ratio, radius=1.0, n=n)  # unit radius: kappa in 1/R, mass in R^2
@@ -325,7 +327,6 @@ def tank_tables(data: dict) -> TankTables | None:
 
     [tank] fixes the pendulum (m, l, theta0), so it refuses [params], [physical] and [scale]
     beside it, and l, m, lam, mu, theta0 in [rig]."""
-    from sloshval.model.params import PhysicalParams
 
     if "tank" not in data:
         if "rig" in data:

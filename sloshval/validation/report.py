@@ -41,10 +41,10 @@ def figure_for_case(case: dict, data: dict, path: str) -> bool:
     curves = data.get("curves") or {}
     if not trajs and not curves:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     panels = (2 if trajs else 0) + (1 if curves else 0)
     fig, axes = plt.subplots(panels, 1, figsize=(7.0, 2.4 * panels), squeeze=False)

@@ -19,8 +19,8 @@ from sloshval.theory.sttt.forced import _I_par, lateral_sttt, omega_p_sq, omega_
 FIG10 = DimensionlessParams(beta=1, lam=1, mu=0.5, nu=0.5, n=6)
 FIG11 = DimensionlessParams(beta=1, lam=0.5, mu=0.5, nu=1, n=6)
 FIG12 = DimensionlessParams(beta=1, lam=0.5, mu=0.5, nu=0.5, n=6)
-Q = lambda p: np.array([p.lam, 1 / p.mu])  # noqa: E731
-PHAT = lambda p: np.diag([-p.lam, 1 / p.mu])  # noqa: E731
+Q = lambda p: np.array([p.lam, 1 / p.mu])
+PHAT = lambda p: np.diag([-p.lam, 1 / p.mu])
 
 
 # ---------------------------------------------------------------- forcing convention
@@ -123,7 +123,7 @@ def test_lateral_series_satisfies_its_first_order_equation():
     B, K = matrix_B(FIG12), matrix_K(FIG12)
     for t in (0.2, 0.5, 0.9):
         h = 1e-4
-        X1 = lambda s: r.X(s) - r.A0 * s  # noqa: E731
+        X1 = lambda s: r.X(s) - r.A0 * s
         d2 = (X1(t + h) - 2 * X1(t) + X1(t - h)) / h**2
         rhs = -h0 * (K @ (r.A0 * t) + FIG12.beta * vector_N(FIG12, r.A0 * t) - 0.07 * t * Q(FIG12))
         # central second difference: error h^2 |X''''| / 12 ~ 1e-8 here, rounding ~1e-16/h^2 = 1e-8

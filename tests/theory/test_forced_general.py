@@ -40,7 +40,7 @@ def test_sum_of_commensurate_harmonics_is_the_superposed_linear_steady_state():
     assert c.Omega0[0] == pytest.approx(1.2) and c.Omega0[-1] == pytest.approx(1.3) and c.Omega0.size >= 3
     assert c.turning_points.size == 0 and all(c.stable)  # damped linear response: no fold, all stable
     for w, y0, amp, peak in zip(c.Omega0, c.state0, c.amplitude, c.peak):
-        lin = lambda t, w=w: _linear(w, 0.01, 0.0, t) + _linear(2 * w, 0.004, 0.3, t)  # noqa: E731
+        lin = lambda t, w=w: _linear(w, 0.01, 0.0, t) + _linear(2 * w, 0.004, 0.3, t)
         T = 2 * math.pi / w
         assert np.allclose(y0, lin(0.0), atol=1e-8, rtol=0)
         assert np.allclose(amp, lin(T / 4)[:2], atol=1e-8, rtol=0)  # x at a quarter of the response period
@@ -58,7 +58,7 @@ def test_vertical_harmonic_reproduces_the_paper_parametric_orbits():
     o0 = forced_orbit(FIG10, "parametric", p0, W0, guess=root)
     vertical = forcing("parametric", p0, W0)
     assert isinstance(vertical, Harmonic) and vertical.axis == "y"
-    w = lambda W: math.pi * W / math.sqrt(2)  # noqa: E731  (the drive's angular frequency pi/a)
+    w = lambda W: math.pi * W / math.sqrt(2)
     c = forced_response_curve(FIG10, vertical, None, (w(W0), w(W1)), start=np.concatenate([o0.x0, o0.v0]),
                               periods=2, ds=0.02, ds_max=0.05, rtol=RTOL)
     assert c.converged, c.message
@@ -79,7 +79,7 @@ def test_sawtooth_excitation_gives_the_paper_lateral_curve():
     # the paper's lateral forcing given as an excitation: Omega0 of the paper is 2 sqrt 2 omega/pi of the general
     # path; both curves, continued over the same range, end on the same orbits
     p0, W0, W1 = 0.07, 1.32, 1.36
-    w = lambda W: math.pi * W / (2 * math.sqrt(2))  # noqa: E731  (2 pi / 4a)
+    w = lambda W: math.pi * W / (2 * math.sqrt(2))
     c = forced_response_curve(FIG12_DAMPED, Sawtooth(axis="x", p0=p0, a=math.sqrt(2) / W0), None, (w(W0), w(W1)),
                               ds=0.02, ds_max=0.05, rtol=RTOL)
     assert c.converged, c.message

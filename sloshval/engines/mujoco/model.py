@@ -320,8 +320,8 @@ def rig_physical_from_model(m: mujoco.MjModel) -> PhysicalParams:
     decl = wall_declaration(m)
     if decl is None:
         raise ValueError("the model declares no wall force (custom numeric `sloshval_wall`)")
-    body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
-    joint = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)  # noqa: E731
+    body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+    joint = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
     pend, tank = body("pendulum"), body("tank")

@@ -30,7 +30,7 @@ def _load() -> tuple[bool, str]:
     # here, not at the top: mujoco runs its plugin entry points (sloshval's among them) while it is
     # imported, so this module must import without importing mujoco; and sloshval.engines.mujoco._native needs
     # libmujoco loaded first (it names it without a path)
-    import mujoco  # noqa: PLC0415
+    import mujoco  # noqa: PLC0415  (defers mujoco: see above)
 
     try:
         importlib.import_module("sloshval.engines.mujoco._native")

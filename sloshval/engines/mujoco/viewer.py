@@ -17,6 +17,7 @@ import sys
 import mujoco
 import numpy as np
 
+from sloshval.core import atomic
 from sloshval.engines.mujoco.model import build_spec, read_state, set_state
 from sloshval.engines.mujoco.passive import native_config, native_status, python_passive
 from sloshval.model.params import DimensionlessParams
@@ -33,7 +34,7 @@ def _model(native: bool):
 
 
 def check(png: str, seconds: float = 3.0) -> dict:
-    import mujoco.viewer
+    import mujoco.viewer  # noqa: PLC0415  (defers mujoco)
 
     native, reason = native_status()
     m, d, P = _model(native)
@@ -59,12 +60,11 @@ def check(png: str, seconds: float = 3.0) -> dict:
     finally:
         if ctx:
             ctx.__exit__(None, None, None)
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
-    from sloshval.core import atomic
 
     with atomic.temp_path(png) as tmp:  # the frame appears whole or not at all
         plt.imsave(tmp, img, format="png")
@@ -81,7 +81,7 @@ def main(argv=None) -> int:
     if args.check:
         print(json.dumps(check(args.check, args.seconds)))
         return 0
-    import mujoco.viewer
+    import mujoco.viewer  # noqa: PLC0415  (defers mujoco)
 
     native, _ = native_status()
     m, d, _ = _model(native)

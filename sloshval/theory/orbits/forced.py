@@ -356,7 +356,7 @@ def scale_frequency(excitation: Excitation, factor: float) -> Excitation:
 def _general_curve(params, excitation, p0, value_range, start, ds, ds_max, max_steps, rtol, stability, direction,
                    periods) -> ForcedCurve:
     """The curve of a general periodic excitation, continued by ``forced_periodic`` (see forced_response_curve)."""
-    from sloshval.theory.orbits.forced_periodic import continue_periodic
+    from sloshval.theory.orbits.forced_periodic import continue_periodic  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
 
     if p0 is not None:
         raise ValueError(f"`p0` must be None with an excitation as `kind` (its amplitude is the excitation's own), "

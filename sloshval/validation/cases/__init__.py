@@ -363,7 +363,7 @@ def mujoco_simulate():
     the engine is a bug and propagates (``run_case`` reports it as a fail).
     """
     try:
-        from sloshval.engines.mujoco.engine import simulate_mujoco
+        from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
     except ImportError as exc:
         return None, f"MuJoCo engine not importable: {type(exc).__name__}: {exc}"
     return simulate_mujoco, None

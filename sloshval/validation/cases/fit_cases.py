@@ -21,11 +21,17 @@ checks (``Check``), each with its bound and the reason for it.
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from sloshval.validation.cases import Case, Measurement, register
+from sloshval.fit import fit
+from sloshval.fit.synth import synthetic_records
+from sloshval.fit.verdict import BIC_STRONG, NULL_RATIO, VERDICTS, WEAK_FRACTION
+from sloshval.inputs.scenario import scenario_from_dict
+from sloshval.validation.cases import Case, Check, Measurement, register
 
 #: noise seeds of a coverage case
 SEEDS = 20
@@ -35,7 +41,7 @@ FALSE_ALARM = 0.005
 
 
 def coverage_min(seeds: int) -> float:
-    from scipy.stats import binom
+    from scipy.stats import binom  # noqa: PLC0415  (defers scipy)
 
     k = 0
     while binom.cdf(k, seeds, 0.95) < FALSE_ALARM:
@@ -53,8 +59,6 @@ BASE = {"beta": 1.0, "lam": 0.5, "mu": 0.5, "nu": 1.0, "n": 6, "delta1": 0.05, "
 
 
 def _scenario(params: dict, x, v, t_end: float, excitation=None, name="fit-case"):
-    from sloshval.inputs.scenario import scenario_from_dict
-
     data = {"name": name, "params": {**BASE, **params}, "initial": {"x": list(x), "v": list(v)},
             "run": {"t_end": t_end, "dt_out": 0.05, "scipy_inertia": "parallelogram"}}
     if excitation:
@@ -126,16 +130,12 @@ def _truth_values(reg: dict, truth_sc) -> dict:
 
 
 def _records(reg: dict, seeds):
-    from sloshval.fit.synth import synthetic_records
-
     truth_sc = _truth_scenario(reg)
     return truth_sc, synthetic_records(truth_sc, reg["signals"], seeds=seeds, t_end=reg["t_end"], dt=0.1,
                                        units=reg["units"], engine="mujoco", timestep=TIMESTEP, jitter=0.5)
 
 
 def _fit(reg: dict, truth_sc, record, profile: bool):
-    from sloshval.fit import fit
-
     names = list(reg["fit"]) + (["n"] if profile and reg["n_range"] else [])
     return fit(_start_scenario(reg, truth_sc), record, names, engine="scipy",
                n_range=reg["n_range"] if profile and reg["n_range"] else None, starts=1, seed=0)
@@ -144,16 +144,12 @@ def _fit(reg: dict, truth_sc, record, profile: bool):
 #: a verdict as a number for a Check: its index in VERDICTS (0 identified, 1 weakly identified,
 #: 2 not identifiable)
 def _verdict_code(verdict) -> float:
-    from sloshval.fit.verdict import VERDICTS
-
     return float(VERDICTS.index(verdict)) if verdict in VERDICTS else math.nan
 
 
 def _verdict_check(name: str, got, want: str, why: str, share=None):
     """A Check that ``name``'s verdict is ``want``: the verdict's code (``_verdict_code``) against want's, or,
     over seeds (``share`` given), the share of seeds with that verdict against 1."""
-    from sloshval.fit.verdict import BIC_STRONG, WEAK_FRACTION
-    from sloshval.validation.cases import Check
 
     if name == "n":
         rule = (f"n is identified when its BIC margin over the next n exceeds {BIC_STRONG:g} (Kass and Raftery: very "
@@ -176,14 +172,12 @@ def _why_verdict(reg: dict, name: str, want: str) -> str:
 
 #: chi2_p(0.99), the joint 99 % ellipsoid of p correlated estimates
 def _ellipsoid_bound(p: int) -> float:
-    from scipy.stats import chi2
+    from scipy.stats import chi2  # noqa: PLC0415  (defers scipy)
 
     return float(chi2.ppf(0.99, p))
 
 
 def _single(regime: str):
-    from sloshval.validation.cases import Check
-
     reg = REGIMES[regime]
 
     def run(quick: bool) -> Measurement:
@@ -245,7 +239,6 @@ def _seed_fit(args):
 def coverage_measurement(regime: str, jobs: int = 1) -> Measurement:
     """The coverage case of ``regime`` over ``SEEDS`` noise seeds, its fits in ``jobs`` processes (the
     registered case uses 1: `validate` already runs cases side by side)."""
-    from sloshval.validation.cases import Check
 
     reg = REGIMES[regime]
     seeds = list(range(SEEDS))
@@ -256,8 +249,6 @@ def coverage_measurement(regime: str, jobs: int = 1) -> Measurement:
     t1 = time.perf_counter()
     tasks = [(regime, truth_sc, rec) for rec in records]
     if jobs > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
             fits = list(pool.map(_seed_fit, tasks))
@@ -342,10 +333,6 @@ for _regime, _reg in REGIMES.items():
 def _combination(quick: bool) -> Measurement:
     # with p = 0 the wall force b (theta/theta0)^(2n-1) depends on b and theta0 only through
     # b/theta0^(2n-1): asked for both, the fit must say so and give that combination
-    from sloshval.fit import fit
-    from sloshval.fit.synth import synthetic_records
-    from sloshval.fit.verdict import NULL_RATIO
-    from sloshval.validation.cases import Check
 
     t0 = time.perf_counter()
     truth_sc = _scenario({}, (1.3, 0.0), (0.0, 0.0), 20.0)

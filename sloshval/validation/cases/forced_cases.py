@@ -34,7 +34,7 @@ from sloshval.core.errors import EngineError
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.analytic import Harmonic
 from sloshval.inputs.excitation.forcing import parametric_p
-from sloshval.model.equations import matrix_B, matrix_K
+from sloshval.model.equations import Eq14, matrix_B, matrix_K
 from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams
 from sloshval.theory.orbits.forced import forced_orbit
@@ -52,7 +52,7 @@ FIG12_P0 = 0.07
 
 # ---------------------------------------------------------------- Fig. 10: omega_p
 def _fig10_omega_p(quick: bool) -> Measurement:
-    from scipy.linalg import eigh
+    from scipy.linalg import eigh  # noqa: PLC0415  (defers scipy)
 
     p = parametric_p(FIG10_P0)
     det = np.array(omega_p_sq(FIG10, p))
@@ -98,7 +98,7 @@ LINEAR_MARGIN = 1e-6  #: |m| > 1 + margin is unstable; see the case's reason
 def _linear_parametric_monodromy(params: DimensionlessParams, p0: float, omega_f: float,
                                  rtol: float = LINEAR_RTOL) -> np.ndarray:
     """Phi(T), T = 2 pi/omega_f, of y' = A(t) y for B x'' + [K + p0 cos(omega_f t) P^] x = 0 (y = (x, x'))."""
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import solve_ivp  # noqa: PLC0415  (defers scipy)
 
     Binv = np.linalg.inv(matrix_B(params))
     S0 = -Binv @ matrix_K(params)
@@ -148,7 +148,7 @@ def _modal_share_2T(params: DimensionlessParams, p0: float, omega_f: float) -> f
     The solution starts on the null vector of Phi + I (the multiplier -1); the modal energy of
     mode i is m_i (q_i'^2 + w_i^2 q_i^2)/2 with q = H^-1 x, m_i = H_i^T B H_i.
     """
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import solve_ivp  # noqa: PLC0415  (defers scipy)
 
     Phi = _linear_parametric_monodromy(params, p0, omega_f)
     _, _, vh = np.linalg.svd(Phi + np.eye(4))
@@ -196,7 +196,7 @@ def linear_parametric_scan(params: DimensionlessParams, p0: float, omegas) -> di
     are), each with its largest multiplier on the grid and the multiplier types it contains,
     and the rho = -2 crossings (edges of principal-type tongues) refined by brentq.
     """
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq  # noqa: PLC0415  (defers scipy)
 
     omegas = np.asarray(omegas, dtype=float)
     mods, mults, rhos = [], [], []
@@ -251,7 +251,7 @@ def _quasi_static_exponent(params: DimensionlessParams, p0: float, n: int = 4000
     For a slow drive the rest state grows like exp(kappa t) where the frozen stiffness is
     negative, kappa = sqrt(-s_min), so omega_f ln max|m| tends to this integral as omega_f -> 0.
     """
-    from scipy.linalg import eigh
+    from scipy.linalg import eigh  # noqa: PLC0415  (defers scipy)
 
     K, B, Ph = matrix_K(params), matrix_B(params), np.diag([-params.lam, 1.0 / params.mu])
     th = (np.arange(n) + 0.5) * 2.0 * math.pi / n
@@ -260,8 +260,7 @@ def _quasi_static_exponent(params: DimensionlessParams, p0: float, n: int = 4000
 
 
 def _fig10_linear_stability(quick: bool) -> Measurement:
-    from sloshval.model.equations import Eq14
-    from sloshval.theory.orbits.floquet import floquet
+    from sloshval.theory.orbits.floquet import floquet  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
 
     modes = linear_modes(FIG10)
     w1, w2 = modes.omega1, modes.omega2
@@ -494,7 +493,7 @@ def _fig12(quick: bool) -> Measurement:
         exact_big.append(abs(o.amplitude[0]))
         rows.append({"Omega0": float(W), "A0": r.A0.tolist(), "sttt_amplitude": r.amplitude.tolist(),
                      "exact_amplitude": o.amplitude.tolist(), "exact_stable": o.stable})
-    var = lambda v: (max(v) - min(v)) / max(v)  # noqa: E731
+    var = lambda v: (max(v) - min(v)) / max(v)
     vs, ve = var(sttt_big), var(exact_big)
     curves = {"sttt A01": (Ws, np.array(sttt_big)), "exact x1(a)": (Ws, np.array(exact_big)),
               "sttt x1hat": (Ws, np.array(first_order))}

@@ -6,13 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from sloshval.engines.mujoco.native import native_status
+from sloshval.inputs.excitation.analytic import Harmonic
+from sloshval.inputs.excitation.base import Sum
 from sloshval.model.equations import energy_drift
+from sloshval.model.params import DimensionlessParams
+from sloshval.model.wall import WallLaw, wall_only_period
 from sloshval.validation.cases import Case, Check, Measurement, register
 
 
 def _params():
-    from sloshval.model.params import DimensionlessParams
-
     return DimensionlessParams()  # the paper's default set (beta 1, lam 0.5, mu 0.5, nu 1, n 6)
 
 
@@ -21,8 +24,8 @@ def _order(hs, errs) -> float:
 
 
 def _vs_scipy(rig, t_end, timestep, x0=(1.1, 0.0), excitation=None):
-    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco
-    from sloshval.engines.scipy import simulate_scipy
+    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     p = _params()
     P = rig_physical_params(p, rig=rig)
@@ -47,8 +50,8 @@ register(Case(
 
 
 def _sweep(rig, x0, excitation, t_end, dts):
-    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco
-    from sloshval.engines.scipy import simulate_scipy
+    from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     p = _params()
     P = rig_physical_params(p, rig=rig)
@@ -76,9 +79,6 @@ register(Case(
 
 
 def _run_forced_order(quick: bool) -> Measurement:
-    from sloshval.inputs.excitation.analytic import Harmonic
-    from sloshval.inputs.excitation.base import Sum
-
     exc = Sum((Harmonic(axis="x", amplitude=0.3, omega=0.8), Harmonic(axis="y", amplitude=0.2, omega=1.7)))
     hs, errs = _sweep("tree", (0.5, 0.0), exc, 20.0, (1e-3, 5e-4, 2.5e-4))
     q = _order(hs, errs)
@@ -95,7 +95,7 @@ register(Case(
 
 
 def _run_parallelogram(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.model import CONNECT_SOLIMP, CONNECT_TIMECONST_STEPS
+    from sloshval.engines.mujoco.model import CONNECT_SOLIMP, CONNECT_TIMECONST_STEPS  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
 
     t_end = 30.0 if quick else 60.0
     tr, ref = _vs_scipy("parallelogram", t_end, None)
@@ -124,10 +124,9 @@ register(Case(
 
 def _wall_period_case(n: int, quick_case: bool):
     def run(quick: bool) -> Measurement:
-        from scipy.integrate import solve_ivp
+        from scipy.integrate import solve_ivp  # noqa: PLC0415  (defers scipy)
 
-        from sloshval.engines.mujoco.engine import simulate_wall_only
-        from sloshval.model.wall import WallLaw, wall_only_period
+        from sloshval.engines.mujoco.engine import simulate_wall_only  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
         p = _params().replace(n=n)
         tr = simulate_wall_only(p, 1.0, 40.0, timestep=2.5e-4)
@@ -165,7 +164,7 @@ for _n, _q in ((2, False), (4, False), (6, True)):
 
 
 def _run_energy(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import simulate_mujoco
+    from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     tr = simulate_mujoco(_params(), (1.1, 0.0), (0.0, 0.0), 60.0, rig="tree", timestep=2.5e-4)
     drift = energy_drift(tr, "full")
@@ -179,8 +178,8 @@ register(Case(
 
 
 def _run_massless(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import simulate_mujoco
-    from sloshval.engines.scipy import simulate_scipy
+    from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     p = _params()
     ref = simulate_scipy(p, (1.0, 0.0), (0.0, 0.0), 50.0, rtol=1e-12, atol=1e-13)
@@ -208,9 +207,7 @@ register(Case(
 
 
 def _run_native(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import simulate_mujoco
-    from sloshval.engines.mujoco.native import native_status
-    from sloshval.inputs.excitation.analytic import Harmonic
+    from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     ok, reason = native_status()
     if not ok:

@@ -21,7 +21,7 @@ import numpy as np
 
 from sloshval.core.errors import EngineError
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.model.equations import matrix_B
+from sloshval.model.equations import Eq14, matrix_B
 from sloshval.model.modes import eigh_check, linear_modes
 from sloshval.model.params import DimensionlessParams
 from sloshval.theory.orbits.periodic import amplitude_fold, backbone, free_orbit
@@ -424,8 +424,7 @@ def _growth(a, b, T, periods):
 
 
 def _stability(quick: bool) -> Measurement:
-    from sloshval.model.equations import Eq14
-    from sloshval.theory.orbits.floquet import monodromy
+    from sloshval.theory.orbits.floquet import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
 
     p = FIG7
     rows, claim_vals = {}, {}

@@ -47,6 +47,11 @@ import os
 import numpy as np
 
 from sloshval.engines.mujoco.model import MODELS_DIR
+from sloshval.inputs.excitation.analytic import Sawtooth, excitation_period
+from sloshval.inputs.scenario import Scenario
+from sloshval.model.params import DimensionlessParams
+from sloshval.sweeps.paths import set_value
+from sloshval.sweeps.sweep import sweep
 from sloshval.validation.cases import CLAIM_RULE, Case, Check, Measurement, claim_tolerance, register
 from sloshval.validation.cases.forced_cases import FIG12_CLAIM
 
@@ -78,14 +83,11 @@ def _jump(jumps: list, direction: str, kind: str):
 
 def _run(quick: bool) -> Measurement:
     try:
-        from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401  (the engine the sweep runs on)
+        from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401, PLC0415  (defers mujoco: the engine the sweep runs on)
     except ImportError as exc:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
-    from sloshval.inputs.excitation.analytic import excitation_period
-    from sloshval.sweeps.paths import set_value
-    from sloshval.sweeps.sweep import sweep
-    from sloshval.theory.orbits.floquet import monodromy
-    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid
+    from sloshval.theory.orbits.floquet import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
+    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
 
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
     out = os.path.join(cache, "sweep.harmonic-hysteresis") if cache else None
@@ -105,7 +107,7 @@ def _run(quick: bool) -> Measurement:
             y0, _ = periodic_orbit(sc.params, sc.excitation, T, np.asarray(state), model="full", scale=sc.scale)
             rhs, jac = orbit_system("full", sc.params, sc.excitation, sc.scale)
             K = max(1, int(math.ceil(T / sc.dt_out - 1e-9)))
-            from scipy.integrate import solve_ivp
+            from scipy.integrate import solve_ivp  # noqa: PLC0415  (defers scipy)
 
             sol = solve_ivp(rhs, (0.0, T), y0, method="DOP853", t_eval=phase_grid(T, K), rtol=1e-10,
                             atol=1e-11)
@@ -218,8 +220,6 @@ FIG12_SWEEP_TOL_REASON = (
 
 
 def _fig12_params():
-    from sloshval.model.params import DimensionlessParams
-
     # the Fig. 12 rig with the light linear damping of fig12.mujoco-damped-sweep (delta1 = delta2 = 0.01, p = 0),
     # theta0 = 0.02: a sweep needs damping to reach steady states
     return DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=0.5, n=6, p=0, delta1=0.01, delta2=0.01, theta0=0.02)
@@ -227,18 +227,14 @@ def _fig12_params():
 
 def _fig12_sweep(quick: bool) -> Measurement:
     try:
-        from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401  (the engine the sweep runs on)
+        from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401, PLC0415  (defers mujoco: the engine the sweep runs on)
     except ImportError as exc:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import solve_ivp  # noqa: PLC0415  (defers scipy)
 
-    from sloshval.inputs.excitation.analytic import Sawtooth, excitation_period
-    from sloshval.inputs.scenario import Scenario
-    from sloshval.model.modes import linear_modes
-    from sloshval.sweeps.paths import set_value
-    from sloshval.sweeps.sweep import sweep
-    from sloshval.theory.orbits.floquet import monodromy
-    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid
+    from sloshval.model.modes import linear_modes  # noqa: PLC0415  (defers scipy: sloshval.model.modes loads it)
+    from sloshval.theory.orbits.floquet import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
+    from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
 
     params = _fig12_params()
     w2 = linear_modes(params).omega2
@@ -280,7 +276,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
         rows.append(row)
     rows.sort(key=lambda r: r["Omega0"])
     compared = [r for r in rows if "rel_error" in r]
-    var = lambda v: (max(v) - min(v)) / max(v) if v else math.nan  # noqa: E731
+    var = lambda v: (max(v) - min(v)) / max(v) if v else math.nan
     v_mujoco = var([r["mujoco_x1_max"] for r in rows if not r["diverged"]])
     branch = next((b for b in theory.get("branches", []) if b.get("available")), None)
     v_exact = var(list(branch["x1_max"])) if branch else math.nan
