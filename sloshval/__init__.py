@@ -20,37 +20,51 @@ Equations of motion (paper eq. 14, linearised, dimensionless)::
 and the full geometric eqs. (8)-(9) in ``sloshval.model.equations``.
 """
 
-# ruff: noqa: I001  (the imports are grouped as the public API reads: model, inputs, engines, results)
 from __future__ import annotations
 
 import importlib
 
 __version__ = "0.1.0"
 
-# parameters and the model
-from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
-from sloshval.model.wall import WallLaw, unit_wall_period, wall_only_period
-from sloshval.model.equations import Eq14, FullModel, matrix_B, matrix_K
-# excitations and scenarios
-from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
-from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum, physical_force
-from sloshval.inputs.excitation.python import Python
-from sloshval.inputs.excitation.table import Table
-from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
-from sloshval.model.sawtooth import e as sawtooth_e
-from sloshval.model.sawtooth import tau as sawtooth_tau
-from sloshval.inputs.orbit import OrbitSpec
-from sloshval.core.options import RunOptions
-from sloshval.inputs.scenario import Scenario, load_scenario
-# one entry point for every engine
-from sloshval.engines.registry import ENGINE_NAMES, ENGINES, run_engine, run_engines, simulate
-from sloshval.core.errors import EngineUnavailable
-# response maps (the module loads pandas and Dask only when a sweep runs)
-from sloshval.sweeps.result import SweepResult
-from sloshval.sweeps.sweep import sweep
-# results
-from sloshval.model.trajectory import Trajectory
-from sloshval.core.errors import EngineError
+#: The public API: name -> (module under sloshval, attribute). Every name is served on first use
+#: (PEP 562), so that `import sloshval` (and `sloshval --help`) loads no numerics at all.
+_API = {
+    # parameters and the model
+    "DEFAULT_SCALE": ("model.params", "DEFAULT_SCALE"),
+    "DimensionlessParams": ("model.params", "DimensionlessParams"),
+    "PhysicalParams": ("model.params", "PhysicalParams"), "Scale": ("model.params", "Scale"),
+    "WallLaw": ("model.wall", "WallLaw"), "unit_wall_period": ("model.wall", "unit_wall_period"),
+    "wall_only_period": ("model.wall", "wall_only_period"),
+    "Eq14": ("model.equations", "Eq14"), "FullModel": ("model.equations", "FullModel"),
+    "matrix_B": ("model.equations", "matrix_B"), "matrix_K": ("model.equations", "matrix_K"),
+    # excitations and scenarios
+    "Chirp": ("inputs.excitation.analytic", "Chirp"), "Harmonic": ("inputs.excitation.analytic", "Harmonic"),
+    "Pulse": ("inputs.excitation.analytic", "Pulse"), "Random": ("inputs.excitation.analytic", "Random"),
+    "Sawtooth": ("inputs.excitation.analytic", "Sawtooth"),
+    "Excitation": ("inputs.excitation.base", "Excitation"),
+    "NoExcitation": ("inputs.excitation.base", "NoExcitation"), "Sum": ("inputs.excitation.base", "Sum"),
+    "physical_force": ("inputs.excitation.base", "physical_force"),
+    "Python": ("inputs.excitation.python", "Python"),
+    "Table": ("inputs.excitation.table", "Table"),
+    "excitation_from_spec": ("inputs.excitation.spec", "excitation_from_spec"),
+    "parse_excitation": ("inputs.excitation.spec", "parse_excitation"),
+    "sawtooth_e": ("model.sawtooth", "e"),
+    "sawtooth_tau": ("model.sawtooth", "tau"),
+    "OrbitSpec": ("inputs.orbit", "OrbitSpec"),
+    "RunOptions": ("core.options", "RunOptions"),
+    "Scenario": ("inputs.scenario", "Scenario"), "load_scenario": ("inputs.scenario", "load_scenario"),
+    # one entry point for every engine
+    "ENGINE_NAMES": ("engines.registry", "ENGINE_NAMES"), "ENGINES": ("engines.registry", "ENGINES"),
+    "run_engine": ("engines.registry", "run_engine"), "run_engines": ("engines.registry", "run_engines"),
+    "simulate": ("engines.registry", "simulate"),
+    "EngineUnavailable": ("core.errors", "EngineUnavailable"),
+    # response maps (the module loads pandas and Dask only when a sweep runs)
+    "SweepResult": ("sweeps.result", "SweepResult"),
+    "sweep": ("sweeps.sweep", "sweep"),
+    # results
+    "Trajectory": ("model.trajectory", "Trajectory"),
+    "EngineError": ("core.errors", "EngineError"),
+}
 
 #: Names served on first use (PEP 562), so that `import sloshval` (and `sloshval --help`) loads
 #: neither scipy nor MuJoCo: name -> module.
@@ -75,16 +89,16 @@ _MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v.startswith("engines.mujoc
 
 
 def __getattr__(name):
-    module = _LAZY.get(name)
+    module, attr = _API.get(name) or (_LAZY.get(name), name)
     if module is None:
         raise AttributeError(f"module 'sloshval' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    value = getattr(importlib.import_module(f".{module}", __name__), attr)
     globals()[name] = value
     return value
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_API) | set(_LAZY))
 
 
 __all__ = [

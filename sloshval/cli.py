@@ -1,28 +1,62 @@
 """`sloshval` command line. Each sub-command lives in ``sloshval/commands/<name>.py`` with
-``register(subparsers)`` (which sets ``func`` on its parser) and is discovered here."""
+``register(subparsers)`` (which sets ``func`` on its parser) and is discovered here.
+
+Only the command asked for is imported: ``sloshval --help`` lists the commands from ``SUMMARY``
+(held equal to each module's own help line by a test) and loads no numerics, and ``sloshval run
+...`` imports ``commands/run.py`` alone."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import signal
 import sys
 
 from sloshval import __version__, commands
-from sloshval.commands import _common
+from sloshval.core.errors import SloshvalError
 
 ORDER = ("validate", "run", "modes", "nnm", "forced", "excitations", "view", "bench")
+
+#: the one-line help of each command, as its module registers it (tests/commands/test_cli.py holds them equal)
+SUMMARY = {
+    "validate": "run the validation suite (the main job)",
+    "run": "run engines on a scenario file",
+    "modes": "linear modes: omega1, omega2 and mode shapes h2/h1",
+    "nnm": "free nonlinear normal modes: STTT orders 1-2 against the exact periodic orbit",
+    "forced": "forced responses: STTT roots and exact periodic orbits with stability",
+    "excitations": "list the excitation kinds and their fields",
+    "view": "open a recording (.rrd) in rerun",
+    "bench": "speed and accuracy of the MuJoCo engine",
+    "fit": "identify parameters from a measured record, with intervals and identifiability",
+    "sweep": "stepped-sine sweeps up/down and 2-D response maps over any scenario value",
+    "tank": "the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
+}
+
+
+def _common():
+    # the command line's shared pieces load numpy: only once a command runs or an error is printed
+    from sloshval.commands import _common as common  # noqa: PLC0415  (defers numpy: --help loads no numerics)
+
+    return common
+
+
+def command_names() -> list[str]:
+    """The sub-commands, in the order the help lists them."""
+    names = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
+    return sorted(names, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is a ``UsageError`` (one line, and a JSON object with --json)."""
 
     def error(self, message):
-        raise _common.UsageError(message)
+        raise _common().UsageError(message)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command; with ``only``, that command's in full and the others by their help line."""
     parser = _Parser(
         prog="sloshval",
         description="Cross-validation of a MuJoCo sloshing-impact model against scipy and the paper's STTT solutions. "
@@ -31,10 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"sloshval {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    names = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
-    names.sort(key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
-    for name in names:
-        importlib.import_module(f"{commands.__name__}.{name}").register(sub)
+    for name in command_names():
+        if (only is None or name == only) or name not in SUMMARY:
+            importlib.import_module(f"{commands.__name__}.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=SUMMARY[name])
     return parser
 
 
@@ -47,20 +82,24 @@ def _command_name(argv) -> str:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser()
+    chosen = _command_name(argv)
+    parser = build_parser(chosen if chosen in command_names() else "")
     json_errors = "--json" in argv
     try:
         args = parser.parse_args(argv)
-    except _common.UsageError as exc:
-        return _common.report_error(_command_name(argv), exc, json_errors)
+    except SloshvalError as exc:  # a UsageError (not named here: its module loads numpy, and --help exits through here)
+        return _common().report_error(_command_name(argv), exc, json_errors)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
     json_errors = bool(getattr(args, "json", False))
     try:
         return int(args.func(args) or 0)
-    except (ValueError, OSError, ArithmeticError, MemoryError, _common.CommandError) as exc:
-        return _common.report_error(args.command, exc, json_errors)
+    except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as a Unix filter does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except (ValueError, OSError, ArithmeticError, MemoryError, _common().CommandError) as exc:
+        return _common().report_error(args.command, exc, json_errors)
     except KeyboardInterrupt as exc:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"sloshval {args.command}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)

@@ -73,3 +73,23 @@ def test_validate_exit_status_on_failure(monkeypatch):
 def test_console_script_entry():
     r = subprocess.run([sys.executable, "-m", "sloshval", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "validate" in r.stdout
+
+
+def test_help_lists_every_command_without_loading_numerics():
+    # `sloshval --help` lists the commands from cli.SUMMARY; each must say what the command's own parser says
+    import argparse
+    import subprocess
+    import sys
+
+    from sloshval.cli import SUMMARY, build_parser, command_names
+
+    full = build_parser()
+    sub = next(a for a in full._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {c.dest: c.help for c in sub._choices_actions}
+    assert set(command_names()) == set(SUMMARY) == set(helps)
+    assert SUMMARY == helps
+    probe = ("import sys; from sloshval.cli import main\n"
+             "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+             "print(sorted(m for m in ('numpy', 'scipy', 'mujoco', 'pandas') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.strip().endswith("[]"), out
