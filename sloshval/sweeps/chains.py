@@ -142,8 +142,8 @@ def _run_mujoco_chain(chain: _Chain, nthread: int, report: Callable) -> None:
 def _all_native(specs: list[ChainSpec]) -> bool:
     """Whether every chain runs on the native plugin (the Python callback is one global hook that
     takes the GIL: chains on it run one after another)."""
-    from sloshval.engines.mujoco.native import native_status
-    from sloshval.engines.mujoco.passive import native_config
+    from sloshval.engines.mujoco.native import native_status  # noqa: PLC0415  (defers mujoco: the plugin library loads it)
+    from sloshval.engines.mujoco.passive import native_config  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.passive loads it)
 
     if not native_status()[0]:
         return False

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sloshval.fit import fit, load_fit_scenario, read_record
+from sloshval.fit import model as fit_model
 from sloshval.fit.data import Record, noise_level, write_record
 from sloshval.fit.synth import synthetic_record
 from sloshval.inputs.scenario import scenario_from_dict
@@ -238,8 +239,6 @@ def test_residual_cache_keeps_a_cached_column_its_batch_evicts(monkeypatch):
     """A column already cached is not run again; storing the batch's new columns may evict it (the
     cache holds RECENT vectors) before it is copied into the result: the result must still hold
     it, and every column must equal the model's value (here a cache of 2 and a batch of 3)."""
-    from sloshval.fit import model as fit_model
-
     class Counting:
         tbar = np.arange(3.0)
         runs = 0
