@@ -98,6 +98,12 @@ class Eq14:
         self.wall = wall_law_dimensionless(params)
         self._Pdiag = np.array([-params.lam, 1.0 / params.mu])
         self._Qvec = np.array([params.lam, 1.0 / params.mu])
+        # the same numbers as plain floats, for the scalar forms
+        self._bi00, self._bi01 = (float(v) for v in self.Binv[0])
+        self._bi10, self._bi11 = (float(v) for v in self.Binv[1])
+        self._k0, self._k1 = float(self.K[0, 0]), float(self.K[1, 1])
+        self._p0, self._p1 = (float(v) for v in self._Pdiag)
+        self._q0, self._q1 = (float(v) for v in self._Qvec)
 
     def generalized_force(self, t: float, y) -> np.ndarray:
         """Q - 2 D x' - (K + P) x - beta N(x): the right-hand side of B x'' = ..."""
@@ -114,19 +120,40 @@ class Eq14:
         acc = self.Binv @ self.generalized_force(t, y)
         return np.array([y[2], y[3], acc[0], acc[1]])
 
-    def jac(self, t: float, y) -> np.ndarray:
+    def accelerations(self, t: float, x1: float, x2: float, v1: float, v2: float) -> tuple[float, float]:
+        """(x1'', x2'') in plain floats: the right-hand side's last two entries without array overhead (the
+        exact orbits' variational integrations call it a million times)."""
         p = self.params
-        x1, _, v1, _ = y
-        _, fy = _forces(self.excitation, t)
-        dfdx = -(self.K + matrix_P(p, fy))
-        dfdx[0, 0] -= self.wall.force_slope(x1)
-        dd_dx, dd_dv = self.wall.damping_slope(x1, v1)
-        dfdx[0, 0] -= dd_dx
-        dfdv = np.array([[-dd_dv, 0.0], [0.0, -2.0 * p.delta2]])
+        fx, fy = _forces(self.excitation, t)
+        g1 = fx * self._q0 - self.wall.damping(x1, v1) - (self._k0 + fy * self._p0) * x1 - self.wall.force(x1)
+        g2 = fx * self._q1 - 2.0 * p.delta2 * v2 - (self._k1 + fy * self._p1) * x2
+        return self._bi00 * g1 + self._bi01 * g2, self._bi10 * g1 + self._bi11 * g2
+
+    def accel_jacobian(self, t: float, x1: float, x2: float, v1: float, v2: float):
+        """(a1, a2, row2, row3) in plain floats: the accelerations and the Jacobian's rows 2 and 3
+        (rows 0 and 1 are (0, 0, 1, 0), (0, 0, 0, 1)). ``jac`` is built from it."""
+        p = self.params
+        fx, fy = _forces(self.excitation, t)
+        wall = self.wall
+        g1 = fx * self._q0 - wall.damping(x1, v1) - (self._k0 + fy * self._p0) * x1 - wall.force(x1)
+        g2 = fx * self._q1 - 2.0 * p.delta2 * v2 - (self._k1 + fy * self._p1) * x2
+        dd_dx, dd_dv = wall.damping_slope(x1, v1)
+        # d(g1, g2)/d(x1, x2, v1, v2)
+        g1x1 = -(self._k0 + fy * self._p0) - wall.force_slope(x1) - dd_dx
+        g2x2 = -(self._k1 + fy * self._p1)
+        g1v1 = -dd_dv
+        g2v2 = -2.0 * p.delta2
+        b00, b01, b10, b11 = self._bi00, self._bi01, self._bi10, self._bi11
+        return (b00 * g1 + b01 * g2, b10 * g1 + b11 * g2,
+                (b00 * g1x1, b01 * g2x2, b00 * g1v1, b01 * g2v2),
+                (b10 * g1x1, b11 * g2x2, b10 * g1v1, b11 * g2v2))
+
+    def jac(self, t: float, y) -> np.ndarray:
+        _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
         J = np.zeros((4, 4))
         J[0, 2] = J[1, 3] = 1.0
-        J[2:, :2] = self.Binv @ dfdx
-        J[2:, 2:] = self.Binv @ dfdv
+        J[2] = row2
+        J[3] = row3
         return J
 
     def energy(self, y) -> np.ndarray:
@@ -185,28 +212,39 @@ class FullModel:
         *_, a1, a2 = self._terms(t, y)
         return np.array([y[2], y[3], a1, a2])
 
-    def jac(self, t: float, y) -> np.ndarray:
+    def accelerations(self, t: float, th: float, ph: float, dth: float, dph: float) -> tuple[float, float]:
+        """(theta'', phi'') in plain floats (the right-hand side's last two entries without array overhead)."""
+        *_, a1, a2 = self._terms(t, (th, ph, dth, dph))
+        return a1, a2
+
+    def accel_jacobian(self, t: float, th: float, ph: float, dth: float, dph: float):
+        """(a1, a2, row2, row3) in plain floats: the accelerations and the Jacobian's rows 2 and 3
+        (rows 0 and 1 are (0, 0, 1, 0), (0, 0, 0, 1)). ``jac`` is built from it."""
         P = self.params
-        th, ph, dth, dph = y
-        s, c, m12, det, Fx, Fy, a1, a2 = self._terms(t, y)
+        s, c, m12, det, Fx, Fy, a1, a2 = self._terms(t, (th, ph, dth, dph))
         lm, LM, C = P.l * P.m, P.L * P.M, self.C
         dd_dth, dd_ddth = self.wall.damping_slope(th, dth)
-        # d f / d(theta, phi, dtheta, dphi)
-        df = np.array([
-            [C * c * dph**2 - lm * (P.g - Fy) * math.cos(th) - dd_dth - self.wall.force_slope(th)
-             - lm * Fx * math.sin(th),
-             C * c * dph**2, -dd_ddth, 2.0 * C * s * dph],
-            [C * c * dth**2, C * c * dth**2 - P.k + LM * (P.g - Fy) * math.cos(ph) - LM * Fx * math.sin(ph),
-             2.0 * C * s * dth, -P.c],
-        ])
-        # dM/dtheta = dM/dphi = [[0, -C s], [-C s, 0]]: subtract (dM/dq) q'' from df/dq
-        dMa = np.array([-C * s * a2, -C * s * a1])
-        df[:, 0] -= dMa
-        df[:, 1] -= dMa
-        Minv = np.array([[self.I2, -m12], [-m12, self.I1]]) / det
+        ccd2 = C * c * dph**2
+        ccq2 = C * c * dth**2
+        # d f / d(theta, phi, dtheta, dphi), less (dM/dq) q'' (dM/dtheta = dM/dphi = [[0, -C s], [-C s, 0]])
+        d00 = (ccd2 - lm * (P.g - Fy) * math.cos(th) - dd_dth - self.wall.force_slope(th) - lm * Fx * math.sin(th)
+               + C * s * a2)
+        d01 = ccd2 + C * s * a2
+        d02, d03 = -dd_ddth, 2.0 * C * s * dph
+        d10 = ccq2 + C * s * a1
+        d11 = ccq2 - P.k + LM * (P.g - Fy) * math.cos(ph) - LM * Fx * math.sin(ph) + C * s * a1
+        d12, d13 = 2.0 * C * s * dth, -P.c
+        i00, i01, i11 = self.I2 / det, -m12 / det, self.I1 / det
+        return (a1, a2,
+                (i00 * d00 + i01 * d10, i00 * d01 + i01 * d11, i00 * d02 + i01 * d12, i00 * d03 + i01 * d13),
+                (i01 * d00 + i11 * d10, i01 * d01 + i11 * d11, i01 * d02 + i11 * d12, i01 * d03 + i11 * d13))
+
+    def jac(self, t: float, y) -> np.ndarray:
+        _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
         J = np.zeros((4, 4))
         J[0, 2] = J[1, 3] = 1.0
-        J[2:, :] = Minv @ df
+        J[2] = row2
+        J[3] = row3
         return J
 
     def energy(self, y) -> np.ndarray:
@@ -243,6 +281,8 @@ class PaperFull:
         self.model = model
         self.w = model.w
         self.s = np.array([P.theta0, P.theta0, P.theta0 * self.w, P.theta0 * self.w])
+        self._th0 = float(P.theta0)
+        self._acc = float(P.theta0 * self.w * self.w)  # s_i w on the acceleration rows
 
     def rhs(self, tb, yp):
         return self.model.rhs(tb / self.w, yp * self.s) / (self.s * self.w)
@@ -250,6 +290,22 @@ class PaperFull:
     def jac(self, tb, yp):
         J = self.model.jac(tb / self.w, yp * self.s)
         return J * self.s[None, :] / (self.s[:, None] * self.w)
+
+    def accelerations(self, tb: float, x1: float, x2: float, v1: float, v2: float) -> tuple[float, float]:
+        """(x1'', x2'') in t_bar, plain floats (see FullModel.accelerations)."""
+        th0, w = self._th0, self.w
+        a1, a2 = self.model.accelerations(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w)
+        return a1 / self._acc, a2 / self._acc
+
+    def accel_jacobian(self, tb: float, x1: float, x2: float, v1: float, v2: float):
+        """(a1, a2, row2, row3) in t_bar and paper coordinates, plain floats (see FullModel.accel_jacobian)."""
+        th0, w = self._th0, self.w
+        a1, a2, r2, r3 = self.model.accel_jacobian(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w)
+        # J_ij s_j / (s_i w): 1/w^2 on the position columns, 1/w on the velocity columns
+        w2 = w * w
+        acc = self._acc
+        return (a1 / acc, a2 / acc, (r2[0] / w2, r2[1] / w2, r2[2] / w, r2[3] / w),
+                (r3[0] / w2, r3[1] / w2, r3[2] / w, r3[3] / w))
 
 
 def energy(trajectory, model: str = "eq14") -> np.ndarray:

@@ -14,8 +14,8 @@ is lengthened, a step that fails (no convergence, or a tangent that turns by mor
 ``max_turn`` radians, which would jump to another branch) is halved and retried; below
 ``ds_min`` the branch ends with ``converged = False`` and the reason.
 
-Turning points of the parameter component are located afterwards by bisection on the
-sign of that tangent component (``Branch.turning_points``).
+Turning points of the parameter component are located where that tangent component changes
+sign, by regula falsi (Illinois) on the step length (``Branch.turning_points``).
 """
 
 from __future__ import annotations
@@ -117,8 +117,11 @@ def _segment_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(q - (a + s * ab)))
 
 
-def _locate_fold(F, jac, u0, t0, h, p, tol, max_iter, turn_tol):
-    """Bisect on the step length from (u0, t0) for the zero of the tangent's p component."""
+def _locate_fold(F, jac, u0, t0, h, p, tol, max_iter, turn_tol, g_hi=None):
+    """The zero of the tangent's p component between the step lengths 0 (where it is t0[p]) and h (where
+    it is ``g_hi``, of the other sign), by regula falsi with the Illinois rule: each try is one corrected
+    point, and the bracket shrinks superlinearly (a handful of corrections, where bisection took ~25).
+    Without ``g_hi`` the first try is the midpoint."""
     def at(step):
         u, _, ok, _ = newton_correct(F, jac, u0 + step * t0, t0, tol, max_iter)
         if not ok:
@@ -127,20 +130,33 @@ def _locate_fold(F, jac, u0, t0, h, p, tol, max_iter, turn_tol):
         return u, tangent(Ju, t0)
 
     lo, hi = 0.0, h
-    sign_lo = np.sign(t0[p])
+    g_lo = float(t0[p])
     u_best = None
+    side = 0
     for _ in range(60):
-        mid = 0.5 * (lo + hi)
+        if g_hi is None or not g_lo * g_hi < 0.0:
+            mid = 0.5 * (lo + hi)
+        else:
+            mid = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+            if not lo < mid < hi:
+                mid = 0.5 * (lo + hi)
         u, t = at(mid)
         if u is None:
             return u_best
         u_best = u
-        if abs(t[p]) < turn_tol or hi - lo < 1e-14 * max(1.0, h):
+        g = float(t[p])
+        if abs(g) < turn_tol or hi - lo < 1e-14 * max(1.0, h):
             return u
-        if np.sign(t[p]) == sign_lo:
-            lo = mid
+        if np.sign(g) == np.sign(g_lo):
+            lo, g_lo = mid, g
+            if side == -1 and g_hi is not None:
+                g_hi *= 0.5  # Illinois: the end kept twice in a row has its value halved
+            side = -1
         else:
-            hi = mid
+            hi, g_hi = mid, g
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
     return u_best
 
 
@@ -216,7 +232,7 @@ def continue_branch(F: Callable, u0, jac: Callable | None = None, tangent0=None,
                               message=f"step size fell below ds_min={ds_min:g} at u={u!r}: the corrector failed",
                               meta={"rejected": rejected})
         if locate_folds and np.sign(t_new[p]) != np.sign(t[p]) and t[p] != 0.0:
-            uf = _locate_fold(F, jac, u, t, h, p, tol, max_newton, 1e-10)
+            uf = _locate_fold(F, jac, u, t, h, p, tol, max_newton, 1e-10, g_hi=float(t_new[p]))
             if uf is not None:
                 folds.append(uf)
         chord = float(np.linalg.norm(u_new - u))

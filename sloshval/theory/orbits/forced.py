@@ -47,6 +47,7 @@ from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.floquet import SHOOT_RTOL, FloquetResult, floquet, monodromy
+from sloshval.theory.orbits.shooting import damped_newton
 from sloshval.theory.sttt.forced import ForcedRoot, forced_sttt
 
 __all__ = ["ForcedOrbit", "forced_orbit", "ForcedCurve", "forced_response_curve", "scale_frequency", "SHOOT_RTOL"]
@@ -184,28 +185,15 @@ def _initial_guess(params, kind, p0, W, guess):
 def _shoot(params, kind, p0, W, u, rtol, tol, max_iter):
     """Newton on the shooting residual from u; returns (u, residual, iterations) or raises EngineError."""
     damped = _damped(params)
-    res = math.inf
-    for it in range(1, max_iter + 1):
+
+    def residual(u):
         if damped:
             yT, Phi = _general_residual(params, kind, p0, W, u, rtol)
-            F = yT - u
-            J = Phi - np.eye(4)
-        else:
-            yT, Phi = _odd_residual(params, kind, p0, W, u, rtol)
-            F = yT[2:]
-            J = Phi[2:, 2:]
-        res = float(np.max(np.abs(F)))
-        try:
-            du = np.linalg.solve(J, -F)
-        except np.linalg.LinAlgError:
-            raise EngineError(f"forced orbit ({kind}, Omega0={W!r}): singular shooting Jacobian at u={u!r}") from None
-        # damp long Newton steps: the wall law makes the shooting map steep at large amplitude
-        scale = max(1.0, float(np.max(np.abs(du))) / (0.5 * max(1.0, float(np.max(np.abs(u))))))
-        u = u + du / scale
-        if scale == 1.0 and float(np.max(np.abs(du))) <= tol * max(1.0, float(np.max(np.abs(u)))):
-            return u, res, it
-    raise EngineError(f"forced orbit ({kind}, Omega0={W!r}): Newton did not converge in {max_iter} iterations "
-                      f"(residual {res:.3g})")
+            return yT - u, Phi - np.eye(4)
+        yT, Phi = _odd_residual(params, kind, p0, W, u, rtol)
+        return yT[2:], Phi[2:, 2:]
+
+    return damped_newton(residual, u, tol=tol, max_iter=max_iter, what=f"forced orbit ({kind}, Omega0={W!r})")
 
 
 def _finish(params, kind, p0, W, u, res, it, rtol, stability) -> ForcedOrbit:

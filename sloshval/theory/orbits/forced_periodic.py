@@ -22,7 +22,6 @@ knows MuJoCo.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -32,16 +31,17 @@ from scipy.integrate import solve_ivp
 from sloshval.core.errors import EngineError
 from sloshval.model.equations import Eq14, FullModel, PaperFull
 from sloshval.theory.orbits.continuation import continue_branch
-from sloshval.theory.orbits.floquet import monodromy
+from sloshval.theory.orbits.shooting import damped_newton
+from sloshval.theory.orbits.variational import PARAM_STEP, plain_rhs, variational_period
 
-__all__ = ["orbit_system", "PeriodicBranch",
+__all__ = ["orbit_system", "orbit_equations", "SETTLE_TOL", "PeriodicBranch",
            "periodic_orbit", "continue_periodic", "phase_grid", "STABILITY_MARGIN", "ORBIT_RTOL",
            "CONTINUATION_RTOL"]
 
 ORBIT_RTOL = 1e-10  #: relative tolerance of the shooting integrations (DOP853)
 #: relative tolerance along a continued branch: its points and folds are drawn under sweep points
-#: and compared with them at the 1e-3 level; 1e-9 keeps the shooting residual and the parameter
-#: column of the Jacobian (central differences, h = 1e-6) good to ~1e-7
+#: and compared with them at the 1e-3 level; 1e-9 keeps the shooting residual and the Jacobian (the
+#: variational equations, with the swept value's column) good to ~1e-7
 CONTINUATION_RTOL = 1e-9
 #: |m| <= 1 - margin: stable; the monodromy at rtol 1e-9 over one period is good to ~1e-7,
 #: so a verdict within 1e-6 of the unit circle is a fold or a flip, not a decided stability
@@ -56,51 +56,66 @@ def phase_grid(period: float, samples: int) -> np.ndarray:
     return t
 
 
-def orbit_system(model: str, params, excitation, scale=None):
-    """(rhs, jac) in paper coordinates of the model the orbits solve: ``"eq14"`` (eq. 14) or ``"full"``
-    (eqs. 8-9 at ``scale``), under ``excitation``."""
+def orbit_equations(model: str, params, excitation, scale=None):
+    """The model the orbits solve, in paper coordinates: ``"eq14"`` (an ``Eq14``) or ``"full"`` (a
+    ``PaperFull`` of eqs. 8-9 at ``scale``), under ``excitation``; each has rhs/jac and the scalar forms."""
     if model == "eq14":
-        eq = Eq14(params, excitation)
-        return eq.rhs, eq.jac
+        return Eq14(params, excitation)
     if model == "full":
         physical = params.to_physical(scale) if scale is not None else params.to_physical()
-        sys_ = PaperFull(FullModel(physical, excitation))
-        return sys_.rhs, sys_.jac
+        return PaperFull(FullModel(physical, excitation))
     raise ValueError(f"`model` must be 'eq14' or 'full', got {model!r}")
 
 
-def _newton(rhs, jac, y0, T, rtol, tol=1e-10, max_iter=30):
-    y = np.asarray(y0, dtype=float).copy()
-    res = math.inf
-    for it in range(1, max_iter + 1):
-        yT, Phi = monodromy(rhs, jac, y, T, rtol=rtol, atol=rtol * 0.1)
-        F = yT - y
-        res = float(np.max(np.abs(F)))
-        try:
-            dy = np.linalg.solve(Phi - np.eye(4), -F)
-        except np.linalg.LinAlgError:
-            raise EngineError(f"periodic orbit: singular shooting Jacobian at y0={y!r}") from None
-        # damp long steps: the wall law makes the shooting map steep at large amplitude
-        scale = max(1.0, float(np.max(np.abs(dy))) / (0.5 * max(1.0, float(np.max(np.abs(y))))))
-        y = y + dy / scale
-        if scale == 1.0 and float(np.max(np.abs(dy))) <= tol * max(1.0, float(np.max(np.abs(y)))):
-            return y, res, it
-    raise EngineError(f"periodic orbit: Newton did not converge in {max_iter} iterations (residual {res:.3g})")
+def orbit_system(model: str, params, excitation, scale=None):
+    """(rhs, jac) in paper coordinates of the model the orbits solve: ``"eq14"`` (eq. 14) or ``"full"``
+    (eqs. 8-9 at ``scale``), under ``excitation``."""
+    eq = orbit_equations(model, params, excitation, scale)
+    return eq.rhs, eq.jac
+
+
+def _newton(eq, y0, T, rtol, tol=1e-10, max_iter=30):
+    def residual(y):
+        yT, Phi, _ = variational_period(eq, y, T, rtol, rtol * 0.1)
+        return yT - y, Phi - np.eye(4)
+
+    return damped_newton(residual, y0, tol=tol, max_iter=max_iter, what="periodic orbit", name="y0")
+
+
+#: settling from rest stops once two consecutive periods move the stroboscopic state by less than this
+#: (relative to max(1, |y|)): Newton converges from there in a few steps (its basin is far wider), and the
+#: 1e-8 of the settling integration stays well below it
+SETTLE_TOL = 1e-5
+
+
+def _settle(fun, T: float, max_periods: int) -> np.ndarray:
+    """The state at t = kT of the motion from rest, for the first k at which it has settled (SETTLE_TOL),
+    at most ``max_periods``. The excitation is T-periodic, so each period is integrated over [0, T]."""
+    y = np.zeros(4)
+    calm = 0
+    for _ in range(int(max_periods)):
+        sol = solve_ivp(fun, (0.0, T), y, method="DOP853", rtol=1e-8, atol=1e-9)
+        if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
+            raise EngineError(f"periodic orbit: settling from rest failed: {sol.message}")
+        y_new = sol.y[:, -1]
+        step = float(np.max(np.abs(y_new - y)))
+        y = y_new
+        calm = calm + 1 if step <= SETTLE_TOL * max(1.0, float(np.max(np.abs(y)))) else 0
+        if calm >= 2:
+            break
+    return y
 
 
 def periodic_orbit(params, excitation, period: float, guess=None, *, model: str = "eq14", scale=None,
                    rtol: float = ORBIT_RTOL, settle_periods: int = 200, tol: float = 1e-10):
     """(y0, residual): the period-T orbit near ``guess`` (a state), or, without one, the orbit the
-    motion from rest settles on after ``settle_periods`` periods. Newton stops when its step is
-    below ``tol`` (relative to max(1, |y|)). Raises EngineError."""
-    rhs, jac = orbit_system(model, params, excitation, scale)
+    motion from rest settles on (at most ``settle_periods`` periods: it stops once settled, SETTLE_TOL).
+    Newton stops when its step is below ``tol`` (relative to max(1, |y|)). Raises EngineError."""
+    eq = orbit_equations(model, params, excitation, scale)
     T = float(period)
     if guess is None:
-        sol = solve_ivp(rhs, (0.0, settle_periods * T), np.zeros(4), method="DOP853", rtol=1e-8, atol=1e-9)
-        if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
-            raise EngineError(f"periodic orbit: settling from rest failed: {sol.message}")
-        guess = sol.y[:, -1]
-    y0, res, _ = _newton(rhs, jac, guess, T, rtol, tol=tol)
+        guess = _settle(plain_rhs(eq), T, settle_periods)
+    y0, res, _ = _newton(eq, guess, T, rtol, tol=tol)
     return y0, res
 
 
@@ -148,43 +163,35 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
     if not lo < hi:
         raise ValueError(f"`value_range` must be (lo, hi) with lo < hi, got {value_range!r}")
 
-    def shoot(u):
-        params, exc, T, scale = system_at(float(u[-1]))
-        rhs, jac = orbit_system(model, params, exc, scale)
-        return monodromy(rhs, jac, u[:4], T, rtol=rtol, atol=rtol * 0.1)
+    def models_at(value):
+        params, exc, T, scale = system_at(value)
+        return orbit_equations(model, params, exc, scale), float(T)
 
+    # every shooting evaluation, kept: a branch point's monodromy is measured where it was corrected
     cache: dict = {}
 
     def evaluate(u):
         key = u.tobytes()
         if key not in cache:
-            if len(cache) > 64:
-                cache.clear()
+            s = float(u[-1])
+            h = PARAM_STEP * max(1.0, abs(s))
             try:
-                yT, Phi = shoot(u)
-                cache[key] = (yT - u[:4], Phi - np.eye(4), Phi)
+                eq, T = models_at(s)
+                eq_m, T_m = models_at(s - h)
+                eq_p, T_p = models_at(s + h)
+                yT, Phi, q = variational_period(eq, u[:4], T, rtol, rtol * 0.1, eq_minus=eq_m, eq_plus=eq_p, h=h)
+                # F(u) = y(T(s); y0, s) - y0: the column at fixed T plus the end's motion as T moves with s
+                column = q + plain_rhs(eq)(T, yT) * ((T_p - T_m) / (2.0 * h))
+                cache[key] = (yT - u[:4], np.column_stack([Phi - np.eye(4), column]), Phi)
             except (RuntimeError, ValueError):
-                cache[key] = (np.full(4, np.nan), np.full((4, 4), np.nan), None)
+                cache[key] = (np.full(4, np.nan), np.full((4, 5), np.nan), None)
         return cache[key]
 
     def F(u):
         return evaluate(np.asarray(u, dtype=float))[0]
 
-    def end_state(u):
-        params, exc, T, scale = system_at(float(u[-1]))
-        rhs, _ = orbit_system(model, params, exc, scale)
-        sol = solve_ivp(rhs, (0.0, T), u[:4], method="DOP853", rtol=rtol, atol=rtol * 0.1)
-        return sol.y[:, -1] - u[:4]
-
     def jac(u):
-        u = np.asarray(u, dtype=float)
-        _, Ju, _ = evaluate(u)
-        # the parameter column by central differences of the plain orbit (no variational equations needed)
-        h = 1e-6 * max(1.0, abs(u[-1]))
-        up, um = u.copy(), u.copy()
-        up[-1] += h
-        um[-1] -= h
-        return np.column_stack([Ju, (end_state(up) - end_state(um)) / (2.0 * h)])
+        return evaluate(np.asarray(u, dtype=float))[1]
 
     params, exc, T, scale = system_at(start_value)
     y0, _ = periodic_orbit(params, exc, T, guess, model=model, scale=scale, rtol=rtol)
@@ -195,14 +202,14 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
 
     def measure(u):
         s = float(u[-1])
-        params, exc, T, scale = system_at(s)
-        rhs, jac_ = orbit_system(model, params, exc, scale)
+        eq, T = models_at(s)
         K = samples_at(s)
-        sol = solve_ivp(rhs, (0.0, T), u[:4], method="DOP853", t_eval=phase_grid(T, K), rtol=rtol, atol=rtol * 0.1)
+        sol = solve_ivp(plain_rhs(eq), (0.0, T), u[:4], method="DOP853", t_eval=phase_grid(T, K), rtol=rtol,
+                        atol=rtol * 0.1)
         peak = np.max(np.abs(sol.y[:2]), axis=1)
         Phi = evaluate(np.asarray(u, dtype=float))[2]
         if Phi is None:
-            Phi = shoot(u)[1]
+            Phi = variational_period(eq, u[:4], T, rtol, rtol * 0.1)[1]
         mod = float(np.max(np.abs(np.linalg.eigvals(Phi))))
         return peak, mod
 
