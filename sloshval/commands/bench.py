@@ -7,7 +7,9 @@ sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a loca
 two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
-t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default.
+t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench continuation``:
+the README demo's exact-orbit continuation alone, per round, and where its time goes
+(sloshval/bench/continuation.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -29,9 +31,10 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation"), default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
-                        "timestep: accuracy of the default timestep (default step)")
+                        "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
+                        "continuation (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -39,7 +42,7 @@ def register(subparsers) -> None:
     p.add_argument("--nstep", type=int, default=2000, help="step: steps per rollout (default 2000)")
     p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
     p.add_argument("--repeats", type=int, default=None,
-                   help="repeats of each variant, interleaved (default 5; sweep 3)")
+                   help="repeats of each variant, interleaved (default 5; sweep and continuation 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
     p.add_argument("--settle", type=int, default=150, help="sweep: forcing periods settled per point (default 150)")
     p.add_argument("--measure", type=int, default=30, help="sweep: forcing periods measured per point (default 30)")
@@ -204,6 +207,11 @@ def run(args) -> int:
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
+    elif args.what == "continuation":
+        from sloshval.bench.continuation import bench_continuation, continuation_text
+
+        res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
+        emit(args, res, continuation_text(res))
     elif args.what == "timestep":
         try:
             ns = tuple(int(v) for v in args.ns.split(","))

@@ -129,9 +129,10 @@ class Eq14:
         g2 = fx * self._q1 - 2.0 * p.delta2 * v2 - (self._k1 + fy * self._p1) * x2
         return self._bi00 * g1 + self._bi01 * g2, self._bi10 * g1 + self._bi11 * g2
 
-    def accel_jacobian(self, t: float, x1: float, x2: float, v1: float, v2: float):
+    def accel_jacobian(self, t: float, x1: float, x2: float, v1: float, v2: float, gain: bool = False):
         """(a1, a2, row2, row3) in plain floats: the accelerations and the Jacobian's rows 2 and 3
-        (rows 0 and 1 are (0, 0, 1, 0), (0, 0, 0, 1)). ``jac`` is built from it."""
+        (rows 0 and 1 are (0, 0, 1, 0), (0, 0, 0, 1)). ``jac`` is built from it. With ``gain``, the
+        ``force_gain`` tuple comes fifth."""
         p = self.params
         fx, fy = _forces(self.excitation, t)
         wall = self.wall
@@ -144,9 +145,20 @@ class Eq14:
         g1v1 = -dd_dv
         g2v2 = -2.0 * p.delta2
         b00, b01, b10, b11 = self._bi00, self._bi01, self._bi10, self._bi11
-        return (b00 * g1 + b01 * g2, b10 * g1 + b11 * g2,
+        rows = (b00 * g1 + b01 * g2, b10 * g1 + b11 * g2,
                 (b00 * g1x1, b01 * g2x2, b00 * g1v1, b01 * g2v2),
                 (b10 * g1x1, b11 * g2x2, b10 * g1v1, b11 * g2v2))
+        if not gain:
+            return rows
+        return (*rows, self.force_gain(t, x1, x2, v1, v2))
+
+    def force_gain(self, t: float, x1: float, x2: float, v1: float, v2: float):
+        """(da1/dfx, da1/dfy, da2/dfx, da2/dfy): the accelerations are affine in the excitation's forces
+        (f_x, f_y) at fixed state, and these are the coefficients (plain floats)."""
+        b00, b01, b10, b11 = self._bi00, self._bi01, self._bi10, self._bi11
+        gy1, gy2 = -self._p0 * x1, -self._p1 * x2
+        return (b00 * self._q0 + b01 * self._q1, b00 * gy1 + b01 * gy2,
+                b10 * self._q0 + b11 * self._q1, b10 * gy1 + b11 * gy2)
 
     def jac(self, t: float, y) -> np.ndarray:
         _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
@@ -194,50 +206,71 @@ class FullModel:
         th, ph, dth, dph = y
         Fx, Fy = self._phys_forces(t)
         s, c = math.sin(th + ph), math.cos(th + ph)
-        f1 = (self.C * s * dph**2 - P.l * P.m * (P.g - Fy) * math.sin(th) - self.wall.damping(th, dth)
-              - self.wall.force(th) + P.l * P.m * Fx * math.cos(th))
-        f2 = (self.C * s * dth**2 - P.c * dph - P.k * ph + P.L * P.M * (P.g - Fy) * math.sin(ph)
-              + P.L * P.M * Fx * math.cos(ph))
+        sth, cth, sph, cph = math.sin(th), math.cos(th), math.sin(ph), math.cos(ph)
+        f1 = (self.C * s * dph**2 - P.l * P.m * (P.g - Fy) * sth - self.wall.damping(th, dth)
+              - self.wall.force(th) + P.l * P.m * Fx * cth)
+        f2 = (self.C * s * dth**2 - P.c * dph - P.k * ph + P.L * P.M * (P.g - Fy) * sph
+              + P.L * P.M * Fx * cph)
         m12 = self.C * c
         det = self.I1 * self.I2 - m12 * m12
         a1 = (self.I2 * f1 - m12 * f2) / det
         a2 = (self.I1 * f2 - m12 * f1) / det
-        return s, c, m12, det, Fx, Fy, a1, a2
+        return s, c, m12, det, Fx, Fy, a1, a2, sth, cth, sph, cph
 
     def mass_matrix(self, y) -> np.ndarray:
         m12 = self.C * math.cos(y[0] + y[1])
         return np.array([[self.I1, m12], [m12, self.I2]])
 
     def rhs(self, t: float, y) -> np.ndarray:
-        *_, a1, a2 = self._terms(t, y)
-        return np.array([y[2], y[3], a1, a2])
+        terms = self._terms(t, y)
+        return np.array([y[2], y[3], terms[6], terms[7]])
 
     def accelerations(self, t: float, th: float, ph: float, dth: float, dph: float) -> tuple[float, float]:
         """(theta'', phi'') in plain floats (the right-hand side's last two entries without array overhead)."""
-        *_, a1, a2 = self._terms(t, (th, ph, dth, dph))
-        return a1, a2
+        terms = self._terms(t, (th, ph, dth, dph))
+        return terms[6], terms[7]
 
-    def accel_jacobian(self, t: float, th: float, ph: float, dth: float, dph: float):
+    def accel_jacobian(self, t: float, th: float, ph: float, dth: float, dph: float, gain: bool = False):
         """(a1, a2, row2, row3) in plain floats: the accelerations and the Jacobian's rows 2 and 3
-        (rows 0 and 1 are (0, 0, 1, 0), (0, 0, 0, 1)). ``jac`` is built from it."""
+        (rows 0 and 1 are (0, 0, 1, 0), (0, 0, 0, 1)). ``jac`` is built from it. With ``gain``, the
+        ``force_gain`` tuple comes fifth (computed with the rest, at no second call)."""
         P = self.params
-        s, c, m12, det, Fx, Fy, a1, a2 = self._terms(t, (th, ph, dth, dph))
+        s, c, m12, det, Fx, Fy, a1, a2, sth, cth, sph, cph = self._terms(t, (th, ph, dth, dph))
         lm, LM, C = P.l * P.m, P.L * P.M, self.C
         dd_dth, dd_ddth = self.wall.damping_slope(th, dth)
         ccd2 = C * c * dph**2
         ccq2 = C * c * dth**2
         # d f / d(theta, phi, dtheta, dphi), less (dM/dq) q'' (dM/dtheta = dM/dphi = [[0, -C s], [-C s, 0]])
-        d00 = (ccd2 - lm * (P.g - Fy) * math.cos(th) - dd_dth - self.wall.force_slope(th) - lm * Fx * math.sin(th)
+        d00 = (ccd2 - lm * (P.g - Fy) * cth - dd_dth - self.wall.force_slope(th) - lm * Fx * sth
                + C * s * a2)
         d01 = ccd2 + C * s * a2
         d02, d03 = -dd_ddth, 2.0 * C * s * dph
         d10 = ccq2 + C * s * a1
-        d11 = ccq2 - P.k + LM * (P.g - Fy) * math.cos(ph) - LM * Fx * math.sin(ph) + C * s * a1
+        d11 = ccq2 - P.k + LM * (P.g - Fy) * cph - LM * Fx * sph + C * s * a1
         d12, d13 = 2.0 * C * s * dth, -P.c
         i00, i01, i11 = self.I2 / det, -m12 / det, self.I1 / det
-        return (a1, a2,
+        rows = (a1, a2,
                 (i00 * d00 + i01 * d10, i00 * d01 + i01 * d11, i00 * d02 + i01 * d12, i00 * d03 + i01 * d13),
                 (i01 * d00 + i11 * d10, i01 * d01 + i11 * d11, i01 * d02 + i11 * d12, i01 * d03 + i11 * d13))
+        if not gain:
+            return rows
+        return (*rows, self._gain(m12, det, sth, cth, sph, cph))
+
+    def _gain(self, m12, det, sth, cth, sph, cph):
+        P = self.params
+        lm, LM = P.l * P.m, P.L * P.M
+        # df/dF_x = (lm cos th, LM cos ph), df/dF_y = (lm sin th, -LM sin ph)
+        x1, x2 = lm * cth * P.g * P.theta0, LM * cph * P.g * P.theta0
+        y1, y2 = lm * sth * P.g, -LM * sph * P.g
+        return ((self.I2 * x1 - m12 * x2) / det, (self.I2 * y1 - m12 * y2) / det,
+                (self.I1 * x2 - m12 * x1) / det, (self.I1 * y2 - m12 * y1) / det)
+
+    def force_gain(self, t: float, th: float, ph: float, dth: float, dph: float):
+        """(da1/dfx, da1/dfy, da2/dfx, da2/dfy) per unit of the dimensionless forces (f_x, f_y): eqs. (8)-(9)
+        are affine in F_x = g theta0 f_x and F_y = g f_y at fixed state (plain floats)."""
+        m12 = self.C * math.cos(th + ph)
+        det = self.I1 * self.I2 - m12 * m12
+        return self._gain(m12, det, math.sin(th), math.cos(th), math.sin(ph), math.cos(ph))
 
     def jac(self, t: float, y) -> np.ndarray:
         _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
@@ -297,15 +330,27 @@ class PaperFull:
         a1, a2 = self.model.accelerations(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w)
         return a1 / self._acc, a2 / self._acc
 
-    def accel_jacobian(self, tb: float, x1: float, x2: float, v1: float, v2: float):
-        """(a1, a2, row2, row3) in t_bar and paper coordinates, plain floats (see FullModel.accel_jacobian)."""
+    def accel_jacobian(self, tb: float, x1: float, x2: float, v1: float, v2: float, gain: bool = False):
+        """(a1, a2, row2, row3[, gain]) in t_bar and paper coordinates, plain floats (see
+        FullModel.accel_jacobian)."""
         th0, w = self._th0, self.w
-        a1, a2, r2, r3 = self.model.accel_jacobian(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w)
+        out = self.model.accel_jacobian(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w, gain)
+        a1, a2, r2, r3 = out[:4]
         # J_ij s_j / (s_i w): 1/w^2 on the position columns, 1/w on the velocity columns
         w2 = w * w
         acc = self._acc
-        return (a1 / acc, a2 / acc, (r2[0] / w2, r2[1] / w2, r2[2] / w, r2[3] / w),
+        rows = (a1 / acc, a2 / acc, (r2[0] / w2, r2[1] / w2, r2[2] / w, r2[3] / w),
                 (r3[0] / w2, r3[1] / w2, r3[2] / w, r3[3] / w))
+        if not gain:
+            return rows
+        g = out[4]
+        return (*rows, (g[0] / acc, g[1] / acc, g[2] / acc, g[3] / acc))
+
+    def force_gain(self, tb: float, x1: float, x2: float, v1: float, v2: float):
+        """(da1/dfx, da1/dfy, da2/dfx, da2/dfy) in t_bar and paper coordinates (see FullModel.force_gain)."""
+        th0, w, acc = self._th0, self.w, self._acc
+        g = self.model.force_gain(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w)
+        return g[0] / acc, g[1] / acc, g[2] / acc, g[3] / acc
 
 
 def energy(trajectory, model: str = "eq14") -> np.ndarray:

@@ -34,7 +34,7 @@ from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.shooting import damped_newton
 from sloshval.theory.orbits.variational import PARAM_STEP, plain_rhs, variational_period
 
-__all__ = ["orbit_system", "orbit_equations", "SETTLE_TOL", "PeriodicBranch",
+__all__ = ["orbit_system", "orbit_equations", "SETTLE_CHUNK", "PeriodicBranch",
            "periodic_orbit", "continue_periodic", "phase_grid", "STABILITY_MARGIN", "ORBIT_RTOL",
            "CONTINUATION_RTOL"]
 
@@ -75,46 +75,60 @@ def orbit_system(model: str, params, excitation, scale=None):
 
 
 def _newton(eq, y0, T, rtol, tol=1e-10, max_iter=30):
+    """(y0, residual, monodromy at the last iterate) of the period-T orbit by damped Newton from y0."""
+    last = []
+
     def residual(y):
         yT, Phi, _ = variational_period(eq, y, T, rtol, rtol * 0.1)
+        last[:] = [Phi]
         return yT - y, Phi - np.eye(4)
 
-    return damped_newton(residual, y0, tol=tol, max_iter=max_iter, what="periodic orbit", name="y0")
+    y, res, _ = damped_newton(residual, y0, tol=tol, max_iter=max_iter, what="periodic orbit", name="y0")
+    return y, res, last[0]
 
 
-#: settling from rest stops once two consecutive periods move the stroboscopic state by less than this
-#: (relative to max(1, |y|)): Newton converges from there in a few steps (its basin is far wider), and the
-#: 1e-8 of the settling integration stays well below it
-SETTLE_TOL = 1e-5
+#: settling from rest goes by chunks, the first of this many periods, each next one as long as all before
+#: it (10, 10, 20, 40, ...); after each, from the second on, Newton is tried from the state reached (at
+#: most SETTLE_NEWTON iterations: near the orbit it converges in ~4), and its orbit is taken once it is
+#: stable and the motion has come nearer to it over the last chunk: the orbit the motion from rest settles on
+SETTLE_CHUNK = 10
+SETTLE_NEWTON = 8
 
 
-def _settle(fun, T: float, max_periods: int) -> np.ndarray:
-    """The state at t = kT of the motion from rest, for the first k at which it has settled (SETTLE_TOL),
-    at most ``max_periods``. The excitation is T-periodic, so each period is integrated over [0, T]."""
-    y = np.zeros(4)
-    calm = 0
-    for _ in range(int(max_periods)):
-        sol = solve_ivp(fun, (0.0, T), y, method="DOP853", rtol=1e-8, atol=1e-9)
+def _settled_orbit(eq, T: float, max_periods: int, rtol: float, tol: float):
+    """(y0, residual) of the orbit the motion from rest settles on, settled only until Newton finds it
+    (see SETTLE_CHUNK); after ``max_periods`` periods, Newton from the state reached."""
+    fun = plain_rhs(eq)
+    y, previous, periods = np.zeros(4), None, 0
+    while periods < max_periods:
+        n = min(max(SETTLE_CHUNK, periods), int(max_periods) - periods)
+        sol = solve_ivp(fun, (0.0, n * T), y, method="DOP853", rtol=1e-8, atol=1e-9)
         if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
             raise EngineError(f"periodic orbit: settling from rest failed: {sol.message}")
-        y_new = sol.y[:, -1]
-        step = float(np.max(np.abs(y_new - y)))
-        y = y_new
-        calm = calm + 1 if step <= SETTLE_TOL * max(1.0, float(np.max(np.abs(y)))) else 0
-        if calm >= 2:
-            break
-    return y
+        y, periods = sol.y[:, -1], periods + n
+        if previous is not None and periods < max_periods:
+            try:
+                y0, res, Phi = _newton(eq, y, T, rtol, tol=tol, max_iter=SETTLE_NEWTON)
+            except (EngineError, RuntimeError, ValueError):
+                y0 = None
+            if (y0 is not None and float(np.max(np.abs(np.linalg.eigvals(Phi)))) < 1.0
+                    and np.linalg.norm(y - y0) < np.linalg.norm(previous - y0)):
+                return y0, res
+        previous = y
+    y0, res, _ = _newton(eq, y, T, rtol, tol=tol)
+    return y0, res
 
 
 def periodic_orbit(params, excitation, period: float, guess=None, *, model: str = "eq14", scale=None,
                    rtol: float = ORBIT_RTOL, settle_periods: int = 200, tol: float = 1e-10):
     """(y0, residual): the period-T orbit near ``guess`` (a state), or, without one, the orbit the
-    motion from rest settles on (at most ``settle_periods`` periods: it stops once settled, SETTLE_TOL).
-    Newton stops when its step is below ``tol`` (relative to max(1, |y|)). Raises EngineError."""
+    motion from rest settles on (settled by chunks until Newton finds it, SETTLE_CHUNK; at most
+    ``settle_periods`` periods). Newton stops when its step is below ``tol`` (relative to max(1, |y|)).
+    Raises EngineError."""
     eq = orbit_equations(model, params, excitation, scale)
     T = float(period)
     if guess is None:
-        guess = _settle(plain_rhs(eq), T, settle_periods)
+        return _settled_orbit(eq, T, settle_periods, rtol, tol)
     y0, res, _ = _newton(eq, guess, T, rtol, tol=tol)
     return y0, res
 
@@ -165,7 +179,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
 
     def models_at(value):
         params, exc, T, scale = system_at(value)
-        return orbit_equations(model, params, exc, scale), float(T)
+        return orbit_equations(model, params, exc, scale), float(T), (params, scale), exc
 
     # every shooting evaluation, kept: a branch point's monodromy is measured where it was corrected
     cache: dict = {}
@@ -176,10 +190,14 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
             s = float(u[-1])
             h = PARAM_STEP * max(1.0, abs(s))
             try:
-                eq, T = models_at(s)
-                eq_m, T_m = models_at(s - h)
-                eq_p, T_p = models_at(s + h)
-                yT, Phi, q = variational_period(eq, u[:4], T, rtol, rtol * 0.1, eq_minus=eq_m, eq_plus=eq_p, h=h)
+                eq, T, rest, _ = models_at(s)
+                eq_m, T_m, rest_m, exc_m = models_at(s - h)
+                eq_p, T_p, rest_p, exc_p = models_at(s + h)
+                if rest_m == rest == rest_p:  # s moves only the excitation
+                    sides = {"exc_minus": exc_m, "exc_plus": exc_p}
+                else:
+                    sides = {"eq_minus": eq_m, "eq_plus": eq_p}
+                yT, Phi, q = variational_period(eq, u[:4], T, rtol, rtol * 0.1, h=h, column=True, **sides)
                 # F(u) = y(T(s); y0, s) - y0: the column at fixed T plus the end's motion as T moves with s
                 column = q + plain_rhs(eq)(T, yT) * ((T_p - T_m) / (2.0 * h))
                 cache[key] = (yT - u[:4], np.column_stack([Phi - np.eye(4), column]), Phi)
@@ -202,7 +220,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
 
     def measure(u):
         s = float(u[-1])
-        eq, T = models_at(s)
+        eq, T, _, _ = models_at(s)
         K = samples_at(s)
         sol = solve_ivp(plain_rhs(eq), (0.0, T), u[:4], method="DOP853", t_eval=phase_grid(T, K), rtol=rtol,
                         atol=rtol * 0.1)

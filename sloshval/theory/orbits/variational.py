@@ -12,9 +12,11 @@ models' own scalar forms (``accel_jacobian`` and ``accelerations`` of ``Eq14`` a
 ``PaperFull`` in ``sloshval.model.equations``): rows 0-1 of J are (0, 0, 1, 0), (0, 0, 0, 1), so
 Phi's first two rows move with its last two, and only rows 2-3 need products.
 
-df/ds is a central difference of the accelerations at fixed (t, y) between the models at
-s - h and s + h (any scenario value may be swept, so it has no closed form here). It is exact
-to ~1e-10 (h = 1e-6 relative): far below the 1e-9 of the integration that carries it.
+df/ds is a central difference at fixed (t, y) between s - h and s + h (any scenario value may be
+swept, so it has no closed form here): of the excitation's forces times the model's force gain
+where s moves only the excitation (the model is affine in its forces), else of the accelerations
+of the two models. It is exact to ~1e-10 (h = 1e-6 relative): far below the 1e-9 of the
+integration that carries it.
 """
 
 from __future__ import annotations
@@ -42,10 +44,21 @@ def plain_rhs(eq):
     return fun
 
 
-def augmented_rhs(eq, eq_minus=None, eq_plus=None, h: float | None = None):
-    """The right-hand side of the augmented system of ``eq``: state (y, Phi row by row) and, when
-    ``eq_minus``/``eq_plus`` (the models at s -+ h) are given, the parameter column q after it."""
+def _force(excitation):
+    if excitation is None:
+        return lambda t: (0.0, 0.0)
+    return excitation.force
+
+
+def augmented_rhs(eq, eq_minus=None, eq_plus=None, h: float | None = None, *, exc_minus=None, exc_plus=None):
+    """The right-hand side of the augmented system of ``eq``: state (y, Phi row by row) and, when the
+    models at s -+ h are given, the parameter column q after it. They are given either whole
+    (``eq_minus``/``eq_plus``: df/ds by the accelerations of both) or, where s moves only the excitation,
+    as its two excitations (``exc_minus``/``exc_plus``: df/ds = (da/df) df/ds, the model being affine in
+    the excitation's forces, ``force_gain``), which costs two force calls instead of two models."""
     aj = eq.accel_jacobian
+    if exc_minus is not None or exc_plus is not None:
+        return _augmented_exc(eq, _force(exc_minus), _force(exc_plus), 1.0 / (2.0 * float(h)))
     if eq_minus is None:
         def fun(t, z):
             (x1, x2, v1, v2, p00, p01, p02, p03, p10, p11, p12, p13,
@@ -84,20 +97,48 @@ def augmented_rhs(eq, eq_minus=None, eq_plus=None, h: float | None = None):
     return fun_col
 
 
+def _augmented_exc(eq, force_m, force_p, inv2h):
+    aj = eq.accel_jacobian
+
+    def fun_exc(t, z):
+        (x1, x2, v1, v2, p00, p01, p02, p03, p10, p11, p12, p13,
+         p20, p21, p22, p23, p30, p31, p32, p33, q0, q1, q2, q3) = z.tolist()
+        a1, a2, (j0, j1, j2, j3), (k0, k1, k2, k3), (gx1, gy1, gx2, gy2) = aj(t, x1, x2, v1, v2, True)
+        mx, my = force_m(t)
+        px, py = force_p(t)
+        dfx, dfy = (px - mx) * inv2h, (py - my) * inv2h
+        return np.array((
+            v1, v2, a1, a2,
+            p20, p21, p22, p23,
+            p30, p31, p32, p33,
+            j0 * p00 + j1 * p10 + j2 * p20 + j3 * p30, j0 * p01 + j1 * p11 + j2 * p21 + j3 * p31,
+            j0 * p02 + j1 * p12 + j2 * p22 + j3 * p32, j0 * p03 + j1 * p13 + j2 * p23 + j3 * p33,
+            k0 * p00 + k1 * p10 + k2 * p20 + k3 * p30, k0 * p01 + k1 * p11 + k2 * p21 + k3 * p31,
+            k0 * p02 + k1 * p12 + k2 * p22 + k3 * p32, k0 * p03 + k1 * p13 + k2 * p23 + k3 * p33,
+            q2, q3,
+            j0 * q0 + j1 * q1 + j2 * q2 + j3 * q3 + gx1 * dfx + gy1 * dfy,
+            k0 * q0 + k1 * q1 + k2 * q2 + k3 * q3 + gx2 * dfx + gy2 * dfy))
+    return fun_exc
+
+
 _EYE = np.eye(4).reshape(-1)
 
 
 def variational_period(eq, y0, T: float, rtol: float, atol: float, *, eq_minus=None, eq_plus=None,
-                       h: float | None = None):
-    """Integrate the orbit of ``eq`` from ``y0`` over [0, T] with its monodromy (and the parameter
-    column, given the models at s -+ h). Returns (y(T), Phi, q or None). Raises RuntimeError when the
-    integration fails (as ``sloshval.theory.orbits.floquet.monodromy``)."""
+                       h: float | None = None, exc_minus=None, exc_plus=None, column: bool = False):
+    """Integrate the orbit of ``eq`` from ``y0`` over [0, T] with its monodromy (and, with ``column``, the
+    parameter column, given the models or the excitations at s -+ h: see ``augmented_rhs``). Returns
+    (y(T), Phi, q or None). Raises RuntimeError when the integration fails (as
+    ``sloshval.theory.orbits.floquet.monodromy``)."""
     y0 = np.asarray(y0, dtype=float).reshape(4)
-    column = eq_minus is not None
+    if column and h is None:
+        raise ValueError("variational_period: the parameter column needs the step h")
     z0 = np.concatenate([y0, _EYE, np.zeros(4)] if column else [y0, _EYE])
     if not (math.isfinite(T) and T > 0.0) or not np.all(np.isfinite(y0)):
         raise ValueError(f"variational_period: need a finite y0 and T > 0, got y0={y0!r}, T={T!r}")
-    sol = solve_ivp(augmented_rhs(eq, eq_minus, eq_plus, h), (0.0, float(T)), z0, method="DOP853", rtol=rtol,
+    fun = augmented_rhs(eq, eq_minus, eq_plus, h, exc_minus=exc_minus, exc_plus=exc_plus) if column else \
+        augmented_rhs(eq)
+    sol = solve_ivp(fun, (0.0, float(T)), z0, method="DOP853", rtol=rtol,
                     atol=atol)
     if sol.status != 0 or not np.all(np.isfinite(sol.y[:, -1])):
         raise RuntimeError(f"monodromy: the variational integration failed at t={sol.t[-1]!r}: {sol.message}")

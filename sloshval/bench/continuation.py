@@ -1,0 +1,130 @@
+"""`sloshval bench continuation`: the time of the exact-orbit continuation beside the README demo
+(``sloshval sweep models/scenarios/sweep-lateral-harmonic.toml --vary excitation.omega=1.8:2.5:0.02
+--tol 1e-3``), the continuation only, not MuJoCo (a benchmark, never a test).
+
+Each round continues the branch afresh (``sloshval.sweeps.theory.continue_theory``); the rounds are
+reported by their minimum and median. One more, instrumented round says where the time goes: the
+wall time inside the start orbit (settling from rest and its Newton), the branch's correctors, the
+fold location, and the measurement of each point (peaks and moduli), with the count of variational
+period integrations and of evaluations of the augmented right-hand side. The instrumented round
+is timed apart from the others (its wrappers cost a little).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import statistics
+import time
+from pathlib import Path
+
+from sloshval.sweeps.plan import plan_sweep
+from sloshval.sweeps.theory import continue_theory
+from sloshval.theory.orbits import continuation, forced_periodic, variational
+
+__all__ = ["DEMO_SCENARIO", "DEMO_VARY", "bench_continuation", "continuation_text"]
+
+DEMO_SCENARIO = Path(__file__).resolve().parents[2] / "models" / "scenarios" / "sweep-lateral-harmonic.toml"
+DEMO_VARY = "excitation.omega=1.8:2.5:0.02"
+
+
+def _demo_plan(scenario=None, vary=None):
+    return plan_sweep(scenario or DEMO_SCENARIO, [vary or DEMO_VARY], tol=1e-3)
+
+
+@contextlib.contextmanager
+def _timed(module, name: str, totals: dict, key: str):
+    """Wrap ``module.name`` to add its wall time and calls to totals[key]."""
+    original = getattr(module, name)
+
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            totals[key][0] += time.perf_counter() - t0
+            totals[key][1] += 1
+
+    setattr(module, name, wrapper)
+    try:
+        yield
+    finally:
+        setattr(module, name, original)
+
+
+def _breakdown(plan) -> dict:
+    totals = {k: [0.0, 0] for k in ("start orbit", "correctors", "fold location", "measurement",
+                                    "variational periods", "augmented rhs")}
+    rhs_calls = [0]
+    original_aug = variational.augmented_rhs
+
+    def counted_aug(*args, **kwargs):
+        fun = original_aug(*args, **kwargs)
+
+        def f(t, z):
+            rhs_calls[0] += 1
+            return fun(t, z)
+
+        return f
+
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(_timed(forced_periodic, "periodic_orbit", totals, "start orbit"))
+        stack.enter_context(_timed(continuation, "_locate_fold", totals, "fold location"))
+        stack.enter_context(_timed(variational, "solve_ivp", totals, "variational periods"))
+        variational.augmented_rhs = counted_aug
+        stack.callback(setattr, variational, "augmented_rhs", original_aug)
+        t_branch = [0.0]
+        original_branch = forced_periodic.continue_branch
+
+        def branch(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return original_branch(*args, **kwargs)
+            finally:
+                t_branch[0] += time.perf_counter() - t0
+
+        forced_periodic.continue_branch = branch
+        stack.callback(setattr, forced_periodic, "continue_branch", original_branch)
+        t0 = time.perf_counter()
+        theory = continue_theory(plan)
+        wall = time.perf_counter() - t0
+    start, folds = totals["start orbit"][0], totals["fold location"][0]
+    rest = wall - start - t_branch[0]
+    (br,) = theory["branches"]
+    return {"wall_s": wall, "points": len(br["values"]), "folds": len(br["folds"]),
+            "seconds": {"start orbit": start, "correctors": t_branch[0] - folds, "fold location": folds,
+                        "measurement and set-up": rest},
+            "variational_periods": totals["variational periods"][1],
+            "variational_seconds": totals["variational periods"][0],
+            "augmented_rhs_calls": rhs_calls[0]}
+
+
+def bench_continuation(repeats: int = 3, scenario=None, vary=None, breakdown: bool = True) -> dict:
+    """{"rounds": [s ...], "min", "median", "breakdown": {...}, "load": os.getloadavg()} for the demo's
+    continuation."""
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"`repeats` must be an integer >= 1, got {repeats!r}")
+    plan = _demo_plan(scenario, vary)
+    rounds = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        continue_theory(plan)
+        rounds.append(time.perf_counter() - t0)
+    out = {"rounds": rounds, "min": min(rounds), "median": statistics.median(rounds),
+           "load": list(os.getloadavg()), "vary": vary or DEMO_VARY}
+    if breakdown:
+        out["breakdown"] = _breakdown(plan)
+    return out
+
+
+def continuation_text(res: dict) -> str:
+    lines = [f"continuation of the demo branch ({res['vary']}): min {res['min']:.2f} s, median "
+             f"{res['median']:.2f} s over {len(res['rounds'])} rounds (load {res['load'][0]:.1f})"]
+    b = res.get("breakdown")
+    if b:
+        lines.append(f"instrumented round: {b['wall_s']:.2f} s, {b['points']} points, {b['folds']} folds, "
+                     f"{b['variational_periods']} variational periods ({b['variational_seconds']:.2f} s), "
+                     f"{b['augmented_rhs_calls']} augmented rhs calls")
+        for k, v in b["seconds"].items():
+            lines.append(f"  {k:24s} {v:6.2f} s  {100 * v / b['wall_s']:5.1f} %")
+    return "\n".join(lines)
