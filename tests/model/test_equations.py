@@ -10,6 +10,7 @@ from sloshval.engines.scipy import simulate_scipy
 from sloshval.model.equations import (
     Eq14,
     FullModel,
+    PaperFull,
     energy_drift,
     jacobian_N,
     matrix_B,
@@ -100,3 +101,47 @@ def test_energy_drift_is_not_zero_by_construction():
     p = DimensionlessParams()
     tr = simulate_scipy(p, **ORBIT, model="eq14", method="RK45", rtol=1e-4, atol=1e-6)
     assert energy_drift(tr, "eq14") > 1e-6
+
+
+class _Constant:
+    def __init__(self, fx, fy):
+        self.f = (fx, fy)
+
+    def force(self, t):
+        return self.f
+
+
+def _models(excitation):
+    phys = DAMPED.to_physical().replace(J_rod=1e-3, J_bob=2e-4)
+    return Eq14(DAMPED, excitation), PaperFull(FullModel(phys, excitation))
+
+
+def test_scalar_forms_are_the_right_hand_side_and_jacobian():
+    # the plain-float forms the exact orbits integrate: the same law as rhs/jac, to rounding (a few ulps of the
+    # largest term: the paper-coordinate scaling is applied in another order)
+    rng = np.random.default_rng(3)
+    for eq in _models(Shake()):
+        for _ in range(20):
+            t, y = float(rng.uniform(0, 10)), rng.normal(scale=0.5, size=4)
+            f, J = eq.rhs(t, y), eq.jac(t, y)
+            a1, a2, row2, row3, gain = eq.accel_jacobian(t, *y.tolist(), gain=True)
+            scale = max(1.0, float(np.max(np.abs(J))))
+            assert np.max(np.abs(np.array([a1, a2]) - f[2:])) <= 4e-16 * scale
+            assert np.max(np.abs(np.array(eq.accelerations(t, *y.tolist())) - f[2:])) <= 4e-16 * scale
+            assert np.max(np.abs(np.array([row2, row3]) - J[2:])) <= 4e-16 * scale
+            assert gain == eq.force_gain(t, *y.tolist())
+
+
+def test_force_gain_is_the_slope_of_the_accelerations_in_the_forces():
+    # the models are affine in (f_x, f_y) at a fixed state: a central difference of step 1 is exact up to
+    # rounding of the accelerations (~1e-15 of the largest term)
+    rng = np.random.default_rng(4)
+    for k in range(2):
+        for _ in range(10):
+            t, y, (fx, fy) = 0.4, rng.normal(scale=0.5, size=4).tolist(), rng.normal(size=2)
+            gain = _models(_Constant(fx, fy))[k].force_gain(t, *y)
+            acc = {(dx, dy): np.array(_models(_Constant(fx + dx, fy + dy))[k].accelerations(t, *y))
+                   for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))}
+            dfx, dfy = (acc[1, 0] - acc[-1, 0]) / 2, (acc[0, 1] - acc[0, -1]) / 2
+            big = max(1.0, float(np.max(np.abs(list(acc.values())))))
+            assert np.allclose(gain, (dfx[0], dfy[0], dfx[1], dfy[1]), rtol=0, atol=1e-14 * big)
