@@ -7,7 +7,9 @@ reported by their minimum and median. One more, instrumented round says where th
 wall time inside the start orbit (settling from rest and its Newton), the branch's correctors, the
 fold location, and the measurement of each point (peaks and moduli), with the count of variational
 period integrations and of evaluations of the augmented right-hand side. The instrumented round
-is timed apart from the others (its wrappers cost a little).
+is timed apart from the others (its wrappers cost a little). Last, one variational period beside its
+right-hand side alone: the share of a period that is the right-hand side (the most a compiled
+kernel could take away) against the integrator's own work per step.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import statistics
 import time
 from pathlib import Path
 
+from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import plan_sweep
 from sloshval.sweeps.theory import continue_theory
 from sloshval.theory.orbits import continuation, forced_periodic, variational
@@ -99,6 +103,38 @@ def _breakdown(plan) -> dict:
             "augmented_rhs_calls": rhs_calls[0]}
 
 
+def _kernel_share(plan) -> dict:
+    """One variational period (with the column) at the demo's start value, and its right-hand side alone:
+    how much of a period is the right-hand side (what a compiled kernel could remove) and how much is
+    the integrator's own per-step work."""
+    import numpy as np
+    from scipy.integrate import solve_ivp  # scipy: kept out of the command line's start-up
+
+    swept = plan.vary[0]
+    s = min(swept.values)
+    h = variational.PARAM_STEP * max(1.0, abs(s))
+    scs = [set_value(plan.scenario, swept.path, v) for v in (s, s - h, s + h)]
+    eq = forced_periodic.orbit_equations("full", scs[0].params, scs[0].excitation, scs[0].scale)
+    T = excitation_period(scs[0].excitation)
+    fun = variational.augmented_rhs(eq, h=h, exc_minus=scs[1].excitation, exc_plus=scs[2].excitation)
+    z0 = np.concatenate([[0.5, 0.1, 0.0, 0.0], np.eye(4).reshape(-1), np.zeros(4)])
+    periods = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        sol = solve_ivp(fun, (0.0, T), z0, method="DOP853", rtol=forced_periodic.CONTINUATION_RTOL,
+                        atol=forced_periodic.CONTINUATION_RTOL * 0.1)
+        periods.append(time.perf_counter() - t0)
+    calls = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(2000):
+            fun(0.3, z0)
+        calls.append((time.perf_counter() - t0) / 2000)
+    period, call = min(periods), min(calls)
+    return {"period_ms": 1e3 * period, "rhs_calls_per_period": int(sol.nfev), "rhs_us": 1e6 * call,
+            "rhs_share": sol.nfev * call / period}
+
+
 def bench_continuation(repeats: int = 3, scenario=None, vary=None, breakdown: bool = True) -> dict:
     """{"rounds": [s ...], "min", "median", "breakdown": {...}, "load": os.getloadavg()} for the demo's
     continuation."""
@@ -114,6 +150,7 @@ def bench_continuation(repeats: int = 3, scenario=None, vary=None, breakdown: bo
            "load": list(os.getloadavg()), "vary": vary or DEMO_VARY}
     if breakdown:
         out["breakdown"] = _breakdown(plan)
+        out["kernel"] = _kernel_share(plan)
     return out
 
 
@@ -127,4 +164,8 @@ def continuation_text(res: dict) -> str:
                      f"{b['augmented_rhs_calls']} augmented rhs calls")
         for k, v in b["seconds"].items():
             lines.append(f"  {k:24s} {v:6.2f} s  {100 * v / b['wall_s']:5.1f} %")
+    k = res.get("kernel")
+    if k:
+        lines.append(f"one variational period: {k['period_ms']:.1f} ms, {k['rhs_calls_per_period']} rhs calls of "
+                     f"{k['rhs_us']:.1f} us = {100 * k['rhs_share']:.0f} % of it (the rest is the integrator's own)")
     return "\n".join(lines)

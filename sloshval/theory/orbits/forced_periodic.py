@@ -10,8 +10,11 @@ forcing period T (a period-1 response):
     y(T; y0, s) = y0,   y = (x1, x2, x1', x2')         (four equations, unknowns y0 and s)
 
 solved by Newton on the variational equations of the model's own right-hand side and
-Jacobian, and continued by pseudo-arclength in (y0, s) (``sloshval.theory.orbits.continuation``), which
-passes the folds where a response curve bends over. Floquet multipliers are the eigenvalues
+Jacobian (in plain floats, on the models' scalar forms: ``sloshval.theory.orbits.variational``), and
+continued by pseudo-arclength in (y0, s) (``sloshval.theory.orbits.continuation``), which passes the
+folds where a response curve bends over. The Jacobian's column in s is one more variational column,
+integrated with the monodromy; each shooting evaluation is kept, so that a branch point's monodromy
+is measured where it was corrected. Floquet multipliers are the eigenvalues
 of the monodromy over T (the system is forced: no trivial pair); an orbit is stable when
 every multiplier lies inside the unit circle by more than STABILITY_MARGIN.
 
