@@ -118,18 +118,16 @@ def _kernel_share(plan) -> dict:
     T = excitation_period(scs[0].excitation)
     fun = variational.augmented_rhs(eq, h=h, exc_minus=scs[1].excitation, exc_plus=scs[2].excitation)
     z0 = np.concatenate([[0.5, 0.1, 0.0, 0.0], np.eye(4).reshape(-1), np.zeros(4)])
-    periods = []
-    for _ in range(5):
+    periods, calls = [], []
+    for _ in range(7):  # interleaved, so that both see the same load
         t0 = time.perf_counter()
         sol = solve_ivp(fun, (0.0, T), z0, method="DOP853", rtol=forced_periodic.CONTINUATION_RTOL,
                         atol=forced_periodic.CONTINUATION_RTOL * 0.1)
         periods.append(time.perf_counter() - t0)
-    calls = []
-    for _ in range(5):
         t0 = time.perf_counter()
-        for _ in range(2000):
-            fun(0.3, z0)
-        calls.append((time.perf_counter() - t0) / 2000)
+        for k in range(sol.nfev):
+            fun(sol.t[k % sol.t.size], z0)
+        calls.append((time.perf_counter() - t0) / sol.nfev)
     period, call = min(periods), min(calls)
     return {"period_ms": 1e3 * period, "rhs_calls_per_period": int(sol.nfev), "rhs_us": 1e6 * call,
             "rhs_share": sol.nfev * call / period}
