@@ -117,7 +117,10 @@ def _kernel_share(plan) -> dict:
     eq = forced_periodic.orbit_equations("full", scs[0].params, scs[0].excitation, scs[0].scale)
     T = excitation_period(scs[0].excitation)
     fun = variational.augmented_rhs(eq, h=h, exc_minus=scs[1].excitation, exc_plus=scs[2].excitation)
-    z0 = np.concatenate([[0.5, 0.1, 0.0, 0.0], np.eye(4).reshape(-1), np.zeros(4)])
+    # on the start orbit, as the branch's first corrections integrate it
+    y0, _ = forced_periodic.periodic_orbit(scs[0].params, scs[0].excitation, T, model="full", scale=scs[0].scale,
+                                           rtol=forced_periodic.CONTINUATION_RTOL)
+    z0 = np.concatenate([y0, np.eye(4).reshape(-1), np.zeros(4)])
     periods, calls = [], []
     for _ in range(7):  # interleaved, so that both see the same load
         t0 = time.perf_counter()
@@ -134,17 +137,20 @@ def _kernel_share(plan) -> dict:
 
 
 def bench_continuation(repeats: int = 3, scenario=None, vary=None, breakdown: bool = True) -> dict:
-    """{"rounds": [s ...], "min", "median", "breakdown": {...}, "load": os.getloadavg()} for the demo's
-    continuation."""
+    """{"rounds": [s ...], "min", "median", "cpu_rounds", "cpu_min", "cpu_median", "load": os.getloadavg(),
+    "breakdown": {...}, "kernel": {...}} for the demo's continuation (wall and process CPU seconds: on a
+    loaded machine the CPU time is the steadier of the two)."""
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise ValueError(f"`repeats` must be an integer >= 1, got {repeats!r}")
     plan = _demo_plan(scenario, vary)
-    rounds = []
+    rounds, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         continue_theory(plan)
         rounds.append(time.perf_counter() - t0)
-    out = {"rounds": rounds, "min": min(rounds), "median": statistics.median(rounds),
+        cpu.append(time.process_time() - c0)
+    out = {"rounds": rounds, "min": min(rounds), "median": statistics.median(rounds), "cpu_rounds": cpu,
+           "cpu_min": min(cpu), "cpu_median": statistics.median(cpu),
            "load": list(os.getloadavg()), "vary": vary or DEMO_VARY}
     if breakdown:
         out["breakdown"] = _breakdown(plan)
@@ -154,7 +160,8 @@ def bench_continuation(repeats: int = 3, scenario=None, vary=None, breakdown: bo
 
 def continuation_text(res: dict) -> str:
     lines = [f"continuation of the demo branch ({res['vary']}): min {res['min']:.2f} s, median "
-             f"{res['median']:.2f} s over {len(res['rounds'])} rounds (load {res['load'][0]:.1f})"]
+             f"{res['median']:.2f} s over {len(res['rounds'])} rounds (process CPU min {res['cpu_min']:.2f} s, "
+             f"median {res['cpu_median']:.2f} s; load {res['load'][0]:.1f})"]
     b = res.get("breakdown")
     if b:
         lines.append(f"instrumented round: {b['wall_s']:.2f} s, {b['points']} points, {b['folds']} folds, "
