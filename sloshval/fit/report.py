@@ -15,21 +15,17 @@ import tempfile
 
 import numpy as np
 
+from sloshval.core.jsonable import to_jsonable
+
 __all__ = ["write_report", "plot_fit", "markdown", "format_table"]
-
-
-def _jsonable(obj):
-    from sloshval.commands._common import to_jsonable
-
-    return to_jsonable(obj)
 
 
 def plot_fit(result, path: str) -> None:
     """Data and fitted model overlaid per signal, residuals underneath."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     rec = result.record
     names = list(rec.signals)
@@ -62,10 +58,10 @@ def plot_fit(result, path: str) -> None:
 def _plot_profile(result, path: str) -> bool:
     if len(result.n_profile) < 2:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     ns = [e["n"] for e in result.n_profile]
     db = [e["delta_bic"] for e in result.n_profile]
@@ -86,10 +82,10 @@ def _plot_correlation(result, path: str) -> bool:
     names = list(result.correlation)
     if len(names) < 2:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     C = np.array([[result.correlation[a][b] for b in names] for a in names], float)
     fig, ax = plt.subplots(figsize=(1.2 + 0.8 * len(names), 1.0 + 0.8 * len(names)))
@@ -174,7 +170,7 @@ def write_report(result, out_dir: str) -> list[str]:
         if _plot_correlation(result, os.path.join(tmp, "correlation.png")):
             figures["correlation"] = "correlation.png"
         with open(os.path.join(tmp, "fit.json"), "w", encoding="utf-8") as fh:
-            json.dump(_jsonable(result.to_dict()), fh, indent=2, allow_nan=False)
+            json.dump(to_jsonable(result.to_dict()), fh, indent=2, allow_nan=False)
             fh.write("\n")
         with open(os.path.join(tmp, "fit.md"), "w", encoding="utf-8") as fh:
             fh.write(markdown(result, figures))

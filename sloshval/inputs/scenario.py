@@ -32,19 +32,20 @@ ever call ``force(t_bar)``.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import os
 import tomllib
 from dataclasses import dataclass, field
 
-from sloshval.core.checks import pair, positive
+from sloshval.core.checks import pair, positive, refuse_unknown
 from sloshval.core.options import ENGINE_NAMES, RUN_OPTION_DOCS, RunOptions, check_engine_name
 from sloshval.core.textfile import MiB, read_text
-from sloshval.inputs.excitation.profiles import Excitation, NoExcitation, as_excitation
+from sloshval.inputs.excitation.base import Excitation, NoExcitation
+from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
 from sloshval.inputs.limits import check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
+from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "ENGINE_NAMES", "RUN_OPTIONS"]
 
@@ -62,14 +63,6 @@ _INITIAL_KEYS = ("x", "v", "orbit")
 _RUN_KEYS = ("t_end", "dt_out", "engines", *RUN_OPTIONS)
 
 
-def _unknown(where: str, table: dict, allowed) -> None:
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
-            hint = f" (did you mean `{close[0]}`?)" if close else ""
-            raise ValueError(f"{where}: unknown key `{key}`{hint}; allowed: {', '.join(allowed)}")
-
-
 def _table(where: str, value) -> dict:
     if not isinstance(value, dict):
         raise ValueError(f"{where} must be a table, got {value!r} ({type(value).__name__})")
@@ -82,7 +75,7 @@ class Scenario:
 
     ``x0``/``v0`` are the initial state in paper coordinates; ``orbit`` an optional periodic
     orbit spec (what the ``sttt`` engine needs). When only ``orbit`` is given, the initial
-    state of the other engines is taken from the orbit (``initial_state``). ``excitation``
+    state of the other engines is taken from the orbit (``sloshval.engines.registry.initial_state``). ``excitation``
     is bound to the rig already. ``options`` holds the [run] engine options (RUN_OPTIONS).
     """
 
@@ -162,16 +155,6 @@ class Scenario:
             excitation = parse_excitation(excitation, base_dir=base)
         return self.replace(excitation=as_excitation(excitation))
 
-    def initial_state(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        """(x0, v0): the given state, or the orbit's state at t_bar = 0: of the STTT series, or of
-        the exact orbit with ``start = "exact"`` (``sloshval.engines.sttt.orbit_initial_state``)."""
-        if self.x0 is not None:
-            return self.x0, self.v0
-        from sloshval.engines.sttt import orbit_initial_state  # noqa: PLC0415  (start-up: only orbit scenarios load the series)
-
-        return orbit_initial_state(self.params, self.orbit,
-                                   excitation=None if self.excitation.is_zero else self.excitation)
-
     def summary(self) -> dict:
         """Plain data describing the scenario (for JSON output and recordings)."""
         return {
@@ -197,7 +180,7 @@ def scenario_from_dict(data: dict, base_dir=None, where: str = "scenario", path:
 
 def _from_dict(data: dict, base_dir, path) -> Scenario:
     data = _table("the scenario", data)
-    _unknown("top level", data, _TOP_KEYS)
+    refuse_unknown("top level", data, _TOP_KEYS)
     name = data.get("name")
     if name is None:
         raise ValueError("`name` is missing (a short name for the scenario)")
@@ -207,7 +190,6 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
     if not isinstance(description, str):
         raise ValueError(f"`description` must be a string, got {description!r}")
 
-    from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
 
     tank = tank_tables(data)
     if tank is not None:
@@ -218,7 +200,7 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
         if "scale" in data:
             raise ValueError("[scale] goes with [params] only: [physical] fixes M, L and g itself")
         table = _table("[physical]", data["physical"])
-        _unknown("[physical]", table, _PHYSICAL_KEYS)
+        refuse_unknown("[physical]", table, _PHYSICAL_KEYS)
         try:
             physical = PhysicalParams(**table)
         except ValueError as exc:
@@ -227,20 +209,20 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
         scale = physical.scale
     else:
         table = _table("[params]", data.get("params", {}))
-        _unknown("[params]", table, _PARAM_KEYS)
+        refuse_unknown("[params]", table, _PARAM_KEYS)
         try:
             params = DimensionlessParams(**table)
         except ValueError as exc:
             raise ValueError(f"[params]: {exc}") from None
         scale_table = _table("[scale]", data.get("scale", {}))
-        _unknown("[scale]", scale_table, _SCALE_KEYS)
+        refuse_unknown("[scale]", scale_table, _SCALE_KEYS)
         try:
             scale = Scale(**scale_table)
         except ValueError as exc:
             raise ValueError(f"[scale]: {exc}") from None
 
     initial = _table("[initial]", data.get("initial", {}))
-    _unknown("[initial]", initial, _INITIAL_KEYS)
+    refuse_unknown("[initial]", initial, _INITIAL_KEYS)
     orbit = initial.get("orbit")
     if orbit is not None:
         orbit = OrbitSpec.coerce(orbit, "[initial] orbit")
@@ -262,7 +244,7 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
         excitation = NoExcitation()
 
     run = _table("[run]", data.get("run", {}))
-    _unknown("[run]", run, _RUN_KEYS)
+    refuse_unknown("[run]", run, _RUN_KEYS)
     if "t_end" not in run:
         raise ValueError("[run] t_end is missing (the run's length in t_bar)")
     options = {k: v for k, v in run.items() if k in RUN_OPTIONS}

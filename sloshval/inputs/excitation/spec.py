@@ -1,7 +1,7 @@
 """Excitation specs: scenario tables and one-line command-line strings to excitation profiles.
 
-The profiles themselves (one frozen dataclass per kind, in the ``KINDS`` registry) live in
-``sloshval.inputs.excitation.profiles``; this module only reads specs::
+The profiles themselves (one frozen dataclass per kind, in the ``KINDS`` registry of
+``sloshval.inputs.excitation.kinds``) live beside it; this module only reads specs::
 
     [excitation]                       # scenario table, or [[excitation]] entries that add up
     kind = "harmonic"
@@ -18,14 +18,16 @@ scenario file's folder, or the current directory on the command line).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
 import re
 from dataclasses import dataclass
 from typing import Any
 
-from sloshval.inputs.excitation.profiles import _MISSING, _NUMBER_RE, KINDS, Excitation, Sum
+from sloshval.core.checks import did_you_mean
+from sloshval.core.errors import InputError
+from sloshval.inputs.excitation.base import MISSING, NUMBER_RE, Excitation, Sum
+from sloshval.inputs.excitation.kinds import KINDS
 
 __all__ = ["FieldInfo", "kind_fields", "excitation_from_spec", "parse_excitation"]
 
@@ -47,7 +49,7 @@ def kind_fields(kind: str) -> list[FieldInfo]:
     for f in dataclasses.fields(cls):
         if not f.metadata.get("spec"):
             continue
-        required = f.default is _MISSING
+        required = f.default is MISSING
         out.append(FieldInfo(f.name, f.metadata["check"], None if required else f.default, required,
                              f.metadata["doc"], f.metadata["choices"]))
     return out
@@ -57,9 +59,8 @@ def _kind_class(kind) -> type[Excitation]:
     if not isinstance(kind, str):
         raise ValueError(f"excitation `kind` must be a string, got {kind!r} ({type(kind).__name__})")
     if kind not in KINDS:
-        close = difflib.get_close_matches(kind, list(KINDS), n=1, cutoff=0.5)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown excitation kind {kind!r}{hint} (known: {', '.join(KINDS)})")
+        hint = did_you_mean(kind, KINDS, value=True, cutoff=0.5)
+        raise InputError(f"unknown excitation kind {kind!r}{hint} (known: {', '.join(KINDS)})")
     return KINDS[kind]
 
 
@@ -89,9 +90,8 @@ def excitation_from_spec(spec, base_dir=None) -> Excitation:
     given = {k: v for k, v in spec.items() if k != "kind"}
     extra = sorted(set(given) - allowed)
     if extra:
-        close = difflib.get_close_matches(extra[0], sorted(allowed), n=1, cutoff=0.6)
-        hint = f" (did you mean `{close[0]}`?)" if close else ""
-        raise ValueError(f"`{kind}` has no field `{extra[0]}`{hint}; its fields are: "
+        hint = did_you_mean(extra[0], sorted(allowed))
+        raise InputError(f"`{kind}` has no field `{extra[0]}`{hint}; its fields are: "
                          f"{', '.join(f.name for f in fields) or '(none)'}")
     missing = [f.name for f in fields if f.required and f.name not in given]
     if missing:
@@ -122,9 +122,6 @@ _TOKEN_RE = re.compile(
 _FLOAT_WORDS = {"inf": math.inf, "+inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 
 
-
-
-
 def _tokens(text: str):
     pos = 0
     out = []
@@ -150,7 +147,7 @@ def _tokens(text: str):
 def _word_value(word: str):
     if _INT_RE.fullmatch(word):
         return int(word)
-    if _NUMBER_RE.fullmatch(word):
+    if NUMBER_RE.fullmatch(word):
         return float(word)
     if word.lower() in _FLOAT_WORDS:
         return _FLOAT_WORDS[word.lower()]

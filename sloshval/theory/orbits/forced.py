@@ -33,6 +33,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.core.errors import EngineError
+from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth, excitation_period
+from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum
 from sloshval.inputs.excitation.forcing import (
     check_kind,
     check_omega0,
@@ -41,7 +43,6 @@ from sloshval.inputs.excitation.forcing import (
     forcing,
     quarter_period,
 )
-from sloshval.inputs.excitation.profiles import Excitation, Harmonic, NoExcitation, Sawtooth, Sum, excitation_period
 from sloshval.model.equations import Eq14
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory, output_grid
@@ -343,7 +344,7 @@ def scale_frequency(excitation: Excitation, factor: float) -> Excitation:
 def _general_curve(params, excitation, p0, value_range, start, ds, ds_max, max_steps, rtol, stability, direction,
                    periods) -> ForcedCurve:
     """The curve of a general periodic excitation, continued by ``forced_periodic`` (see forced_response_curve)."""
-    from sloshval.theory.orbits.forced_periodic import continue_periodic
+    from sloshval.theory.orbits.forced_periodic import continue_periodic  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
 
     if p0 is not None:
         raise ValueError(f"`p0` must be None with an excitation as `kind` (its amplitude is the excitation's own), "
