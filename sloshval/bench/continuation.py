@@ -20,7 +20,10 @@ import statistics
 import time
 from pathlib import Path
 
-from sloshval.inputs.excitation.profiles import excitation_period
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import plan_sweep
 from sloshval.sweeps.theory import continue_theory
@@ -107,9 +110,6 @@ def _kernel_share(plan) -> dict:
     """One variational period (with the column) at the demo's start value, and its right-hand side alone:
     how much of a period is the right-hand side (what a compiled kernel could remove) and how much is
     the integrator's own per-step work."""
-    import numpy as np
-    from scipy.integrate import solve_ivp  # scipy: kept out of the command line's start-up
-
     swept = plan.vary[0]
     s = min(swept.values)
     h = variational.PARAM_STEP * max(1.0, abs(s))

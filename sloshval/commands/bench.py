@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from sloshval.bench.continuation import bench_continuation, continuation_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 from sloshval.engines.mujoco.native import native_status
@@ -210,8 +211,6 @@ def run(args) -> int:
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
     elif args.what == "continuation":
-        from sloshval.bench.continuation import bench_continuation, continuation_text
-
         res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
         emit(args, res, continuation_text(res))
     elif args.what == "timestep":

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sloshval.inputs.excitation.profiles import excitation_period
+from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import plan_sweep
 from sloshval.sweeps.theory import continue_theory

@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.profiles import Harmonic
+from sloshval.inputs.excitation.analytic import Harmonic
 from sloshval.model.params import DimensionlessParams
 from sloshval.theory.orbits.floquet import monodromy
 from sloshval.theory.orbits.forced_periodic import orbit_equations
