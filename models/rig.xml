@@ -53,6 +53,7 @@
 
   <worldbody>
     <body name="base" pos="0 0 0">
+      <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
       <geom name="base" class="visual" type="box" size="0.45 0.1 0.02" pos="0 0 -0.02" rgba="0.4 0.4 0.4 1"/>
     </body>
     <body name="rod_left" pos="-0.3 0 0">

@@ -40,6 +40,7 @@
 
   <worldbody>
     <body name="base" pos="0 0 0">
+      <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
       <geom name="base" class="visual" type="box" size="0.15 0.05 0.02" pos="0 0 -0.02" rgba="0.4 0.4 0.4 1"/>
       <body name="rod" pos="0 0 0">
         <joint name="rod" type="hinge" axis="0 1 0" stiffness="58.86" damping="0"/>

@@ -83,7 +83,7 @@ def _summary(trajs: dict) -> dict:
 
 
 #: the engines that solve the same equations (the full geometric model, eqs. 8-9): held to --tolerance
-SAME_MODEL = ("scipy", "mujoco", "mujoco-tree")
+SAME_MODEL = ("scipy", "mujoco", "mujoco-tree", "pinocchio", "pinocchio-tree")
 #: max |x1|, |x2| difference allowed between two engines of SAME_MODEL (paper coordinates: the wall at
 #: |x1| = 1). At their defaults they agree far closer: the MuJoCo rigs' default timesteps err by at
 #: most 2.3e-4 against scipy at rtol 1e-12 over 60 t_bar for n <= 12, and the rigs' small rod and bob

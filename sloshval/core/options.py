@@ -22,7 +22,7 @@ __all__ = ["ENGINE_NAMES", "check_engine_name", "check_rtol", "MAX_RTOL", "RunOp
            "RUN_OPTION_DOCS"]
 
 #: every engine ``sloshval.simulate`` runs (the registry is ``sloshval.engines.registry.ENGINES``)
-ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "sttt")
+ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "pinocchio", "pinocchio-tree", "sttt")
 #: the ``solve_ivp`` methods of the scipy engines (Radau, BDF and LSODA get the analytic Jacobian)
 SCIPY_METHODS = ("DOP853", "Radau", "RK45", "LSODA", "BDF")
 #: the inertias the scipy full model is given: the paper's limit or those of a MuJoCo rig
@@ -38,6 +38,9 @@ RUN_OPTION_DOCS = {
     "scipy_method": f"solve_ivp method of the scipy engines: {', '.join(SCIPY_METHODS)}",
     "scipy_rtol": f"relative tolerance of the scipy engines, in (0, {MAX_RTOL:g}]",
     "scipy_atol": "absolute tolerance of the scipy engines (paper coordinates), > 0",
+    "pinocchio_rtol": f"relative tolerance of the Pinocchio engines' DOP853, in (0, {MAX_RTOL:g}]",
+    "pinocchio_atol": "absolute tolerance of the Pinocchio engines' DOP853 (joint angles / theta0, rates / (theta0 "
+                      "sqrt(g/l))), > 0",
     "scipy_inertia": '"paper" (massless rods, point bob), or "parallelogram"/"tree": the small inertias of that '
                      "MuJoCo rig, for a tight comparison",
 }
@@ -68,6 +71,8 @@ class RunOptions:
     scipy_rtol: float = 1e-11
     scipy_atol: float = 1e-12
     scipy_inertia: str = "paper"
+    pinocchio_rtol: float = 1e-11
+    pinocchio_atol: float = 1e-12
 
     def __post_init__(self):
         s = object.__setattr__
@@ -77,6 +82,8 @@ class RunOptions:
         s(self, "scipy_rtol", check_rtol("`scipy_rtol`", self.scipy_rtol))
         s(self, "scipy_atol", positive("`scipy_atol`", self.scipy_atol))
         choice("`scipy_inertia`", self.scipy_inertia, INERTIAS)
+        s(self, "pinocchio_rtol", check_rtol("`pinocchio_rtol`", self.pinocchio_rtol))
+        s(self, "pinocchio_atol", positive("`pinocchio_atol`", self.pinocchio_atol))
 
     @classmethod
     def from_mapping(cls, options, where: str = "options") -> RunOptions:

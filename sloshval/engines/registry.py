@@ -6,6 +6,8 @@
 | `scipy-eq14`  | the linearised eq. (14)                                 | engines.scipy.simulate_scipy          |
 | `mujoco`      | the MJCF parallelogram rig of Fig. 2                    | engines.mujoco.engine.simulate_mujoco |
 | `mujoco-tree` | the reduced tree rig (tank a point mass at the rod tip) | engines.mujoco.engine.simulate_mujoco |
+| `pinocchio`   | the same MJCF parallelogram, Pinocchio's constrained dynamics | engines.pinocchio.simulate_pinocchio |
+| `pinocchio-tree` | the same MJCF tree rig, Pinocchio's ABA              | engines.pinocchio.simulate_pinocchio  |
 | `sttt`        | the paper's saw-tooth time transformation series        | engines.sttt.sttt_trajectory          |
 
 ::
@@ -101,6 +103,16 @@ def _mujoco(rig: str):
     return run
 
 
+def _pinocchio(rig: str):
+    def run(call: _Call) -> Trajectory:
+        eng = _import("sloshval.engines.pinocchio", "pinocchio" if rig == "parallelogram" else "pinocchio-tree")
+        o = call.options
+        return eng.simulate_pinocchio(call.given, call.x0, call.v0, call.t_end, dt_out=call.dt_out,
+                                      excitation=call.excitation, rig=rig, scale=call.scale, rtol=o.pinocchio_rtol,
+                                      atol=o.pinocchio_atol)
+    return run
+
+
 def _sttt(call: _Call) -> Trajectory:
     eng = _import("sloshval.engines.sttt", "sttt")
     return eng.sttt_trajectory(call.dim, call.orbit, call.t_end, call.dt_out, excitation=call.excitation)
@@ -121,6 +133,9 @@ ENGINES: dict[str, Engine] = {
     "scipy-eq14": Engine("scipy-eq14", "the linearised eq. (14), solve_ivp", _scipy("eq14")),
     "mujoco": Engine("mujoco", "the MJCF parallelogram rig (Fig. 2), RK4", _mujoco("parallelogram")),
     "mujoco-tree": Engine("mujoco-tree", "the reduced MJCF tree rig, RK4", _mujoco("tree")),
+    "pinocchio": Engine("pinocchio", "the MJCF parallelogram rig read by Pinocchio, constrained dynamics, DOP853",
+                        _pinocchio("parallelogram")),
+    "pinocchio-tree": Engine("pinocchio-tree", "the MJCF tree rig read by Pinocchio, ABA, DOP853", _pinocchio("tree")),
     "sttt": Engine("sttt", "the STTT series (section 3)", _sttt, needs_orbit=True),
 }
 assert tuple(ENGINES) == ENGINE_NAMES

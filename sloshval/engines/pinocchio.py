@@ -1,0 +1,376 @@
+"""The Pinocchio engine: the same MJCF rigs, read and solved by a second rigid-body library.
+
+Engine names: ``pinocchio-tree`` (``models/rig_tree.xml``) and ``pinocchio`` (the parallelogram,
+``models/rig.xml``). Pinocchio's own MJCF parser reads the rig file: bodies, frames, joints,
+masses, inertias and, for the parallelogram, the ``connect`` equality as a
+``PointAnchorConstraintModel``. The run's parameter set is written into the shipped file first
+(the numbers ``sloshval.engines.mujoco.model.build_spec`` sets: body positions, inertials, the
+connect's anchor, gravity, the wall law), at full precision (``repr``), so both engines read one
+model for every parameter set; for the paper's set on the default scale the numbers written are
+the file's own.
+
+What Pinocchio's parser does not model is read from the same file through MuJoCo's MJCF reader
+(no dynamics): the ``<custom>`` wall law (``sloshval_wall``, ``sloshval_theta``), the joints'
+springs and dampers (``stiffness``, ``springref``, ``damping``) and ``<option gravity>``. They
+enter as generalized forces:
+
+* the wall force and localised damping of ``sloshval.model.wall.WallLaw`` on the joints the file
+  names, Q_j = -c_j [F_i(theta) + F_d(theta, dtheta)] for the wall angle theta = sum_j c_j q_j;
+* the springs and dampers, Q_j = -k_j (q_j - q_spring_j) - c_j dq_j;
+* the excitation field, a body force per unit mass (F_x, 0, F_y) on every body: it is added to
+  Pinocchio's gravity field, so Pinocchio's own masses and kinematics turn it into joint
+  torques inside ABA (``sloshval.inputs.excitation.profiles.physical_force``, at each stage's time).
+
+Dynamics: ``pinocchio.aba`` for the tree rig; for the parallelogram ``pinocchio.constraintDynamics``
+with the connect (converted by ``pinocchio.convertToRigidConstraintModel``) as a holonomic
+constraint held at the acceleration level, with Baumgarte stabilisation against drift
+(``BAUMGARTE``). Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's
+units), at ``pinocchio_rtol`` / ``pinocchio_atol``. No equation of motion of the project enters:
+this module knows the MJCF file, the wall law and the excitation only.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from sloshval.core.errors import EngineError
+from sloshval.engines.mujoco.model import (
+    build_spec,
+    check_rig,
+    model_path,
+    rig_physical_from_model,
+    wall_declaration,
+)
+from sloshval.inputs.excitation.profiles import physical_force
+from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
+from sloshval.model.trajectory import Trajectory, output_grid
+from sloshval.model.wall import WallLaw
+
+__all__ = ["simulate_pinocchio", "rig_mjcf", "PinocchioRig", "build_rig", "SOURCES", "BAUMGARTE",
+           "DEFAULT_RTOL", "DEFAULT_ATOL", "PROXIMAL"]
+
+SOURCES = {"parallelogram": "pinocchio", "tree": "pinocchio-tree"}
+DEFAULT_RTOL = 1e-11
+DEFAULT_ATOL = 1e-12
+#: Baumgarte gains of the parallelogram's connect, as multiples of the rig's time scale w = sqrt(g/l):
+#: the constraint error e obeys e'' + 2 z w_c e' + w_c^2 e = 0 with w_c = 10 w, z = 1 (critically damped,
+#: ten times faster than the pendulum, slow enough for DOP853 to take in its stride). Measured
+#: drift: see docs/design.md ("The Pinocchio engine").
+BAUMGARTE = {"omega_over_w": 10.0, "zeta": 1.0}
+#: proximal settings of constraintDynamics: the point anchor holds 3 rows on a planar rig, one of
+#: them (along the hinge axes, y) identically zero, so the Delassus matrix is singular: the
+#: proximal iterations with a small mu solve it to the absolute accuracy below.
+PROXIMAL = {"accuracy": 1e-14, "mu": 1e-10, "max_iter": 50}
+
+
+def _vec(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+_ORIENTATION = ("quat", "axisangle", "euler", "xyaxes", "zaxis")
+
+
+def _one_root(world: ET.Element, path: str) -> None:
+    """Pinocchio's MJCF parser reads the first body of ``<worldbody>`` only (and needs it to carry an
+    inertial): the bodies after it are moved under it, which changes no placement when it is fixed
+    at the world's origin, unrotated, as the rigs' ``base`` is. The shipped files keep their top-level
+    bodies: in MuJoCo a body's root body sets the frame of its spatial quantities, and wrapping the
+    parallelogram's rods under ``base`` moves its trajectories by 2e-13 (measured), not bit for bit."""
+    bodies = world.findall("body")
+    if len(bodies) < 2:
+        return
+    first = bodies[0]
+    pos = [float(v) for v in first.get("pos", "0 0 0").split()]
+    if first.find("joint") is not None or first.find("freejoint") is not None or any(pos) or any(
+            first.get(a) is not None for a in _ORIENTATION):
+        raise EngineError(f"{path}: the first body of <worldbody> ({first.get('name')!r}) must be fixed at the origin, "
+                          f"unrotated, for the bodies after it to hang from it in Pinocchio's model")
+    for body in bodies[1:]:
+        world.remove(body)
+        first.append(body)
+
+
+def rig_mjcf(physical: PhysicalParams, rig: str = "parallelogram") -> str:
+    """The rig's MJCF text for ``physical``: the shipped file with the numbers MuJoCo's engine sets
+    (``build_spec``: body positions, inertials, joint springs and dampers, the connect anchor,
+    gravity, the wall law) written in at full precision. Axes, frames, joints and the tree's shape
+    stay the file's own."""
+    check_rig(rig)
+    spec = build_spec(physical, rig)
+    root = ET.parse(model_path(rig)).getroot()
+    option = root.find("option")
+    if option is not None:
+        option.set("gravity", _vec(spec.option.gravity))
+    world = root.find("worldbody")
+    _one_root(world, model_path(rig))
+    for body in world.iter("body"):
+        b = spec.body(body.get("name"))
+        body.set("pos", _vec(b.pos))
+        inertial = body.find("inertial")
+        if inertial is not None:
+            inertial.set("pos", _vec(b.ipos))
+            inertial.set("mass", repr(float(b.mass)))
+            inertial.set("diaginertia", _vec(b.inertia))
+    for joint in world.iter("joint"):
+        j = spec.joint(joint.get("name"))
+        joint.set("stiffness", repr(float(j.stiffness[0])))
+        joint.set("damping", repr(float(j.damping[0])))
+    for connect in root.iter("connect"):
+        eq = spec.equality(connect.get("name"))
+        connect.set("anchor", _vec(eq.data[:3]))
+    for numeric in root.iter("numeric"):
+        if numeric.get("name") == "sloshval_wall":
+            numeric.set("data", _vec(spec.numeric("sloshval_wall").data))
+    return ET.tostring(root, encoding="unicode")
+
+
+@dataclass
+class PinocchioRig:
+    """One rig as Pinocchio holds it, with what the file declares beside the bodies."""
+
+    rig: str
+    model: pin.Model
+    data: pin.Data
+    constraints: list  #: RigidConstraintModel (empty for the tree)
+    constraint_datas: list
+    point_anchors: list  #: the parser's PointAnchorConstraintModel (the same constraint)
+    physical: PhysicalParams  #: what the file holds (MuJoCo's read-back, for the Trajectory)
+    law: WallLaw
+    wall_v: np.ndarray  #: velocity indices of the joints of the wall angle
+    wall_q: np.ndarray
+    wall_c: np.ndarray  #: their weights
+    spring_q: np.ndarray  #: configuration index per spring
+    spring_v: np.ndarray
+    spring_k: np.ndarray
+    spring_ref: np.ndarray
+    damper_v: np.ndarray
+    damper_c: np.ndarray
+    gravity: np.ndarray  #: the file's gravity [m/s^2]
+    jq: dict  #: joint name -> (q index, v index)
+
+
+def _joint_index(model: pin.Model, name: str) -> tuple[int, int]:
+    if not model.existJointName(name):
+        raise EngineError(f"Pinocchio's model of the rig has no joint {name!r}")
+    j = model.getJointId(name)
+    return int(model.joints[j].idx_q), int(model.joints[j].idx_v)
+
+
+_RIGS: dict = {}
+
+
+def build_rig(physical: PhysicalParams, rig: str = "parallelogram") -> PinocchioRig:
+    """Pinocchio's model of the rig for ``physical`` (cached per parameter set and file version)."""
+    check_rig(rig)
+    key = (physical, rig, os.stat(model_path(rig)).st_mtime_ns, model_path(rig))
+    if key in _RIGS:
+        return _RIGS[key]
+    text = rig_mjcf(physical, rig)
+    with tempfile.TemporaryDirectory(prefix="sloshval-pin-") as tmp:
+        path = os.path.join(tmp, os.path.basename(model_path(rig)))
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        if rig == "tree":
+            model, anchors = pin.buildModelFromMJCF(path), []
+        else:
+            model, anchors, frames = pin.buildModelAndConstraintsFromMJCF(path)
+            anchors = list(anchors)
+            if len(anchors) != 1 or len(frames) != 0:
+                raise EngineError(f"the parallelogram rig must hold one connect, Pinocchio read {len(anchors)} point "
+                                  f"and {len(frames)} frame constraints")
+        m = mujoco.MjModel.from_xml_string(text)  # MuJoCo's reader: <custom>, springs, gravity (no dynamics)
+    decl = wall_declaration(m)
+    if decl is None:
+        raise EngineError("the rig file declares no wall force (custom numeric `sloshval_wall`)")
+    jq = {model.names[j]: _joint_index(model, model.names[j]) for j in range(1, model.njoints)}
+    wall_q = np.array([jq[n][0] for n in decl.joints], dtype=int)
+    wall_v = np.array([jq[n][1] for n in decl.joints], dtype=int)
+    sq, sv, sk, sr, dv, dc = [], [], [], [], [], []
+    for j in range(m.njnt):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+        qa, va = jq[name]
+        k = float(m.jnt_stiffness[j])
+        if k != 0.0:
+            sq.append(qa), sv.append(va), sk.append(k), sr.append(float(m.qpos_spring[m.jnt_qposadr[j]]))
+        c = float(m.dof_damping[m.jnt_dofadr[j]])
+        if c != 0.0:
+            dv.append(va), dc.append(c)
+    model.gravity.linear = np.array(m.opt.gravity, dtype=float)
+    constraints = [pin.convertToRigidConstraintModel(model, a) for a in anchors]
+    w = math.sqrt(float(-m.opt.gravity[2]) / physical.l) if physical.l > 0 else 1.0
+    wc = BAUMGARTE["omega_over_w"] * w
+    for c in constraints:
+        bp = c.m_baumgarte_parameters
+        bp.Kp = wc * wc
+        bp.Kd = 2.0 * BAUMGARTE["zeta"] * wc
+        c.m_baumgarte_parameters = bp
+    datas = [c.createData() for c in constraints]
+    data = model.createData()
+    if constraints:
+        pin.initConstraintDynamics(model, data, constraints, datas)
+    out = PinocchioRig(
+        rig=rig, model=model, data=data, constraints=constraints, constraint_datas=datas, point_anchors=anchors,
+        physical=rig_physical_from_model(m), law=WallLaw(b=decl.b, n=decl.n, theta0=decl.theta0, d=decl.d, p=decl.p),
+        wall_v=wall_v, wall_q=wall_q, wall_c=np.array(decl.coefs, dtype=float),
+        spring_q=np.array(sq, dtype=int), spring_v=np.array(sv, dtype=int), spring_k=np.array(sk),
+        spring_ref=np.array(sr), damper_v=np.array(dv, dtype=int), damper_c=np.array(dc),
+        gravity=np.array(m.opt.gravity, dtype=float), jq=jq)
+    if len(_RIGS) > 64:
+        _RIGS.clear()
+    _RIGS[key] = out
+    return out
+
+
+# ---------------------------------------------------------------- state in paper coordinates
+def _set_state(r: PinocchioRig, theta: float, phi: float, dtheta: float, dphi: float) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) from the paper's angles (theta absolute, phi the rod angle) by the file's joint
+    conventions (``sloshval.engines.mujoco.model``): tree q_rod = phi, q_pendulum = theta + phi;
+    parallelogram q_rod_left = q_rod_right = phi, q_tank = -phi (level), q_pendulum = theta."""
+    q, v = np.zeros(r.model.nq), np.zeros(r.model.nv)
+    a = r.jq
+    if r.rig == "tree":
+        q[a["rod"][0]], v[a["rod"][1]] = phi, dphi
+        q[a["pendulum"][0]], v[a["pendulum"][1]] = theta + phi, dtheta + dphi
+    else:
+        for name in ("rod_left", "rod_right"):
+            q[a[name][0]], v[a[name][1]] = phi, dphi
+        q[a["tank"][0]], v[a["tank"][1]] = -phi, -dphi
+        q[a["pendulum"][0]], v[a["pendulum"][1]] = theta, dtheta
+    return q, v
+
+
+def _read_state(r: PinocchioRig, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((N, 4) theta, phi, dtheta, dphi, (N,) tank tilt) from q (N, nq), v (N, nv)."""
+    a = r.jq
+    if r.rig == "tree":
+        phi, dphi = q[:, a["rod"][0]], v[:, a["rod"][1]]
+        th, dth = q[:, a["pendulum"][0]] - phi, v[:, a["pendulum"][1]] - dphi
+        tilt = np.zeros(q.shape[0])
+    else:
+        phi, dphi = q[:, a["rod_left"][0]], v[:, a["rod_left"][1]]
+        tilt = phi + q[:, a["tank"][0]]
+        dtilt = dphi + v[:, a["tank"][1]]
+        th, dth = q[:, a["pendulum"][0]] - tilt, v[:, a["pendulum"][1]] - dtilt
+    return np.stack([th, phi, dth, dphi], axis=-1), tilt
+
+
+def connect_residual(r: PinocchioRig, q: np.ndarray) -> float:
+    """|distance| [m] between the two points the connect holds together, at configuration q."""
+    if not r.point_anchors:
+        return 0.0
+    pin.forwardKinematics(r.model, r.data, q)
+    worst = 0.0
+    for c in r.point_anchors:
+        p1 = r.data.oMi[c.joint1_id].act(c.joint1_placement).translation
+        p2 = r.data.oMi[c.joint2_id].act(c.joint2_placement).translation
+        worst = max(worst, float(np.linalg.norm(p1 - p2)))
+    return worst
+
+
+# ---------------------------------------------------------------- the right-hand side
+class _System:
+    """dy/dt_bar for y = (q / theta0, v / (theta0 w)): Pinocchio's forward dynamics of the rig under
+    the file's springs and dampers, the wall law and the excitation field."""
+
+    def __init__(self, r: PinocchioRig, excitation, physical: PhysicalParams):
+        self.r = r
+        self.nq, self.nv = r.model.nq, r.model.nv
+        self.th0 = physical.theta0
+        self.w = physical.time_scale
+        self.excitation = excitation
+        self.physical = physical
+        self.gravity = r.gravity.copy()
+        self.prox = pin.ProximalSettings(PROXIMAL["accuracy"], PROXIMAL["mu"], PROXIMAL["max_iter"])
+        self.tau = np.zeros(self.nv)
+        self.calls = 0
+
+    def accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        r = self.r
+        tau = self.tau
+        tau[:] = 0.0
+        if r.spring_k.size:
+            tau[r.spring_v] -= r.spring_k * (q[r.spring_q] - r.spring_ref)
+        if r.damper_c.size:
+            tau[r.damper_v] -= r.damper_c * v[r.damper_v]
+        theta = float(r.wall_c @ q[r.wall_q])
+        dtheta = float(r.wall_c @ v[r.wall_v])
+        tau[r.wall_v] -= r.wall_c * (r.law.force(theta) + r.law.damping(theta, dtheta))
+        g = self.gravity
+        if self.excitation is not None:
+            fx, fy = physical_force(self.excitation, self.physical, t)
+            g = g + np.array([fx, 0.0, fy])
+        r.model.gravity.linear = g
+        if r.constraints:
+            return pin.constraintDynamics(r.model, r.data, q, v, tau, r.constraints, r.constraint_datas, self.prox)
+        return pin.aba(r.model, r.data, q, v, tau)
+
+    def rhs(self, tb: float, y: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        th0, w, nq = self.th0, self.w, self.nq
+        q = y[:nq] * th0
+        v = y[nq:] * (th0 * w)
+        a = self.accel(tb / w, q, v)
+        return np.concatenate([v / (th0 * w), a / (th0 * w * w)])
+
+
+def _physical(params, scale: Scale) -> PhysicalParams:
+    if isinstance(params, PhysicalParams):
+        return params
+    if isinstance(params, DimensionlessParams):
+        return params.to_physical(scale)
+    raise TypeError(f"`params` must be DimensionlessParams or PhysicalParams, got {type(params).__name__}")
+
+
+def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excitation=None,
+                       rig: str = "parallelogram", scale: Scale = DEFAULT_SCALE, rtol: float = DEFAULT_RTOL,
+                       atol: float = DEFAULT_ATOL) -> Trajectory:
+    """Integrate Pinocchio's dynamics of the MJCF rig from (x0, v0) (paper coordinates) and return
+    a Trajectory sampled at t_bar = k dt_out. ``params``: DimensionlessParams (with ``scale``) or
+    PhysicalParams (its J_rod, J_bob are the rig's extra inertias, 0 the MuJoCo engine's small
+    defaults: the same file, the same bodies). ``meta`` holds the tolerances, the evaluations and,
+    for the parallelogram, the connect's largest residual [m] and tank tilt [rad] at the samples.
+    Raises EngineError when the integration fails (no partial or NaN trajectory)."""
+    check_rig(rig)
+    physical = _physical(params, scale)
+    r = build_rig(physical, rig)
+    P = r.physical
+    th0, w = P.theta0, P.time_scale
+    x0 = np.asarray(x0, dtype=float).reshape(2)
+    v0 = np.asarray(v0, dtype=float).reshape(2)
+    q0, qd0 = _set_state(r, x0[0] * th0, x0[1] * th0, v0[0] * th0 * w, v0[1] * th0 * w)
+    system = _System(r, excitation, P)
+    y0 = np.concatenate([q0 / th0, qd0 / (th0 * w)])
+    grid = output_grid(t_end, dt_out)
+    source = SOURCES[rig]
+    start = time.perf_counter()
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = solve_ivp(system.rhs, (0.0, float(max(grid[-1], t_end))), y0, method="DOP853", t_eval=grid,
+                            rtol=rtol, atol=atol)
+    except (RuntimeError, ValueError) as exc:
+        raise EngineError(f"{source}: Pinocchio's dynamics failed: {exc}") from exc
+    wall = time.perf_counter() - start
+    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        reached = float(sol.t[-1]) if len(sol.t) else 0.0
+        raise EngineError(f"{source} (DOP853, rtol={rtol:g}) failed at t_bar={reached!r}: {sol.message}")
+    q = sol.y[:r.model.nq].T * th0
+    v = sol.y[r.model.nq:].T * (th0 * w)
+    y, tilt = _read_state(r, q, v)
+    meta = {"method": "DOP853", "rtol": rtol, "atol": atol, "nfev": int(sol.nfev), "wall_s": wall, "rig": rig,
+            "dynamics": "constraintDynamics (Baumgarte)" if r.constraints else "aba"}
+    if r.constraints:
+        meta["connect_residual_max"] = max(connect_residual(r, qi) for qi in q)
+        meta["tank_tilt_max"] = float(np.max(np.abs(tilt)))
+        meta["baumgarte"] = dict(BAUMGARTE)
+    return Trajectory(t=sol.t, x=y[:, :2] / th0, v=y[:, 2:] / (th0 * w), source=source, params=P.to_dimensionless(),
+                      physical=P, excitation=excitation, message=sol.message, meta=meta)
