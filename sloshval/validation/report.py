@@ -16,7 +16,7 @@ import numpy as np
 from sloshval.core import atomic
 from sloshval.core.jsonable import to_jsonable
 
-__all__ = ["write_report", "figure_for_case", "REPORT_ENTRIES"]
+__all__ = ["write_report", "figure_for_case", "matrix_figure", "matrix_table", "REPORT_ENTRIES"]
 
 #: what a report folder holds: a new report replaces all of it (other files in the folder are left alone)
 REPORT_ENTRIES = ("report.json", "report.md", "figures/")
@@ -28,6 +28,8 @@ STYLE = {
     "scipy-eq14": dict(color="tab:cyan", ls=":", lw=1.4),
     "mujoco": dict(color="tab:red", ls="--", lw=1.0),
     "mujoco-tree": dict(color="tab:green", ls=":", lw=1.2),
+    "pinocchio": dict(color="tab:purple", ls="-", lw=0.9),
+    "pinocchio-tree": dict(color="tab:brown", ls="--", lw=0.9),
 }
 
 
@@ -72,6 +74,52 @@ def figure_for_case(case: dict, data: dict, path: str) -> bool:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
+
+
+def matrix_figure(matrix: dict, path: str, title: str = "") -> None:
+    """A heat map of an engine matrix (``details["matrix"]``: engines, max_error, tolerance): the colour is
+    log10 of the max state error of each pair, each cell gives the error and its ratio to the pair's
+    tolerance (a ratio above 1 is a failed pair, framed in red)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(matrix["engines"])
+    err = np.array(matrix["max_error"], dtype=float)
+    tol = np.array(matrix["tolerance"], dtype=float)
+    k = len(names)
+    shown = np.where(np.eye(k, dtype=bool), np.nan, np.log10(np.maximum(err, 1e-16)))
+    fig, ax = plt.subplots(figsize=(1.25 * k + 2.2, 1.0 * k + 1.4))
+    im = ax.imshow(shown, cmap="viridis", vmin=-16, vmax=max(-1.0, float(np.nanmax(shown))))
+    for i in range(k):
+        for j in range(k):
+            if i == j:
+                continue
+            ratio = err[i, j] / tol[i, j] if tol[i, j] > 0 else np.inf
+            ax.text(j, i, f"{err[i, j]:.1e}\n{ratio:.2f} tol", ha="center", va="center", fontsize=6.5,
+                    color="w" if shown[i, j] < -8 else "k")
+            if ratio > 1:
+                ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="red", lw=2))
+    ax.set_xticks(range(k), names, rotation=35, ha="right", fontsize=7)
+    ax.set_yticks(range(k), names, fontsize=7)
+    fig.colorbar(im, ax=ax, label="log10 max |state difference|", shrink=0.8)
+    ax.set_title(title or "engine against engine: max state error (and its ratio to the pair's tolerance)",
+                 fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def matrix_table(matrix: dict) -> list[str]:
+    """Markdown lines: the engine matrix, each cell the max state error / the pair's tolerance."""
+    names = list(matrix["engines"])
+    lines = ["| max error / tolerance | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for i, a in enumerate(names):
+        cells = ["-" if i == j else f"{matrix['max_error'][i][j]:.2e} / {matrix['tolerance'][i][j]:.1e}"
+                 for j in range(len(names))]
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _md_value(v) -> str:
@@ -126,6 +174,11 @@ def markdown(report: dict, figures: dict) -> str:
             cl = c["claim"]
             lines.append(f"- paper's claim: {cl['text']} -> interval {cl['interval']} ({cl['wording']}); "
                          f"measured {cl['values']}")
+        matrix = (c.get("details") or {}).get("matrix")
+        if matrix:
+            lines += ["", *matrix_table(matrix)]
+            if f"{c['id']}:matrix" in figures:
+                lines += ["", f"![{c['id']} matrix]({figures[c['id'] + ':matrix']})"]
         if c["id"] in figures:
             lines += ["", f"![{c['id']}]({figures[c['id']]})"]
         lines.append("")
@@ -143,5 +196,10 @@ def write_report(directory: str, report: dict, data: dict) -> None:
             name = f"{_safe(c['id'])}.png"
             if figure_for_case(c, d, out.path(f"figures/{name}")):
                 figures[c["id"]] = f"figures/{name}"
+            matrix = (c.get("details") or {}).get("matrix")
+            if matrix:
+                name = f"{_safe(c['id'])}.matrix.png"
+                matrix_figure(matrix, out.path(f"figures/{name}"), f"{c['id']}: {c['status']}")
+                figures[f"{c['id']}:matrix"] = f"figures/{name}"
         out.write_text("report.json", json.dumps(to_jsonable(report), indent=1))
         out.write_text("report.md", markdown(report, figures))

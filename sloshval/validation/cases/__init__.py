@@ -44,6 +44,7 @@ STATUSES = ("pass", "fail", "skipped", "discrepancy")
 #: Modules that register cases on import, in report order.
 CASE_MODULES = (
     "sloshval.validation.cases.engine_cases",
+    "sloshval.validation.cases.engine_matrix_cases",
     "sloshval.validation.cases.sttt_cases",
     "sloshval.validation.cases.mujoco_cases",
     "sloshval.validation.cases.forced_cases",
