@@ -96,7 +96,7 @@ def run_matrix(scenarios=None, engines=None, own_errors: bool = True) -> dict:
     """Run every engine on every scenario: the pairwise max state errors (max over scenarios), per
     scenario, each engine's own error estimate and its wall time per simulated t_bar."""
     scenarios = SCENARIOS if scenarios is None else scenarios
-    labels = list(ENGINES if engines is None else engines)
+    labels = [k for k in ENGINES if engines is None or k in engines]  # pairs named in the order of ENGINES
     worst = {pair_name(a, b): 0.0 for a, b in itertools.combinations(labels, 2)}
     per = {}
     own = dict.fromkeys(labels, 0.0)

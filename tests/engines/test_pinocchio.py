@@ -1,0 +1,178 @@
+"""The Pinocchio engines: the same MJCF files as MuJoCo, Pinocchio's dynamics, DOP853.
+
+Held here: the agreements the engines were built for (tree rig against the scipy equations
+with the tree's inertias, the parallelogram against scipy with its inertias and against MuJoCo
+within MuJoCo's own measured error), the rig files' MuJoCo behaviour unchanged bit for bit by
+the inertial their base bodies gained for Pinocchio's parser, a skip when `pin` is missing, and
+deliberate mistakes in a copy of a model file, flagged by the pairs that can see them.
+"""
+
+import json
+import os
+import shutil
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio", reason="the Pinocchio engines need `pin` (make install)")
+
+import sloshval.engines.mujoco.engine as mj_engine  # noqa: E402
+import sloshval.engines.mujoco.model as mj_model  # noqa: E402
+import sloshval.engines.pinocchio as pin_engine  # noqa: E402
+from sloshval.cli import main  # noqa: E402
+from sloshval.core.errors import EngineUnavailable  # noqa: E402
+from sloshval.engines.registry import simulate  # noqa: E402
+from sloshval.inputs.excitation.spec import parse_excitation  # noqa: E402
+from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams  # noqa: E402
+from sloshval.validation.cases import engine_matrix_cases as matrix  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+PAPER = DimensionlessParams()
+X0, V0 = (1.2, 0.3), (0.0, 0.5)
+
+
+def _clear_caches():
+    mj_model._RIG_SPECS.clear()
+    mj_engine._RIG_PHYSICAL.clear()
+    pin_engine._RIGS.clear()
+
+
+@pytest.fixture
+def models_copy(tmp_path, monkeypatch):
+    """A copy of models/ that the engines read instead (MuJoCo's model_path, hence Pinocchio's too)."""
+    folder = tmp_path / "models"
+    shutil.copytree(mj_model.MODELS_DIR, folder)
+    _clear_caches()
+    monkeypatch.setattr(mj_model, "MODELS_DIR", str(folder))
+    yield folder
+    _clear_caches()
+
+
+def test_tree_against_scipy_with_the_tree_inertias_over_40_t_bar():
+    a = simulate(PAPER, X0, V0, 40.0, engine="pinocchio-tree")
+    b = simulate(PAPER, X0, V0, 40.0, engine="scipy", scipy_inertia="tree")
+    # both DOP853 at rtol 1e-11 on one ODE: the measured global error is 1.6e-8 (issue's bound 1e-7)
+    assert np.max(np.abs(a.state - b.state)) <= 1e-7
+    assert a.meta["dynamics"] == "aba" and a.source == "pinocchio-tree"
+
+
+def test_parallelogram_against_scipy_with_its_inertias_and_its_drift():
+    a = simulate(PAPER, X0, V0, 40.0, engine="pinocchio")
+    b = simulate(PAPER, X0, V0, 40.0, engine="scipy", scipy_inertia="parallelogram")
+    # DOP853 at rtol 1e-11 for both; measured 3.5e-8 (the issue's bound 1e-6)
+    assert np.max(np.abs(a.state - b.state)) <= 1e-6
+    # Baumgarte at 10 w: the connect's residual measured 9e-12 m (1.2e-9 m without it); 1e-10 m is
+    # ten times the measured value and ten times below the drift Baumgarte removes
+    assert a.meta["connect_residual_max"] <= 1e-10
+    assert a.meta["tank_tilt_max"] <= 1e-10
+
+
+def test_parallelogram_against_mujoco_within_mujocos_measured_error():
+    ref = simulate(PAPER, X0, V0, 40.0, engine="mujoco")
+    half = simulate(PAPER, X0, V0, 40.0, engine="mujoco", mujoco_timestep=ref.meta["timestep"] / 2)
+    # MuJoCo's own error by step halving: the connect's softness is order 2 in the timestep
+    mujoco_error = np.max(np.abs(ref.state - half.state)) * 4.0 / 3.0
+    a = simulate(PAPER, X0, V0, 40.0, engine="pinocchio")
+    diff = np.max(np.abs(a.state - ref.state))
+    # within twice MuJoCo's estimated error (Pinocchio's own, 3.5e-8 against scipy, is below a tenth of it;
+    # the factor 2 covers the estimate: the difference measured 1.07 times the estimate on four scenarios)
+    assert mujoco_error > 10 * 3.5e-8
+    assert diff <= 2.0 * mujoco_error
+
+
+def test_sloshval_run_pinocchio_tree_against_scipy(tmp_path, capsys):
+    path = tmp_path / "free.toml"
+    path.write_text(textwrap.dedent("""
+        name = "free-impacting"
+        [initial]
+        x = [1.2, 0.3]
+        v = [0.0, 0.5]
+        [run]
+        t_end = 40.0
+        dt_out = 0.05
+        engines = ["scipy"]
+        scipy_inertia = "tree"
+    """))
+    code = main(["run", str(path), "--engine", "pinocchio-tree", "--engine", "scipy", "--json"])
+    out, _ = capsys.readouterr()
+    assert code == 0
+    summary = json.loads(out)
+    # the issue's bound (measured 1.6e-8 in the state)
+    assert summary["pairs"]["pinocchio-tree|scipy"]["max_abs"] <= 1e-7
+
+
+@pytest.mark.parametrize("rig", ["tree", "parallelogram"])
+@pytest.mark.parametrize("native", [True, False])
+def test_mujoco_bit_identical_with_the_files_before_the_base_inertial(rig, native, models_copy):
+    """The base bodies gained `<inertial mass="0">` (Pinocchio's parser needs one): MuJoCo's runs are
+    the same to the last bit as on the files before (kept in tests/engines/data), passive path,
+    excitation field and damping included."""
+    p = PAPER.replace(delta1=0.05, delta2=0.02)
+    exc = parse_excitation("harmonic(axis=x, amplitude=0.1, omega=1.5)").bind(p.to_physical(DEFAULT_SCALE))
+
+    def run():
+        _clear_caches()
+        return mj_engine.simulate_mujoco(p, X0, V0, 3.0, rig=rig, excitation=exc, native=native)
+
+    now = run()
+    name = mj_model.RIG_FILES[rig]
+    shutil.copy(os.path.join(HERE, "data", name.replace(".xml", "_before_root.xml")), models_copy / name)
+    before = run()
+    assert np.array_equal(now.state, before.state)
+    assert now.meta["passive"] == ("native" if native else "python")
+
+
+def test_missing_pin_is_unavailable_and_the_matrix_skipped(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pinocchio", None)  # `import pinocchio` raises ImportError
+    monkeypatch.delitem(sys.modules, "sloshval.engines.pinocchio")
+    with pytest.raises(EngineUnavailable, match="pinocchio"):
+        simulate(PAPER, X0, V0, 1.0, engine="pinocchio-tree")
+    m = matrix._run(False)
+    assert m.skipped and "pin" in m.skipped
+    monkeypatch.undo()
+    assert "sloshval.engines.pinocchio" in sys.modules
+
+
+def _flagged(scenarios, engines):
+    res = matrix.run_matrix(scenarios, engines, own_errors=False)
+    tol = matrix.tolerances()
+    return {pair for pair, err in res["pairs"].items() if err > tol[pair]}, res
+
+
+ONE = {"free impacting decay": (PAPER, (1.2, 0.3), (0.0, 0.5), None)}
+LABELS = ["mujoco-tree", "pinocchio-tree", "scipy[tree]", "pinocchio"]
+
+
+def test_matrix_of_the_shipped_files_flags_nothing():
+    flagged, _ = _flagged(ONE, LABELS)
+    assert flagged == set()
+
+
+def test_an_axis_sign_mistake_is_flagged_against_the_derivation_not_engine_against_engine(models_copy):
+    path = models_copy / "rig_tree.xml"
+    text = path.read_text()
+    assert text.count('<joint name="pendulum" type="hinge" axis="0 -1 0"/>') == 1
+    path.write_text(text.replace('<joint name="pendulum" type="hinge" axis="0 -1 0"/>',
+                                 '<joint name="pendulum" type="hinge" axis="0 1 0"/>'))
+    flagged, res = _flagged(ONE, LABELS)
+    # both engines read the same wrong file and agree; the derivation and the other rig's file do not
+    assert flagged == {"mujoco-tree vs scipy[tree]", "mujoco-tree vs pinocchio", "pinocchio-tree vs scipy[tree]",
+                       "pinocchio vs pinocchio-tree"}
+    assert res["pairs"]["mujoco-tree vs pinocchio-tree"] <= 1e-6
+
+
+def test_masses_applied_beyond_those_declared_are_flagged_engine_against_engine(models_copy):
+    """`settotalmass` makes MuJoCo's compiler scale every mass and inertia (here to a total of 4 kg, twice
+    the declared): MuJoCo and the scipy equations (given the masses and inertias read back from MuJoCo's
+    compiled model) agree, and Pinocchio, whose parser applies what the bodies declare, differs from both.
+    (`boundinertia` would not do: both parsers apply it, measured.)"""
+    path = models_copy / "rig_tree.xml"
+    text = path.read_text()
+    old = '<compiler angle="radian" autolimits="true" inertiafromgeom="false"/>'
+    assert text.count(old) == 1
+    path.write_text(text.replace(old, old[:-2] + ' settotalmass="4"/>'))
+    flagged, res = _flagged(ONE, LABELS[:3])
+    assert flagged == {"mujoco-tree vs pinocchio-tree", "pinocchio-tree vs scipy[tree]"}
+    assert res["pairs"]["mujoco-tree vs scipy[tree]"] <= matrix.tolerances()["mujoco-tree vs scipy[tree]"]
