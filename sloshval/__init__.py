@@ -30,10 +30,10 @@ from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalPa
 from sloshval.model.wall import WallLaw, unit_wall_period, wall_only_period
 from sloshval.model.equations import Eq14, FullModel, matrix_B, matrix_K
 # excitations and scenarios
-from sloshval.inputs.excitation.profiles import (
-    Chirp, Excitation, Harmonic, NoExcitation, Pulse, Python, Random, Sawtooth, Sum, Table,
-)
-from sloshval.inputs.excitation.profiles import physical_force
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum, physical_force
+from sloshval.inputs.excitation.python import Python
+from sloshval.inputs.excitation.table import Table
 from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
 from sloshval.model.sawtooth import e as sawtooth_e
 from sloshval.model.sawtooth import tau as sawtooth_tau
@@ -44,7 +44,8 @@ from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.engines.registry import ENGINE_NAMES, ENGINES, run_engine, run_engines, simulate
 from sloshval.core.errors import EngineUnavailable
 # response maps (the module loads pandas and Dask only when a sweep runs)
-from sloshval.sweeps.sweep import SweepResult, sweep
+from sloshval.sweeps.result import SweepResult
+from sloshval.sweeps.sweep import sweep
 # results
 from sloshval.model.trajectory import Trajectory
 from sloshval.core.errors import EngineError
@@ -66,9 +67,9 @@ _LAZY = {
     # the MuJoCo engine's own functions
     "simulate_mujoco": "engines.mujoco.engine", "simulate_mujoco_batch": "engines.mujoco.engine",
     "simulate_wall_only": "engines.mujoco.engine", "rig_physical_params": "engines.mujoco.engine",
-    "native_available": "engines.mujoco.engine",
+    "native_available": "engines.mujoco.native",
 }
-_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v == "engines.mujoco.engine")
+_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v.startswith("engines.mujoco."))
 
 
 def __getattr__(name):

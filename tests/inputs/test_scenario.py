@@ -9,19 +9,12 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from sloshval.engines.registry import ENGINE_NAMES, run_engine, run_engines
+from sloshval.engines.registry import ENGINE_NAMES, initial_state, run_engine, run_engines
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.inputs.excitation.profiles import (
-    Chirp,
-    Harmonic,
-    NoExcitation,
-    Pulse,
-    Python,
-    Random,
-    Sawtooth,
-    Sum,
-    Table,
-)
+from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
+from sloshval.inputs.excitation.base import NoExcitation, Sum
+from sloshval.inputs.excitation.python import Python
+from sloshval.inputs.excitation.table import Table
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.model.params import DimensionlessParams, PhysicalParams, Scale
@@ -296,7 +289,7 @@ def test_orbit_scenario_starts_other_engines_on_the_orbit():
 
     sc = load_scenario(os.path.join(SCENARIOS, "fig09a-out-of-phase.toml")).replace(t_end=1.0)
     series = sttt_engine.sttt_trajectory(sc.params, sc.orbit, 1.0, sc.dt_out)
-    x0, v0 = sc.initial_state()
+    x0, v0 = initial_state(sc)
     assert x0 == tuple(series.x[0]) and v0 == tuple(series.v[0])
     num = run_engine("scipy", sc)
     np.testing.assert_array_equal(num.state[0], series.state[0])
@@ -331,7 +324,7 @@ RIGS = [
     # errors of order h^3 |jump f'| ~ 1e-11 each. Measured (t_end 2): at most 3.1e-11 (pulse).
     ("mujoco-tree", "tree", 1e-9),
     # The parallelogram's connect constraint adds an error falling as the timestep squared,
-    # 3e-7 at 5e-4 s (mujoco_engine.DEFAULT_TIMESTEP), so about 1.2e-8 at 1e-4 s. Measured: at most 2.7e-10.
+    # 3e-7 at 5e-4 s (DEFAULT_TIMESTEP, engines.mujoco.steps), so about 1.2e-8 at 1e-4 s. Measured: at most 2.7e-10.
     ("mujoco", "parallelogram", 2e-8),
 ]
 

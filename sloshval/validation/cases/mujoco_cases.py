@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sloshval.model.equations import energy_drift
 from sloshval.validation.cases import Case, Check, Measurement, register
 
 
@@ -75,7 +76,8 @@ register(Case(
 
 
 def _run_forced_order(quick: bool) -> Measurement:
-    from sloshval.inputs.excitation.profiles import Harmonic, Sum
+    from sloshval.inputs.excitation.analytic import Harmonic
+    from sloshval.inputs.excitation.base import Sum
 
     exc = Sum((Harmonic(axis="x", amplitude=0.3, omega=0.8), Harmonic(axis="y", amplitude=0.2, omega=1.7)))
     hs, errs = _sweep("tree", (0.5, 0.0), exc, 20.0, (1e-3, 5e-4, 2.5e-4))
@@ -166,7 +168,7 @@ def _run_energy(quick: bool) -> Measurement:
     from sloshval.engines.mujoco.engine import simulate_mujoco
 
     tr = simulate_mujoco(_params(), (1.1, 0.0), (0.0, 0.0), 60.0, rig="tree", timestep=2.5e-4)
-    drift = tr.energy_drift("full")
+    drift = energy_drift(tr, "full")
     return Measurement(measured=drift, expected=0.0, error=drift, trajectories={"mujoco-tree": tr})
 
 
@@ -206,8 +208,9 @@ register(Case(
 
 
 def _run_native(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import native_status, simulate_mujoco
-    from sloshval.inputs.excitation.profiles import Harmonic
+    from sloshval.engines.mujoco.engine import simulate_mujoco
+    from sloshval.engines.mujoco.native import native_status
+    from sloshval.inputs.excitation.analytic import Harmonic
 
     ok, reason = native_status()
     if not ok:
