@@ -7,7 +7,8 @@ sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a loca
 two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
-t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default.
+t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench engines``: µs per
+simulated t_bar of MuJoCo, Pinocchio and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -29,9 +30,10 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "engines"), default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
-                        "timestep: accuracy of the default timestep (default step)")
+                        "timestep: accuracy of the default timestep; engines: us per t_bar of every rig engine "
+                        "(default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -205,6 +207,11 @@ def run(args) -> int:
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
+    elif args.what == "engines":
+        from sloshval.bench.engines import bench_engines, engines_text
+
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        emit(args, res, engines_text(res))
     elif args.what == "timestep":
         try:
             ns = tuple(int(v) for v in args.ns.split(","))

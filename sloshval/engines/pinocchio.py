@@ -19,7 +19,7 @@ enter as generalized forces:
 * the springs and dampers, Q_j = -k_j (q_j - q_spring_j) - c_j dq_j;
 * the excitation field, a body force per unit mass (F_x, 0, F_y) on every body: it is added to
   Pinocchio's gravity field, so Pinocchio's own masses and kinematics turn it into joint
-  torques inside ABA (``sloshval.inputs.excitation.profiles.physical_force``, at each stage's time).
+  torques inside ABA (``sloshval.inputs.excitation.base.physical_force``, at each stage's time).
 
 Dynamics: ``pinocchio.aba`` for the tree rig; for the parallelogram ``pinocchio.constraintDynamics``
 with the connect (converted by ``pinocchio.convertToRigidConstraintModel``) as a holonomic
@@ -51,7 +51,7 @@ from sloshval.engines.mujoco.model import (
     rig_physical_from_model,
     wall_declaration,
 )
-from sloshval.inputs.excitation.profiles import physical_force
+from sloshval.inputs.excitation.base import physical_force
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
 from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.model.wall import WallLaw

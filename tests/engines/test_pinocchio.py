@@ -19,6 +19,7 @@ import pytest
 pin = pytest.importorskip("pinocchio", reason="the Pinocchio engines need `pin` (make install)")
 
 import sloshval.engines.mujoco.engine as mj_engine  # noqa: E402
+import sloshval.engines.mujoco.jobs as mj_jobs  # noqa: E402
 import sloshval.engines.mujoco.model as mj_model  # noqa: E402
 import sloshval.engines.pinocchio as pin_engine  # noqa: E402
 from sloshval.cli import main  # noqa: E402
@@ -35,7 +36,7 @@ X0, V0 = (1.2, 0.3), (0.0, 0.5)
 
 def _clear_caches():
     mj_model._RIG_SPECS.clear()
-    mj_engine._RIG_PHYSICAL.clear()
+    mj_jobs._RIG_PHYSICAL.clear()
     pin_engine._RIGS.clear()
 
 

@@ -1,0 +1,60 @@
+"""`sloshval bench engines`: µs of wall time per simulated t_bar of every engine on the full rig.
+
+One run: the paper's set with J_rod = 1e-6, J_bob = 1e-8 kg m^2 (the engine matrix's), free
+impacting from x = (1.2, 0.3), v = (0, 0.5) over ``t_end`` t_bar. Each engine runs once to warm
+its caches (model files parsed, rigs built), then the engines run interleaved (A B C ... A B C),
+``repeats`` rounds, reported by min and median and as ratios to MuJoCo's parallelogram. Each
+engine runs as ``simulate`` runs it: MuJoCo at its default timestep with its step-doubling error
+estimate, Pinocchio and scipy DOP853 at rtol 1e-11, atol 1e-12.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from sloshval.engines.registry import simulate
+from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams
+
+__all__ = ["ENGINES", "bench_engines", "engines_text"]
+
+ENGINES = {
+    "mujoco": {"engine": "mujoco"},
+    "mujoco-tree": {"engine": "mujoco-tree"},
+    "pinocchio": {"engine": "pinocchio"},
+    "pinocchio-tree": {"engine": "pinocchio-tree"},
+    "scipy (tree inertias)": {"engine": "scipy", "scipy_inertia": "tree"},
+}
+
+
+def bench_engines(params: DimensionlessParams | None = None, t_end: float = 20.0, repeats: int = 5) -> dict:
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"`repeats` must be an integer >= 1, got {repeats!r}")
+    if not (isinstance(t_end, (int, float)) and t_end > 0):
+        raise ValueError(f"`t_end` must be > 0 (t_bar), got {t_end!r}")
+    physical = (params or DimensionlessParams()).to_physical(DEFAULT_SCALE, J_rod=1e-6, J_bob=1e-8)
+
+    def one(kw):
+        start = time.perf_counter()
+        simulate(physical, (1.2, 0.3), (0.0, 0.5), t_end, **kw)
+        return (time.perf_counter() - start) / t_end * 1e6
+
+    for kw in ENGINES.values():
+        one(kw)
+    samples = {name: [] for name in ENGINES}
+    for _ in range(repeats):
+        for name, kw in ENGINES.items():
+            samples[name].append(one(kw))
+    rows = {name: {"min": min(v), "median": statistics.median(v)} for name, v in samples.items()}
+    ref = rows["mujoco"]["median"]
+    for row in rows.values():
+        row["median_over_mujoco"] = row["median"] / ref
+    return {"t_end": t_end, "repeats": repeats, "us_per_t_bar": rows}
+
+
+def engines_text(res: dict) -> str:
+    lines = [f"µs of wall time per simulated t_bar ({res['t_end']:g} t_bar, free impacting, {res['repeats']} "
+             f"interleaved rounds)", f"{'engine':<24}{'min':>10}{'median':>10}{'median / mujoco':>18}"]
+    for name, row in res["us_per_t_bar"].items():
+        lines.append(f"{name:<24}{row['min']:>10.0f}{row['median']:>10.0f}{row['median_over_mujoco']:>18.2f}")
+    return "\n".join(lines)
