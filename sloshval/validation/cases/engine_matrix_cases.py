@@ -162,5 +162,5 @@ register(Case(
     tolerance=tolerances(),
     reason="each pair: the sum of its engines' error budgets (an engine within its budget of the true solution "
            "puts any two within the sum); " + "; ".join(f"{k} {v[0]:g}: {v[1]}" for k, v in BUDGETS.items()),
-    run=_run, quick=False, seconds=40,
+    run=_run, quick=False, seconds=24,
 ))
