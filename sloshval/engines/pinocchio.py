@@ -333,12 +333,13 @@ def _physical(params, scale: Scale) -> PhysicalParams:
 
 def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excitation=None,
                        rig: str = "parallelogram", scale: Scale = DEFAULT_SCALE, rtol: float = DEFAULT_RTOL,
-                       atol: float = DEFAULT_ATOL) -> Trajectory:
+                       atol: float = DEFAULT_ATOL, t_eval=None) -> Trajectory:
     """Integrate Pinocchio's dynamics of the MJCF rig from (x0, v0) (paper coordinates) and return
     a Trajectory sampled at t_bar = k dt_out. ``params``: DimensionlessParams (with ``scale``) or
     PhysicalParams (its J_rod, J_bob are the rig's extra inertias, 0 the MuJoCo engine's small
     defaults: the same file, the same bodies). ``meta`` holds the tolerances, the evaluations and,
     for the parallelogram, the connect's largest residual [m] and tank tilt [rad] at the samples.
+    ``t_eval``: sample there instead (increasing t_bar >= 0; a sweep's measured window).
     Raises EngineError when the integration fails (no partial or NaN trajectory)."""
     check_rig(rig)
     physical = _physical(params, scale)
@@ -350,7 +351,13 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     q0, qd0 = _set_state(r, x0[0] * th0, x0[1] * th0, v0[0] * th0 * w, v0[1] * th0 * w)
     system = _System(r, excitation, P)
     y0 = np.concatenate([q0 / th0, qd0 / (th0 * w)])
-    grid = output_grid(t_end, dt_out)
+    if t_eval is None:
+        grid = output_grid(t_end, dt_out)
+    else:
+        grid = np.asarray(t_eval, dtype=float).reshape(-1)
+        if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(np.diff(grid) <= 0) or grid[0] < 0:
+            raise ValueError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
+                             f"got {t_eval!r}")
     source = SOURCES[rig]
     start = time.perf_counter()
     try:

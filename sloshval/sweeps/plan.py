@@ -22,7 +22,7 @@ from sloshval.sweeps.paths import MAX_POINTS, Vary, as_vary, resolve_path, set_v
 __all__ = ["SweepPlan", "ChainSpec", "plan_sweep", "check_count", "product", "SWEEP_ENGINES", "DIRECTIONS", "STARTS",
            "DEFAULT_BOUND", "DEFAULT_SETTLE", "DEFAULT_MEASURE"]
 
-SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14")
+SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14", "pinocchio-tree", "pinocchio")
 DIRECTIONS = ("up", "down", "both")
 STARTS = ("previous", "scenario")
 DEFAULT_BOUND = 100.0  #: |x| (x1 in wall angles, x2 in theta0) beyond which a point has diverged
@@ -73,6 +73,10 @@ def _versions(engine: str) -> dict:
            # the rules a chain file's metrics were computed by (a file made under other rules is not reused)
            "rules": {"period_tol": rules.PERIOD_TOL, "period_floor": rules.PERIOD_FLOOR,
                      "period_distinct": rules.PERIOD_DISTINCT, "period_max": rules.PERIOD_MAX}}
+    if engine.startswith("pinocchio"):
+        import pinocchio  # noqa: PLC0415  (pinocchio: only for a Pinocchio sweep)
+
+        out["pinocchio"] = pinocchio.__version__
     if engine.startswith("mujoco"):
         import mujoco
 
@@ -153,7 +157,8 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     tol = _positive("tol", tol)
     if tol is not None and not engine.startswith("mujoco"):
         raise ValueError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
-                         f"accuracy is the scenario's [run] scipy_rtol, got --tol {tol!r} with --engine {engine}")
+                         f"accuracy is the scenario's [run] scipy_rtol (pinocchio_rtol for Pinocchio), got --tol "
+                         f"{tol!r} with --engine {engine}")
     if tol is not None and timestep is not None:
         raise ValueError(f"--tol chooses the timestep for the accuracy asked; give it or --timestep, not both "
                          f"(got --tol {tol!r} and --timestep {timestep!r})")

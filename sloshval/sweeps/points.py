@@ -96,16 +96,26 @@ def section_period(section: np.ndarray, scale: float) -> int | None:
 
 # ---------------------------------------------------------------- engines
 def run_scipy_point(spec: ChainSpec, job: PointJob):
-    """(measured window x, final (x, v)) or raises EngineError."""
+    """(measured window x, final (x, v)) or raises EngineError; the Pinocchio engines too (DOP853, one
+    point at a time, as scipy)."""
+    sc = job.scenario
+    idx = np.arange(job.n_settle, job.n_settle + job.n_measure + 1)
+    if spec.engine.startswith("pinocchio"):
+        from sloshval.engines.pinocchio import simulate_pinocchio  # noqa: PLC0415  (pinocchio, mujoco)
+
+        traj = simulate_pinocchio(sc.params, job.x0, job.v0, job.t_end, dt_out=job.dt,
+                                  excitation=None if sc.excitation.is_zero else sc.excitation,
+                                  rig="tree" if spec.engine == "pinocchio-tree" else "parallelogram", scale=sc.scale,
+                                  rtol=sc.option("pinocchio_rtol"), atol=sc.option("pinocchio_atol"),
+                                  t_eval=idx * job.dt)
+        return traj.x, (tuple(traj.x[-1]), tuple(traj.v[-1]))
     from sloshval.engines.scipy import simulate_scipy
 
-    sc = job.scenario
     params = sc.params
     if sc.option("scipy_inertia") != "paper":  # the small inertias of that MuJoCo rig (read from its model)
         from sloshval.engines.mujoco.engine import rig_physical_params
 
         params = rig_physical_params(sc.params, sc.scale, sc.option("scipy_inertia"))
-    idx = np.arange(job.n_settle, job.n_settle + job.n_measure + 1)
     traj = simulate_scipy(params, job.x0, job.v0, job.t_end, dt_out=job.dt,
                     excitation=None if sc.excitation.is_zero else sc.excitation,
                     model="full" if spec.engine == "scipy" else "eq14", scale=sc.scale,

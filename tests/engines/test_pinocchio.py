@@ -177,3 +177,32 @@ def test_masses_applied_beyond_those_declared_are_flagged_engine_against_engine(
     flagged, res = _flagged(ONE, LABELS[:3])
     assert flagged == {"mujoco-tree vs pinocchio-tree", "pinocchio-tree vs scipy[tree]"}
     assert res["pairs"]["mujoco-tree vs scipy[tree]"] <= matrix.tolerances()["mujoco-tree vs scipy[tree]"]
+
+
+def test_a_sweep_on_pinocchio_tree_follows_scipy_with_the_tree_inertias(tmp_path):
+    from sloshval.sweeps.sweep import sweep
+
+    path = tmp_path / "lateral.toml"
+    path.write_text(textwrap.dedent("""
+        name = "lateral"
+        [initial]
+        x = [0.5, 0.0]
+        v = [0.0, 0.0]
+        [excitation]
+        kind = "harmonic"
+        axis = "x"
+        amplitude = 0.1
+        omega = 1.9
+        [run]
+        t_end = 10.0
+        dt_out = 0.05
+        scipy_inertia = "tree"
+    """))
+    kw = dict(settle=2, measure=2, direction="up", continuation=False, workers=1)
+    a = sweep(str(path), "excitation.omega=1.9,2.1", engine="pinocchio-tree", **kw)
+    b = sweep(str(path), "excitation.omega=1.9,2.1", engine="scipy", **kw)
+    pa, pb = a.chains[0]["points"], b.chains[0]["points"]
+    assert len(pa) == len(pb) == 2
+    # one ODE, both DOP853 at rtol 1e-11 over four forcing periods per point (measured differences ~1e-10)
+    for p, q in zip(pa, pb):
+        assert p["x1_max"] == pytest.approx(q["x1_max"], abs=1e-8)
