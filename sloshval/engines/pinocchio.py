@@ -43,7 +43,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from sloshval.core.checks import pair, positive
 from sloshval.core.errors import EngineError
+from sloshval.core.options import check_rtol
 from sloshval.engines.mujoco.model import (
     build_spec,
     check_rig,
@@ -342,12 +344,13 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     ``t_eval``: sample there instead (increasing t_bar >= 0; a sweep's measured window).
     Raises EngineError when the integration fails (no partial or NaN trajectory)."""
     check_rig(rig)
+    rtol, atol = check_rtol("`rtol`", rtol), positive("`atol`", atol)
+    x0, v0 = np.array(pair("`x0`", x0)), np.array(pair("`v0`", v0))
+    t_end, dt_out = positive("`t_end`", t_end, " (t_bar)"), positive("`dt_out`", dt_out, " (t_bar)")
     physical = _physical(params, scale)
     r = build_rig(physical, rig)
     P = r.physical
     th0, w = P.theta0, P.time_scale
-    x0 = np.asarray(x0, dtype=float).reshape(2)
-    v0 = np.asarray(v0, dtype=float).reshape(2)
     q0, qd0 = _set_state(r, x0[0] * th0, x0[1] * th0, v0[0] * th0 * w, v0[1] * th0 * w)
     system = _System(r, excitation, P)
     y0 = np.concatenate([q0 / th0, qd0 / (th0 * w)])

@@ -164,6 +164,7 @@ def test_an_axis_sign_mistake_is_flagged_against_the_derivation_not_engine_again
     assert res["pairs"]["mujoco-tree vs pinocchio-tree"] <= 1e-6
 
 
+@pytest.mark.filterwarnings("ignore:compiler attribute 'settotalmass' is deprecated:UserWarning")  # the mistake
 def test_masses_applied_beyond_those_declared_are_flagged_engine_against_engine(models_copy):
     """`settotalmass` makes MuJoCo's compiler scale every mass and inertia (here to a total of 4 kg, twice
     the declared): MuJoCo and the scipy equations (given the masses and inertias read back from MuJoCo's
@@ -206,3 +207,18 @@ def test_a_sweep_on_pinocchio_tree_follows_scipy_with_the_tree_inertias(tmp_path
     # one ODE, both DOP853 at rtol 1e-11 over four forcing periods per point (measured differences ~1e-10)
     for p, q in zip(pa, pb):
         assert p["x1_max"] == pytest.approx(q["x1_max"], abs=1e-8)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"rtol": 0.1}, "`rtol` must lie in"),
+    ({"atol": -1.0}, "`atol` must be > 0"),
+    ({"x0": (1.0,)}, "`x0`"),
+    ({"v0": (float("nan"), 0.0)}, "`v0`"),
+    ({"t_eval": [0.0, 0.0]}, "`t_eval` must be"),
+    ({"rig": "loop"}, "`rig` must be one of"),
+])
+def test_bad_input_is_one_line_naming_the_field(kwargs, match):
+    args = {"x0": X0, "v0": V0, **kwargs}
+    x0, v0 = args.pop("x0"), args.pop("v0")
+    with pytest.raises(ValueError, match=match):
+        pin_engine.simulate_pinocchio(PAPER, x0, v0, 1.0, **args)
