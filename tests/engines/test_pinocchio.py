@@ -119,7 +119,7 @@ def test_mujoco_bit_identical_with_the_files_before_the_base_inertial(rig, nativ
 
     now = run()
     name = mj_model.RIG_FILES[rig]
-    shutil.copy(os.path.join(HERE, "data", name.replace(".xml", "_before_root.xml")), models_copy / name)
+    shutil.copy(os.path.join(HERE, "data", name.replace(".xml", "_before_base_inertial.xml")), models_copy / name)
     before = run()
     assert np.array_equal(now.state, before.state)
     assert now.meta["passive"] == ("native" if native else "python")
