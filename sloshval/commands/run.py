@@ -177,9 +177,10 @@ def handle(args) -> int:
               "files": written, "rrd": args.rrd}
     lines = [f"scenario {scenario.name}: t_end={scenario.t_end:g}, dt_out={scenario.dt_out:g}, "
              f"excitation {scenario.excitation.describe()}"]
-    lines.append(f"{'engine':<12} {'samples':>8} {'max|x1|':>12} {'max|x2|':>12} {'wall [s]':>9}")
+    w = max([12, *(len(name) for name in result["engines"])])  # pinocchio-tree is 14 wide
+    lines.append(f"{'engine':<{w}} {'samples':>8} {'max|x1|':>12} {'max|x2|':>12} {'wall [s]':>9}")
     for name, row in result["engines"].items():
-        lines.append(f"{name:<12} {row['samples']:>8d} {row['max_abs_x1']:>12.6g} {row['max_abs_x2']:>12.6g} "
+        lines.append(f"{name:<{w}} {row['samples']:>8d} {row['max_abs_x1']:>12.6g} {row['max_abs_x2']:>12.6g} "
                      f"{row['wall_s']:>9.3f}")
     for pair, row in result["pairs"].items():
         lines.append(f"{pair:<26} max |dx| {row['max_abs']:.3e}   rms {row['rms']:.3e}")
