@@ -341,7 +341,9 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     PhysicalParams (its J_rod, J_bob are the rig's extra inertias, 0 the MuJoCo engine's small
     defaults: the same file, the same bodies). ``meta`` holds the tolerances, the evaluations and,
     for the parallelogram, the connect's largest residual [m] and tank tilt [rad] at the samples.
-    ``t_eval``: sample there instead (increasing t_bar >= 0; a sweep's measured window).
+    The trajectory's ``physical`` is what the file holds (masses, lengths, inertias read back from
+    the same text by MuJoCo's reader, as the MuJoCo engine reports it); the dynamics use what
+    Pinocchio's parser read. ``t_eval``: sample there instead (increasing t_bar >= 0; a sweep's measured window).
     Raises EngineError when the integration fails (no partial or NaN trajectory)."""
     check_rig(rig)
     rtol, atol = check_rtol("`rtol`", rtol), positive("`atol`", atol)
