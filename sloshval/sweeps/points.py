@@ -101,7 +101,7 @@ def run_scipy_point(spec: ChainSpec, job: PointJob):
     sc = job.scenario
     idx = np.arange(job.n_settle, job.n_settle + job.n_measure + 1)
     if spec.engine.startswith("pinocchio"):
-        from sloshval.engines.pinocchio import simulate_pinocchio  # noqa: PLC0415  (pinocchio, mujoco)
+        from sloshval.engines.pinocchio import simulate_pinocchio  # noqa: PLC0415  (defers pinocchio: sloshval.engines.pinocchio loads it)
 
         traj = simulate_pinocchio(sc.params, job.x0, job.v0, job.t_end, dt_out=job.dt,
                                   excitation=None if sc.excitation.is_zero else sc.excitation,
@@ -109,11 +109,11 @@ def run_scipy_point(spec: ChainSpec, job: PointJob):
                                   rtol=sc.option("pinocchio_rtol"), atol=sc.option("pinocchio_atol"),
                                   t_eval=idx * job.dt)
         return traj.x, (tuple(traj.x[-1]), tuple(traj.v[-1]))
-    from sloshval.engines.scipy import simulate_scipy
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     params = sc.params
     if sc.option("scipy_inertia") != "paper":  # the small inertias of that MuJoCo rig (read from its model)
-        from sloshval.engines.mujoco.engine import rig_physical_params
+        from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
         params = rig_physical_params(sc.params, sc.scale, sc.option("scipy_inertia"))
     traj = simulate_scipy(params, job.x0, job.v0, job.t_end, dt_out=job.dt,
@@ -144,7 +144,7 @@ def mujoco_job(spec: ChainSpec, job: PointJob, timestep: float | None = None) ->
 
 def mujoco_batch(batch: list[dict], nthread: int) -> list:
     """Trajectories of one batch; on a failure each job alone, to tell which (its EngineError)."""
-    from sloshval.engines.mujoco.engine import simulate_mujoco_batch
+    from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     try:
         return simulate_mujoco_batch(batch, nthread=nthread)

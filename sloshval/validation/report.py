@@ -43,10 +43,10 @@ def figure_for_case(case: dict, data: dict, path: str) -> bool:
     curves = data.get("curves") or {}
     if not trajs and not curves:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     panels = (2 if trajs else 0) + (1 if curves else 0)
     fig, axes = plt.subplots(panels, 1, figsize=(7.0, 2.4 * panels), squeeze=False)
@@ -80,10 +80,10 @@ def matrix_figure(matrix: dict, path: str, title: str = "") -> None:
     """A heat map of an engine matrix (``details["matrix"]``: engines, max_error, tolerance): the colour is
     log10 of the max state error of each pair, each cell gives the error and its ratio to the pair's
     tolerance (a ratio above 1 is a failed pair, framed in red)."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     names = list(matrix["engines"])
     err = np.array(matrix["max_error"], dtype=float)

@@ -131,7 +131,7 @@ def tolerances() -> dict:
 
 def _run(quick: bool) -> Measurement:
     try:
-        import sloshval.engines.pinocchio  # noqa: F401  (pinocchio: only to learn whether it imports)
+        import sloshval.engines.pinocchio  # noqa: F401, PLC0415  (defers pinocchio: only to learn whether it imports)
     except ImportError as exc:
         return Measurement(skipped=f"the Pinocchio engine does not import ({type(exc).__name__}: {exc}); "
                                    f"install `pin` (make install)")
