@@ -30,6 +30,8 @@ def test_the_project_keeps_its_layer_contracts():
     ("sloshval/core/checks.py", "import sloshval.commands.run", "layers"),
     # the MuJoCo engine borrowing the equations of motion
     ("sloshval/engines/mujoco/model.py", "import sloshval.model.equations", "never the equations of motion"),
+    # the Pinocchio engine borrowing them
+    ("sloshval/engines/pinocchio.py", "import sloshval.model.equations", "never the equations of motion"),
     # rerun outside viz
     ("sloshval/model/params.py", "import rerun", "nothing but viz imports rerun"),
 ])
