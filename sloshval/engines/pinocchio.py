@@ -67,7 +67,7 @@ DEFAULT_ATOL = 1e-12
 #: Baumgarte gains of the parallelogram's connect, as multiples of the rig's time scale w = sqrt(g/l):
 #: the constraint error e obeys e'' + 2 z w_c e' + w_c^2 e = 0 with w_c = 10 w, z = 1 (critically damped,
 #: ten times faster than the pendulum, slow enough for DOP853 to take in its stride). Measured
-#: drift: see docs/design.md ("The Pinocchio engine").
+#: drift: see docs/design.md ("The Pinocchio engines").
 BAUMGARTE = {"omega_over_w": 10.0, "zeta": 1.0}
 #: proximal settings of constraintDynamics: the point anchor holds 3 rows on a planar rig, one of
 #: them (along the hinge axes, y) identically zero, so the Delassus matrix is singular: the
