@@ -9,7 +9,8 @@ efficiency = steps taken x bare µs per step (measured in the same run) / (wall 
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench continuation``:
 the README demo's exact-orbit continuation alone, per round, and where its time goes
-(sloshval/bench/continuation.py).
+(sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
+and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -26,6 +27,7 @@ import warnings
 import numpy as np
 
 from sloshval.bench.continuation import bench_continuation, continuation_text
+from sloshval.bench.engines import bench_engines, engines_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 from sloshval.engines.mujoco.native import native_status
@@ -37,10 +39,11 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines"),
+                   default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
                         "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
-                        "continuation (default step)")
+                        "continuation; engines: us per t_bar of every rig engine (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -213,6 +216,9 @@ def run(args) -> int:
     elif args.what == "continuation":
         res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
         emit(args, res, continuation_text(res))
+    elif args.what == "engines":
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        emit(args, res, engines_text(res))
     elif args.what == "timestep":
         try:
             ns = tuple(int(v) for v in args.ns.split(","))
