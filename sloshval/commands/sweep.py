@@ -141,6 +141,8 @@ def _text(s: dict) -> str:
             lines.append(f"  timestep for --tol {ts['tol']:g} in x1_max (step doubling on each chain's first point): "
                          f"{min(hs) * 1e3:.4g}..{max(hs) * 1e3:.4g} ms, largest estimate {est:.2g}"
                          + (f"; {missed} chains did not meet it" if missed else ""))
+    for note in (s.get("continuation") or {}).get("notes", []):
+        lines.append(f"  note: {note}")
     for f in s.get("folds", []):
         lines.append(f"  fold of the exact orbits at {swept} = {f['value']:.5g} (x1_max {f['x1_max']:.4g})")
     for name, path in s.get("outputs", {}).items():

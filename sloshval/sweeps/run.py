@@ -8,6 +8,8 @@ import json
 import math
 import os
 import re
+import socket
+import struct
 import sys
 import time
 from collections.abc import Callable
@@ -17,7 +19,7 @@ from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
 from sloshval.sweeps.result import SweepResult, summarize
 from sloshval.sweeps.theory import continuation_model, continue_theory
 
-__all__ = ["execute", "Progress", "check_scheduler", "connect"]
+__all__ = ["execute", "Progress", "check_scheduler", "connect", "probe_scheduler", "HANDSHAKE_TIMEOUT"]
 
 
 class _Store:
@@ -112,9 +114,61 @@ def check_scheduler(address) -> str:
     return address if address.startswith("tcp://") else f"tcp://{address}"
 
 
-def connect(address: str, timeout: float = 5.0):
-    """A dask.distributed Client on a running scheduler, or one-line ValueError."""
-    from distributed import Client
+#: seconds the scheduler has to accept the connection and send its handshake (a Dask scheduler sends its
+#: first message at once; 5 s covers a loaded machine or a slow network without letting a wrong port hang)
+HANDSHAKE_TIMEOUT = 5.0
+#: the largest first message a Dask scheduler's handshake takes (about 100 bytes: compression, python and
+#: pickle versions); a longer one is not a handshake (an HTTP reply read as a frame length asks for exabytes)
+_HANDSHAKE_MAX = 65536
+
+
+def _recv_exactly(sock, n: int, deadline: float) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        sock.settimeout(max(0.01, deadline - time.monotonic()))
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionError("the connection was closed")
+        buf += chunk
+    return buf
+
+
+def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT) -> None:
+    """Check, within ``timeout`` seconds, that a Dask scheduler listens at ``address`` (tcp://HOST:PORT): it
+    accepts the connection and its first message is a Dask handshake (a length-prefixed msgpack map naming
+    its pickle protocol). One-line ValueError otherwise: nothing listening, a silent listener, another
+    protocol (an HTTP server)."""
+    m = re.fullmatch(r"tcp://(\[[0-9a-fA-F:]+\]|[^:]+):(\d+)", address)
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    where = f"--scheduler {address}"
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            try:
+                (size,) = struct.unpack("Q", _recv_exactly(sock, 8, deadline))
+                if not 0 < size <= _HANDSHAKE_MAX:
+                    raise ValueError(f"{where}: what listens there is not a Dask scheduler (its first message is "
+                                     f"not a Dask handshake)")
+                body = _recv_exactly(sock, size, deadline)
+            except TimeoutError:
+                raise ValueError(f"{where}: something listens there but sent no Dask handshake within "
+                                 f"{timeout:g} s: not a Dask scheduler") from None
+    except ValueError:
+        raise
+    except OSError as exc:
+        reason = exc.strerror or (str(exc).splitlines() or [""])[0]
+        raise ValueError(f"{where}: cannot connect to a Dask scheduler there ({type(exc).__name__}: {reason})"
+                         ) from None
+    if b"pickle-protocol" not in body:
+        raise ValueError(f"{where}: what listens there is not a Dask scheduler (its first message is not a Dask "
+                         f"handshake)")
+
+
+def connect(address: str, timeout: float = HANDSHAKE_TIMEOUT):
+    """A dask.distributed Client on a running scheduler (checked first by ``probe_scheduler``, bounded in
+    time), or one-line ValueError."""
+    probe_scheduler(address, timeout)
+    from distributed import Client  # dask: only when a cluster is asked for
 
     try:
         return Client(address, timeout=timeout, set_as_default=False)
@@ -170,7 +224,7 @@ def execute(plan: SweepPlan, *, out_dir: str | None = None, scheduler: str = "lo
         t0 = time.perf_counter()
         theory = store.load_theory(plan)
         if theory is None:
-            theory = continue_theory(plan)
+            theory = continue_theory(plan, chains)
             theory["compute_wall_s"] = time.perf_counter() - t0
             # a branch that failed is not kept: a rerun (perhaps under fixed code, the same key) tries it again
             if theory.get("branches") and all(b.get("available") for b in theory["branches"]):

@@ -446,7 +446,7 @@ def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenar
 def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scenario, tmp_path, monkeypatch):
     calls = []
 
-    def failing(plan):
+    def failing(plan, chains=None):
         calls.append("failed")
         return {"available": False, "model": "eq14", "folds": [],
                 "branches": [{"available": False, "reason": "shooting failed"}]}
@@ -458,7 +458,7 @@ def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scen
     assert calls == ["failed", "failed"]  # computed again, not reused
     assert not list((tmp_path / "out").glob("continuation-*.json"))
 
-    def ok(plan):  # a continuation that succeeded (its content does not matter to the store)
+    def ok(plan, chains=None):  # a continuation that succeeded (its content does not matter to the store)
         calls.append("ok")
         return {"available": True, "model": "eq14", "folds": [], "branches": [{"available": True, "values": [1.8, 1.9], "x1_max": [0.1, 0.1], "x2_max": [0.1, 0.1], "max_modulus": [0.5, 0.5], "stable": [True, True], "folds": [], "message": "", "converged": True, "model": "eq14"}]}
 
