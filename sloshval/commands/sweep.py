@@ -8,6 +8,7 @@ same command again reuses them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 
 from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
@@ -79,7 +80,7 @@ def _num(name: str, text):
 
 
 def handle(args) -> int:
-    from sloshval.sweeps.output import prepare_dir, write_outputs
+    from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
     from sloshval.sweeps.plan import plan_sweep
     from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
@@ -99,13 +100,14 @@ def handle(args) -> int:
     try:
         if args.out:
             prepare_dir(args.out)
-        bar = Progress(plan.npoints, enabled=not args.quiet)
-        result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar, client=client,
-                         continuation=not args.no_continuation)
+        with lock_dir(args.out) if args.out else contextlib.nullcontext():
+            bar = Progress(plan.npoints, enabled=not args.quiet)
+            result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar,
+                             client=client, continuation=not args.no_continuation)
+            paths = write_outputs(result, args.out) if args.out else {}
     finally:
         if client is not None:
             client.close()
-    paths = write_outputs(result, args.out) if args.out else {}
     if args.rrd is not None:
         from sloshval.viz.sweep_recording import record_sweep  # rerun only when a recording is asked for
 

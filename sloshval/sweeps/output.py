@@ -4,6 +4,8 @@ Each file is written under a temporary name and renamed into place."""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import io
 import json
 import math
@@ -14,7 +16,10 @@ import numpy as np
 from sloshval.core import atomic
 from sloshval.core.jsonable import to_jsonable
 
-__all__ = ["prepare_dir", "write_outputs", "plot_sweep", "atomic_write"]
+__all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_write", "LOCK_NAME"]
+
+#: the lock file a sweep holds in its --out folder while it runs (an flock, with the holder's pid in it)
+LOCK_NAME = ".sloshval-sweep.lock"
 
 COLOURS = {"up": "tab:red", "down": "tab:blue", "none": "tab:green"}
 
@@ -29,6 +34,44 @@ def prepare_dir(out_dir: str) -> None:
         raise ValueError(f"--out {out_dir!r}: cannot create the folder: {exc.strerror or exc}") from None
     if not os.access(out_dir, os.W_OK):
         raise ValueError(f"--out {out_dir!r}: the folder is not writable")
+
+
+@contextlib.contextmanager
+def lock_dir(out_dir: str):
+    """Hold ``out_dir`` for one sweep: an exclusive flock on LOCK_NAME inside it, taken at once or refused
+    in one line naming the holder's pid (two sweeps on one folder would both claim its points.parquet).
+    The lock goes with the process (a killed sweep holds nothing); the file is removed at the end."""
+    path = os.path.join(out_dir, LOCK_NAME)
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            raise ValueError(f"--out {out_dir!r}: cannot create its lock file {LOCK_NAME}: "
+                             f"{exc.strerror or exc}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 32).decode("ascii", "replace").strip()
+            os.close(fd)
+            who = f"pid {holder}" if holder.isdigit() else "another process"
+            raise ValueError(f"--out {out_dir!r}: another sweep ({who}) is writing into this folder; wait for it "
+                             f"to end or give another --out") from None
+        # the holder may have removed the file between our open and our lock: then take the new one
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)
 
 
 def atomic_write(path: str, data: bytes) -> None:

@@ -14,7 +14,7 @@ from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 
-__all__ = ["valid_paths", "resolve_path", "set_value", "Vary", "parse_vary", "as_vary", "MAX_POINTS"]
+__all__ = ["valid_paths", "resolve_path", "canonical_path", "set_value", "Vary", "parse_vary", "as_vary", "MAX_POINTS"]
 
 MAX_POINTS = 100_000  #: points in one sweep at most (a typo in a range should not run for a week)
 
@@ -70,6 +70,13 @@ def resolve_path(scenario: Scenario, path) -> tuple[str, int | None, str, str]:
     term = [t for t in _terms(scenario) if not isinstance(t, NoExcitation)][idx]
     check = dict(_numeric_fields(term))[name]
     return table, idx, name, "integer" if check in ("count", "seed") else "number"
+
+
+def canonical_path(scenario: Scenario, path: str) -> str:
+    """The one spelling of the value a PATH names: ``excitation.omega`` of a one-entry excitation is
+    ``excitation[0].omega`` (two spellings of one axis must not pass for two axes)."""
+    table, idx, name, _check = resolve_path(scenario, path)
+    return f"excitation[{idx}].{name}" if table == "excitation" else f"{table}.{name}"
 
 
 def set_value(scenario: Scenario, path: str, value) -> Scenario:

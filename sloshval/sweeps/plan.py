@@ -5,22 +5,26 @@ determines one, the rules of its metrics and timestep included)."""
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import json
 import math
 import numbers
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from sloshval.inputs.excitation.analytic import excitation_period
+from sloshval.inputs.excitation.python import Python
+from sloshval.inputs.excitation.table import Table
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.sweeps import rules
-from sloshval.sweeps.paths import MAX_POINTS, Vary, as_vary, resolve_path, set_value
+from sloshval.sweeps.paths import MAX_POINTS, Vary, as_vary, canonical_path, set_value
 
-__all__ = ["SweepPlan", "ChainSpec", "plan_sweep", "check_count", "product", "SWEEP_ENGINES", "DIRECTIONS", "STARTS",
-           "DEFAULT_BOUND", "DEFAULT_SETTLE", "DEFAULT_MEASURE"]
+__all__ = ["SweepPlan", "ChainSpec", "plan_sweep", "input_digests", "check_count", "product", "SWEEP_ENGINES",
+           "DIRECTIONS", "STARTS", "DEFAULT_BOUND", "DEFAULT_SETTLE", "DEFAULT_MEASURE"]
 
 SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14")
 DIRECTIONS = ("up", "down", "both")
@@ -52,16 +56,56 @@ class ChainSpec:
         s = self.scenario.summary()
         for k in ("name", "path", "t_end", "engines"):
             s.pop(k, None)
-        return {"scenario": s, "engine": self.engine, "swept": self.swept, "values": [repr(v) for v in self.values],
+        return {"scenario": s, "inputs": input_digests(self.scenario), "engine": self.engine,
+                "swept": self.swept, "values": [repr(v) for v in self.values],
                 "outer": [[p, repr(v)] for p, v in self.outer], "direction": self.direction, "start": self.start,
                 "settle": self.settle, "measure": self.measure, "settle_time": self.settle_time,
                 "measure_time": self.measure_time, "timestep": self.timestep, "bound": self.bound, "tol": self.tol,
                 "versions": _versions(self.engine)}
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
         text = json.dumps(self.key_data(), sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+#: the largest source file of a python excitation that is hashed into a chain key (a bigger one is keyed by its
+#: size and modification time: a module of more than 16 MiB is not a hand-written force law)
+_MAX_HASHED = 16 * 1024 * 1024
+
+
+def _source_digest(fn) -> str:
+    """The sha256 of the file that defines ``fn`` (a python excitation's function), or what stands for it."""
+    path = getattr(fn, "__globals__", {}).get("__file__")
+    if path is None:
+        module = sys.modules.get(getattr(fn, "__module__", None) or "")
+        path = getattr(module, "__file__", None)
+    if not path:  # compiled into Python (a builtin): its version says what it computes
+        return f"builtin {getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', '?')} {sys.version}"
+    try:
+        st = os.stat(path)
+        if st.st_size > _MAX_HASHED:
+            return f"{path} {st.st_size} bytes, modified {st.st_mtime_ns}"
+        with open(path, "rb") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()
+    except OSError as exc:
+        return f"{path} unreadable ({exc.strerror or exc})"
+
+
+def input_digests(scenario: Scenario) -> list:
+    """What a chain computes from beyond the scenario's own values: the content of every file its excitation
+    reads (a table's recorded data, the source file of a python excitation's function), one digest each, so
+    that a chain file made before such a file changed is not reused."""
+    out = []
+    for term in scenario.excitation.terms():
+        if isinstance(term, Table):
+            digest = hashlib.sha256()
+            for column in term.data:
+                digest.update(np.ascontiguousarray(column, dtype=float).tobytes())
+            out.append(["table", term.path, digest.hexdigest()])
+        elif isinstance(term, Python):
+            out.append(["python", term.target, _source_digest(term.function)])
+    return out
 
 
 def _versions(engine: str) -> dict:
@@ -164,11 +208,13 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     axes = tuple(as_vary(v) for v in (vary or ()))
     if not axes:
         raise ValueError("--vary is needed at least once: PATH=START:STOP:STEP or PATH=v1,v2,...")
-    paths = [a.path for a in axes]
-    if len(set(paths)) != len(paths):
-        raise ValueError(f"--vary names a PATH twice: {paths!r}")
+    seen: dict[str, str] = {}
     for a in axes:
-        resolve_path(scenario, a.path)
+        same = canonical_path(scenario, a.path)  # checks the PATH (ValueError listing the valid ones)
+        if same in seen:
+            twice = a.path if seen[same] == a.path else f"{seen[same]!r} and {a.path!r} (one value, two spellings)"
+            raise ValueError(f"--vary names a PATH twice: {twice}; each value may be varied once")
+        seen[same] = a.path
     total = math.prod(len(a.values) for a in axes) * (2 if direction == "both" else 1)
     if total > MAX_POINTS:
         raise ValueError(f"--vary: the sweep has {total} points; at most {MAX_POINTS} are allowed")

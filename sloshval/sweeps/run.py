@@ -3,14 +3,17 @@ bar, the scheduler (local threads or processes, or a Dask cluster) and ``execute
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import math
 import os
 import re
+import signal
 import socket
 import struct
 import sys
+import threading
 import time
 from collections.abc import Callable
 
@@ -19,7 +22,8 @@ from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
 from sloshval.sweeps.result import SweepResult, summarize
 from sloshval.sweeps.theory import continuation_model, continue_theory
 
-__all__ = ["execute", "Progress", "check_scheduler", "connect", "probe_scheduler", "HANDSHAKE_TIMEOUT"]
+__all__ = ["execute", "Progress", "check_scheduler", "connect", "probe_scheduler", "die_with_parent",
+           "HANDSHAKE_TIMEOUT"]
 
 
 class _Store:
@@ -39,7 +43,7 @@ class _Store:
                 data = json.load(fh)
         except (OSError, ValueError):
             return None
-        return data if data.get("key") == spec.key and len(data.get("points", [])) == len(spec.values) else None
+        return data if _whole_chain(data, spec) else None
 
     def _theory_path(self, plan: SweepPlan) -> str:
         data = dict(plan.chains[0].key_data(), direction=None, outer=[[a.path, list(a.values)] for a in plan.vary[1:]],
@@ -52,9 +56,13 @@ class _Store:
             return None
         try:
             with open(self._theory_path(plan)) as fh:
-                return json.load(fh)
+                data = json.load(fh)
         except (OSError, ValueError):
             return None
+        # a kept continuation is a table of branches; anything else in its place is computed again
+        ok = isinstance(data, dict) and isinstance(data.get("branches"), list) and all(
+            isinstance(b, dict) for b in data["branches"]) and isinstance(data.get("folds", []), list)
+        return data if ok else None
 
     def save_theory(self, plan: SweepPlan, theory: dict) -> None:
         if self.dir is not None:
@@ -64,6 +72,20 @@ class _Store:
         if self.dir is None:
             return
         _atomic_write(self.path(spec), json.dumps(result, allow_nan=True).encode())
+
+
+def _whole_chain(data, spec: ChainSpec) -> bool:
+    """Whether a chain file's content is a whole chain of ``spec``: anything else (``[]``, ``null``, a
+    truncated or edited file) is corrupt and the chain is computed again."""
+    if not isinstance(data, dict) or data.get("key") != spec.key or data.get("direction") != spec.direction:
+        return False
+    if data.get("outer") != [list(o) for o in spec.outer] or not isinstance(data.get("meta", {}), dict):
+        return False
+    n = len(spec.values)
+    lists = [data.get(k) for k in ("points", "orbits", "states")]
+    if not all(isinstance(v, list) and len(v) == n for v in lists):
+        return False
+    return all(isinstance(p, dict) and spec.swept in p and "diverged" in p and "x1_max" in p for p in lists[0])
 
 
 def _atomic_write(path: str, data: bytes) -> None:
@@ -244,13 +266,54 @@ def _run_processes(plan, todo, workers, done, progress):
         return
     import concurrent.futures as cf
 
-    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
+                                initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(run_chain, plan.chains[i]): i for i in todo}
         for fut in cf.as_completed(futures):
             i = futures[fut]
             done(i, fut.result())
             if progress is not None:
                 progress(len(plan.chains[i].values))
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: how often a pool worker looks whether the sweep that started it is still there (the fallback where the
+#: kernel's parent-death signal is not to be had)
+WATCH_PERIOD_S = 1.0
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """A pool worker's initializer: end this worker when the sweep that started it (``parent_pid``) ends,
+    however it ends (SIGKILL included), instead of running on reparented to init. On Linux the kernel sends
+    SIGKILL at the parent's death (prctl PR_SET_PDEATHSIG); everywhere, a daemon thread checks every
+    WATCH_PERIOD_S that this worker's parent is the one it started with and that the sweep still exists."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the watchdog below still ends the worker
+    ppid = os.getppid()  # the sweep (fork) or the fork server that dies with it
+
+    def orphaned() -> bool:
+        if os.getppid() != ppid or ppid == 1:
+            return True
+        try:
+            os.kill(parent_pid, 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:  # a process of another user holds the number: not ours, but alive
+            return False
+        return False
+
+    if orphaned():  # the sweep died before the death signal was armed
+        os._exit(1)
+
+    def watch():
+        while not orphaned():
+            time.sleep(WATCH_PERIOD_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sloshval-parent-watch", daemon=True).start()
 
 
 def _run_dask(client, plan, todo, done, progress):

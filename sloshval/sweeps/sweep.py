@@ -39,6 +39,8 @@ progress, schedulers) and ``output`` (what --out holds).
 
 from __future__ import annotations
 
+import contextlib
+
 from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, check_count, plan_sweep
 from sloshval.sweeps.result import SweepResult
 from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
@@ -62,7 +64,7 @@ def sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree
     ``tol`` (MuJoCo engines): the accuracy asked in x1_max; each chain's timestep is chosen for it
     by step doubling on the chain's first point (see TOL_TRIES) and stated in the summary.
     """
-    from sloshval.sweeps.output import write_outputs
+    from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
 
     plan = plan_sweep(scenario, vary, direction=direction, engine=engine, start=start, settle=settle,
                       measure=measure, settle_time=settle_time, measure_time=measure_time, timestep=timestep,
@@ -73,15 +75,14 @@ def sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree
     client = connect(scheduler) if scheduler != "local" else None
     try:
         if out is not None:
-            from sloshval.sweeps.output import prepare_dir
-
             prepare_dir(out)
-        bar = Progress(plan.npoints) if progress else None
-        result = execute(plan, out_dir=out, scheduler=scheduler, workers=workers, progress=bar, client=client,
-                         continuation=continuation)
+        with lock_dir(out) if out is not None else contextlib.nullcontext():
+            bar = Progress(plan.npoints) if progress else None
+            result = execute(plan, out_dir=out, scheduler=scheduler, workers=workers, progress=bar, client=client,
+                             continuation=continuation)
+            if out is not None:
+                write_outputs(result, out)
     finally:
         if client is not None:
             client.close()
-    if out is not None:
-        write_outputs(result, out)
     return result
