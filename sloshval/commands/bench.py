@@ -17,10 +17,12 @@ drift over every variant alike.
 from __future__ import annotations
 
 import statistics
+import sys
 import time
 import warnings
 
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
+from sloshval.inputs.limits import MAX_BENCH_ROLLOUTS, check_size, check_work
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -58,17 +60,26 @@ def _summary(samples: list[float]) -> dict:
     return {"min": min(samples), "median": statistics.median(samples)}
 
 
-def _interleaved(variants: dict, repeats: int) -> dict:
-    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds."""
+#: steps (all variants, all rounds) above which `bench step` reports each round on stderr: about 10 s at 5 us
+LONG_BENCH_STEPS = 2_000_000
+
+
+def _interleaved(variants: dict, repeats: int, log=None) -> dict:
+    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds (``log``: a line per round)."""
     out = {name: [] for name in variants}
-    for _ in range(repeats):
+    t0 = time.perf_counter()
+    for k in range(repeats):
         for name, fn in variants.items():
             out[name].append(fn())
+        if log is not None:
+            el = time.perf_counter() - t0
+            log(f"bench step: round {k + 1}/{repeats} done, {el:.0f} s, about {el / (k + 1) * (repeats - k - 1):.0f} "
+                f"s left")
     return out
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict:
+def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, log=None) -> dict:
     import mujoco
     import numpy as np
     from mujoco import rollout
@@ -80,6 +91,10 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
+    check_size("--nroll", nroll, MAX_BENCH_ROLLOUTS, why="rollouts in one timed batch")
+    # every variant (bare, python and native, 1 and 2 threads) runs the batch once per round and once to warm up
+    steps = check_work(float(nroll) * nstep * (repeats + 1) * 6, "--nroll x --nstep x (--repeats + 1) x 6 variants")
+    log = log if steps > LONG_BENCH_STEPS else None
     P = params.to_physical()
     dt, _ = step_plan(P, 0.05, None, rig)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -113,7 +128,7 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
         nmodels, ninit = batch(native_config(P, None))
         variants["native"] = timer(nmodels, ninit, 1)
         variants["native_2threads"] = timer(nmodels, ninit, 2)
-    samples = _interleaved(variants, repeats)
+    samples = _interleaved(variants, repeats, log)
     res = {name: _summary(v) for name, v in samples.items()}
     out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": nstep, "repeats": repeats, "us_per_step": res,
            "native": ok, "native_note": reason,
@@ -195,8 +210,6 @@ def _timestep_text(rows) -> str:
 def run(args) -> int:
     params = params_from_args(args)
     if args.what == "sweep":
-        import sys
-
         from sloshval.bench.sweep import bench_sweep, sweep_text
 
         if args.tol is not None and not (args.tol > 0 and args.tol < 1):
@@ -215,6 +228,7 @@ def run(args) -> int:
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
         res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
-                      5 if args.repeats is None else args.repeats)
+                      5 if args.repeats is None else args.repeats,
+                      log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, _step_text(res))
     return 0

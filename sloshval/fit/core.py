@@ -45,7 +45,15 @@ import numpy as np
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
 from sloshval.fit.space import Space, make_space
-from sloshval.fit.spec import FIT_ENGINES, FitSpec, check_names, load_fit_scenario, parse_bounds, parse_n_range
+from sloshval.fit.spec import (
+    FIT_ENGINES,
+    FitSpec,
+    check_fit_values,
+    check_names,
+    load_fit_scenario,
+    parse_bounds,
+    parse_n_range,
+)
 from sloshval.fit.verdict import WEAK_FRACTION, bic, identifiability, statistics
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
@@ -200,12 +208,10 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
         raise ValueError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
     record = data if isinstance(data, Record) else read_record(data, units=units)
     where = record.path or "record"
-    starts = int(starts if starts is not None else spec.starts)
-    if starts < 1:
-        raise ValueError(f"--starts must be an integer >= 1, got {starts!r}")
-    seed = int(seed if seed is not None else spec.seed)
-    rtol = float(rtol if rtol is not None else spec.rtol)
-    max_iter = int(max_iter if max_iter is not None else spec.max_iter)
+    given = check_fit_values(**{k: v for k, v in (("starts", starts), ("seed", seed), ("rtol", rtol),
+                                                   ("max_iter", max_iter)) if v is not None})
+    starts, seed = given.get("starts", spec.starts), given.get("seed", spec.seed)
+    rtol, max_iter = given.get("rtol", spec.rtol), given.get("max_iter", spec.max_iter)
     fit_initial = bool(fit_initial if fit_initial is not None else spec.fit_initial)
     names, profile_n = check_names(fit if fit else spec.fit, fit_initial)
     n_range_given = n_range is not None

@@ -9,9 +9,14 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 
+from sloshval.core.checks import show
+from sloshval.core.errors import InputError
+from sloshval.core.options import MAX_RTOL
+from sloshval.inputs.limits import MAX_FIT_ITER, MAX_FIT_STARTS, check_size
 from sloshval.inputs.scenario import Scenario, scenario_from_dict
 
-__all__ = ["FitSpec", "load_fit_scenario", "FIT_ENGINES", "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
+__all__ = ["FitSpec", "load_fit_scenario", "check_fit_values", "MIN_FIT_RTOL", "FIT_ENGINES",
+           "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
            "check_names", "parse_bounds", "parse_n_range", "pair_bounds"]
 
 DIMENSIONLESS_NAMES = ("beta", "delta1", "delta2", "theta0", "nu", "lam", "mu")
@@ -19,6 +24,33 @@ PHYSICAL_NAMES = ("b", "c", "d", "k", "theta0")
 INITIAL_NAMES = ("x1_0", "x2_0", "v1_0", "v2_0")
 FIT_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "mujoco")
 _FIT_KEYS = ("fit", "bounds", "starts", "seed", "n_range", "units", "engine", "rtol", "max_iter", "fit_initial")
+
+
+#: the tightest rtol a fit may ask: scipy's solve_ivp raises any rtol below 100 machine epsilons (2.2e-14) to
+#: that, with a warning, so a tighter one would not be the tolerance used
+MIN_FIT_RTOL = 1e-13
+
+
+def check_fit_values(prefix: str = "--", **values) -> dict:
+    """The sizes and tolerances of a fit checked (``starts``, ``seed``, ``rtol``, ``max_iter``, those given):
+    one InputError naming the field (``prefix`` + name: ``--starts`` or ``path: [fit] starts``)."""
+    out = {}
+    for name, value in values.items():
+        field_ = f"{prefix}{name.replace('_', '-') if prefix == '--' else name}"
+        if name == "starts":
+            out[name] = check_size(field_, value, MAX_FIT_STARTS, why="each start is a whole fit")
+        elif name == "max_iter":
+            out[name] = check_size(field_, value, MAX_FIT_ITER, minimum=0, why="iterations of one fit")
+        elif name == "seed":
+            out[name] = check_size(field_, value, 2**63 - 1, minimum=0, why="a seed of numpy's generator")
+        elif name == "rtol":
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            if not ok or not MIN_FIT_RTOL <= value <= MAX_RTOL:
+                raise InputError(f"{field_} must be a number in [{MIN_FIT_RTOL:g}, {MAX_RTOL:g}] (scipy does not "
+                                 f"integrate tighter than 100 machine epsilons; looser steps do not follow the wall), "
+                                 f"got {show(value)}", field_, value)
+            out[name] = float(value)
+    return out
 
 
 @dataclass(frozen=True)
@@ -70,6 +102,8 @@ def load_fit_scenario(path) -> tuple[Scenario, FitSpec]:
         kw["bounds"] = {k: pair_bounds(f"{path}: [fit] bounds.{k}", v) for k, v in b.items()}
     if "n_range" in kw:
         kw["n_range"] = parse_n_range(kw["n_range"], f"{path}: [fit] n_range")
+    kw.update(check_fit_values(f"{path}: [fit] ", **{k: kw[k] for k in ("starts", "seed", "rtol", "max_iter")
+                                                     if k in kw}))
     try:
         return scenario, FitSpec(**kw)
     except TypeError as exc:

@@ -16,22 +16,41 @@ the cost, instead of exhausting memory or running for days:
 - the wall force beta x1^(2n-1) must be a double at the initial state (|x1|^(2n-1) beta < 1e300).
 
 Bounds of single values (the random excitation's ``count``) sit with the value's check.
+
+Counts the user gives that set the size of a computation other than one run (``check_size``, the caps
+below, each with its reason), refused before anything is computed:
+
+- ``fit --starts`` at most ``MAX_FIT_STARTS``; ``[fit] max_iter`` at most ``MAX_FIT_ITER``.
+- ``bench step``: ``--nroll`` at most ``MAX_BENCH_ROLLOUTS``, and nroll x nstep x repeats x variants at
+  most ``MAX_STEPS`` (the same step budget as one run).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 
 from sloshval.core.checks import show
 from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 
-__all__ = ["MAX_SAMPLES", "MAX_STEPS", "STEPS_PER_CYCLE", "check_samples", "check_run_cost", "excitation_bounds"]
+__all__ = ["MAX_SAMPLES", "MAX_STEPS", "STEPS_PER_CYCLE", "MAX_FIT_STARTS", "MAX_FIT_ITER", "MAX_BENCH_ROLLOUTS",
+           "check_samples", "check_run_cost", "check_size", "check_work", "excitation_bounds"]
 
 MAX_SAMPLES = 5_000_000
 #: 1e8 steps: about 10 minutes of MuJoCo's RK4 on the tree rig (5 us a step), hours of scipy
 MAX_STEPS = 100_000_000
 STEPS_PER_CYCLE = 20
+#: fit starts: each is a whole Levenberg-Marquardt fit on the growing windows; the README example takes 77 s for
+#: 2 starts at 3 values of n (about 13 s a fit), so 1000 starts are some 4 hours: more is a typo, not a plan
+MAX_FIT_STARTS = 1000
+#: Levenberg-Marquardt iterations per fit (each one integration per fitted parameter and one more); the fits
+#: of the coverage cases converge in under 40 (the default): 1000 leaves room and bounds a fit that stalls
+MAX_FIT_ITER = 1000
+#: rollouts in one `bench step` batch: each is compiled into its own model (15 kB of buffers, measured for the
+#: parallelogram rig) and the batch is timed as one call on 1 or 2 threads; 4096 are 60 MB and hundreds of
+#: rollouts per thread, far past where the time per step stops changing with the batch size
+MAX_BENCH_ROLLOUTS = 4096
 _HUGE = 1e300
 
 
@@ -43,6 +62,26 @@ def check_samples(t_end: float, dt_out: float, where: str = "") -> int:
                          f"at most {MAX_SAMPLES:.3g} are allowed (raise dt_out or shorten t_end)",
                          f"{where}dt_out", dt_out)
     return count
+
+
+def check_size(field: str, value, cap: int, minimum: int = 1, why: str = "") -> int:
+    """An integer the user gives that sets the size of a computation: an integer in [minimum, cap], else one
+    InputError naming ``field`` (``why`` says what the cap bounds)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"{field} must be an integer in [{minimum}, {cap}], got {show(value)}", field, value)
+    if not minimum <= int(value) <= cap:
+        reason = f" ({why})" if why else ""
+        shown = str(int(value)) if abs(int(value)) < 10**15 else f"{float(value):.3g}"
+        raise InputError(f"{field} must be an integer in [{minimum}, {cap}]{reason}, got {shown}", field, value)
+    return int(value)
+
+
+def check_work(steps: float, fields: str, cap: float = MAX_STEPS) -> float:
+    """Refuse a computation of ``steps`` integration steps above ``cap``; ``fields`` names what sets it."""
+    if steps > cap:
+        raise InputError(f"{fields} asks for {steps:.3g} integration steps; at most {cap:.3g} are allowed "
+                         f"(about 10 minutes at 5 us a step)", fields.split()[0], None)
+    return steps
 
 
 def excitation_bounds(excitation) -> tuple[float, float, str]:
