@@ -155,7 +155,7 @@ def _recv_exactly(sock, n: int, deadline: float) -> bytes:
     return buf
 
 
-def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT) -> None:
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
     """Check, within ``timeout`` seconds, that a Dask scheduler listens at ``address`` (tcp://HOST:PORT): it
     accepts the connection and its first message is a Dask handshake (a length-prefixed msgpack map naming
     its pickle protocol). One-line ValueError otherwise: nothing listening, a silent listener, another
@@ -163,6 +163,7 @@ def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT) -> None:
     m = re.fullmatch(r"tcp://(\[[0-9a-fA-F:]+\]|[^:]+):(\d+)", address)
     host, port = m.group(1).strip("[]"), int(m.group(2))
     where = f"--scheduler {address}"
+    timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
     deadline = time.monotonic() + timeout
     try:
         with socket.create_connection((host, port), timeout=timeout) as sock:
@@ -186,9 +187,10 @@ def probe_scheduler(address: str, timeout: float = HANDSHAKE_TIMEOUT) -> None:
                          f"handshake)")
 
 
-def connect(address: str, timeout: float = HANDSHAKE_TIMEOUT):
+def connect(address: str, timeout: float | None = None):
     """A dask.distributed Client on a running scheduler (checked first by ``probe_scheduler``, bounded in
-    time), or one-line ValueError."""
+    time: ``timeout``, default HANDSHAKE_TIMEOUT), or one-line ValueError."""
+    timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
     probe_scheduler(address, timeout)
     from distributed import Client  # dask: only when a cluster is asked for
 

@@ -10,6 +10,7 @@ from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import resolve_path, set_value
 from sloshval.sweeps.plan import SweepPlan, product
+from sloshval.theory.orbits.forced_periodic import continue_periodic
 
 __all__ = ["continuation_model", "continue_theory", "bounded_stretch", "Budget", "MAX_SHOOTS", "MAX_WALL_S"]
 
@@ -30,15 +31,16 @@ class Budget(Exception):
 class _Meter:
     """Counts the model evaluations of one branch against MAX_SHOOTS and the sweep's deadline."""
 
-    def __init__(self, deadline: float, shoots: int = MAX_SHOOTS):
-        self.deadline, self.left, self.shoots = deadline, shoots, shoots
+    def __init__(self, deadline: float, wall: float):
+        self.deadline, self.wall = deadline, wall
+        self.left = self.shoots = MAX_SHOOTS
 
     def tick(self) -> None:
         self.left -= 1
         if self.left < 0:
             raise Budget(f"the continuation was stopped after {self.shoots} shooting integrations (its budget)")
         if time.monotonic() > self.deadline:
-            raise Budget(f"the continuation was stopped after {MAX_WALL_S:g} s (its budget)")
+            raise Budget(f"the continuation was stopped after {self.wall:g} s (its budget)")
 
 
 def bounded_stretch(values, diverged) -> tuple[float, float] | None:
@@ -79,8 +81,6 @@ def continue_theory(plan: SweepPlan, chains=None) -> dict:
     the longest stretch of swept values whose points stayed bounded, and a note says so (a diverging value,
     ``excitation.amplitude = 1e6``, makes every period's integration arbitrarily stiff). Each branch has a
     budget of MAX_SHOOTS integrations, all of them MAX_WALL_S seconds."""
-    from sloshval.theory.orbits.forced_periodic import continue_periodic
-
     if plan.measure_time is not None or plan.period is None:
         return {"available": False, "reason": "the excitation is not periodic: no forced periodic orbit to continue"}
     swept = plan.vary[0]
@@ -114,7 +114,7 @@ def continue_theory(plan: SweepPlan, chains=None) -> dict:
             if span != (lo, hi):
                 notes.append(f"continuation{where} over {swept.path} = {span[0]:g}..{span[1]:g} only: the sweep's "
                              f"points diverged at {bad}")
-        meter = _Meter(deadline)
+        meter = _Meter(deadline, MAX_WALL_S)
 
         def system_at(value, base=base, meter=meter):
             meter.tick()

@@ -1,0 +1,434 @@
+"""Hostile runs, one table per class, each row an example of the second audit: hangs and unbounded work,
+orphaned processes, silent stale or wrong results, tracebacks. Each row asserts its class's rule:
+
+- hangs and unbounded work: refused in one line, exit 2, within seconds, nothing written; or, where the
+  work is legitimate (a sweep whose values diverge), finished with a stated note;
+- orphans: a sweep killed with SIGKILL leaves none of its pool workers alive;
+- stale or wrong results: a changed input is computed again, never reused; an ambiguous or contended
+  request is refused in one line naming what collides; a corrupt file in --out is computed again.
+
+The classes of argument and file input (code execution, echoes, float spellings, [tank] overrides,
+engine logs, fit quality) are in test_hostile.py.
+"""
+
+import http.server
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import pytest
+
+from sloshval.cli import main
+from sloshval.sweeps import run as sweep_run
+from sloshval.sweeps import theory as sweep_theory
+from sloshval.sweeps.output import LOCK_NAME, lock_dir
+from sloshval.sweeps.plan import plan_sweep
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+FIT_SCENARIO = os.path.join(ROOT, "models", "scenarios", "fit-free-decay.toml")
+FIT_DATA = os.path.join(ROOT, "models", "data", "fit-free-decay.csv")
+
+SWEEP = """
+    name = "hostile-sweep"
+    [params]
+    delta1 = 0.02
+    delta2 = 0.02
+    [excitation]
+    kind = "harmonic"
+    axis = "x"
+    amplitude = 0.4
+    omega = 1.9
+    [run]
+    t_end = 10.0
+    dt_out = 0.1
+"""
+
+TABLE_SWEEP = """
+    name = "hostile-table"
+    [excitation]
+    kind = "table"
+    path = "force.csv"
+    [run]
+    t_end = 4.0
+    dt_out = 0.1
+"""
+
+#: a cheap sweep: the eq. (14) engine, two periods settled and two measured, one process
+QUICK = ["--engine", "scipy-eq14", "--settle", "2", "--measure", "2", "--workers", "1", "--no-continuation",
+         "--quiet"]
+
+
+@pytest.fixture
+def sweep_file(tmp_path):
+    path = tmp_path / "sweep.toml"
+    path.write_text(textwrap.dedent(SWEEP))
+    return str(path)
+
+
+def run_cli(capsys, argv):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line(code, err, command, match):
+    assert code == 2, err
+    assert err.startswith(f"sloshval {command}: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err and re.search(match, err), err
+
+
+# ------------------------------------------------------------------ hangs and unbounded work
+def _silent_listener():
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    sock.listen()
+    return sock, sock.getsockname()[1], sock.close
+
+
+def _http_server():
+    srv = http.server.HTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+
+    def stop():
+        srv.shutdown()
+        srv.server_close()
+    return srv, srv.server_port, stop
+
+
+def _chatty_listener():
+    """Answers every connection at once with an HTTP error (read as a Dask frame length: exabytes)."""
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    sock.listen()
+
+    def serve():
+        while True:
+            try:
+                conn, _ = sock.accept()
+            except OSError:
+                return
+            conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+            time.sleep(0.5)
+            conn.close()
+    threading.Thread(target=serve, daemon=True).start()
+    return sock, sock.getsockname()[1], sock.close
+
+
+#: (id, listener, what the line says); the handshake's bound is made 1 s here (HANDSHAKE_TIMEOUT, 5 s by default)
+SCHEDULERS = [
+    ("silent-listener", _silent_listener, r"sent no Dask handshake within 1 s: not a Dask scheduler"),
+    ("http-server", _http_server, r"sent no Dask handshake within 1 s: not a Dask scheduler"),
+    ("http-reply", _chatty_listener, r"what listens there is not a Dask scheduler"),
+]
+
+
+@pytest.mark.parametrize("listener,match", [s[1:] for s in SCHEDULERS], ids=[s[0] for s in SCHEDULERS])
+def test_hang_a_scheduler_that_is_no_dask_scheduler_is_refused_in_seconds(sweep_file, tmp_path, capsys, monkeypatch,
+                                                                          listener, match):
+    monkeypatch.setattr(sweep_run, "HANDSHAKE_TIMEOUT", 1.0)
+    _, port, stop = listener()
+    out = tmp_path / "out"
+    try:
+        t0 = time.monotonic()
+        code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
+                                           "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out)])
+        wall = time.monotonic() - t0
+    finally:
+        stop()
+    assert_one_line(code, err, "sweep", match)
+    assert wall < 10.0, wall  # the handshake's bound, not the 120 s the audit waited
+    assert not out.exists()
+
+
+def _diverging_sweep(capsys, sweep_file, out):
+    code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.amplitude=0.4,0.5,1e6",
+                                       "--engine", "mujoco-tree", "--settle", "2", "--measure", "2", "--workers", "1",
+                                       "--quiet", "--out", str(out), "--json"])
+    assert code == 0, err
+    return json.loads(text)
+
+
+NOTE = "continuation over excitation.amplitude = 0.4..0.5 only: the sweep's points diverged at 1e+06"
+
+
+def test_hang_a_diverging_swept_value_is_left_out_of_the_continuation(sweep_file, tmp_path, capsys, monkeypatch):
+    # the MuJoCo chains finish (the 1e6 points diverge); the continuation is asked only over the bounded values.
+    # Its cost is not this test's business (the slow test below runs it): what it is asked is
+    asked = []
+
+    def asked_only(system_at, value_range, *a, **k):
+        asked.append(tuple(value_range))
+        raise sweep_theory.Budget("stopped here by the test")
+
+    monkeypatch.setattr(sweep_theory, "continue_periodic", asked_only)
+    s = _diverging_sweep(capsys, sweep_file, tmp_path / "out")
+    assert s["diverged"] >= 1 and asked == [(0.4, 0.5)]
+    assert NOTE in s["continuation"]["notes"]
+    assert {"points.parquet", "sweep.json", "sweep.png"} <= set(os.listdir(tmp_path / "out"))
+
+
+@pytest.mark.slow
+def test_hang_a_diverging_swept_value_ends_with_a_note(sweep_file, tmp_path, capsys, monkeypatch):
+    # the real continuation, its budget made small so that the test ends in a minute (the rule is the same)
+    monkeypatch.setattr(sweep_theory, "MAX_SHOOTS", 40)
+    t0 = time.monotonic()
+    s = _diverging_sweep(capsys, sweep_file, tmp_path / "out")
+    assert time.monotonic() - t0 < 300.0  # the audit's run never ended
+    assert NOTE in s["continuation"]["notes"]
+
+
+def test_hang_a_continuation_over_its_budget_is_cut_off(sweep_file, monkeypatch):
+    # a continuation that never ends on its own (it asks for the model at one value after another)
+    def endless(system_at, value_range, start, **k):
+        while True:
+            system_at(start)
+
+    monkeypatch.setattr(sweep_theory, "continue_periodic", endless)
+    monkeypatch.setattr(sweep_theory, "MAX_SHOOTS", 50)
+    plan = plan_sweep(sweep_file, "excitation.omega=1.9,2.0", engine="scipy-eq14", direction="up")
+    res = sweep_theory.continue_theory(plan, [])
+    reason = "the continuation was stopped after 50 shooting integrations (its budget)"
+    assert not res["available"] and res["branches"][0]["reason"] == reason
+    assert res["notes"] == [f"no continuation: {reason}"]
+    monkeypatch.setattr(sweep_theory, "MAX_SHOOTS", 10**9)
+    monkeypatch.setattr(sweep_theory, "MAX_WALL_S", 0.2)
+    t0 = time.monotonic()
+    res = sweep_theory.continue_theory(plan, [])
+    assert time.monotonic() - t0 < 5.0
+    assert res["branches"][0]["reason"] == "the continuation was stopped after 0.2 s (its budget)"
+
+
+def test_hang_bounded_stretch_keeps_the_longest_run_of_bounded_values():
+    assert sweep_theory.bounded_stretch([0.4, 0.5, 1e6], {1e6}) == (0.4, 0.5)
+    assert sweep_theory.bounded_stretch([1, 2, 3, 4, 5, 6], {3}) == (4, 6)
+    assert sweep_theory.bounded_stretch([1, 2, 3], {2}) is None
+    assert sweep_theory.bounded_stretch([3, 1, 2], set()) == (1, 3)
+
+
+SIZES = [
+    ("fit-starts", ["fit", FIT_SCENARIO, "--data", FIT_DATA, "--fit", "beta", "--starts", "100000"],
+     "fit", r"--starts must be an integer in \[1, 1000\] \(each start is a whole fit\), got 100000"),
+    ("fit-starts-huge", ["fit", FIT_SCENARIO, "--data", FIT_DATA, "--fit", "beta", "--starts", "9" * 300],
+     "fit", r"--starts must be an integer in \[1, 1000\] .*got 1e\+300$"),
+    ("bench-nroll", ["bench", "--nroll", "100000000"], "bench",
+     r"--nroll must be an integer in \[1, 4096\] \(rollouts in one timed batch\), got 100000000"),
+    ("bench-steps", ["bench", "--nroll", "4000", "--nstep", "1000000"], "bench",
+     r"--nroll x --nstep x \(--repeats \+ 1\) x 6 variants asks for 1\.44e\+11 integration steps; at most 1e\+08"),
+]
+
+
+@pytest.mark.parametrize("argv,command,match", [s[1:] for s in SIZES], ids=[s[0] for s in SIZES])
+def test_hang_user_sized_work_is_capped_before_it_starts(tmp_path, capsys, monkeypatch, argv, command, match):
+    monkeypatch.chdir(tmp_path)
+    t0 = time.monotonic()
+    code, text, err = run_cli(capsys, argv)
+    assert_one_line(code, err, command, match.rstrip("$"))
+    assert time.monotonic() - t0 < 30.0 and os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------ orphans
+def _children(pid: int) -> list[int]:
+    out = []
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            try:
+                with open(f"/proc/{name}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has ended (its parent reaps it)
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc to find the pool's workers")
+def test_orphans_a_process_pool_sweep_killed_with_sigkill_leaves_no_worker(sweep_file, tmp_path):
+    # a 2-D map on the scipy engine: one process per chain; long chains, so the workers are busy when killed
+    argv = [sys.executable, "-m", "sloshval", "sweep", sweep_file, "--vary", "excitation.omega=1.8,1.9,2.0",
+            "--vary", "excitation.amplitude=0.3,0.4", "--engine", "scipy", "--settle", "400", "--measure", "2",
+            "--workers", "2", "--no-continuation", "--quiet", "--out", str(tmp_path / "out")]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        workers = []
+        while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+            workers = _children(proc.pid)
+        assert len(workers) >= 2, "the sweep never started its pool"
+        time.sleep(0.5)  # the workers have taken their chains
+        workers = _children(proc.pid)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        # the kernel's parent-death signal is immediate; the watchdog fallback looks every WATCH_PERIOD_S (1 s)
+        deadline = time.monotonic() + 10
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        survivors = [w for w in workers if _alive(w)]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    for w in survivors:  # never leave them running, whatever the assertion says
+        os.kill(w, signal.SIGKILL)
+    assert survivors == []
+
+
+# ------------------------------------------------------------------ silent stale or wrong results
+def _table_sweep(tmp_path, rows):
+    (tmp_path / "force.csv").write_text("t,fx,fy\n" + "".join(f"{t},{fx},0\n" for t, fx in rows))
+    path = tmp_path / "table.toml"
+    path.write_text(textwrap.dedent(TABLE_SWEEP))
+    return str(path)
+
+
+def test_stale_a_changed_table_file_is_computed_again(tmp_path, capsys):
+    sc = _table_sweep(tmp_path, [(0, 0.0), (2, 0.3), (4, 0.0)])
+    argv = ["sweep", sc, "--vary", "params.delta1=0.01,0.02", "--start", "scenario", "--settle-time", "0.5",
+            "--measure-time", "1.0", *QUICK, "--out", str(tmp_path / "out"), "--json"]
+    code, text, err = run_cli(capsys, argv)
+    assert code == 0, err
+    first = json.loads(text)
+    code, text, err = run_cli(capsys, argv)
+    assert code == 0 and json.loads(text)["reused_chains"] == 1  # unchanged: reused
+    _table_sweep(tmp_path, [(0, 0.0), (2, 0.6), (4, 0.0)])  # the same scenario file, another record
+    code, text, err = run_cli(capsys, argv)
+    again = json.loads(text)
+    assert code == 0 and again["reused_chains"] == 0, err
+    assert [p["x1_max"] for p in again["points"]] != [p["x1_max"] for p in first["points"]]
+
+
+def test_stale_a_changed_python_source_changes_the_chain_key(sweep_file, tmp_path):
+    import importlib.util
+
+    from sloshval.inputs.excitation.python import Python
+
+    src = tmp_path / "force_law.py"
+
+    def key_with(body):
+        src.write_text(f"def force(t):\n    return ({body}, 0.0)\n")
+        spec = importlib.util.spec_from_file_location("hostile_force_law", src)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        plan = plan_sweep(sweep_file, "params.delta1=0.01,0.02", engine="scipy-eq14", direction="up")
+        sc = plan.scenario.replace(excitation=Python.from_callable(module.force))
+        return plan.chains[0].__class__(**{**plan.chains[0].__dict__, "scenario": sc}).key
+
+    assert key_with("0.1") == key_with("0.1")
+    assert key_with("0.1") != key_with("0.2")  # the same target, another function body: another chain
+
+
+def test_wrong_one_axis_under_two_spellings_is_refused(sweep_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", "--vary",
+                                       "excitation[0].omega=1.8,2.1", *QUICK, "--out", str(out)])
+    assert_one_line(code, err, "sweep", r"--vary names a PATH twice: 'excitation.omega' and 'excitation\[0\]\.omega' "
+                                        r"\(one value, two spellings\)")
+    assert not out.exists()
+
+
+def test_wrong_two_sweeps_on_one_out_the_second_is_refused_naming_the_holder(sweep_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    with lock_dir(str(out)):  # a sweep in progress on out/ (this process holds its lock)
+        before = sorted(os.listdir(out))
+        t0 = time.monotonic()
+        code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
+                                           "--out", str(out)])
+        assert time.monotonic() - t0 < 10.0  # at once, not after computing
+        assert_one_line(code, err, "sweep", rf"--out '.*out': another sweep \(pid {os.getpid()}\) is writing into "
+                                            r"this folder")
+        assert sorted(os.listdir(out)) == before == [LOCK_NAME]
+    assert os.listdir(out) == []  # the lock goes with its holder
+    code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
+                                       "--out", str(out)])
+    assert code == 0, err and LOCK_NAME not in os.listdir(out)
+
+
+@pytest.mark.slow  # two real processes (20 s); the rule is the row above's
+def test_wrong_two_sweep_processes_on_one_out(sweep_file, tmp_path):
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "sloshval", "sweep", sweep_file, "--vary", "excitation.omega=1.8,1.9,2.0",
+            "--engine", "scipy-eq14", "--settle", "60", "--measure", "2", "--workers", "1", "--no-continuation",
+            "--quiet", "--out", str(out)]
+    first = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / LOCK_NAME).exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        second = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+        assert first.wait(timeout=300) == 0, first.stderr.read()
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait()
+    assert second.returncode == 2 and second.stderr.count("\n") == 1, second.stderr
+    assert f"another sweep (pid {first.pid}) is writing into this folder" in second.stderr
+
+
+CORRUPT = ["[]", "null", "{}", '"chain"', "3", '{"key": "KEY", "points": 3}', '{"key": "KEY", "points": [null]}']
+
+
+@pytest.mark.parametrize("content", CORRUPT)
+def test_wrong_a_corrupt_chain_file_is_computed_again(sweep_file, tmp_path, capsys, content):
+    out = tmp_path / "out"
+    argv = ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK, "--direction", "up", "--out", str(out),
+            "--json"]
+    code, text, err = run_cli(capsys, argv)
+    assert code == 0, err
+    good = json.loads(text)["points"]
+    (chain,) = [f for f in os.listdir(out) if f.startswith("chain-")]
+    key = chain[len("chain-"):-len(".json")]
+    (out / chain).write_text(content.replace("KEY", key))
+    code, text, err = run_cli(capsys, argv)
+    assert code == 0 and "Traceback" not in err, err
+    s = json.loads(text)
+    assert s["reused_chains"] == 0 and s["points"] == good
+    assert json.loads((out / chain).read_text())["key"] == key  # rewritten whole
+
+
+@pytest.mark.parametrize("content", ["[]", "null", '{"branches": 3}'])
+def test_wrong_a_corrupt_continuation_file_is_computed_again(sweep_file, tmp_path, monkeypatch, content):
+    from sloshval.sweeps.sweep import sweep
+
+    done = {"available": True, "model": "eq14", "folds": [], "notes": [], "branches": [
+        {"available": True, "values": [1.9, 2.0], "x1_max": [0.1, 0.1], "x2_max": [0.1, 0.1],
+         "max_modulus": [0.5, 0.5], "stable": [True, True], "folds": [], "message": "", "converged": True,
+         "model": "eq14"}]}
+    calls = []
+    monkeypatch.setattr(sweep_run, "continue_theory", lambda plan, chains=None: calls.append(1) or dict(done))
+    kw = dict(engine="scipy-eq14", direction="up", settle=2, measure=2, workers=1, out=str(tmp_path / "out"))
+    sweep(sweep_file, "excitation.omega=1.9,2.0", **kw)
+    (kept,) = (tmp_path / "out").glob("continuation-*.json")
+    kept.write_text(content)
+    res = sweep(sweep_file, "excitation.omega=1.9,2.0", **kw)
+    assert calls == [1, 1] and res.continuation["available"]
+
+
+@pytest.mark.parametrize("line,match", [
+    ("rtol = 1e-300", r"\[fit\] rtol must be a number in \[1e-13, 0\.001\] .*got 1e-300"),
+    ("rtol = \"tight\"", r"\[fit\] rtol must be a number in \[1e-13, 0\.001\] .*got 'tight'"),
+    ("starts = 100000", r"\[fit\] starts must be an integer in \[1, 1000\] .*got 100000"),
+    ("max_iter = 1.5", r"\[fit\] max_iter must be an integer in \[0, 1000\], got 1\.5"),
+    ("seed = -1", r"\[fit\] seed must be an integer in \[0, "),
+])
+def test_wrong_a_fit_table_value_is_one_line_naming_the_field(tmp_path, capsys, line, match):
+    text = open(FIT_SCENARIO).read() + f"\n[fit]\n{line}\n"
+    path = tmp_path / "fit.toml"
+    path.write_text(text)
+    code, out, err = run_cli(capsys, ["fit", str(path), "--data", FIT_DATA, "--fit", "beta"])
+    assert_one_line(code, err, "fit", match)
