@@ -380,7 +380,7 @@ def test_wrong_two_sweep_processes_on_one_out(sweep_file, tmp_path):
     assert f"another sweep (pid {first.pid}) is writing into this folder" in second.stderr
 
 
-CORRUPT = ["[]", "null", "{}", '"chain"', "3", '{"key": "KEY", "points": 3}', '{"key": "KEY", "points": [null]}']
+CORRUPT = ["[]", "null", '{"key": "KEY", "points": [null]}']  # the rest of the forms: test_runs_fuzz.py
 
 
 @pytest.mark.parametrize("content", CORRUPT)
