@@ -380,7 +380,7 @@ def test_wrong_two_sweep_processes_on_one_out(sweep_file, tmp_path):
     assert f"another sweep (pid {first.pid}) is writing into this folder" in second.stderr
 
 
-CORRUPT = ["[]", "null", '{"key": "KEY", "points": [null]}']  # the rest of the forms: test_runs_fuzz.py
+CORRUPT = ["[]", "null", '{"key": "KEY", "points": [null]}']  # empty, nothing, a point that is no point
 
 
 @pytest.mark.parametrize("content", CORRUPT)
