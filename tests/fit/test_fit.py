@@ -112,7 +112,7 @@ BAD_CALLS = [
                                         r"scipy-eq14, mujoco-tree, mujoco"),
     (dict(fit=["beta"], n_range="5:7"), r"--n-range is given but `n` is not among --fit"),
     (dict(fit=["beta", "n"], n_range="7:5"), r"--n-range must be LO:HI with 1 <= LO <= HI <= 30"),
-    (dict(fit=["beta"], starts=0), r"--starts must be an integer >= 1, got 0"),
+    (dict(fit=["beta"], starts=0), r"--starts must be an integer in \[1, 1000\] \(each start is a whole fit\), got 0"),
 ]
 
 
