@@ -3,6 +3,7 @@ bar, the scheduler (local threads or processes, or a Dask cluster) and ``execute
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import ctypes
 import hashlib
 import json
@@ -18,6 +19,7 @@ import time
 from collections.abc import Callable
 
 from sloshval.sweeps.chains import run_chain, run_lockstep
+from sloshval.sweeps.output import atomic_write
 from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
 from sloshval.sweeps.result import SweepResult, summarize
 from sloshval.sweeps.theory import continuation_model, continue_theory
@@ -89,8 +91,6 @@ def _whole_chain(data, spec: ChainSpec) -> bool:
 
 
 def _atomic_write(path: str, data: bytes) -> None:
-    from sloshval.sweeps.output import atomic_write
-
     atomic_write(path, data)
 
 
@@ -192,7 +192,7 @@ def connect(address: str, timeout: float | None = None):
     time: ``timeout``, default HANDSHAKE_TIMEOUT), or one-line ValueError."""
     timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
     probe_scheduler(address, timeout)
-    from distributed import Client  # dask: only when a cluster is asked for
+    from distributed import Client  # noqa: PLC0415  (defers dask, distributed)
 
     try:
         return Client(address, timeout=timeout, set_as_default=False)
@@ -266,7 +266,6 @@ def _run_processes(plan, todo, workers, done, progress):
             if progress is not None:
                 progress(len(plan.chains[i].values))
         return
-    import concurrent.futures as cf
 
     with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
                                 initargs=(os.getpid(),)) as pool:
@@ -319,7 +318,7 @@ def die_with_parent(parent_pid: int) -> None:
 
 
 def _run_dask(client, plan, todo, done, progress):
-    from distributed import as_completed
+    from distributed import as_completed  # noqa: PLC0415  (defers dask, distributed)
 
     # a chain is one task: a worker lost mid-map has its chains rerun elsewhere by the scheduler
     # (each from the chain's start, so the result is the same); retries cover a task that raised

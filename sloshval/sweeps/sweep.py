@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import contextlib
 
+from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
 from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, check_count, plan_sweep
 from sloshval.sweeps.result import SweepResult
 from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
@@ -64,7 +65,6 @@ def sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree
     ``tol`` (MuJoCo engines): the accuracy asked in x1_max; each chain's timestep is chosen for it
     by step doubling on the chain's first point (see TOL_TRIES) and stated in the summary.
     """
-    from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
 
     plan = plan_sweep(scenario, vary, direction=direction, engine=engine, start=start, settle=settle,
                       measure=measure, settle_time=settle_time, measure_time=measure_time, timestep=timestep,

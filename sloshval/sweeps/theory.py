@@ -10,7 +10,6 @@ from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import resolve_path, set_value
 from sloshval.sweeps.plan import SweepPlan, product
-from sloshval.theory.orbits.forced_periodic import continue_periodic
 
 __all__ = ["continuation_model", "continue_theory", "bounded_stretch", "Budget", "MAX_SHOOTS", "MAX_WALL_S"]
 
@@ -81,6 +80,8 @@ def continue_theory(plan: SweepPlan, chains=None) -> dict:
     the longest stretch of swept values whose points stayed bounded, and a note says so (a diverging value,
     ``excitation.amplitude = 1e6``, makes every period's integration arbitrarily stiff). Each branch has a
     budget of MAX_SHOOTS integrations, all of them MAX_WALL_S seconds."""
+    from sloshval.theory.orbits.forced_periodic import continue_periodic  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
+
     if plan.measure_time is not None or plan.period is None:
         return {"available": False, "reason": "the excitation is not periodic: no forced periodic orbit to continue"}
     swept = plan.vary[0]

@@ -30,6 +30,7 @@ from sloshval.sweeps import run as sweep_run
 from sloshval.sweeps import theory as sweep_theory
 from sloshval.sweeps.output import LOCK_NAME, lock_dir
 from sloshval.sweeps.plan import plan_sweep
+from sloshval.theory.orbits import forced_periodic
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FIT_SCENARIO = os.path.join(ROOT, "models", "scenarios", "fit-free-decay.toml")
@@ -167,7 +168,7 @@ def test_hang_a_diverging_swept_value_is_left_out_of_the_continuation(sweep_file
         asked.append(tuple(value_range))
         raise sweep_theory.Budget("stopped here by the test")
 
-    monkeypatch.setattr(sweep_theory, "continue_periodic", asked_only)
+    monkeypatch.setattr(forced_periodic, "continue_periodic", asked_only)
     s = _diverging_sweep(capsys, sweep_file, tmp_path / "out")
     assert s["diverged"] >= 1 and asked == [(0.4, 0.5)]
     assert NOTE in s["continuation"]["notes"]
@@ -190,7 +191,7 @@ def test_hang_a_continuation_over_its_budget_is_cut_off(sweep_file, monkeypatch)
         while True:
             system_at(start)
 
-    monkeypatch.setattr(sweep_theory, "continue_periodic", endless)
+    monkeypatch.setattr(forced_periodic, "continue_periodic", endless)
     monkeypatch.setattr(sweep_theory, "MAX_SHOOTS", 50)
     plan = plan_sweep(sweep_file, "excitation.omega=1.9,2.0", engine="scipy-eq14", direction="up")
     res = sweep_theory.continue_theory(plan, [])
