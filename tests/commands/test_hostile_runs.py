@@ -11,6 +11,7 @@ The classes of argument and file input (code execution, echoes, float spellings,
 engine logs, fit quality) are in test_hostile.py.
 """
 
+import dataclasses
 import http.server
 import json
 import os
@@ -327,7 +328,7 @@ def test_stale_a_changed_python_source_changes_the_chain_key(sweep_file, tmp_pat
         spec.loader.exec_module(module)
         plan = plan_sweep(sweep_file, "params.delta1=0.01,0.02", engine="scipy-eq14", direction="up")
         sc = plan.scenario.replace(excitation=Python.from_callable(module.force))
-        return plan.chains[0].__class__(**{**plan.chains[0].__dict__, "scenario": sc}).key
+        return dataclasses.replace(plan.chains[0], scenario=sc).key
 
     assert key_with("0.1") == key_with("0.1")
     assert key_with("0.1") != key_with("0.2")  # the same target, another function body: another chain
