@@ -8,10 +8,11 @@ same command again reuses them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 
 from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
-from sloshval.sweeps.output import prepare_dir, write_outputs
+from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
 from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES, plan_sweep
 from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
@@ -96,13 +97,14 @@ def handle(args) -> int:
     try:
         if args.out:
             prepare_dir(args.out)
-        bar = Progress(plan.npoints, enabled=not args.quiet)
-        result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar, client=client,
-                         continuation=not args.no_continuation)
+        with lock_dir(args.out) if args.out else contextlib.nullcontext():
+            bar = Progress(plan.npoints, enabled=not args.quiet)
+            result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar,
+                             client=client, continuation=not args.no_continuation)
+            paths = write_outputs(result, args.out) if args.out else {}
     finally:
         if client is not None:
             client.close()
-    paths = write_outputs(result, args.out) if args.out else {}
     if args.rrd is not None:
         from sloshval.viz.sweep_recording import record_sweep  # noqa: PLC0415  (defers rerun, pyarrow: rerun only when a recording is asked for)
 
@@ -138,6 +140,8 @@ def _text(s: dict) -> str:
             lines.append(f"  timestep for --tol {ts['tol']:g} in x1_max (step doubling on each chain's first point): "
                          f"{min(hs) * 1e3:.4g}..{max(hs) * 1e3:.4g} ms, largest estimate {est:.2g}"
                          + (f"; {missed} chains did not meet it" if missed else ""))
+    for note in (s.get("continuation") or {}).get("notes", []):
+        lines.append(f"  note: {note}")
     for f in s.get("folds", []):
         lines.append(f"  fold of the exact orbits at {swept} = {f['value']:.5g} (x1_max {f['x1_max']:.4g})")
     for name, path in s.get("outputs", {}).items():

@@ -4,12 +4,17 @@ bar, the scheduler (local threads or processes, or a Dask cluster) and ``execute
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import hashlib
 import json
 import math
 import os
 import re
+import signal
+import socket
+import struct
 import sys
+import threading
 import time
 from collections.abc import Callable
 
@@ -19,7 +24,8 @@ from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
 from sloshval.sweeps.result import SweepResult, summarize
 from sloshval.sweeps.theory import continuation_model, continue_theory
 
-__all__ = ["execute", "Progress", "check_scheduler", "connect"]
+__all__ = ["execute", "Progress", "check_scheduler", "connect", "probe_scheduler", "die_with_parent",
+           "HANDSHAKE_TIMEOUT"]
 
 
 class _Store:
@@ -39,7 +45,7 @@ class _Store:
                 data = json.load(fh)
         except (OSError, ValueError):
             return None
-        return data if data.get("key") == spec.key and len(data.get("points", [])) == len(spec.values) else None
+        return data if _whole_chain(data, spec) else None
 
     def _theory_path(self, plan: SweepPlan) -> str:
         data = dict(plan.chains[0].key_data(), direction=None, outer=[[a.path, list(a.values)] for a in plan.vary[1:]],
@@ -52,9 +58,13 @@ class _Store:
             return None
         try:
             with open(self._theory_path(plan)) as fh:
-                return json.load(fh)
+                data = json.load(fh)
         except (OSError, ValueError):
             return None
+        # a kept continuation is a table of branches; anything else in its place is computed again
+        ok = isinstance(data, dict) and isinstance(data.get("branches"), list) and all(
+            isinstance(b, dict) for b in data["branches"]) and isinstance(data.get("folds", []), list)
+        return data if ok else None
 
     def save_theory(self, plan: SweepPlan, theory: dict) -> None:
         if self.dir is not None:
@@ -64,6 +74,20 @@ class _Store:
         if self.dir is None:
             return
         _atomic_write(self.path(spec), json.dumps(result, allow_nan=True).encode())
+
+
+def _whole_chain(data, spec: ChainSpec) -> bool:
+    """Whether a chain file's content is a whole chain of ``spec``: anything else (``[]``, ``null``, a
+    truncated or edited file) is corrupt and the chain is computed again."""
+    if not isinstance(data, dict) or data.get("key") != spec.key or data.get("direction") != spec.direction:
+        return False
+    if data.get("outer") != [list(o) for o in spec.outer] or not isinstance(data.get("meta", {}), dict):
+        return False
+    n = len(spec.values)
+    lists = [data.get(k) for k in ("points", "orbits", "states")]
+    if not all(isinstance(v, list) and len(v) == n for v in lists):
+        return False
+    return all(isinstance(p, dict) and spec.swept in p and "diverged" in p and "x1_max" in p for p in lists[0])
 
 
 def _atomic_write(path: str, data: bytes) -> None:
@@ -112,8 +136,62 @@ def check_scheduler(address) -> str:
     return address if address.startswith("tcp://") else f"tcp://{address}"
 
 
-def connect(address: str, timeout: float = 5.0):
-    """A dask.distributed Client on a running scheduler, or one-line ValueError."""
+#: seconds the scheduler has to accept the connection and send its handshake (a Dask scheduler sends its
+#: first message at once; 5 s covers a loaded machine or a slow network without letting a wrong port hang)
+HANDSHAKE_TIMEOUT = 5.0
+#: the largest first message a Dask scheduler's handshake takes (about 100 bytes: compression, python and
+#: pickle versions); a longer one is not a handshake (an HTTP reply read as a frame length asks for exabytes)
+_HANDSHAKE_MAX = 65536
+
+
+def _recv_exactly(sock, n: int, deadline: float) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        sock.settimeout(max(0.01, deadline - time.monotonic()))
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionError("the connection was closed")
+        buf += chunk
+    return buf
+
+
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
+    """Check, within ``timeout`` seconds, that a Dask scheduler listens at ``address`` (tcp://HOST:PORT): it
+    accepts the connection and its first message is a Dask handshake (a length-prefixed msgpack map naming
+    its pickle protocol). One-line ValueError otherwise: nothing listening, a silent listener, another
+    protocol (an HTTP server)."""
+    m = re.fullmatch(r"tcp://(\[[0-9a-fA-F:]+\]|[^:]+):(\d+)", address)
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    where = f"--scheduler {address}"
+    timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            try:
+                (size,) = struct.unpack("Q", _recv_exactly(sock, 8, deadline))
+                if not 0 < size <= _HANDSHAKE_MAX:
+                    raise ValueError(f"{where}: what listens there is not a Dask scheduler (its first message is "
+                                     f"not a Dask handshake)")
+                body = _recv_exactly(sock, size, deadline)
+            except TimeoutError:
+                raise ValueError(f"{where}: something listens there but sent no Dask handshake within "
+                                 f"{timeout:g} s: not a Dask scheduler") from None
+    except ValueError:
+        raise
+    except OSError as exc:
+        reason = exc.strerror or (str(exc).splitlines() or [""])[0]
+        raise ValueError(f"{where}: cannot connect to a Dask scheduler there ({type(exc).__name__}: {reason})"
+                         ) from None
+    if b"pickle-protocol" not in body:
+        raise ValueError(f"{where}: what listens there is not a Dask scheduler (its first message is not a Dask "
+                         f"handshake)")
+
+
+def connect(address: str, timeout: float | None = None):
+    """A dask.distributed Client on a running scheduler (checked first by ``probe_scheduler``, bounded in
+    time: ``timeout``, default HANDSHAKE_TIMEOUT), or one-line ValueError."""
+    timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
+    probe_scheduler(address, timeout)
     from distributed import Client  # noqa: PLC0415  (defers dask, distributed)
 
     try:
@@ -170,7 +248,7 @@ def execute(plan: SweepPlan, *, out_dir: str | None = None, scheduler: str = "lo
         t0 = time.perf_counter()
         theory = store.load_theory(plan)
         if theory is None:
-            theory = continue_theory(plan)
+            theory = continue_theory(plan, chains)
             theory["compute_wall_s"] = time.perf_counter() - t0
             # a branch that failed is not kept: a rerun (perhaps under fixed code, the same key) tries it again
             if theory.get("branches") and all(b.get("available") for b in theory["branches"]):
@@ -189,13 +267,54 @@ def _run_processes(plan, todo, workers, done, progress):
                 progress(len(plan.chains[i].values))
         return
 
-    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
+                                initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(run_chain, plan.chains[i]): i for i in todo}
         for fut in cf.as_completed(futures):
             i = futures[fut]
             done(i, fut.result())
             if progress is not None:
                 progress(len(plan.chains[i].values))
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: how often a pool worker looks whether the sweep that started it is still there (the fallback where the
+#: kernel's parent-death signal is not to be had)
+WATCH_PERIOD_S = 1.0
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """A pool worker's initializer: end this worker when the sweep that started it (``parent_pid``) ends,
+    however it ends (SIGKILL included), instead of running on reparented to init. On Linux the kernel sends
+    SIGKILL at the parent's death (prctl PR_SET_PDEATHSIG); everywhere, a daemon thread checks every
+    WATCH_PERIOD_S that this worker's parent is the one it started with and that the sweep still exists."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the watchdog below still ends the worker
+    ppid = os.getppid()  # the sweep (fork) or the fork server that dies with it
+
+    def orphaned() -> bool:
+        if os.getppid() != ppid or ppid == 1:
+            return True
+        try:
+            os.kill(parent_pid, 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:  # a process of another user holds the number: not ours, but alive
+            return False
+        return False
+
+    if orphaned():  # the sweep died before the death signal was armed
+        os._exit(1)
+
+    def watch():
+        while not orphaned():
+            time.sleep(WATCH_PERIOD_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sloshval-parent-watch", daemon=True).start()
 
 
 def _run_dask(client, plan, todo, done, progress):
