@@ -9,7 +9,8 @@ efficiency = steps taken x bare µs per step (measured in the same run) / (wall 
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench continuation``:
 the README demo's exact-orbit continuation alone, per round, and where its time goes
-(sloshval/bench/continuation.py).
+(sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
+and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -27,10 +28,12 @@ import warnings
 import numpy as np
 
 from sloshval.bench.continuation import bench_continuation, continuation_text
+from sloshval.bench.engines import bench_engines, engines_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.bench.timing import load, sized_nstep
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 from sloshval.engines.mujoco.native import native_status
+from sloshval.inputs.limits import MAX_BENCH_ROLLOUTS, check_size, check_work
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -39,10 +42,11 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines"),
+                   default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
                         "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
-                        "continuation (default step)")
+                        "continuation; engines: us per t_bar of every rig engine (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -71,20 +75,29 @@ def _summary(samples: list[float]) -> dict:
     return {"min": min(samples), "median": statistics.median(samples)}
 
 
-def _interleaved(variants: dict, repeats: int) -> tuple[dict, dict]:
+#: steps (all variants, all rounds) above which `bench step` reports each round on stderr: about 10 s at 5 us
+LONG_BENCH_STEPS = 2_000_000
+
+
+def _interleaved(variants: dict, repeats: int, log=None) -> tuple[dict, dict]:
     """({name: [seconds ...]}, {name: [1-minute load after each ...]}): every variant once per
-    round, ``repeats`` rounds."""
+    round, ``repeats`` rounds (``log``: a line per round)."""
     out = {name: [] for name in variants}
     loads = {name: [] for name in variants}
-    for _ in range(repeats):
+    t0 = time.perf_counter()
+    for k in range(repeats):
         for name, fn in variants.items():
             out[name].append(fn())
             loads[name].append(load())
+        if log is not None:
+            el = time.perf_counter() - t0
+            log(f"bench step: round {k + 1}/{repeats} done, {el:.0f} s, about {el / (k + 1) * (repeats - k - 1):.0f} "
+                f"s left")
     return out, loads
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5) -> dict:
+def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5, log=None) -> dict:
     """us per step by passive path on 1 and 2 threads, interleaved; ``nstep`` None: each call
     sized (``sized_nstep``, on the 2-thread native or bare pool) so that its overhead stays below
     5 %; the machine's load beside every figure."""
@@ -99,6 +112,9 @@ def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5) -> dict
         _check_count(name, v, lo)
     if nstep is not None:
         _check_count("nstep", nstep, 1)
+    check_size("--nroll", nroll, MAX_BENCH_ROLLOUTS, why="rollouts in one timed batch")
+    # every variant (bare, python and native, 1 and 2 threads) runs the batch once per round and once to warm up
+    check_work(float(nroll) * (nstep or 2000) * (repeats + 1) * 6, "--nroll x --nstep x (--repeats + 1) x 6 variants")
     P = params.to_physical()
     dt, _ = step_plan(P, 0.05, None, rig)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -140,7 +156,8 @@ def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5) -> dict
         variants["native_2threads"] = timer(nmodels, ninit, 2)
     if nstep is None:
         size[0], share = sized_nstep(variants["native_2threads" if ok else "bare_2threads"].call, 2000)
-    samples, loads = _interleaved(variants, repeats)
+    steps = float(nroll) * size[0] * (repeats + 1) * 6
+    samples, loads = _interleaved(variants, repeats, log if steps > LONG_BENCH_STEPS else None)
     res = {name: _summary(v) for name, v in samples.items()}
     out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": size[0], "overhead_share": share,
            "load": {name: _summary(v) for name, v in loads.items()}, "repeats": repeats, "us_per_step": res,
@@ -240,6 +257,9 @@ def run(args) -> int:
     elif args.what == "continuation":
         res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
         emit(args, res, continuation_text(res))
+    elif args.what == "engines":
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        emit(args, res, engines_text(res))
     elif args.what == "timestep":
         try:
             ns = tuple(int(v) for v in args.ns.split(","))
@@ -250,6 +270,7 @@ def run(args) -> int:
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
         res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
-                      5 if args.repeats is None else args.repeats)
+                      5 if args.repeats is None else args.repeats,
+                      log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, _step_text(res))
     return 0
