@@ -13,7 +13,7 @@ from sloshval.core.jsonable import to_jsonable
 from sloshval.model.params import DimensionlessParams
 
 __all__ = ["add_model_options", "params_from_args", "add_json_option", "emit", "to_jsonable", "CommandError",
-           "UsageError", "report_error", "error_object", "positive_int"]
+           "UsageError", "report_error", "error_object", "positive_int", "add_allow_python_option"]
 
 MODEL_OPTIONS = (
     ("beta", float, 1.0, "wall-force coefficient beta = b/(L m g theta0)"),
@@ -136,6 +136,14 @@ def add_model_options(parser: argparse.ArgumentParser, defaults: dict | None = N
 
 def params_from_args(args) -> DimensionlessParams:
     return DimensionlessParams(**{name: getattr(args, name) for name, *_ in MODEL_OPTIONS})
+
+
+def add_allow_python_option(parser: argparse.ArgumentParser) -> None:
+    """``--allow-python``: the one opt-in to a `python` excitation, which imports and runs its target
+    (a scenario file is data and runs no code without it)."""
+    parser.add_argument("--allow-python", action="store_true",
+                        help="allow a `python` excitation (in the scenario or --excitation) to import and run its "
+                             "target; without it such a scenario is refused before anything is imported")
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

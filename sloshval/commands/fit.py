@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.commands._common import CommandError, add_allow_python_option, add_json_option, emit
 
 
 def register(subparsers) -> None:
@@ -38,6 +38,7 @@ def register(subparsers) -> None:
     p.add_argument("--n-range", metavar="LO:HI", default=None, help="exponents n profiled when n is fitted "
                    "(default: the scenario's n +- 2)")
     p.add_argument("--report", metavar="DIR", help="write DIR/fit.json, fit.md and figures")
+    add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -56,7 +57,8 @@ def handle(args) -> int:
     try:
         result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
-                     n_range=args.n_range, fit_initial=args.fit_initial, progress=progress)
+                     n_range=args.n_range, fit_initial=args.fit_initial, progress=progress,
+                     allow_python=args.allow_python)
     except EngineUnavailable as exc:
         raise CommandError(f"--engine {args.engine}: {exc}") from None
     except EngineError as exc:

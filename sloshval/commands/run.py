@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from sloshval.commands import _common
-from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.commands._common import CommandError, add_allow_python_option, add_json_option, emit
 from sloshval.core import atomic
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
@@ -41,6 +41,7 @@ def register(subparsers) -> None:
                         f"DX in x1 or x2 (default {DEFAULT_TOLERANCE:g}, a thousandth of the wall distance)")
     p.add_argument("--strict", action="store_true",
                    help="treat such a disagreement as an error: exit status 1, nothing written")
+    add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -118,10 +119,10 @@ def handle(args) -> int:
     # every output target is checked before anything is computed
     if args.rrd:
         _common.check_rrd("--rrd", args.rrd)
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, allow_python=args.allow_python)
     if args.excitation is not None:
         try:
-            scenario = scenario.with_excitation(args.excitation)
+            scenario = scenario.with_excitation(args.excitation, allow_python=args.allow_python)
         except ValueError as exc:
             raise CommandError(f"--excitation: {exc}") from None
     names = list(args.engines) if args.engines else list(scenario.engines)

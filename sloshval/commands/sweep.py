@@ -10,7 +10,14 @@ from __future__ import annotations
 import argparse
 import math
 
-from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
+from sloshval.commands._common import (
+    CommandError,
+    add_allow_python_option,
+    add_json_option,
+    check_rrd,
+    emit,
+    positive_int,
+)
 
 
 def register(subparsers) -> None:
@@ -55,6 +62,7 @@ def register(subparsers) -> None:
     p.add_argument("--no-continuation", action="store_true",
                    help="skip the exact periodic orbits continued over the swept range (drawn under the points)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -87,7 +95,7 @@ def handle(args) -> int:
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
                       settle_time=_num("settle-time", args.settle_time),
                       measure_time=_num("measure-time", args.measure_time), timestep=_num("timestep", args.timestep),
-                      bound=_num("bound", args.bound), tol=_num("tol", args.tol))
+                      bound=_num("bound", args.bound), tol=_num("tol", args.tol), allow_python=args.allow_python)
     try:
         workers = None if args.workers is None else positive_int("--workers")(args.workers)
     except argparse.ArgumentTypeError as exc:

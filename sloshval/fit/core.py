@@ -157,7 +157,8 @@ class _Setup:
 
 def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None = None, bounds=None,
         starts: int | None = None, seed: int | None = None, n_range=None, fit_initial: bool | None = None,
-        rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None) -> FitResult:
+        rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None,
+        allow_python: bool = False) -> FitResult:
     """Fit the model's parameters ``fit`` (names) to the record ``data``.
 
     scenario: a Scenario, or a path to a scenario file (its optional [fit] table gives defaults);
@@ -165,10 +166,12 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     bounds: {name: (lo, hi)} or ["NAME=LO:HI", ...]; starts/seed: the multi-start; n_range
     (lo, hi): the exponents profiled when "n" is among ``fit``; fit_initial: also fit the initial
     state (x1_0, x2_0, v1_0, v2_0, paper coordinates); rtol: the scipy engines' tolerance;
-    progress: a callable taking one line of text. See the module docstring for the method.
+    progress: a callable taking one line of text; allow_python: let a scenario file's `python`
+    excitation import its target. See the module docstring for the method.
     """
     t_start = time.perf_counter()
-    setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter)
+    setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter,
+                     allow_python)
     scenario, record, space = setup.scenario, setup.record, setup.space
     tbar, period = _record_times(scenario, record, setup.where)
     noise = {s: noise_level(record.t, y) for s, y in record.signals.items()}
@@ -184,11 +187,11 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
 
 
 def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol,
-             max_iter) -> _Setup:
+             max_iter, allow_python=False) -> _Setup:
     """The arguments of ``fit`` checked, with the [fit] table's defaults where an argument is None."""
     spec = FitSpec()
     if isinstance(scenario, (str, os.PathLike)):
-        scenario, spec = load_fit_scenario(scenario)
+        scenario, spec = load_fit_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     engine = engine if engine is not None else spec.engine

@@ -9,7 +9,8 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 
-from sloshval.inputs.scenario import Scenario, scenario_from_dict
+from sloshval.core.textfile import read_text
+from sloshval.inputs.scenario import MAX_SCENARIO_BYTES, Scenario, scenario_from_dict
 
 __all__ = ["FitSpec", "load_fit_scenario", "FIT_ENGINES", "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
            "check_names", "parse_bounds", "parse_n_range", "pair_bounds"]
@@ -37,26 +38,26 @@ class FitSpec:
     fit_initial: bool = False
 
 
-def load_fit_scenario(path) -> tuple[Scenario, FitSpec]:
+def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, FitSpec]:
     """A scenario file with an optional [fit] table (keys ``_FIT_KEYS``); the rest is an ordinary
-    scenario (``sloshval.inputs.scenario``)."""
+    scenario (``sloshval.inputs.scenario``), read by the same bounded reader, and a `python`
+    excitation in it needs ``allow_python``."""
     path = os.fspath(path)
+    text = read_text(path, "scenario file", MAX_SCENARIO_BYTES)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such scenario file") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ValueError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
     table = data.pop("fit", {})
     if not isinstance(table, dict):
         raise ValueError(f"{path}: [fit] must be a table, got {table!r}")
     for key in table:
         if key not in _FIT_KEYS:
             raise ValueError(f"{path}: [fit]: unknown key `{key}`; allowed: {', '.join(_FIT_KEYS)}")
-    scenario = scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path)
+    scenario = scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path,
+                                  allow_python=allow_python)
     kw = dict(table)
     if "fit" in kw:
         names = kw["fit"]

@@ -23,6 +23,10 @@
     engines = ["mujoco", "scipy"]
     mujoco_timestep = 0.001          # s
 
+A scenario file is data and runs no code: an ``[excitation]`` of kind ``python`` (which imports
+its target) is refused, before anything is imported, unless the caller passes
+``allow_python=True`` (the command line's ``--allow-python``).
+
 Unknown keys are errors that name the key. Relative paths (``table.path``, a file
 ``python.target``) resolve against the scenario file's folder. The excitation is bound to
 the rig (``Excitation.bind``) before the scenario is handed to engines, so engines only
@@ -42,7 +46,7 @@ from sloshval.core.options import ENGINE_NAMES, RUN_OPTION_DOCS, RunOptions, che
 from sloshval.core.textfile import MiB, read_text
 from sloshval.inputs.excitation.base import Excitation, NoExcitation
 from sloshval.inputs.excitation.kinds import as_excitation
-from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
+from sloshval.inputs.excitation.spec import check_no_python, excitation_from_spec, parse_excitation
 from sloshval.inputs.limits import check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
@@ -156,11 +160,12 @@ class Scenario:
     def replace(self, **changes) -> Scenario:
         return dataclasses.replace(self, **changes)
 
-    def with_excitation(self, excitation) -> Scenario:
-        """This scenario shaken by ``excitation`` (an Excitation, a one-line spec, or None)."""
+    def with_excitation(self, excitation, *, allow_python: bool = False) -> Scenario:
+        """This scenario shaken by ``excitation`` (an Excitation, a one-line spec, or None); a spec
+        naming a `python` excitation needs ``allow_python``."""
         if isinstance(excitation, str):
             base = os.path.dirname(self.path) if self.path else None
-            excitation = parse_excitation(excitation, base_dir=base)
+            excitation = parse_excitation(excitation, base_dir=base, allow_python=allow_python)
         return self.replace(excitation=as_excitation(excitation))
 
     def summary(self) -> dict:
@@ -178,16 +183,23 @@ class Scenario:
         }
 
 
-def scenario_from_dict(data: dict, base_dir=None, where: str = "scenario", path: str | None = None) -> Scenario:
-    """A Scenario from the parsed TOML tables; ``where`` prefixes every error message."""
+def scenario_from_dict(data: dict, base_dir=None, where: str = "scenario", path: str | None = None, *,
+                       allow_python: bool = False) -> Scenario:
+    """A Scenario from the parsed TOML tables; ``where`` prefixes every error message. A `python`
+    excitation is refused, before anything is imported, unless ``allow_python``."""
     try:
-        return _from_dict(data, base_dir, path)
+        return _from_dict(data, base_dir, path, allow_python)
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
 
 
-def _from_dict(data: dict, base_dir, path) -> Scenario:
+def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
     data = _table("the scenario", data)
+    if not allow_python and "excitation" in data:  # first: no other check of the file may come before it
+        try:
+            check_no_python(data["excitation"])
+        except ValueError as exc:
+            raise ValueError(f"[excitation]: {exc}") from None
     _unknown("top level", data, _TOP_KEYS)
     name = data.get("name")
     if name is None:
@@ -246,7 +258,7 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
     if "excitation" in data:
         spec = data["excitation"]
         try:
-            excitation = excitation_from_spec(spec, base_dir=base_dir)
+            excitation = excitation_from_spec(spec, base_dir=base_dir, allow_python=allow_python)
         except ValueError as exc:
             raise ValueError(f"[excitation]: {exc}") from None
     else:
@@ -264,8 +276,9 @@ def _from_dict(data: dict, base_dir, path) -> Scenario:
     )
 
 
-def load_scenario(path) -> Scenario:
-    """Read a scenario TOML file; every error names the file."""
+def load_scenario(path, *, allow_python: bool = False) -> Scenario:
+    """Read a scenario TOML file; every error names the file. A `python` excitation (it imports and
+    runs its target) is refused unless ``allow_python``."""
     path = os.fspath(path)
     text = read_text(path, "scenario file", MAX_SCENARIO_BYTES)
     try:
@@ -274,4 +287,5 @@ def load_scenario(path) -> Scenario:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
     except RecursionError:  # tomllib recurses once per nested array or inline table
         raise ValueError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
-    return scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path)
+    return scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path,
+                              allow_python=allow_python)

@@ -129,10 +129,11 @@ def _positive(name: str, value) -> float | None:
 def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree", start: str = "previous",
                settle: int = DEFAULT_SETTLE, measure: int = DEFAULT_MEASURE, settle_time: float | None = None,
                measure_time: float | None = None, timestep: float | None = None,
-               bound: float = DEFAULT_BOUND, tol: float | None = None) -> SweepPlan:
-    """Check every input and lay out the chains (nothing runs)."""
+               bound: float = DEFAULT_BOUND, tol: float | None = None, allow_python: bool = False) -> SweepPlan:
+    """Check every input and lay out the chains (nothing runs); a scenario file with a `python`
+    excitation needs ``allow_python``."""
     if isinstance(scenario, (str, os.PathLike)):
-        scenario = load_scenario(scenario)
+        scenario = load_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     if engine not in SWEEP_ENGINES:

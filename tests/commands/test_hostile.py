@@ -84,7 +84,7 @@ def test_silent_wrong_results_become_errors(tmp_path, capsys, name, excitation, 
     path = tmp_path / "s.toml"
     path.write_text(scenario_text(run_extra=extra, excitation=excitation))
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, ["run", str(path), "--out", str(out_dir)])
+    code, out, err = run_cli(capsys, ["run", str(path), "--allow-python", "--out", str(out_dir)])
     assert_one_line_error(code, out, err, match)
     assert not out_dir.exists() and not stray(tmp_path)
 
@@ -373,7 +373,7 @@ def test_messages_name_the_file_and_show_numbers_as_numbers(tmp_path, capsys, wh
         path.write_text(scenario_text(excitation=_exc(f'kind = "python"\ntarget = "{FUNCS}:{what[3:]}"')))
     else:
         path = tmp_path / what
-    code, out, err = run_cli(capsys, ["run", str(path), "--out", str(tmp_path / "out")])
+    code, out, err = run_cli(capsys, ["run", str(path), "--allow-python", "--out", str(tmp_path / "out")])
     assert_one_line_error(code, out, err, match)
     assert "np.float64" not in err and len(err) < 600  # short excerpts only
     assert not (tmp_path / "out").exists()
@@ -382,7 +382,7 @@ def test_messages_name_the_file_and_show_numbers_as_numbers(tmp_path, capsys, wh
 def test_mid_run_numbers_are_numbers(tmp_path, capsys):
     path = tmp_path / "s.toml"
     path.write_text(scenario_text(excitation=_exc(f'kind = "python"\ntarget = "{FUNCS}:exits_late"\n')))
-    code, out, err = run_cli(capsys, ["run", str(path)])
+    code, out, err = run_cli(capsys, ["run", str(path), "--allow-python"])
     assert code == 2 and "np.float64" not in err and re.search(r"t_bar=1\.\d+:", err)
 
 

@@ -122,8 +122,9 @@ BAD_RUNS = [
     (["--excitation", "table(path=backwards.csv)"], r"backwards.csv:4: times must increase strictly"),
     (["--excitation", "table(path=words.csv)"], r"words.csv:3: `fx` is not a number: 'fast'"),
     (["--excitation", "table(path=short.csv)"], r"defined on t_bar in \[0.0, 1.0\] only"),
-    (["--excitation", "python(target=no_such_module_xyz:f)"], r"module 'no_such_module_xyz' does not import"),
-    (["--excitation", f"python(target={FUNCS}:one_number)"], r"must return two numbers"),
+    (["--allow-python", "--excitation", "python(target=no_such_module_xyz:f)"], r"module 'no_such_module_xyz' does not import"),
+    (["--excitation", f"python(target={FUNCS}:one_number)"], r"--allow-python"),
+    (["--allow-python", "--excitation", f"python(target={FUNCS}:one_number)"], r"must return two numbers"),
     (["--engine", "mujoko"], r"unknown engine 'mujoko'; did you mean 'mujoco'"),
     (["--engine", "scipy", "--engine", "scipy"], r"--engine lists a name twice"),
     # scipy runs first and succeeds, then sttt refuses: still nothing may be written

@@ -246,7 +246,8 @@ def test_parse_excitation_grammar(tmp_path):
     assert parse_excitation(f'table(path="{path}")').force(5.0) == (1.0, 2.0)
     # relative paths resolve against base_dir
     assert parse_excitation("table(path=r.csv)", base_dir=folder).path == str(folder / "r.csv")
-    assert parse_excitation("python(target=excitation_functions.py:smooth)", base_dir=DATA).force(0.0) == (0.0, 0.2)
+    assert parse_excitation("python(target=excitation_functions.py:smooth)", base_dir=DATA,
+                            allow_python=True).force(0.0) == (0.0, 0.2)
 
 
 def test_kind_fields_lists_defaults():
@@ -296,6 +297,12 @@ BAD_SPECS = [
 @pytest.mark.parametrize("spec,match", BAD_SPECS)
 def test_bad_excitation_specs(spec, match):
     with pytest.raises(ValueError, match=match):
+        parse_excitation(spec, allow_python=True)
+
+
+@pytest.mark.parametrize("spec", ["python(target=math:sqrt)", "harmonic(axis=x, amplitude=1, omega=1) + python(target=this:s)"])
+def test_python_specs_need_the_opt_in(spec):
+    with pytest.raises(ValueError, match=r"a `python` excitation imports and runs code.*--allow-python"):
         parse_excitation(spec)
 
 

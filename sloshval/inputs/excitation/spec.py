@@ -13,6 +13,11 @@ The profiles themselves (one frozen dataclass per kind, in the ``KINDS`` registr
 
 Relative ``table.path`` and file ``python.target`` resolve against the given base folder (the
 scenario file's folder, or the current directory on the command line).
+
+A spec is data (people send each other scenario files): a ``python`` excitation, which imports
+and runs its target, is refused unless the caller opts in with ``allow_python=True`` (the
+command line's ``--allow-python``). The refusal comes before anything is imported. A
+``Python(...)`` built in code is its author's own opt-in and needs none.
 """
 
 from __future__ import annotations
@@ -25,10 +30,16 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from sloshval.core.errors import InputError
+from sloshval.core.textfile import shorten
 from sloshval.inputs.excitation.base import MISSING, NUMBER_RE, Excitation, Sum
 from sloshval.inputs.excitation.kinds import KINDS
 
-__all__ = ["FieldInfo", "kind_fields", "excitation_from_spec", "parse_excitation"]
+__all__ = ["FieldInfo", "kind_fields", "excitation_from_spec", "parse_excitation", "PYTHON_OPT_IN", "refuse_python",
+           "check_no_python"]
+
+#: how a user opts in to a `python` excitation read from a spec (named by every refusal)
+PYTHON_OPT_IN = "--allow-python on the command line, allow_python=True in the Python API"
 
 
 @dataclass(frozen=True)
@@ -70,15 +81,42 @@ def _resolve(path: str, base_dir) -> str:
     return os.path.normpath(os.path.join(os.fspath(base_dir), path))
 
 
-def excitation_from_spec(spec, base_dir=None) -> Excitation:
+def refuse_python(target) -> None:
+    """Raise the one refusal of a `python` excitation read without the opt-in (imports nothing)."""
+    shown = f" {shorten(target)!r}" if isinstance(target, str) else ""
+    raise InputError(f"`python.target`{shown}: a `python` excitation imports and runs code, which a scenario or "
+                     f"an excitation spec may do only when the user allows it: {PYTHON_OPT_IN}",
+                     "python.target", target if isinstance(target, str) else None)
+
+
+def _python_terms(spec) -> list:
+    """The targets of the `python` entries of a spec (a table or a list of tables), in order."""
+    if isinstance(spec, (list, tuple)):
+        return [t for s in spec for t in _python_terms(s)]
+    if isinstance(spec, dict) and spec.get("kind") == "python":
+        return [spec.get("target")]
+    return []
+
+
+def check_no_python(spec) -> None:
+    """Refuse ``spec`` (a table or a list of them) if it holds a `python` entry; imports nothing."""
+    targets = _python_terms(spec)
+    if targets:
+        refuse_python(targets[0])
+
+
+def excitation_from_spec(spec, base_dir=None, *, allow_python: bool = False) -> Excitation:
     """An excitation from a scenario table ({"kind": ..., fields}) or a list of them (added up).
 
-    Relative ``table.path`` and file ``python.target`` resolve against ``base_dir``.
+    Relative ``table.path`` and file ``python.target`` resolve against ``base_dir``. A `python`
+    entry anywhere in ``spec`` is refused, before any entry is built, unless ``allow_python``.
     """
+    if not allow_python:
+        check_no_python(spec)
     if isinstance(spec, (list, tuple)):
         if not spec:
             raise ValueError("an excitation list must have at least one entry")
-        terms = [excitation_from_spec(s, base_dir) for s in spec]
+        terms = [excitation_from_spec(s, base_dir, allow_python=allow_python) for s in spec]
         return terms[0] if len(terms) == 1 else Sum(tuple(terms))
     if not isinstance(spec, dict):
         raise ValueError(f"an excitation must be a table with a `kind`, got {spec!r} ({type(spec).__name__})")
@@ -155,10 +193,11 @@ def _word_value(word: str):
     return word
 
 
-def parse_excitation(text: str, base_dir=None) -> Excitation:
+def parse_excitation(text: str, base_dir=None, *, allow_python: bool = False) -> Excitation:
     """Read a one-line spec: ``kind(field=value, ...) + kind(...)``; a bare ``kind`` needs no parentheses.
 
-    Values are numbers, bare words (x, lane-change, data/rec.csv) or quoted strings.
+    Values are numbers, bare words (x, lane-change, data/rec.csv) or quoted strings. A `python`
+    term is refused unless ``allow_python`` (see the module docstring).
     """
     if not isinstance(text, str) or not text.strip():
         raise ValueError(f"excitation spec must be a non-empty string like 'harmonic(axis=x, amplitude=0.07, "
@@ -215,4 +254,4 @@ def parse_excitation(text: str, base_dir=None) -> Excitation:
             raise ValueError(f"excitation spec {text!r}: expected '+' or the end at column {toks[i][2]}, "
                              f"got {toks[i][1]!r}")
         break
-    return excitation_from_spec(specs if len(specs) > 1 else specs[0], base_dir)
+    return excitation_from_spec(specs if len(specs) > 1 else specs[0], base_dir, allow_python=allow_python)
