@@ -4,32 +4,63 @@
 the file: a missing file, a folder, a device or FIFO (``/dev/zero``, a named pipe: refused
 before anything is read, so nothing blocks or fills memory), a file over ``limit`` bytes, bytes
 that are not UTF-8 (line, column and the bytes shown), a UTF-8 byte-order mark (shown as such:
-it is invisible in an editor). ``excerpt`` shortens a piece of a file's content for a message.
+it is invisible in an editor). Every reader of a file the user names (scenario, table,
+``fit --data`` record) goes through ``read_text``.
+
+Messages about a file's content name the file, the line and what was expected, and quote at
+most ``EXCERPT_CHARS`` characters of printable ASCII (``shorten``/``excerpt``: anything else
+shows as ``?``), and nothing when the file does not look like the expected kind at all (the
+caller decides): a message never carries the start of an unrelated file (``/etc/passwd``,
+``/proc/self/environ``) to the terminal or a log.
+
+``decimal`` is the one number syntax of a data file: ``-1.5``, ``2e-3``, ``.5``; what
+``float()`` accepts beyond it (``1_0``, `` 1``, ``nan``, ``infinity``, ``0x1p3``) is refused.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import stat
 
-__all__ = ["read_text", "excerpt", "shorten", "MiB", "BOM"]
+__all__ = ["read_text", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS"]
 
 MiB = 1 << 20
 BOM = b"\xef\xbb\xbf"
+#: the most of a file's content a message quotes: enough to recognise a cell or a column name,
+#: too little to carry a line of an unrelated file
+EXCERPT_CHARS = 24
+
+_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+#: spellings of a non-finite value (lower case): refused as "not finite" rather than "not a number"
+NON_FINITE_WORDS = ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity")
 
 
-def shorten(text: str, limit: int = 60) -> str:
-    """``text`` for a message, unquoted: a BOM shown as <BOM>, control characters escaped, at most
-    ``limit`` characters (then "...")."""
+def shorten(text: str, limit: int = EXCERPT_CHARS) -> str:
+    """``text`` for a message, unquoted: a BOM shown as <BOM>, only printable ASCII (anything else
+    is ``?``), at most ``limit`` characters (then "...")."""
     shown = text.replace("\ufeff", "<BOM>")
-    cut = shown[:limit] + ("..." if len(shown) > limit else "")
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in cut)
+    cut = shown[:limit]
+    return "".join(c if " " <= c <= "~" else "?" for c in cut) + ("..." if len(shown) > limit else "")
 
 
-def excerpt(text: str, limit: int = 60) -> str:
-    """``text`` quoted for a message: control characters escaped, at most ``limit`` characters."""
-    shown = text.replace("\ufeff", "<BOM>")
-    return repr(shown[:limit] + ("..." if len(shown) > limit else ""))
+def excerpt(text: str, limit: int = EXCERPT_CHARS) -> str:
+    """``text`` quoted for a message (``shorten`` inside single quotes)."""
+    return f"'{shorten(text, limit)}'"
+
+
+def decimal(cell: str) -> float:
+    """A data file's number: exactly ``[+-]digits[.digits][e[+-]digits]``, nothing around it.
+
+    Raises ``ValueError`` with what is wrong (no echo: the caller names file, line and column):
+    "is not finite" for nan/inf spellings, "has spaces around it", "is not a decimal number"."""
+    if _DECIMAL.fullmatch(cell):
+        return float(cell)
+    if cell.strip().lower() in NON_FINITE_WORDS:
+        raise ValueError("is not finite")
+    if cell != cell.strip() and _DECIMAL.fullmatch(cell.strip()):
+        raise ValueError("has spaces around it")
+    raise ValueError("is not a number")
 
 
 def _size(n: int) -> str:

@@ -7,17 +7,23 @@ a_tank in m/s^2). Angles theta, phi are in rad and x1 = theta/theta0, x2 = phi/t
 dimensionless in both. Sampling may be irregular.
 
 Bad data is refused with a message that names the file, the row (as the file's line number,
-the header being line 1) and the column.
+the header being line 1) and the column. The file is read by the one bounded reader of user
+files (``sloshval.core.textfile.read_text``: regular files only, at most ``MAX_RECORD_BYTES``),
+numbers follow its one syntax (``decimal``), and a message quotes at most a short sanitised
+excerpt of a cell or column name, nothing when the header does not look like a record's.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from sloshval.core.textfile import MiB, decimal, excerpt, read_text
 
 __all__ = ["SIGNALS", "UNITS", "Record", "read_record", "noise_level", "model_signals", "write_record"]
 
@@ -31,6 +37,8 @@ SIGNALS = {
     "a_tank": ("L per t_bar^2", "m/s^2", "tank acceleration d^2 x_tank/dt^2"),
 }
 UNITS = ("dimensionless", "physical")
+#: a record of a million samples of t and four signals at full precision is about 90 MiB
+MAX_RECORD_BYTES = 128 * MiB
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,33 +106,25 @@ class Record:
         return self.t.size
 
 
-def _parse_float(text: str) -> float:
-    return float(text.strip())
-
-
 def read_record(path, units: str = "dimensionless") -> Record:
     """Read and check a CSV record (see the module docstring). Every refusal names the file,
     the row and the column."""
     path = os.fspath(path)
     if units not in UNITS:
         raise ValueError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            lines = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such data file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
-    # comment lines (#) and blank lines are skipped; line numbers stay those of the file
-    numbered = [(i + 1, row) for i, row in enumerate(lines) if row and not row[0].lstrip().startswith("#")
-                and any(cell.strip() for cell in row)]
+    text = read_text(path, "data file", MAX_RECORD_BYTES)
+    numbered = _rows(path, text)
     if not numbered:
         raise ValueError(f"{path}: the file is empty; expected a header line with `t` and signal columns")
     header_line, header = numbered[0]
     header = [h.strip() for h in header]
+    known = ("t", *SIGNALS)
+    if not any(name in known for name in header):  # not a record at all: quote nothing of it
+        raise ValueError(f"{path}: row {header_line}: this does not look like a record; expected a CSV header "
+                         f"line naming `t` and signal columns ({', '.join(SIGNALS)})")
     for j, name in enumerate(header):
-        if name != "t" and name not in SIGNALS:
-            raise ValueError(f"{path}: row {header_line}, column {j + 1}: unknown column {name!r} "
+        if name not in known:
+            raise ValueError(f"{path}: row {header_line}, column {j + 1}: unknown column {excerpt(name)} "
                              f"(known: t, {', '.join(SIGNALS)})")
         if header.index(name) != j:
             raise ValueError(f"{path}: row {header_line}, column {j + 1}: column {name!r} appears twice")
@@ -139,18 +139,38 @@ def read_record(path, units: str = "dimensionless") -> Record:
                              f"({','.join(header)})")
         for j, cell in enumerate(row):
             try:
-                v = _parse_float(cell)
-            except ValueError:
-                raise ValueError(f"{path}: row {line}, column {header[j]!r}: {cell.strip()!r} is not a "
-                                 f"number") from None
+                v = decimal(cell)
+            except ValueError as exc:
+                if str(exc) == "is not finite":
+                    v = math.nan
+                else:
+                    why = "" if str(exc) == "is not a number" else f"it {exc}; "
+                    raise ValueError(f"{path}: row {line}, column {header[j]!r}: {excerpt(cell)} is not a number "
+                                     f"({why}expected a number such as 0.25 or -1.5e-3)") from None
             if not math.isfinite(v):
-                raise ValueError(f"{path}: row {line}, column {header[j]!r}: value is {cell.strip()!r}; every "
+                raise ValueError(f"{path}: row {line}, column {header[j]!r}: value is {excerpt(cell)}; every "
                                  f"sample must be a finite number (a gap is refused, not interpolated)")
             values[r, j] = v
         rows[r] = line
     jt = header.index("t")
     signals = {name: values[:, j] for j, name in enumerate(header) if name != "t"}
     return Record(t=values[:, jt], signals=signals, units=units, path=path, rows=rows)
+
+
+def _rows(path: str, text: str) -> list:
+    """(line number, cells) of the non-blank, non-comment (#) lines of ``text``."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    out = []
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return out
+        except csv.Error:  # a cell over csv's field limit, a NUL byte, a broken quote: not a record's line
+            raise ValueError(f"{path}: row {reader.line_num}: not a CSV line (a NUL byte, a broken quote or a "
+                             f"cell over 128 KiB); expected a record (header `t,...`, then numbers)") from None
+        if row and not row[0].lstrip().startswith("#") and any(cell.strip() for cell in row):
+            out.append((reader.line_num, row))
 
 
 def write_record(record: Record, path) -> None:

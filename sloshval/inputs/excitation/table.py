@@ -17,7 +17,7 @@ from typing import ClassVar, final
 
 import numpy as np
 
-from sloshval.core.textfile import MiB, excerpt, read_text, shorten
+from sloshval.core.textfile import MiB, decimal, excerpt, read_text, shorten
 from sloshval.inputs.excitation.base import Excitation, internal_field, spec_field, validate_fields
 
 __all__ = ["Table", "MAX_TABLE_BYTES"]
@@ -42,25 +42,33 @@ def _read_table(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         except StopIteration:
             break
         except csv.Error as exc:  # a cell over csv's field limit (128 KiB), a NUL byte, a broken quote
-            raise ValueError(f"{path}:{reader.line_num}: not a CSV row: {exc}") from None
+            raise ValueError(f"{path}:{reader.line_num}: not a CSV row: {shorten(str(exc), 60)}") from None
         lineno = reader.line_num
         if not cells or all(not c.strip() for c in cells) or cells[0].lstrip().startswith("#"):
             continue
-        cells = [c.strip() for c in cells]
         if not header_seen:
-            if cells != ["t", "fx", "fy"]:
-                raise ValueError(f"{path}:{lineno}: the header must be `t,fx,fy`, got `{shorten(','.join(cells))}`")
+            names = [c.strip() for c in cells]
+            if names != ["t", "fx", "fy"]:
+                # a header naming none of t, fx, fy is no table's: quote nothing of that file
+                got = f", got `{shorten(','.join(names))}`" if set(names) & {"t", "fx", "fy"} else \
+                    "; this does not look like a table"
+                raise ValueError(f"{path}:{lineno}: the header must be `t,fx,fy`{got}")
             header_seen = True
             continue
         if len(cells) != 3:
             raise ValueError(f"{path}:{lineno}: expected 3 cells (t, fx, fy), got {len(cells)}: "
                              f"{excerpt(','.join(cells))}")
         values = []
-        for name, cell in zip(("t", "fx", "fy"), cells):
+        for col, (name, cell) in enumerate(zip(("t", "fx", "fy"), cells), 1):
             try:
-                v = float(cell)
-            except ValueError:
-                raise ValueError(f"{path}:{lineno}: `{name}` is not a number: {excerpt(cell)}") from None
+                v = decimal(cell)
+            except ValueError as exc:
+                if str(exc) == "is not finite":
+                    raise ValueError(f"{path}:{lineno}: `{name}` must be finite, got {excerpt(cell)} "
+                                     f"(column {col})") from None
+                why = "" if str(exc) == "is not a number" else f"it {exc}; "
+                raise ValueError(f"{path}:{lineno}: `{name}` is not a number: {excerpt(cell)} ({why}column {col}; "
+                                 f"expected a number such as 0.25 or -1.5e-3)") from None
             if not math.isfinite(v):
                 raise ValueError(f"{path}:{lineno}: `{name}` must be finite, got {excerpt(cell)}")
             values.append(v)
