@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
+from sloshval.tank.geometry import tank_defined_param, tank_path_keys, with_tank_value
 
 __all__ = ["valid_paths", "resolve_path", "set_value", "Vary", "parse_vary", "as_vary", "MAX_POINTS"]
 
@@ -37,7 +38,8 @@ def _numeric_fields(term) -> list[tuple[str, str]]:
 
 def valid_paths(scenario: Scenario) -> list[str]:
     """Every PATH a sweep may vary on this scenario."""
-    paths = [f"params.{f.name}" for f in dataclasses.fields(DimensionlessParams)]
+    paths = [f"params.{f.name}" for f in dataclasses.fields(DimensionlessParams)
+             if tank_defined_param(scenario, f.name) is None]
     terms = [t for t in _terms(scenario) if not isinstance(t, NoExcitation)]
     for i, term in enumerate(terms):
         for name, _check in _numeric_fields(term):
@@ -45,8 +47,6 @@ def valid_paths(scenario: Scenario) -> list[str]:
                 paths.append(f"excitation.{name}")
             paths.append(f"excitation[{i}].{name}")
     if scenario.tank is not None:  # a [tank] scenario: the tank's values, the pendulum rebuilt (docs/tank.md)
-        from sloshval.tank.geometry import tank_path_keys
-
         paths += [f"tank.{key}" for key in tank_path_keys(scenario)]
     return paths
 
@@ -55,6 +55,12 @@ def resolve_path(scenario: Scenario, path) -> tuple[str, int | None, str, str]:
     """(table, entry index, field, check) of a PATH, or ValueError listing the valid ones."""
     valid = valid_paths(scenario)
     m = _PATH_RE.match(path) if isinstance(path, str) else None
+    how = tank_defined_param(scenario, m.group(3)) if m is not None and m.group(1) == "params" else None
+    if how is not None:
+        keys = ", ".join(f"tank.{k}" for k in tank_path_keys(scenario))
+        raise ValueError(f"--vary {path}: scenario {scenario.name!r} has a [tank], whose pendulum sets `{m.group(3)}` "
+                         f"({how}); varying params.{m.group(3)} would override the [tank] silently: vary a [tank] "
+                         f"value instead ({keys})")
     if m is None or path not in valid and not (m.group(1) == "excitation" and m.group(2) is None
                                                  and f"excitation[0].{m.group(3)}" in valid):
         close = difflib.get_close_matches(str(path), valid, n=1, cutoff=0.6)
@@ -84,8 +90,6 @@ def set_value(scenario: Scenario, path: str, value) -> Scenario:
         if table == "params":
             return scenario.replace(params=scenario.params.replace(**{name: value}))
         if table == "tank":
-            from sloshval.tank.geometry import with_tank_value
-
             return with_tank_value(scenario, name, value)
         terms = list(_terms(scenario))
         live = [i for i, t in enumerate(terms) if not isinstance(t, NoExcitation)]

@@ -421,6 +421,24 @@ def with_tank_value(scenario, key: str, value):
     return scenario.replace(params=tables.params, scale=tables.scale, tank=tables.summary())
 
 
+#: the dimensionless parameters that a [tank] fixes through its pendulum (m, l, theta0), each with
+#: how: a sweep or fit that set one of them directly would silently replace the tank's pendulum
+TANK_DEFINED_PARAMS = {
+    "lam": "lam = l/L with l the tank's pendulum length",
+    "mu": "mu = m/M with m the tank's moving liquid mass and M = M_empty + the liquid",
+    "nu": "nu = omega_L/omega_l with omega_l = sqrt(g/l) of the tank's pendulum and M including the liquid",
+    "theta0": "theta0 from the tank's clearance (or [tank] theta0)",
+}
+
+
+def tank_defined_param(scenario, name: str) -> str | None:
+    """How the [tank] of ``scenario`` fixes the parameter ``name``, or None (no [tank], or a
+    parameter the [rig] gives)."""
+    if getattr(scenario, "tank", None) is None:
+        return None
+    return TANK_DEFINED_PARAMS.get(name)
+
+
 def tank_path_keys(scenario) -> list[str]:
     """The [tank] values a sweep may vary on ``scenario`` (``tank.<key>``): the shape's sizes, the fill,
     the density, and theta0."""
