@@ -42,11 +42,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.core.checks import integer
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
 from sloshval.fit.space import Space, make_space
 from sloshval.fit.spec import FIT_ENGINES, FitSpec, check_names, load_fit_scenario, parse_bounds, parse_n_range
-from sloshval.fit.verdict import WEAK_FRACTION, bic, identifiability, statistics
+from sloshval.fit.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
@@ -175,6 +176,12 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     scenario, record, space = setup.scenario, setup.record, setup.space
     tbar, period = _record_times(scenario, record, setup.where)
     noise = {s: noise_level(record.t, y) for s, y in record.signals.items()}
+    for s, y in record.signals.items():
+        if noise[s] <= max(1e-12 * float(np.max(np.abs(y))), 1e-300):  # noise_level's floor: no noise seen
+            raise ValueError(f"{setup.where}: column {s!r}: the signal is constant or piecewise exactly linear (most "
+                             f"samples lie on the line through their neighbours), so its noise level cannot be "
+                             f"estimated and a fit to it would weigh it without bound; a record must show its "
+                             f"measurement noise")
     data_vec = np.concatenate([record.signals[s] / noise[s] for s in record.names])
     model = Model(space, record, tbar, setup.engine, setup.rtol)
     scale = np.where(np.abs(space.start) > 0, np.abs(space.start), (space.hi - space.lo) / 10.0)
@@ -208,7 +215,10 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
         raise ValueError(f"--starts must be an integer >= 1, got {starts!r}")
     seed = int(seed if seed is not None else spec.seed)
     rtol = float(rtol if rtol is not None else spec.rtol)
-    max_iter = int(max_iter if max_iter is not None else spec.max_iter)
+    # max_iter = 0 would report the start as the estimate: at least one iteration
+    max_iter = integer("[fit] max_iter" if max_iter is None else "`max_iter`",
+                       max_iter if max_iter is not None else spec.max_iter, lo=1, hi=10_000,
+                       what=" (Levenberg-Marquardt iterations per window)")
     fit_initial = bool(fit_initial if fit_initial is not None else spec.fit_initial)
     names, profile_n = check_names(fit if fit else spec.fit, fit_initial)
     n_range_given = n_range is not None
@@ -370,7 +380,10 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
                           dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
                           **scenario.options.as_dict())
     x1max = float(np.max(np.abs(trajectory.x1)))
-    verdicts, reasons, combos = identifiability(names, x_hat, stats, x1max, space.family, profile_n, profile, n, params)
+    gof = goodness_of_fit(residual_rms, noise)
+    bounded = at_bound(names, x_hat, space.lo, space.hi)
+    verdicts, reasons, combos = identifiability(names, x_hat, stats, x1max, space.family, profile_n, profile, n, params,
+                                                gof=gof, bounded=bounded)
     info = {
         "fit": list(names) + (["n"] if profile_n else []), "units": record.units, "data": record.path,
         "scenario": scenario.path or scenario.name, "family": space.family,
@@ -383,7 +396,8 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
         "wall_s": time.perf_counter() - t_start,
         "interval_formula": "s^2 = r.r/(N - p); Cov = s^2 (J^T J)^-1; estimate +- t(0.975, N - p) sqrt(Cov_jj) "
                             "(mujoco.sysid.calculate_intervals), r the residuals weighted by the noise estimates",
-        "weak_fraction": WEAK_FRACTION,
+        "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
+        "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
     }
     if profile_n:
         stats["estimates"]["n"] = n

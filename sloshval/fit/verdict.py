@@ -21,6 +21,14 @@ judged by its BIC margin over the next best n (Kass and Raftery's scale: > 10 ve
 2-10 positive, < 2 not worth more than a bare mention). A pair of parameters that the data
 see only through one combination (a near-null singular direction and |correlation| near 1)
 is reported with that combination, x_i x_j^e, e measured from the Jacobian, and its interval.
+
+Goodness of fit first (``goodness_of_fit``): identifiability means something only for a model
+that fits. For each signal s, chi2_s = (residual RMS_s / noise estimate_s)^2, the mean squared
+weighted residual, is near 1 when the model explains the record down to its noise. Above
+``CHI2_MAX`` the model does not fit: no parameter (nor n) is then ``identified``, every verdict
+is ``not identifiable`` with the reason, and the result says so. An estimate on a bound of its
+box (``at_bound``) is ``not identifiable`` too: the best fit lies at or beyond the bound, so the
+linearised interval there is no measurement of it.
 """
 
 from __future__ import annotations
@@ -29,8 +37,8 @@ import math
 
 import numpy as np
 
-__all__ = ["statistics", "identifiability", "bic", "VERDICTS", "WEAK_FRACTION", "BIC_STRONG", "BIC_WEAK", "NULL_RATIO",
-           "NULL_SHARE"]
+__all__ = ["statistics", "identifiability", "bic", "goodness_of_fit", "at_bound", "VERDICTS", "WEAK_FRACTION",
+           "BIC_STRONG", "BIC_WEAK", "NULL_RATIO", "NULL_SHARE", "CHI2_MAX", "BOUND_TOL"]
 
 VERDICTS = ("identified", "weakly identified", "not identifiable")
 #: a 95 % half-width above this fraction of the estimate makes a parameter `weakly identified`
@@ -44,6 +52,44 @@ NULL_RATIO = 1e-3
 #: share of a parameter in such a direction (a component of the unit singular vector in
 #: ln-parameters) above which the parameter is part of it: b/theta0^11 gives theta0 a share 1/sqrt(122) = 0.09
 NULL_SHARE = 0.02
+#: the largest chi2_s = (residual RMS / noise estimate)^2 of a signal for a model that fits. When it
+#: fits, chi2_s is 1 within the scatter of the noise estimate (a median of N second differences:
+#: relative sd of sigma^2 about 1.2/sqrt(N), 0.15 at N = 60, the shortest record a fit accepts at
+#: dt = 0.1) and of chi2 itself (sqrt(2/N), 0.18): 2 lies three of those combined above 1, and it
+#: flags a systematic misfit as large as the noise (chi2 = 1 + (misfit RMS/noise)^2). Measured on
+#: the fit validation records: 0.77-1.16 (docs/fit.md); beta left 1.5x wrong: 106
+CHI2_MAX = 2.0
+#: an estimate within this fraction of its box's width from a bound is on that bound (the
+#: optimiser's steps end there: its xtol is 1e-6 in the scaled variables)
+BOUND_TOL = 1e-6
+
+
+def goodness_of_fit(residual_rms: dict, noise: dict) -> dict:
+    """Whether the model fits the record: chi2_s = (residual RMS / noise)^2 per signal against
+    ``CHI2_MAX`` (see the module docstring). {"chi2": {signal: value}, "threshold", "fits", "reason"}."""
+    chi2 = {s: float((residual_rms[s] / noise[s]) ** 2) for s in residual_rms}
+    bad = {s: v for s, v in chi2.items() if not v <= CHI2_MAX}
+    shown = ", ".join(f"{s} {v:.3g}" for s, v in chi2.items())
+    if bad:
+        reason = (f"the model does not fit the record: (residual RMS / noise estimate)^2 is {shown} (above "
+                  f"{CHI2_MAX:g} for {', '.join(bad)}); the residuals are not noise, so no interval or verdict "
+                  f"of a parameter is a measurement (check the parameters that are not fitted, the initial state, "
+                  f"the excitation and the units)")
+    else:
+        reason = f"the model fits the record: (residual RMS / noise estimate)^2 is {shown} (<= {CHI2_MAX:g})"
+    return {"chi2": chi2, "threshold": CHI2_MAX, "fits": not bad, "reason": reason}
+
+
+def at_bound(names, x_hat, lo, hi) -> dict:
+    """name -> "lower" or "upper" for each estimate on a bound of its box (``BOUND_TOL``)."""
+    out = {}
+    for name, x, a, b in zip(names, x_hat, lo, hi):
+        tol = BOUND_TOL * (b - a)
+        if x <= a + tol:
+            out[name] = ("lower", float(a))
+        elif x >= b - tol:
+            out[name] = ("upper", float(b))
+    return out
 
 
 def statistics(names, x_hat, r, J, profile_n) -> dict:
@@ -86,9 +132,11 @@ def bic(cost: float, N: int, k: int) -> float:
     return N * math.log(max(cost, 1e-300) / N) + k * math.log(N)
 
 
-def identifiability(names, x_hat, st, x1max, family, profile_n, profile, n, params):
+def identifiability(names, x_hat, st, x1max, family, profile_n, profile, n, params, gof=None, bounded=None):
     """(verdicts, reasons, combinations): per parameter (and n when profiled), one of ``VERDICTS``
-    with its reason, and the combinations x_i x_j^e that the near-null directions leave determined."""
+    with its reason, and the combinations x_i x_j^e that the near-null directions leave determined.
+    ``gof`` (``goodness_of_fit``) and ``bounded`` (``at_bound``) overrule: a model that does not fit
+    or an estimate on a bound is never identified."""
     from scipy import special  # scipy: deferred
 
     verdicts, reasons, combos = {}, {}, {}
@@ -140,6 +188,14 @@ def identifiability(names, x_hat, st, x1max, family, profile_n, profile, n, para
     _combinations(names, x_hat, st, null_dirs, rel_sv, tq, reasons, combos)
     if profile_n:
         verdicts["n"], reasons["n"] = _n_verdict(profile, n, walls_missed, wall_note)
+    for name, (side, value) in (bounded or {}).items():
+        verdicts[name] = "not identifiable"
+        reasons[name] = (f"the estimate is on its {side} bound {value:.6g}: the best fit lies at or beyond it, so "
+                         f"its interval is no measurement (widen --bounds {name}=LO:HI); was: {reasons[name]}")
+    if gof is not None and not gof["fits"]:
+        for name in verdicts:
+            verdicts[name] = "not identifiable"
+            reasons[name] = f"{gof['reason'].split(':')[0]} (see chi2); was: {reasons[name]}"
     return verdicts, reasons, combos
 
 
