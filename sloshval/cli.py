@@ -1,13 +1,23 @@
 """`sloshval` command line. Each sub-command lives in ``sloshval/commands/<name>.py`` with
-``register(subparsers)`` (which sets ``func`` on its parser) and is discovered here."""
+``register(subparsers)`` (which sets ``func`` on its parser) and is discovered here.
+
+Warnings: the one formatter of the command line. The warnings a command raises are kept while it
+runs and printed when it succeeds, one line each, ``sloshval CMD: warning: ...`` (the same text
+once), never as Python shows them (file, line number, source line). When the command fails, its
+one error line is all that is printed. A numpy ``RuntimeWarning`` (overflow, invalid value) is
+no message for a user: it is shown as what it means, with where it arose.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
+import re
 import signal
 import sys
+import warnings
 
 from sloshval import __version__
 from sloshval.commands import _common
@@ -47,6 +57,34 @@ def _command_name(argv) -> str:
     return ""
 
 
+_NUMPY_WARNING = re.compile(r"(overflow|invalid value|divide by zero|underflow) encountered in (\w+)")
+_NUMPY_MEANING = {"overflow": "a number overflowed (grew past 1e308)",
+                  "invalid value": "a value was not a number (NaN: an overflow or 0/0 before it)",
+                  "divide by zero": "a division by zero", "underflow": "a number underflowed to zero"}
+#: the most warning lines one command prints (the rest are counted)
+MAX_WARNING_LINES = 5
+
+
+def warning_line(command: str, message: warnings.WarningMessage) -> str:
+    """One warning as the command line prints it (see the module docstring)."""
+    text = " ".join(str(message.message).split())
+    m = _NUMPY_WARNING.search(text) if issubclass(message.category, RuntimeWarning) else None
+    if m is not None:
+        where = os.path.splitext(os.path.basename(message.filename or "?"))[0]
+        text = (f"{_NUMPY_MEANING[m.group(1)]} in an intermediate result (in {where}): the input lies at the "
+                f"edge of what the model covers; check the values reported")
+    text = text.removeprefix("sloshval: ")
+    return f"sloshval {command}: warning: {text}" if command else f"sloshval: warning: {text}"
+
+
+def _print_warnings(command: str, caught: list) -> None:
+    lines = list(dict.fromkeys(warning_line(command, w) for w in caught))
+    for line in lines[:MAX_WARNING_LINES]:
+        print(line, file=sys.stderr)
+    if len(lines) > MAX_WARNING_LINES:
+        print(f"sloshval {command}: warning: {len(lines) - MAX_WARNING_LINES} more different warnings", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
@@ -60,7 +98,11 @@ def main(argv=None) -> int:
         return 2
     json_errors = bool(getattr(args, "json", False))
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            code = int(args.func(args) or 0)
+        _print_warnings(args.command, caught)
+        return code
     except (ValueError, OSError, ArithmeticError, MemoryError, _common.CommandError) as exc:
         return _common.report_error(args.command, exc, json_errors)
     except KeyboardInterrupt as exc:

@@ -141,9 +141,11 @@ def parse_vary(text) -> Vary:
         start, stop, step = (_float(p, where) for p in parts)
         if step == 0 or (stop - start) * step < 0:
             raise ValueError(f"{where}: STEP must be nonzero and point from START to STOP, got {step!r}")
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > MAX_POINTS:
-            raise ValueError(f"{where}: {count} values; at most {MAX_POINTS} are allowed")
+        span = (stop - start) / step  # inf when the range overflows (1e300:2e300:1e-10)
+        if not span + 1 <= MAX_POINTS:
+            shown = f"about {span + 1:.3g}" if math.isfinite(span) else "more than 1e308"
+            raise ValueError(f"{where}: {shown} values; at most {MAX_POINTS} are allowed")
+        count = int(math.floor(span + 1e-9)) + 1
         # 12 significant digits: 1.6 + 3*0.05 is 1.75, not 1.7500000000000002
         values = tuple(float(f"{start + i * step:.12g}") for i in range(count))
     else:

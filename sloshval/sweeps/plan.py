@@ -112,6 +112,11 @@ class SweepPlan:
         return sum(len(c.values) for c in self.chains)
 
 
+#: the smallest --tol: RK4 in double precision accumulates about 1e-16 per step, and a chain of
+#: 1e6 steps then carries ~1e-10 of rounding whatever the timestep
+TOL_MIN = 1e-10
+
+
 def check_count(name: str, value, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < minimum:
         raise ValueError(f"--{name} must be an integer >= {minimum}, got {value!r}")
@@ -152,6 +157,10 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     timestep = _positive("timestep", timestep)
     bound = _positive("bound", bound)
     tol = _positive("tol", tol)
+    if tol is not None and not TOL_MIN <= tol <= 1.0:
+        raise ValueError(f"--tol must lie in [{TOL_MIN:g}, 1] (the error asked in x1_max, x1 = 1 at the wall), got "
+                         f"{tol!r}: below {TOL_MIN:g} the rounding of double precision over a chain's steps is larger "
+                         f"than the error asked, so no timestep meets it")
     if tol is not None and not engine.startswith("mujoco"):
         raise ValueError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
                          f"accuracy is the scenario's [run] scipy_rtol, got --tol {tol!r} with --engine {engine}")

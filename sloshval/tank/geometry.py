@@ -42,6 +42,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from sloshval.core.checks import show
+
 __all__ = ["Tank", "TankModel", "tank_model", "SHAPES", "XI_11", "TANK_KEYS", "RIG_KEYS", "TankTables",
            "tank_tables", "set_tank_value", "with_tank_value", "THETA0_APPROXIMATION"]
 
@@ -359,6 +361,8 @@ def tank_tables(data: dict) -> TankTables | None:
     theta0 = model.theta0
     if "theta0" in tank_t:
         theta0 = _real("[tank] theta0", tank_t["theta0"])
+        if not 0.0 < theta0 < math.pi / 2:  # checked here: the [rig] conversion below would be blamed for it
+            raise ValueError(f"[tank] theta0 must lie in (0, pi/2) rad (the wall angle), got {show(tank_t['theta0'])}")
     elif not model.theta0_usable:
         raise ValueError(f"[tank]: the clearance gives theta0 = {theta0:.6g} rad >= pi/2 ({THETA0_APPROXIMATION}; a "
                          f"horizontal cylinder reaches its crown below pi/2 only when more than half full, fill_ratio "
