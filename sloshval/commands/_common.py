@@ -62,13 +62,18 @@ _FIELD = re.compile(r"(`[^`]+`|--[a-z][a-z0-9-]*)")
 _GOT = re.compile(r"\bgot ([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 
 
-def _one_line(exc: BaseException) -> str:
+def numeric_failure(exc: BaseException) -> str:
+    """What an ArithmeticError or MemoryError means to a user, without Python's names for it."""
     if isinstance(exc, MemoryError):  # an input that asks for more memory than there is
-        text = ("not enough memory for this computation: an input asks for more than the machine has "
+        return ("not enough memory for this computation: an input asks for more than the machine has "
                 "(a count, a length or a range too large)")
-    elif isinstance(exc, ArithmeticError):  # a value past the floating-point range, a division by zero
-        text = ("a computation left the range of floating-point numbers (an overflow or a division by zero): "
-                "an input is too extreme for the model (a value, a range or a size far outside the usual)")
+    return ("a computation left the range of floating-point numbers (an overflow or a division by zero): "
+            "an input is too extreme for the model (a value, a range or a size far outside the usual)")
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, (ArithmeticError, MemoryError)):
+        text = numeric_failure(exc)
     elif isinstance(exc, OSError) and not isinstance(exc, FileNotFoundError) and exc.strerror:
         text = f"{exc.filename + ': ' if exc.filename else ''}{exc.strerror}"
     else:

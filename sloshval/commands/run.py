@@ -147,7 +147,7 @@ def handle(args) -> int:
         except (EngineError, EngineUnavailable, ValueError, ArithmeticError) as exc:
             text = " ".join(str(exc).split())
             if isinstance(exc, ArithmeticError):
-                text = f"numeric failure ({type(exc).__name__}: {text})"
+                text = _common.numeric_failure(exc)
             raise CommandError(f"scenario {scenario.name!r}: engine `{name}`: {text}") from exc
     progress(len(names), len(names), "")
 

@@ -7,6 +7,7 @@ writing) is in tests/test_faults.py, the property-based scenario test in tests/t
 """
 
 import json
+import math
 import os
 import re
 import signal
@@ -22,6 +23,7 @@ import pytest
 import sloshval as sv
 from sloshval.cli import main
 from sloshval.core import atomic
+from sloshval.core.errors import AccuracyWarning
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DATA = os.path.join(ROOT, "tests", "data")
@@ -514,3 +516,351 @@ def test_rrd_names_follow_one_rule(tmp_path, capsys):
         messages.append(re.sub(r"^sloshval \w+: error: ", "", err).strip())
     assert messages[0] == messages[1] == "--rrd 'x.txt': the file name must end in .rrd"
     assert messages[2] == "recording 'x.txt': the file name must end in .rrd (a rerun recording)"
+
+
+# ================================================================== issue 22: trust in the inputs
+# Classes and their rules (each row below asserts its class's rule):
+#   CODE      a scenario or spec runs no code without --allow-python / allow_python=True: exit 2, one line
+#             naming the opt-in, nothing imported (a marker file the target writes on import stays absent),
+#             nothing on stdout, nothing written
+#   ECHO      an error about a file names the file and what was expected, and quotes none of its content
+#             beyond a short printable-ASCII excerpt
+#   READER    every user-named file goes through one bounded reader: devices, FIFOs, folders refused at once
+#   NUMBERS   what float() accepts but a data file should not is refused with file, line and column
+#   TANK      a swept parameter that the [tank] fixes is refused naming both
+#   INTERNALS no traceback, no raw internals (exception class names, 300-digit counts, np.float64, MuJoCo's
+#             own lines and log file), the right field blamed, warnings in one format
+#   FIT       the model that does not fit the record identifies nothing; an estimate on a bound says so
+EVIL = """
+import os
+open(os.environ.get("SLOSHVAL_MARKER", "/nonexistent/marker"), "w").write("ran")
+
+
+def f(t):
+    return 0.0, 0.0
+"""
+SECRET = "SLOSHVAL-SECRET-correct-horse-battery-staple"
+
+
+def assert_clean_error(code, out, err, command, match=None, json_out=False):
+    """The error rule of every row: exit 2, one line on stderr, no traceback, printable ASCII only."""
+    assert code == 2, err
+    assert err.startswith(f"sloshval {command}: error: "), err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert all(" " <= c <= "~" for c in err.rstrip("\n")), err
+    if not json_out:
+        assert out == "", out
+    if match:
+        assert re.search(match, err), err
+
+
+@pytest.fixture
+def evil(tmp_path, monkeypatch):
+    """A folder with evil.py (writes the marker when imported), a scenario folder beside it and a record."""
+    marker = tmp_path / "MARKER"
+    monkeypatch.setenv("SLOSHVAL_MARKER", str(marker))
+    (tmp_path / "evil.py").write_text(EVIL)
+    (tmp_path / "sc").mkdir()
+    (tmp_path / "sc" / "evil.py").write_text(EVIL)
+    rows = "\n".join(f"{0.1 * k:.2f},{math.cos(0.5 * k):.6f}" for k in range(150))
+    (tmp_path / "rec.csv").write_text("t,x1\n" + rows + "\n")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path, marker
+
+
+def _python_scenario(folder, target: str, listed: bool = False) -> str:
+    exc = (f'[[excitation]]\nkind = "harmonic"\naxis = "x"\namplitude = 0.1\nomega = 1.0\n'
+           f'[[excitation]]\nkind = "python"\ntarget = "{target}"\n') if listed else \
+        f'[excitation]\nkind = "python"\ntarget = "{target}"\n'
+    path = folder / "sc" / "s.toml"
+    path.write_text(scenario_text(excitation=exc))
+    return str(path)
+
+
+CODE = [
+    # (id, target in the scenario (ABS: the absolute path), [[excitation]] list, argv after the scenario)
+    ("run-file", "evil.py:f", False, ["run"]),
+    ("run-absolute", "ABS:f", False, ["run"]),
+    ("run-parent", "../evil.py:f", False, ["run"]),
+    ("run-stdlib-this", "this:s", False, ["run"]),
+    ("run-in-a-list", "evil.py:f", True, ["run"]),
+    ("sweep-bad-vary", "evil.py:f", False, ["sweep", "--vary", "no.such=1:2:0.5"]),
+    ("sweep-stdlib-this", "this:s", False, ["sweep", "--vary", "params.delta1=0.01,0.02"]),
+    ("fit-missing-data", "evil.py:f", False, ["fit", "--data", "no-such.csv", "--fit", "delta1"]),
+    ("fit-stdlib-this", "this:s", False, ["fit", "--data", "rec.csv", "--fit", "delta1"]),
+]
+
+
+@pytest.mark.parametrize("name,target,listed,argv", CODE, ids=[c[0] for c in CODE])
+def test_code_a_scenario_runs_no_code_without_the_opt_in(evil, capfd, name, target, listed, argv):
+    folder, marker = evil
+    target = target.replace("ABS", str(folder / "evil.py"))
+    path = _python_scenario(folder, target, listed)
+    before = sorted(os.listdir(folder))
+    code = main([argv[0], path, *argv[1:]])
+    out, err = capfd.readouterr()
+    assert_clean_error(code, out, err, argv[0], r"`python\.target`.*imports and runs code.*--allow-python on the "
+                                                r"command line, allow_python=True")
+    assert not marker.exists() and sorted(os.listdir(folder)) == before
+
+
+def test_code_excitation_option_and_api_need_the_opt_in_too(evil, capfd):
+    folder, marker = evil
+    path = folder / "sc" / "plain.toml"
+    path.write_text(scenario_text())
+    code = main(["run", str(path), "--excitation", "python(target=evil.py:f)"])
+    out, err = capfd.readouterr()
+    assert_clean_error(code, out, err, "run", r"--excitation: `python\.target`.*--allow-python")
+    for call in (lambda: sv.load_scenario(_python_scenario(folder, "evil.py:f")),
+                 lambda: sv.parse_excitation("python(target=this:s)"),
+                 lambda: sv.fit(_python_scenario(folder, "evil.py:f"), "rec.csv", ["delta1"])):
+        with pytest.raises(ValueError, match="allow_python=True"):
+            call()
+    assert not marker.exists() and capfd.readouterr().out == ""
+    # the opt-in runs the target: the marker shows that the check above could see an import
+    sc = sv.load_scenario(_python_scenario(folder, "evil.py:f"), allow_python=True)
+    assert marker.exists() and sc.excitation.kind == "python"
+    marker.unlink()
+    assert main(["run", _python_scenario(folder, "evil.py:f"), "--allow-python"]) == 0 and marker.exists()
+
+
+def _record_with(tmp_path, cell: str, column: str = "x1") -> str:
+    rows = [f"{0.1 * k:.2f},{math.cos(0.5 * k):.6f}" for k in range(150)]
+    rows[3] = f"0.30,{cell}" if column == "x1" else f"{cell},0.5"
+    path = tmp_path / "cell.csv"
+    path.write_text("t,x1\n" + "\n".join(rows) + "\n")
+    return str(path)
+
+
+def _fit_scenario(tmp_path) -> str:
+    path = tmp_path / "fit.toml"
+    path.write_text(scenario_text().replace("t_end = 2.0", "t_end = 15.0"))
+    return str(path)
+
+
+ECHO = [
+    # (id, what --data gets: a path, or a callable (tmp_path) -> path; the lines that must not appear)
+    ("etc-passwd", "/etc/passwd", None),
+    ("proc-self-environ", "/proc/self/environ", None),
+    # a file that is no record: nothing of it is quoted
+    ("secret-header", lambda p: _write(p / "h.csv", f"{SECRET}\n1,2\n"), [SECRET[:12]]),
+    # a record with one bad cell or column: at most EXCERPT_CHARS of it, never the whole
+    ("secret-column", lambda p: _write(p / "c.csv", f"t,{SECRET}\n1,2\n"), [SECRET[:25]]),
+    ("secret-cell", lambda p: _record_with(p, SECRET), [SECRET[:25]]),
+    ("control-bytes-cell", lambda p: _record_with(p, "\x1b[2J\x07evil"), ["\x1b", "\x07"]),
+]
+
+
+def _write(path, text) -> str:
+    path.write_text(text)
+    return str(path)
+
+
+def _lines_of(path) -> list[str]:
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(1 << 16)
+    except OSError:
+        return []
+    return [s for s in re.split(rb"[\n\0]", raw) if len(s) >= 12]
+
+
+@pytest.mark.parametrize("name,data,secrets", ECHO, ids=[e[0] for e in ECHO])
+def test_echo_errors_quote_nothing_they_read(tmp_path, capsys, name, data, secrets):
+    data = data(tmp_path) if callable(data) else data
+    if not os.path.exists(data):
+        pytest.skip(f"{data} does not exist here")
+    code, out, err = run_cli(capsys, ["fit", _fit_scenario(tmp_path), "--data", data, "--fit", "delta1"])
+    assert_clean_error(code, out, err, "fit", re.escape(data))
+    for piece in secrets or [s.decode("latin-1")[:12] for s in _lines_of(data)]:
+        assert piece not in err, err
+    assert len(err) < 400
+
+
+def test_echo_table_path_quotes_no_unrelated_file(tmp_path, capsys):
+    secret = tmp_path / "notes.txt"
+    secret.write_text(f"{SECRET}:x:0:0\n")
+    path = tmp_path / "s.toml"
+    for target in ("/etc/passwd", str(secret)):
+        if not os.path.exists(target):
+            continue
+        path.write_text(scenario_text(excitation=_exc(f'kind = "table"\npath = "{target}"')))
+        code, out, err = run_cli(capsys, ["run", str(path)])
+        assert_clean_error(code, out, err, "run", r"the header must be `t,fx,fy`; this does not look like a table")
+        assert "root:x" not in err and SECRET[:12] not in err
+
+
+READER = [
+    ("data-dev-zero", "/dev/zero", r"/dev/zero: is not a regular file"),
+    ("data-fifo", "FIFO", r"fifo.csv: is not a regular file"),
+    ("data-folder", "DIR", r"a_folder: is a folder, not a data file"),
+    ("data-missing", "missing.csv", r"missing.csv: no such data file"),
+    ("scenario-dev-zero", "SCENARIO:/dev/zero", r"/dev/zero: is not a regular file"),
+]
+
+
+@pytest.mark.parametrize("name,data,match", READER, ids=[r[0] for r in READER])
+def test_reader_every_user_file_is_bounded_and_regular(tmp_path, capsys, name, data, match):
+    os.mkfifo(tmp_path / "fifo.csv")
+    (tmp_path / "a_folder").mkdir()
+    scenario = _fit_scenario(tmp_path)
+    if data.startswith("SCENARIO:"):
+        scenario, data = data[9:], str(tmp_path / "rec.csv")
+    data = {"FIFO": str(tmp_path / "fifo.csv"), "DIR": str(tmp_path / "a_folder")}.get(data, data)
+    if not os.path.isabs(data):
+        data = str(tmp_path / data)
+    start = time.perf_counter()
+    code, out, err = run_cli(capsys, ["fit", scenario, "--data", data, "--fit", "delta1"])
+    assert time.perf_counter() - start < 30  # refused at once: nothing blocks on the FIFO or reads /dev/zero
+    assert_clean_error(code, out, err, "fit", match)
+
+
+def test_reader_record_size_is_bounded(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("sloshval.fit.data.MAX_RECORD_BYTES", 1000)
+    code, out, err = run_cli(capsys, ["fit", _fit_scenario(tmp_path), "--data", _record_with(tmp_path, "0.5"),
+                                      "--fit", "delta1"])
+    assert_clean_error(code, out, err, "fit", r"cell.csv: the data file is \d+ bytes, more than the 1000 bytes")
+
+
+NUMBERS = [
+    # (id, the cell, which file, message)
+    ("underscore", "1_0", "data", r"cell.csv: row 5, column 'x1': '1_0' is not a number"),
+    ("leading-space", " 1", "data", r"row 5, column 'x1': ' 1' is not a number \(it has spaces around it"),
+    ("nan", "nan", "data", r"row 5, column 'x1': value is 'nan'; every sample must be a finite number"),
+    ("infinity", "infinity", "data", r"row 5, column 'x1': value is 'infinity'; every sample must be a finite"),
+    ("hex-float", "0x1p3", "data", r"row 5, column 'x1': '0x1p3' is not a number"),
+    ("overflow", "1e400", "data", r"row 5, column 'x1': value is '1e400'; every sample must be a finite number"),
+    ("t-underscore", "0_3", "data-t", r"row 5, column 't': '0_3' is not a number"),
+    ("table-underscore", "1_0", "table", r"num.csv:3: `fx` is not a number: '1_0' \(column 2"),
+    ("table-space", " 1", "table", r"num.csv:3: `fx` is not a number: ' 1' \(it has spaces around it; column 2"),
+    ("table-infinity", "infinity", "table", r"num.csv:3: `fx` must be finite, got 'infinity' \(column 2\)"),
+]
+
+
+@pytest.mark.parametrize("name,cell,where,match", NUMBERS, ids=[n[0] for n in NUMBERS])
+def test_numbers_a_data_file_takes_one_syntax(tmp_path, capsys, name, cell, where, match):
+    if where == "table":
+        (tmp_path / "num.csv").write_text(f"t,fx,fy\n0,0,0\n5,{cell},0\n")
+        path = tmp_path / "s.toml"
+        path.write_text(scenario_text(excitation=_exc('kind = "table"\npath = "num.csv"')))
+        code, out, err = run_cli(capsys, ["run", str(path), "--out", str(tmp_path / "out")])
+        command = "run"
+    else:
+        data = _record_with(tmp_path, cell, "t" if where == "data-t" else "x1")
+        code, out, err = run_cli(capsys, ["fit", _fit_scenario(tmp_path), "--data", data, "--fit", "delta1"])
+        command = "fit"
+    assert_clean_error(code, out, err, command, match)
+    assert not (tmp_path / "out").exists()
+
+
+TANKER = os.path.join(ROOT, "models", "scenarios", "road-tanker.toml")
+TANK = [
+    ("vary-mu", ["sweep", TANKER, "--vary", "params.mu=0.2,0.3"],
+     r"--vary params.mu: scenario 'road-tanker' has a \[tank\], whose pendulum sets `mu` .*tank.fill_ratio"),
+    ("vary-lam", ["sweep", TANKER, "--vary", "params.lam=0.2,0.3"], r"--vary params.lam: .*\[tank\].*sets `lam`"),
+    ("vary-nu", ["sweep", TANKER, "--vary", "params.nu=0.5,1.0"], r"--vary params.nu: .*\[tank\].*sets `nu`"),
+    ("vary-theta0", ["sweep", TANKER, "--vary", "params.theta0=0.2,0.3"],
+     r"--vary params.theta0: .*\[tank\].*sets `theta0`"),
+    ("tank-theta0-blamed-on-tank", ["run", "THETA0"], r"\[tank\] theta0 must lie in \(0, pi/2\) rad .*got 5.0"),
+]
+
+
+@pytest.mark.parametrize("name,argv,match", TANK, ids=[t[0] for t in TANK])
+def test_tank_values_the_tank_fixes_are_not_overridden(tmp_path, capsys, name, argv, match):
+    if "THETA0" in argv:
+        with open(TANKER) as fh:
+            text = fh.read().replace("[tank]\n", "[tank]\ntheta0 = 5.0\n", 1)
+        (tmp_path / "t.toml").write_text(text)
+        argv = [argv[0], str(tmp_path / "t.toml")]
+    code, out, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "out")])
+    assert_clean_error(code, out, err, argv[0], match)
+    assert not (tmp_path / "out").exists()
+
+
+def _diverging(tmp_path) -> str:
+    path = tmp_path / "div.toml"
+    path.write_text(scenario_text(params="n = 12\nbeta = 50.0", initial="x = [3.0, 0.0]\nv = [0.0, 0.0]",
+                                  run_extra="mujoco_timestep = 0.05").replace('"scipy-eq14"', '"mujoco-tree"'))
+    return str(path)
+
+
+INTERNALS = [
+    # (id, argv (S: a plain scenario, DIV: a MuJoCo run that diverges), message, what must not appear)
+    ("tol-1e-300", ["sweep", "S", "--vary", "params.delta1=0.01,0.02", "--tol", "1e-300"],
+     r"--tol must lie in \[1e-10, 1\]", "`timestep`"),
+    ("vary-1e300-points", ["sweep", "S", "--vary", "params.delta1=0.01:0.02:1e-300"],
+     r"about 1e\+298 values; at most 100000", "0000000000"),
+    ("vary-overflowing-range", ["sweep", "S", "--vary", "params.delta1=1e300:2e300:1e-10"],
+     r"more than 1e308 values", "OverflowError"),
+    ("mujoco-diverges", ["run", "DIV"], r"engine `mujoco-tree`: MuJoCo .* diverged", "WARNING"),
+]
+
+
+@pytest.mark.parametrize("name,argv,match,absent", INTERNALS, ids=[i[0] for i in INTERNALS])
+def test_internals_stay_inside(tmp_path, capfd, monkeypatch, name, argv, match, absent):
+    monkeypatch.chdir(tmp_path)
+    plain = tmp_path / "s.toml"
+    plain.write_text(scenario_text())
+    argv = [{"S": str(plain), "DIV": _diverging(tmp_path)}.get(a, a) for a in argv]
+    code = main(argv)
+    out, err = capfd.readouterr()  # capfd: MuJoCo's own lines would go to the process's stdout
+    assert_clean_error(code, out, err, argv[0], match)
+    assert absent not in err and "np.float64" not in err and "Error:" not in err
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize("exc,absent", [(OverflowError("math range error"), "OverflowError"),
+                                        (ZeroDivisionError("float division by zero"), "ZeroDivisionError"),
+                                        (MemoryError("Unable to allocate 45.8 TiB"), "MemoryError")])
+def test_internals_exception_names_are_not_messages(tmp_path, capsys, monkeypatch, exc, absent):
+    def boom(*a):
+        raise exc
+
+    monkeypatch.setattr("sloshval.commands.run.run_engine", boom)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text())
+    code, out, err = run_cli(capsys, ["run", str(path)])
+    assert_clean_error(code, out, err, "run")
+    assert absent not in err and "numeric failure" not in err
+
+
+def test_internals_warnings_print_as_one_line_each_only_when_the_command_succeeds(tmp_path, capfd, monkeypatch):
+    import warnings
+
+    import numpy as np
+
+    from sloshval.engines.registry import run_engine as real
+
+    def warn_then_run(*a):
+        warnings.warn("estimated error 0.1 exceeds the tolerance", AccuracyWarning, stacklevel=2)
+        warnings.warn("estimated error 0.1 exceeds the tolerance", AccuracyWarning, stacklevel=2)  # the same: printed once
+        np.float64(1e308) * np.float64(10.0)  # a raw numpy overflow warning
+        return real(*a)
+
+    monkeypatch.setattr("sloshval.commands.run.run_engine", warn_then_run)
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text())
+    assert main(["run", str(path)]) == 0
+    err = capfd.readouterr().err.splitlines()
+    assert err == ["sloshval run: warning: estimated error 0.1 exceeds the tolerance",
+                   "sloshval run: warning: a number overflowed (grew past 1e308) in an intermediate result (in "
+                   "test_hostile): the input lies at the edge of what the model covers; check the values reported"]
+
+    def warn_then_fail(*a):
+        warnings.warn("estimated error 0.1 exceeds the tolerance", AccuracyWarning, stacklevel=2)
+        raise sv.EngineError("diverged")
+
+    monkeypatch.setattr("sloshval.commands.run.run_engine", warn_then_fail)
+    assert main(["run", str(path)]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and "warning" not in err  # a failed command prints its one error line only
+
+
+def test_internals_mujoco_warning_is_one_python_warning_and_no_log_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.warns(RuntimeWarning, match=r"^MuJoCo: Nan, Inf or huge value in QACC at DOF \d+\. The simulation "
+                                            r"is unstable$"):
+        with pytest.raises(sv.EngineError, match="diverged"):
+            sv.simulate(sv.DimensionlessParams(n=12, beta=50.0), (3.0, 0.0), (0.0, 0.0), 5.0, engine="mujoco-tree",
+                        mujoco_timestep=0.05)
+    assert os.listdir(tmp_path) == []

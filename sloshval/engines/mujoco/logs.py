@@ -5,7 +5,8 @@ at DOF 0. The simulation is unstable. Time = 0.0000.``) on stdout and appends it
 ``MUJOCO_LOG.TXT`` in the current folder. Neither belongs to sloshval's output: ``install``
 turns MuJoCo's file and console logging off (``mujoco.MjLogConfig``) and replaces the warning
 handler (``mujoco.set_mju_user_warning``) by one that keeps the distinct warnings (the time
-stamp dropped) and raises one Python ``MujocoWarning`` for each new text. The engines already
+stamp dropped) and raises a Python ``MujocoWarning`` with the text, which Python's filters show
+once per text and place. The engines already
 turn the divergence those warnings announce into an ``EngineError``, and the command line prints
 a warning only for a command that succeeds (``sloshval.cli``), as one line.
 """
@@ -37,12 +38,10 @@ def _handler(text) -> None:
     msg = " ".join(str(text).split())
     msg = _TIME.sub("", msg).rstrip(" .")
     with _lock:
-        new = msg not in _seen
-        if new and len(_seen) >= MAX_KEPT:
-            return
-        _seen[msg] = _seen.get(msg, 0) + 1
-    if new:
-        warnings.warn(f"MuJoCo: {msg}", MujocoWarning, stacklevel=2)
+        if msg in _seen or len(_seen) < MAX_KEPT:
+            _seen[msg] = _seen.get(msg, 0) + 1
+    # Python's warning filters show one text once per place (the command line once per command)
+    warnings.warn(f"MuJoCo: {msg}", MujocoWarning, stacklevel=2)
 
 
 def seen() -> dict[str, int]:
