@@ -864,3 +864,73 @@ def test_internals_mujoco_warning_is_one_python_warning_and_no_log_file(tmp_path
             sv.simulate(sv.DimensionlessParams(n=12, beta=50.0), (3.0, 0.0), (0.0, 0.0), 5.0, engine="mujoco-tree",
                         mujoco_timestep=0.05)
     assert os.listdir(tmp_path) == []
+
+
+FIT_TRUTH = {"beta": 1.0, "delta1": 0.05, "delta2": 0.02}
+
+
+@pytest.fixture(scope="module")
+def fit_record(tmp_path_factory):
+    """A noisy free-decay record that reaches the walls (x1 from 1.3), and its scenario written at the truth."""
+    from sloshval.fit.data import write_record
+    from sloshval.fit.synth import synthetic_record
+    from sloshval.inputs.scenario import scenario_from_dict
+
+    folder = tmp_path_factory.mktemp("fit")
+    truth = scenario_from_dict({"name": "decay", "params": FIT_TRUTH, "initial": {"x": [1.3, 0.0], "v": [0.0, 0.0]},
+                                "run": {"t_end": 9.0, "dt_out": 0.05, "engines": ["scipy-eq14"]}})
+    record = synthetic_record(truth, {"x1": 0.02, "x2": 0.01}, t_end=9.0, dt=0.1, engine="scipy-eq14")
+    write_record(record, folder / "rec.csv")
+    return folder
+
+
+def _decay_scenario(folder, beta: float, extra: str = "") -> str:
+    path = folder / f"decay-{beta:g}.toml"
+    path.write_text(f'name = "decay"\n[params]\nbeta = {beta}\ndelta1 = 0.07\ndelta2 = 0.02\n[initial]\n'
+                    f'x = [1.3, 0.0]\nv = [0.0, 0.0]\n[run]\nt_end = 9.0\ndt_out = 0.05\nengines = ["scipy-eq14"]\n'
+                    f'{extra}')
+    return str(path)
+
+
+FIT = [
+    # (id, beta of the scenario (truth 1), extra argv, verdict of delta1, model fits, words in delta1's reason)
+    ("truth-control", 1.0, [], "identified", True, "half-width"),
+    ("beta-left-wrong", 1.5, [], "not identifiable", False, "the model does not fit the record"),
+    ("pinned-at-bound", 1.0, ["--bounds", "delta1=0.06:0.2"], "not identifiable", None, "on its lower bound 0.06"),
+]
+
+
+@pytest.mark.parametrize("name,beta,extra,verdict,fits,words", FIT, ids=[f[0] for f in FIT])
+def test_fit_a_model_that_does_not_fit_identifies_nothing(fit_record, capsys, name, beta, extra, verdict, fits, words):
+    code, out, err = run_cli(capsys, ["fit", _decay_scenario(fit_record, beta), "--data", str(fit_record / "rec.csv"),
+                                      "--fit", "delta1", "--engine", "scipy-eq14", "--starts", "1", *extra, "--json"])
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["identifiability"]["delta1"] == verdict and words in d["reasons"]["delta1"], d["reasons"]
+    gof = d["goodness_of_fit"]
+    assert gof["threshold"] == 2.0 and d["fits"] == all(v <= 2.0 for v in gof["chi2"].values())
+    if fits is not None:
+        assert d["fits"] is fits, gof
+    if name == "beta-left-wrong":  # the example of the issue: the interval misses the truth, chi2 far above 1
+        lo, hi = d["intervals"]["delta1"]
+        assert not lo <= FIT_TRUTH["delta1"] <= hi and max(gof["chi2"].values()) > 10
+    if name == "pinned-at-bound":
+        assert d["at_bound"] == {"delta1": {"side": "lower", "bound": 0.06}}
+
+
+FIT_REFUSED = [
+    ("all-zero-record", "0", [], r"column 'x1': the signal is constant or piecewise exactly linear"),
+    ("constant-record", "0.5", [], r"column 'x1': the signal is constant or piecewise exactly linear"),
+    ("max-iter-0", None, ["[fit]\nmax_iter = 0\n"], r"\[fit\] max_iter must be an integer in \[1, 10000\] .*got 0"),
+]
+
+
+@pytest.mark.parametrize("name,value,extra,match", FIT_REFUSED, ids=[f[0] for f in FIT_REFUSED])
+def test_fit_records_and_options_that_cannot_give_a_fit_are_refused(fit_record, tmp_path, capsys, name, value, extra,
+                                                                    match):
+    data = str(fit_record / "rec.csv")
+    if value is not None:
+        data = _write(tmp_path / "flat.csv", "t,x1\n" + "".join(f"{0.1 * k:.1f},{value}\n" for k in range(121)))
+    scenario = _decay_scenario(tmp_path, 1.0, "".join(extra))
+    code, out, err = run_cli(capsys, ["fit", scenario, "--data", data, "--fit", "delta1", "--engine", "scipy-eq14"])
+    assert_clean_error(code, out, err, "fit", match)
