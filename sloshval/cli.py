@@ -6,7 +6,10 @@ runs and printed when it succeeds, one line each, ``sloshval CMD: warning: ...``
 once), never as Python shows them (file, line number, source line). When the command fails, its
 one error line is all that is printed. A numpy ``RuntimeWarning`` (overflow, invalid value) is
 no message for a user: it is shown as what it means, with where it arose.
-"""
+
+Only the command asked for is imported: ``sloshval --help`` lists the commands from ``SUMMARY``
+(held equal to each module's own help line by a test) and loads no numerics, and ``sloshval run
+...`` imports ``commands/run.py`` alone."""
 
 from __future__ import annotations
 
@@ -19,20 +22,49 @@ import signal
 import sys
 import warnings
 
-from sloshval import __version__
-from sloshval.commands import _common
+from sloshval import __version__, commands
+from sloshval.core.errors import SloshvalError
 
 ORDER = ("validate", "run", "modes", "nnm", "forced", "excitations", "view", "bench")
+
+#: the one-line help of each command, as its module registers it (tests/commands/test_cli.py holds them equal)
+SUMMARY = {
+    "validate": "run the validation suite (the main job)",
+    "run": "run engines on a scenario file",
+    "modes": "linear modes: omega1, omega2 and mode shapes h2/h1",
+    "nnm": "free nonlinear normal modes: STTT orders 1-2 against the exact periodic orbit",
+    "forced": "forced responses: STTT roots and exact periodic orbits with stability",
+    "excitations": "list the excitation kinds and their fields",
+    "view": "open a recording (.rrd) in rerun",
+    "bench": "speed and accuracy of the MuJoCo engine",
+    "fit": "identify parameters from a measured record, with intervals and identifiability",
+    "sweep": "stepped-sine sweeps up/down and 2-D response maps over any scenario value",
+    "tank": "the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
+}
+
+
+def _common():
+    # the command line's shared pieces load numpy: only once a command runs or an error is printed
+    from sloshval.commands import _common as common  # noqa: PLC0415  (defers numpy: --help loads no numerics)
+
+    return common
+
+
+def command_names() -> list[str]:
+    """The sub-commands, in the order the help lists them."""
+    names = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
+    return sorted(names, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is a ``UsageError`` (one line, and a JSON object with --json)."""
 
     def error(self, message):
-        raise _common.UsageError(message)
+        raise _common().UsageError(message)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command; with ``only``, that command's in full and the others by their help line."""
     parser = _Parser(
         prog="sloshval",
         description="Cross-validation of a MuJoCo sloshing-impact model against scipy and the paper's STTT solutions. "
@@ -41,12 +73,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"sloshval {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    from sloshval import commands  # noqa: PLC0415  (the package of sub-commands, discovered at run time)
-
-    names = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
-    names.sort(key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
-    for name in names:
-        importlib.import_module(f"{commands.__name__}.{name}").register(sub)
+    for name in command_names():
+        if (only is None or name == only) or name not in SUMMARY:
+            importlib.import_module(f"{commands.__name__}.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=SUMMARY[name])
     return parser
 
 
@@ -87,12 +118,13 @@ def _print_warnings(command: str, caught: list) -> None:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser()
+    chosen = _command_name(argv)
+    parser = build_parser(chosen if chosen in command_names() else "")
     json_errors = "--json" in argv
     try:
         args = parser.parse_args(argv)
-    except _common.UsageError as exc:
-        return _common.report_error(_command_name(argv), exc, json_errors)
+    except SloshvalError as exc:  # a UsageError (not named here: its module loads numpy, and --help exits through here)
+        return _common().report_error(_command_name(argv), exc, json_errors)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
@@ -103,8 +135,11 @@ def main(argv=None) -> int:
             code = int(args.func(args) or 0)
         _print_warnings(args.command, caught)
         return code
-    except (ValueError, OSError, ArithmeticError, MemoryError, _common.CommandError) as exc:
-        return _common.report_error(args.command, exc, json_errors)
+    except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as a Unix filter does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except (ValueError, OSError, ArithmeticError, MemoryError, _common().CommandError) as exc:
+        return _common().report_error(args.command, exc, json_errors)
     except KeyboardInterrupt as exc:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"sloshval {args.command}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
