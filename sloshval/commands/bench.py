@@ -7,7 +7,10 @@ sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a loca
 two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
-t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default.
+t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench continuation``:
+the README demo's exact-orbit continuation alone, per round, and where its time goes
+(sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
+and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -23,9 +26,12 @@ import warnings
 
 import numpy as np
 
+from sloshval.bench.continuation import bench_continuation, continuation_text
+from sloshval.bench.engines import bench_engines, engines_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 from sloshval.engines.mujoco.native import native_status
+from sloshval.inputs.limits import MAX_BENCH_ROLLOUTS, check_size, check_work
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -34,9 +40,11 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines"),
+                   default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
-                        "timestep: accuracy of the default timestep (default step)")
+                        "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
+                        "continuation; engines: us per t_bar of every rig engine (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -44,7 +52,7 @@ def register(subparsers) -> None:
     p.add_argument("--nstep", type=int, default=2000, help="step: steps per rollout (default 2000)")
     p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
     p.add_argument("--repeats", type=int, default=None,
-                   help="repeats of each variant, interleaved (default 5; sweep 3)")
+                   help="repeats of each variant, interleaved (default 5; sweep and continuation 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
     p.add_argument("--settle", type=int, default=150, help="sweep: forcing periods settled per point (default 150)")
     p.add_argument("--measure", type=int, default=30, help="sweep: forcing periods measured per point (default 30)")
@@ -63,17 +71,26 @@ def _summary(samples: list[float]) -> dict:
     return {"min": min(samples), "median": statistics.median(samples)}
 
 
-def _interleaved(variants: dict, repeats: int) -> dict:
-    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds."""
+#: steps (all variants, all rounds) above which `bench step` reports each round on stderr: about 10 s at 5 us
+LONG_BENCH_STEPS = 2_000_000
+
+
+def _interleaved(variants: dict, repeats: int, log=None) -> dict:
+    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds (``log``: a line per round)."""
     out = {name: [] for name in variants}
-    for _ in range(repeats):
+    t0 = time.perf_counter()
+    for k in range(repeats):
         for name, fn in variants.items():
             out[name].append(fn())
+        if log is not None:
+            el = time.perf_counter() - t0
+            log(f"bench step: round {k + 1}/{repeats} done, {el:.0f} s, about {el / (k + 1) * (repeats - k - 1):.0f} "
+                f"s left")
     return out
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict:
+def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, log=None) -> dict:
     import mujoco  # noqa: PLC0415  (defers mujoco)
     from mujoco import rollout  # noqa: PLC0415  (defers mujoco)
 
@@ -83,6 +100,10 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
+    check_size("--nroll", nroll, MAX_BENCH_ROLLOUTS, why="rollouts in one timed batch")
+    # every variant (bare, python and native, 1 and 2 threads) runs the batch once per round and once to warm up
+    steps = check_work(float(nroll) * nstep * (repeats + 1) * 6, "--nroll x --nstep x (--repeats + 1) x 6 variants")
+    log = log if steps > LONG_BENCH_STEPS else None
     P = params.to_physical()
     dt, _ = step_plan(P, 0.05, None, rig)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -116,7 +137,7 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
         nmodels, ninit = batch(native_config(P, None))
         variants["native"] = timer(nmodels, ninit, 1)
         variants["native_2threads"] = timer(nmodels, ninit, 2)
-    samples = _interleaved(variants, repeats)
+    samples = _interleaved(variants, repeats, log)
     res = {name: _summary(v) for name, v in samples.items()}
     out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": nstep, "repeats": repeats, "us_per_step": res,
            "native": ok, "native_note": reason,
@@ -206,6 +227,12 @@ def run(args) -> int:
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
+    elif args.what == "continuation":
+        res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
+        emit(args, res, continuation_text(res))
+    elif args.what == "engines":
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        emit(args, res, engines_text(res))
     elif args.what == "timestep":
         try:
             ns = tuple(int(v) for v in args.ns.split(","))
@@ -216,6 +243,7 @@ def run(args) -> int:
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
         res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
-                      5 if args.repeats is None else args.repeats)
+                      5 if args.repeats is None else args.repeats,
+                      log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, _step_text(res))
     return 0

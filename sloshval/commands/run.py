@@ -85,7 +85,7 @@ def _summary(trajs: dict) -> dict:
 
 
 #: the engines that solve the same equations (the full geometric model, eqs. 8-9): held to --tolerance
-SAME_MODEL = ("scipy", "mujoco", "mujoco-tree")
+SAME_MODEL = ("scipy", "mujoco", "mujoco-tree", "pinocchio", "pinocchio-tree")
 #: max |x1|, |x2| difference allowed between two engines of SAME_MODEL (paper coordinates: the wall at
 #: |x1| = 1). At their defaults they agree far closer: the MuJoCo rigs' default timesteps err by at
 #: most 2.3e-4 against scipy at rtol 1e-12 over 60 t_bar for n <= 12, and the rigs' small rod and bob
@@ -177,9 +177,10 @@ def handle(args) -> int:
               "files": written, "rrd": args.rrd}
     lines = [f"scenario {scenario.name}: t_end={scenario.t_end:g}, dt_out={scenario.dt_out:g}, "
              f"excitation {scenario.excitation.describe()}"]
-    lines.append(f"{'engine':<12} {'samples':>8} {'max|x1|':>12} {'max|x2|':>12} {'wall [s]':>9}")
+    w = max([12, *(len(name) for name in result["engines"])])  # pinocchio-tree is 14 wide
+    lines.append(f"{'engine':<{w}} {'samples':>8} {'max|x1|':>12} {'max|x2|':>12} {'wall [s]':>9}")
     for name, row in result["engines"].items():
-        lines.append(f"{name:<12} {row['samples']:>8d} {row['max_abs_x1']:>12.6g} {row['max_abs_x2']:>12.6g} "
+        lines.append(f"{name:<{w}} {row['samples']:>8d} {row['max_abs_x1']:>12.6g} {row['max_abs_x2']:>12.6g} "
                      f"{row['wall_s']:>9.3f}")
     for pair, row in result["pairs"].items():
         lines.append(f"{pair:<26} max |dx| {row['max_abs']:.3e}   rms {row['rms']:.3e}")

@@ -921,7 +921,7 @@ def test_fit_a_model_that_does_not_fit_identifies_nothing(fit_record, capsys, na
 FIT_REFUSED = [
     ("all-zero-record", "0", [], r"column 'x1': the signal is constant or piecewise exactly linear"),
     ("constant-record", "0.5", [], r"column 'x1': the signal is constant or piecewise exactly linear"),
-    ("max-iter-0", None, ["[fit]\nmax_iter = 0\n"], r"\[fit\] max_iter must be an integer in \[1, 10000\] .*got 0"),
+    ("max-iter-0", None, ["[fit]\nmax_iter = 0\n"], r"\[fit\] max_iter must be an integer in \[1, 1000\] .*got 0"),
 ]
 
 
