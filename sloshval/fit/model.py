@@ -147,14 +147,18 @@ class Residuals:
             out = np.empty((target.size, Z.shape[1]))
             keys = [(m, n, Z[:, c].tobytes()) for c in range(Z.shape[1])]
             todo = [c for c, key in enumerate(keys) if key not in recent]
+            # the kept columns are read before the new ones go in: inserting evicts the oldest, which
+            # may be one of this call's own (a KeyError once, in a coverage fit)
+            for c, key in enumerate(keys):
+                if key in recent:
+                    out[:, c] = recent[key]
             sigs = self.model.evaluate([Z[:, c] * scale for c in todo], m, n) if todo else []
             for c, sig in zip(todo, sigs):
                 # a point where the engine diverged gets a residual far above any fit's, so the
                 # optimiser steps back from it
-                recent[keys[c]] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
+                out[:, c] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
+                recent[keys[c]] = out[:, c].copy()
                 while len(recent) > RECENT:
                     del recent[next(iter(recent))]
-            for c, key in enumerate(keys):
-                out[:, c] = recent[key]
             return out
         return resid
