@@ -14,7 +14,7 @@ from sloshval.core.jsonable import to_jsonable
 from sloshval.model.params import DimensionlessParams
 
 __all__ = ["add_model_options", "params_from_args", "add_json_option", "emit", "to_jsonable", "CommandError",
-           "UsageError", "report_error", "error_object", "positive_int"]
+           "UsageError", "report_error", "error_object", "positive_int", "add_allow_python_option"]
 
 MODEL_OPTIONS = (
     ("beta", float, 1.0, "wall-force coefficient beta = b/(L m g theta0)"),
@@ -63,9 +63,18 @@ _FIELD = re.compile(r"(`[^`]+`|--[a-z][a-z0-9-]*)")
 _GOT = re.compile(r"\bgot ([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 
 
+def numeric_failure(exc: BaseException) -> str:
+    """What an ArithmeticError or MemoryError means to a user, without Python's names for it."""
+    if isinstance(exc, MemoryError):  # an input that asks for more memory than there is
+        return ("not enough memory for this computation: an input asks for more than the machine has "
+                "(a count, a length or a range too large)")
+    return ("a computation left the range of floating-point numbers (an overflow or a division by zero): "
+            "an input is too extreme for the model (a value, a range or a size far outside the usual)")
+
+
 def _one_line(exc: BaseException) -> str:
     if isinstance(exc, (ArithmeticError, MemoryError)):
-        text = f"numeric failure ({type(exc).__name__}: {exc})"
+        text = numeric_failure(exc)
     elif isinstance(exc, OSError) and not isinstance(exc, FileNotFoundError) and exc.strerror:
         text = f"{exc.filename + ': ' if exc.filename else ''}{exc.strerror}"
     else:
@@ -136,6 +145,14 @@ def add_model_options(parser: argparse.ArgumentParser, defaults: dict | None = N
 
 def params_from_args(args) -> DimensionlessParams:
     return DimensionlessParams(**{name: getattr(args, name) for name, *_ in MODEL_OPTIONS})
+
+
+def add_allow_python_option(parser: argparse.ArgumentParser) -> None:
+    """``--allow-python``: the one opt-in to a `python` excitation, which imports and runs its target
+    (a scenario file is data and runs no code without it)."""
+    parser.add_argument("--allow-python", action="store_true",
+                        help="allow a `python` excitation (in the scenario or --excitation) to import and run its "
+                             "target; without it such a scenario is refused before anything is imported")
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

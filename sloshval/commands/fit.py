@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.commands._common import CommandError, add_allow_python_option, add_json_option, emit
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.fit import fit
 from sloshval.fit.data import SIGNALS
@@ -40,6 +40,7 @@ def register(subparsers) -> None:
     p.add_argument("--n-range", metavar="LO:HI", default=None, help="exponents n profiled when n is fitted "
                    "(default: the scenario's n +- 2)")
     p.add_argument("--report", metavar="DIR", help="write DIR/fit.json, fit.md and figures")
+    add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -55,7 +56,8 @@ def handle(args) -> int:
     try:
         result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
-                     n_range=args.n_range, fit_initial=args.fit_initial, progress=progress)
+                     n_range=args.n_range, fit_initial=args.fit_initial, progress=progress,
+                     allow_python=args.allow_python)
     except EngineUnavailable as exc:
         raise CommandError(f"--engine {args.engine}: {exc}") from None
     except EngineError as exc:
@@ -69,7 +71,7 @@ def handle(args) -> int:
 
     d = result.to_dict()
     lines = [f"fit of {d['scenario']} to {d['data']} ({result.engine}, {d['samples']} samples, "
-             f"{d['wall_s']:.1f} s)", "", format_table(result), ""]
+             f"{d['wall_s']:.1f} s)", "", d["goodness_of_fit"]["reason"], "", format_table(result), ""]
     for name, why in result.reasons.items():
         lines.append(f"{name}: {why}")
     for label, c in d["combinations"].items():

@@ -11,7 +11,14 @@ import argparse
 import contextlib
 import math
 
-from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
+from sloshval.commands._common import (
+    CommandError,
+    add_allow_python_option,
+    add_json_option,
+    check_rrd,
+    emit,
+    positive_int,
+)
 from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
 from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES, plan_sweep
 from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
@@ -57,6 +64,7 @@ def register(subparsers) -> None:
     p.add_argument("--no-continuation", action="store_true",
                    help="skip the exact periodic orbits continued over the swept range (drawn under the points)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -85,7 +93,7 @@ def handle(args) -> int:
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
                       settle_time=_num("settle-time", args.settle_time),
                       measure_time=_num("measure-time", args.measure_time), timestep=_num("timestep", args.timestep),
-                      bound=_num("bound", args.bound), tol=_num("tol", args.tol))
+                      bound=_num("bound", args.bound), tol=_num("tol", args.tol), allow_python=args.allow_python)
     try:
         workers = None if args.workers is None else positive_int("--workers")(args.workers)
     except argparse.ArgumentTypeError as exc:

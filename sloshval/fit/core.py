@@ -55,7 +55,7 @@ from sloshval.fit.spec import (
     parse_bounds,
     parse_n_range,
 )
-from sloshval.fit.verdict import WEAK_FRACTION, bic, identifiability, statistics
+from sloshval.fit.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
@@ -166,7 +166,8 @@ class _Setup:
 
 def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None = None, bounds=None,
         starts: int | None = None, seed: int | None = None, n_range=None, fit_initial: bool | None = None,
-        rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None) -> FitResult:
+        rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None,
+        allow_python: bool = False) -> FitResult:
     """Fit the model's parameters ``fit`` (names) to the record ``data``.
 
     scenario: a Scenario, or a path to a scenario file (its optional [fit] table gives defaults);
@@ -174,13 +175,21 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     bounds: {name: (lo, hi)} or ["NAME=LO:HI", ...]; starts/seed: the multi-start; n_range
     (lo, hi): the exponents profiled when "n" is among ``fit``; fit_initial: also fit the initial
     state (x1_0, x2_0, v1_0, v2_0, paper coordinates); rtol: the scipy engines' tolerance;
-    progress: a callable taking one line of text. See the module docstring for the method.
+    progress: a callable taking one line of text; allow_python: let a scenario file's `python`
+    excitation import its target. See the module docstring for the method.
     """
     t_start = time.perf_counter()
-    setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter)
+    setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter,
+                     allow_python)
     scenario, record, space = setup.scenario, setup.record, setup.space
     tbar, period = _record_times(scenario, record, setup.where)
     noise = {s: noise_level(record.t, y) for s, y in record.signals.items()}
+    for s, y in record.signals.items():
+        if noise[s] <= max(1e-12 * float(np.max(np.abs(y))), 1e-300):  # noise_level's floor: no noise seen
+            raise ValueError(f"{setup.where}: column {s!r}: the signal is constant or piecewise exactly linear (most "
+                             f"samples lie on the line through their neighbours), so its noise level cannot be "
+                             f"estimated and a fit to it would weigh it without bound; a record must show its "
+                             f"measurement noise")
     data_vec = np.concatenate([record.signals[s] / noise[s] for s in record.names])
     model = Model(space, record, tbar, setup.engine, setup.rtol)
     scale = np.where(np.abs(space.start) > 0, np.abs(space.start), (space.hi - space.lo) / 10.0)
@@ -193,11 +202,11 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
 
 
 def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol,
-             max_iter) -> _Setup:
+             max_iter, allow_python=False) -> _Setup:
     """The arguments of ``fit`` checked, with the [fit] table's defaults where an argument is None."""
     spec = FitSpec()
     if isinstance(scenario, (str, os.PathLike)):
-        scenario, spec = load_fit_scenario(scenario)
+        scenario, spec = load_fit_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     engine = engine if engine is not None else spec.engine
@@ -373,7 +382,10 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
                           dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
                           **scenario.options.as_dict())
     x1max = float(np.max(np.abs(trajectory.x1)))
-    verdicts, reasons, combos = identifiability(names, x_hat, stats, x1max, space.family, profile_n, profile, n, params)
+    gof = goodness_of_fit(residual_rms, noise)
+    bounded = at_bound(names, x_hat, space.lo, space.hi)
+    verdicts, reasons, combos = identifiability(names, x_hat, stats, x1max, space.family, profile_n, profile, n, params,
+                                                gof=gof, bounded=bounded)
     info = {
         "fit": list(names) + (["n"] if profile_n else []), "units": record.units, "data": record.path,
         "scenario": scenario.path or scenario.name, "family": space.family,
@@ -386,7 +398,8 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
         "wall_s": time.perf_counter() - t_start,
         "interval_formula": "s^2 = r.r/(N - p); Cov = s^2 (J^T J)^-1; estimate +- t(0.975, N - p) sqrt(Cov_jj) "
                             "(mujoco.sysid.calculate_intervals), r the residuals weighted by the noise estimates",
-        "weak_fraction": WEAK_FRACTION,
+        "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
+        "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
     }
     if profile_n:
         stats["estimates"]["n"] = n

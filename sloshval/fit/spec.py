@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from sloshval.core.checks import did_you_mean, show
 from sloshval.core.errors import InputError
 from sloshval.core.options import MAX_RTOL
+from sloshval.core.textfile import read_text
 from sloshval.inputs.limits import MAX_FIT_ITER, MAX_FIT_STARTS, check_size
-from sloshval.inputs.scenario import Scenario, scenario_from_dict
+from sloshval.inputs.scenario import MAX_SCENARIO_BYTES, Scenario, scenario_from_dict
 
 __all__ = ["FitSpec", "load_fit_scenario", "check_fit_values", "MIN_FIT_RTOL", "FIT_ENGINES",
            "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
@@ -40,7 +41,8 @@ def check_fit_values(prefix: str = "--", **values) -> dict:
         if name == "starts":
             out[name] = check_size(field_, value, MAX_FIT_STARTS, why="each start is a whole fit")
         elif name == "max_iter":
-            out[name] = check_size(field_, value, MAX_FIT_ITER, minimum=0, why="iterations of one fit")
+            # max_iter = 0 would report the start as the estimate, "identified" or not: one at least
+            out[name] = check_size(field_, value, MAX_FIT_ITER, minimum=1, why="iterations of one fit")
         elif name == "seed":
             out[name] = check_size(field_, value, 2**63 - 1, minimum=0, why="a seed of numpy's generator")
         elif name == "rtol":
@@ -69,26 +71,26 @@ class FitSpec:
     fit_initial: bool = False
 
 
-def load_fit_scenario(path) -> tuple[Scenario, FitSpec]:
+def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, FitSpec]:
     """A scenario file with an optional [fit] table (keys ``_FIT_KEYS``); the rest is an ordinary
-    scenario (``sloshval.inputs.scenario``)."""
+    scenario (``sloshval.inputs.scenario``), read by the same bounded reader, and a `python`
+    excitation in it needs ``allow_python``."""
     path = os.fspath(path)
+    text = read_text(path, "scenario file", MAX_SCENARIO_BYTES)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such scenario file") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ValueError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
     table = data.pop("fit", {})
     if not isinstance(table, dict):
         raise ValueError(f"{path}: [fit] must be a table, got {table!r}")
     for key in table:
         if key not in _FIT_KEYS:
             raise ValueError(f"{path}: [fit]: unknown key `{key}`; allowed: {', '.join(_FIT_KEYS)}")
-    scenario = scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path)
+    scenario = scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path,
+                                  allow_python=allow_python)
     kw = dict(table)
     if "fit" in kw:
         names = kw["fit"]

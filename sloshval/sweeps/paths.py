@@ -14,7 +14,7 @@ from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.base import NoExcitation, Sum
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
-from sloshval.tank.geometry import tank_path_keys, with_tank_value
+from sloshval.tank.geometry import tank_defined_param, tank_path_keys, with_tank_value
 
 __all__ = ["valid_paths", "resolve_path", "canonical_path", "set_value", "Vary", "parse_vary", "as_vary", "MAX_POINTS"]
 
@@ -39,7 +39,8 @@ def _numeric_fields(term) -> list[tuple[str, str]]:
 
 def valid_paths(scenario: Scenario) -> list[str]:
     """Every PATH a sweep may vary on this scenario."""
-    paths = [f"params.{f.name}" for f in dataclasses.fields(DimensionlessParams)]
+    paths = [f"params.{f.name}" for f in dataclasses.fields(DimensionlessParams)
+             if tank_defined_param(scenario, f.name) is None]
     terms = [t for t in _terms(scenario) if not isinstance(t, NoExcitation)]
     for i, term in enumerate(terms):
         for name, _check in _numeric_fields(term):
@@ -47,7 +48,6 @@ def valid_paths(scenario: Scenario) -> list[str]:
                 paths.append(f"excitation.{name}")
             paths.append(f"excitation[{i}].{name}")
     if scenario.tank is not None:  # a [tank] scenario: the tank's values, the pendulum rebuilt (docs/tank.md)
-
         paths += [f"tank.{key}" for key in tank_path_keys(scenario)]
     return paths
 
@@ -56,6 +56,12 @@ def resolve_path(scenario: Scenario, path) -> tuple[str, int | None, str, str]:
     """(table, entry index, field, check) of a PATH, or ValueError listing the valid ones."""
     valid = valid_paths(scenario)
     m = _PATH_RE.match(path) if isinstance(path, str) else None
+    how = tank_defined_param(scenario, m.group(3)) if m is not None and m.group(1) == "params" else None
+    if how is not None:
+        keys = ", ".join(f"tank.{k}" for k in tank_path_keys(scenario))
+        raise ValueError(f"--vary {path}: scenario {scenario.name!r} has a [tank], whose pendulum sets `{m.group(3)}` "
+                         f"({how}); varying params.{m.group(3)} would override the [tank] silently: vary a [tank] "
+                         f"value instead ({keys})")
     if m is None or path not in valid and not (m.group(1) == "excitation" and m.group(2) is None
                                                  and f"excitation[0].{m.group(3)}" in valid):
         hint = did_you_mean(path, valid)
@@ -91,7 +97,6 @@ def set_value(scenario: Scenario, path: str, value) -> Scenario:
         if table == "params":
             return scenario.replace(params=scenario.params.replace(**{name: value}))
         if table == "tank":
-
             return with_tank_value(scenario, name, value)
         terms = list(_terms(scenario))
         live = [i for i, t in enumerate(terms) if not isinstance(t, NoExcitation)]
@@ -143,9 +148,11 @@ def parse_vary(text) -> Vary:
         start, stop, step = (_float(p, where) for p in parts)
         if step == 0 or (stop - start) * step < 0:
             raise ValueError(f"{where}: STEP must be nonzero and point from START to STOP, got {step!r}")
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > MAX_POINTS:
-            raise ValueError(f"{where}: {count} values; at most {MAX_POINTS} are allowed")
+        span = (stop - start) / step  # inf when the range overflows (1e300:2e300:1e-10)
+        if not span + 1 <= MAX_POINTS:
+            shown = f"about {span + 1:.3g}" if math.isfinite(span) else "more than 1e308"
+            raise ValueError(f"{where}: {shown} values; at most {MAX_POINTS} are allowed")
+        count = int(math.floor(span + 1e-9)) + 1
         # 12 significant digits: 1.6 + 3*0.05 is 1.75, not 1.7500000000000002
         values = tuple(float(f"{start + i * step:.12g}") for i in range(count))
     else:

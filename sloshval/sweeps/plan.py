@@ -161,6 +161,11 @@ class SweepPlan:
         return sum(len(c.values) for c in self.chains)
 
 
+#: the smallest --tol: RK4 in double precision accumulates about 1e-16 per step, and a chain of
+#: 1e6 steps then carries ~1e-10 of rounding whatever the timestep
+TOL_MIN = 1e-10
+
+
 def check_count(name: str, value, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < minimum:
         raise ValueError(f"--{name} must be an integer >= {minimum}, got {value!r}")
@@ -178,10 +183,11 @@ def _positive(name: str, value) -> float | None:
 def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree", start: str = "previous",
                settle: int = DEFAULT_SETTLE, measure: int = DEFAULT_MEASURE, settle_time: float | None = None,
                measure_time: float | None = None, timestep: float | None = None,
-               bound: float = DEFAULT_BOUND, tol: float | None = None) -> SweepPlan:
-    """Check every input and lay out the chains (nothing runs)."""
+               bound: float = DEFAULT_BOUND, tol: float | None = None, allow_python: bool = False) -> SweepPlan:
+    """Check every input and lay out the chains (nothing runs); a scenario file with a `python`
+    excitation needs ``allow_python``."""
     if isinstance(scenario, (str, os.PathLike)):
-        scenario = load_scenario(scenario)
+        scenario = load_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     if engine not in SWEEP_ENGINES:
@@ -199,6 +205,10 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     timestep = _positive("timestep", timestep)
     bound = _positive("bound", bound)
     tol = _positive("tol", tol)
+    if tol is not None and not TOL_MIN <= tol <= 1.0:
+        raise ValueError(f"--tol must lie in [{TOL_MIN:g}, 1] (the error asked in x1_max, x1 = 1 at the wall), got "
+                         f"{tol!r}: below {TOL_MIN:g} the rounding of double precision over a chain's steps is larger "
+                         f"than the error asked, so no timestep meets it")
     if tol is not None and not engine.startswith("mujoco"):
         raise ValueError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
                          f"accuracy is the scenario's [run] scipy_rtol (pinocchio_rtol for Pinocchio), got --tol "

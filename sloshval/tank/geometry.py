@@ -41,7 +41,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
-from sloshval.core.checks import refuse_unknown
+from sloshval.core.checks import refuse_unknown, show
 from sloshval.model.params import PhysicalParams
 
 __all__ = ["Tank", "TankModel", "tank_model", "SHAPES", "XI_11", "TANK_KEYS", "RIG_KEYS", "TankTables",
@@ -351,6 +351,8 @@ def tank_tables(data: dict) -> TankTables | None:
     theta0 = model.theta0
     if "theta0" in tank_t:
         theta0 = _real("[tank] theta0", tank_t["theta0"])
+        if not 0.0 < theta0 < math.pi / 2:  # checked here: the [rig] conversion below would be blamed for it
+            raise ValueError(f"[tank] theta0 must lie in (0, pi/2) rad (the wall angle), got {show(tank_t['theta0'])}")
     elif not model.theta0_usable:
         raise ValueError(f"[tank]: the clearance gives theta0 = {theta0:.6g} rad >= pi/2 ({THETA0_APPROXIMATION}; a "
                          f"horizontal cylinder reaches its crown below pi/2 only when more than half full, fill_ratio "
@@ -411,6 +413,24 @@ def with_tank_value(scenario, key: str, value):
         raise ValueError(f"`tank.{key}`: scenario {getattr(scenario, 'name', scenario)!r} has no [tank] table")
     tables = tank_tables(set_tank_value(scenario.tank["tables"], key, value))
     return scenario.replace(params=tables.params, scale=tables.scale, tank=tables.summary())
+
+
+#: the dimensionless parameters that a [tank] fixes through its pendulum (m, l, theta0), each with
+#: how: a sweep or fit that set one of them directly would silently replace the tank's pendulum
+TANK_DEFINED_PARAMS = {
+    "lam": "lam = l/L with l the tank's pendulum length",
+    "mu": "mu = m/M with m the tank's moving liquid mass and M = M_empty + the liquid",
+    "nu": "nu = omega_L/omega_l with omega_l = sqrt(g/l) of the tank's pendulum and M including the liquid",
+    "theta0": "theta0 from the tank's clearance (or [tank] theta0)",
+}
+
+
+def tank_defined_param(scenario, name: str) -> str | None:
+    """How the [tank] of ``scenario`` fixes the parameter ``name``, or None (no [tank], or a
+    parameter the [rig] gives)."""
+    if getattr(scenario, "tank", None) is None:
+        return None
+    return TANK_DEFINED_PARAMS.get(name)
 
 
 def tank_path_keys(scenario) -> list[str]:

@@ -425,7 +425,7 @@ def test_wrong_a_corrupt_continuation_file_is_computed_again(sweep_file, tmp_pat
     ("rtol = 1e-300", r"\[fit\] rtol must be a number in \[1e-13, 0\.001\] .*got 1e-300"),
     ("rtol = \"tight\"", r"\[fit\] rtol must be a number in \[1e-13, 0\.001\] .*got 'tight'"),
     ("starts = 100000", r"\[fit\] starts must be an integer in \[1, 1000\] .*got 100000"),
-    ("max_iter = 1.5", r"\[fit\] max_iter must be an integer in \[0, 1000\], got 1\.5"),
+    ("max_iter = 1.5", r"\[fit\] max_iter must be an integer in \[1, 1000\], got 1\.5"),
     ("seed = -1", r"\[fit\] seed must be an integer in \[0, "),
 ])
 def test_wrong_a_fit_table_value_is_one_line_naming_the_field(tmp_path, capsys, line, match):
