@@ -16,15 +16,21 @@ import dataclasses
 import difflib
 from dataclasses import dataclass
 
-from sloshval.core.checks import choice, positive
+from sloshval.core.checks import choice, positive, show
+from sloshval.core.errors import InputError
 
 __all__ = ["ENGINE_NAMES", "check_engine_name", "check_rtol", "MAX_RTOL", "RunOptions", "SCIPY_METHODS", "INERTIAS",
-           "RUN_OPTION_DOCS"]
+           "MUJOCO_INTEGRATORS", "check_integrator", "RUN_OPTION_DOCS"]
 
 #: every engine ``sloshval.simulate`` runs (the registry is ``sloshval.engines.registry.ENGINES``)
 ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "sttt")
 #: the ``solve_ivp`` methods of the scipy engines (Radau, BDF and LSODA get the analytic Jacobian)
 SCIPY_METHODS = ("DOP853", "Radau", "RK45", "LSODA", "BDF")
+#: MuJoCo's integrators the MuJoCo engines run (``mjtIntegrator``: mjINT_RK4, mjINT_EULER, ...). Euler is
+#: MuJoCo's own default (semi-implicit: velocities first, then positions); implicitfast and implicit take
+#: the derivatives of MuJoCo's own joint damping (and actuators) only, never of the wall force the
+#: passive stage injects, so the wall stays explicit in every one of them.
+MUJOCO_INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
 #: the inertias the scipy full model is given: the paper's limit or those of a MuJoCo rig
 INERTIAS = ("paper", "parallelogram", "tree")
 #: the loosest relative tolerance accepted (scipy's own default): looser settings give no trajectory worth
@@ -34,7 +40,10 @@ MAX_RTOL = 1e-3
 
 RUN_OPTION_DOCS = {
     "mujoco_timestep": "MuJoCo timestep [s] (default: chosen from the wall law by the MuJoCo engine); lowered to "
-                       "the nearest integer divisor of the output interval",
+                       "the nearest integer divisor of the output interval (a given one too: samples off steps give "
+                       "RK4 a spurious first-order error); the meta states both",
+    "mujoco_integrator": f"MuJoCo integrator: {', '.join(MUJOCO_INTEGRATORS)} (default RK4; the timestep rule and "
+                         f"the step-doubling check follow its order)",
     "scipy_method": f"solve_ivp method of the scipy engines: {', '.join(SCIPY_METHODS)}",
     "scipy_rtol": f"relative tolerance of the scipy engines, in (0, {MAX_RTOL:g}]",
     "scipy_atol": "absolute tolerance of the scipy engines (paper coordinates), > 0",
@@ -51,6 +60,15 @@ def check_rtol(name: str, value) -> float:
     return rtol
 
 
+def check_integrator(name: str, value) -> str:
+    """One of MUJOCO_INTEGRATORS (spelled as MuJoCo spells them)."""
+    if not isinstance(value, str) or value not in MUJOCO_INTEGRATORS:
+        close = difflib.get_close_matches(str(value), MUJOCO_INTEGRATORS, n=1, cutoff=0.5)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise InputError(f"{name} must be one of {', '.join(MUJOCO_INTEGRATORS)}, got {show(value)}{hint}", name, value)
+    return value
+
+
 def check_engine_name(name) -> str:
     if not isinstance(name, str) or name not in ENGINE_NAMES:
         close = difflib.get_close_matches(str(name), ENGINE_NAMES, n=1, cutoff=0.5)
@@ -64,6 +82,7 @@ class RunOptions:
     """Engine options (the ``[run]`` keys beside t_end, dt_out and engines)."""
 
     mujoco_timestep: float | None = None
+    mujoco_integrator: str = "RK4"
     scipy_method: str = "DOP853"
     scipy_rtol: float = 1e-11
     scipy_atol: float = 1e-12
@@ -73,6 +92,7 @@ class RunOptions:
         s = object.__setattr__
         if self.mujoco_timestep is not None:
             s(self, "mujoco_timestep", positive("`mujoco_timestep`", self.mujoco_timestep, " (seconds)"))
+        check_integrator("`mujoco_integrator`", self.mujoco_integrator)
         choice("`scipy_method`", self.scipy_method, SCIPY_METHODS)
         s(self, "scipy_rtol", check_rtol("`scipy_rtol`", self.scipy_rtol))
         s(self, "scipy_atol", positive("`scipy_atol`", self.scipy_atol))

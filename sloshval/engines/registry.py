@@ -97,7 +97,7 @@ def _mujoco(rig: str):
         mj = _import("sloshval.engines.mujoco.engine", "mujoco" if rig == "parallelogram" else "mujoco-tree")
         return mj.simulate_mujoco(call.given, call.x0, call.v0, call.t_end, dt_out=call.dt_out,
                                   excitation=call.excitation, rig=rig, timestep=call.options.mujoco_timestep,
-                                  scale=call.scale)
+                                  scale=call.scale, integrator=call.options.mujoco_integrator)
     return run
 
 
@@ -119,8 +119,8 @@ class Engine:
 ENGINES: dict[str, Engine] = {
     "scipy": Engine("scipy", "the full geometric eqs. (8)-(9), solve_ivp", _scipy("full")),
     "scipy-eq14": Engine("scipy-eq14", "the linearised eq. (14), solve_ivp", _scipy("eq14")),
-    "mujoco": Engine("mujoco", "the MJCF parallelogram rig (Fig. 2), RK4", _mujoco("parallelogram")),
-    "mujoco-tree": Engine("mujoco-tree", "the reduced MJCF tree rig, RK4", _mujoco("tree")),
+    "mujoco": Engine("mujoco", "the MJCF parallelogram rig (Fig. 2), any MuJoCo integrator", _mujoco("parallelogram")),
+    "mujoco-tree": Engine("mujoco-tree", "the reduced MJCF tree rig, any MuJoCo integrator", _mujoco("tree")),
     "sttt": Engine("sttt", "the STTT series (section 3)", _sttt, needs_orbit=True),
 }
 assert tuple(ENGINES) == ENGINE_NAMES

@@ -5,7 +5,7 @@ Engine names: ``mujoco`` (the parallelogram rig of Fig. 2, ``models/rig.xml``) a
 through its MJCF geometry and masses; the wall force, the localised damping and the
 excitation field enter in the passive stage (``sloshval.engines.mujoco.passive``), through the
 compiled plugin when it is built and the excitation is one it evaluates, else through the
-Python callback. Integrator RK4.
+Python callback. Integrator: any of MuJoCo's (``integrator``, default RK4; ``MUJOCO_INTEGRATORS``).
 
 The entry points are here; a job is checked and compiled in ``sloshval.engines.mujoco.jobs``,
 its timestep planned and its error estimated by the rules of ``sloshval.engines.mujoco.steps``,
@@ -51,7 +51,8 @@ def rig_physical_params(params, scale: Scale = DEFAULT_SCALE, rig: str = "parall
 
 def simulate_mujoco(params, x0, v0, t_end: float, dt_out: float = 0.05, excitation=None,
                     rig: str = "parallelogram", timestep: float | None = None, scale: Scale = DEFAULT_SCALE,
-                    native: bool | None = None, tol: float | None = DEFAULT_TOL) -> Trajectory:
+                    native: bool | None = None, tol: float | None = DEFAULT_TOL,
+                    integrator: str = "RK4") -> Trajectory:
     """Roll the MJCF rig out from (x0, v0) and return a Trajectory in paper coordinates.
 
     params: DimensionlessParams (with ``scale``) or PhysicalParams (its J_rod, J_bob are the
@@ -65,16 +66,18 @@ def simulate_mujoco(params, x0, v0, t_end: float, dt_out: float = 0.05, excitati
     exceeds ``tol``; None skips the estimate. The trajectory's ``physical`` is what the rig
     actually has (``rig_physical_params``); ``meta`` holds the timestep, the passive path, the
     error estimate and, for the parallelogram, the largest tank tilt [rad] seen at the samples.
+    ``integrator``: MuJoCo's integrator (RK4, Euler, implicitfast, implicit); the default
+    timestep rule and the step-doubling check take its order (``steps.error_order``).
     Runs on ``mujoco.rollout``, as batches do. Raises EngineError on divergence.
     """
     return simulate_mujoco_batch([Job(params=params, x0=x0, v0=v0, t_end=t_end, dt_out=dt_out, excitation=excitation,
-                                      scale=scale, rig=rig, timestep=timestep, tol=tol)],
+                                      scale=scale, rig=rig, timestep=timestep, tol=tol, integrator=integrator)],
                                  nthread=1, rig=rig, native=native, _single=True)[0]
 
 
 def simulate_wall_only(params, x0_1: float, t_end: float, dt_out: float = 0.05, timestep: float | None = None,
                        scale: Scale = DEFAULT_SCALE, native: bool | None = None, v0_1: float = 0.0,
-                       tol: float | None = DEFAULT_TOL) -> Trajectory:
+                       tol: float | None = DEFAULT_TOL, integrator: str = "RK4") -> Trajectory:
     """The pendulum against the walls alone: gravity off and the rod joint removed (tank fixed).
 
     Only the wall force and the localised damping act, so x1 obeys
@@ -85,12 +88,12 @@ def simulate_wall_only(params, x0_1: float, t_end: float, dt_out: float = 0.05, 
     if isinstance(x0_1, bool) or not (isinstance(x0_1, (int, float)) and math.isfinite(x0_1)):
         raise ValueError(f"`x0_1` must be a finite number, got {x0_1!r}")
     job = prepare(params, (x0_1, 0.0), (v0_1, 0.0), t_end, dt_out, None, "tree", timestep, scale, native,
-                   wall_only=True, tol=tol)
+                   wall_only=True, tol=tol, integrator=integrator)
     job.rig = "wall"
 
     def again(_i, step):
         new = prepare(params, (x0_1, 0.0), (v0_1, 0.0), t_end, dt_out, None, "tree", step, scale, native,
-                       wall_only=True, tol=tol)
+                       wall_only=True, tol=tol, integrator=integrator)
         new.default_step = True
         new.rig = "wall"
         return new
@@ -129,18 +132,19 @@ def _as_job(item, defaults: dict) -> Job:
 def simulate_mujoco_batch(jobs, nthread: int | None = None, rig: str = "parallelogram",
                           timestep: float | None = None, native: bool | None = None, scale: Scale = DEFAULT_SCALE,
                           dt_out: float = 0.05, t_end: float | None = None, tol: float | None = DEFAULT_TOL,
-                          _single: bool = False) -> list[Trajectory]:
+                          integrator: str = "RK4", _single: bool = False) -> list[Trajectory]:
     """Many rollouts (parameter sets or initial conditions) on threads with ``mujoco.rollout``.
 
     ``jobs``: a list of ``Job`` or dicts with Job's fields (params, x0, v0, t_end, dt_out,
-    excitation, scale, rig, timestep, tol); the keyword arguments are the defaults for fields a
+    excitation, scale, rig, timestep, tol, integrator); the keyword arguments are the defaults for fields a
     dict leaves out. Each job gets its own compiled model. All chains advance in lockstep
     segments of ``SEGMENT_STEPS`` steps on ``nthread`` threads (default one per job up to the
     CPU count), so that every thread is busy whatever the spans; a job's result does not depend
     on the other jobs or on the thread count, bit for bit (test), and equals ``simulate_mujoco``
     (which runs on this same path). Jobs that need the Python callback run on one thread.
     """
-    defaults = {"rig": rig, "timestep": timestep, "scale": scale, "dt_out": dt_out, "tol": tol}
+    defaults = {"rig": rig, "timestep": timestep, "scale": scale, "dt_out": dt_out, "tol": tol,
+                "integrator": integrator}
     if t_end is not None:
         defaults["t_end"] = t_end
     if nthread is not None and (isinstance(nthread, bool) or not (isinstance(nthread, int) and nthread >= 1)):
@@ -149,13 +153,14 @@ def simulate_mujoco_batch(jobs, nthread: int | None = None, rig: str = "parallel
     if not spelled:
         return []
     prepared = [prepare(j.params, j.x0, j.v0, j.t_end, j.dt_out, j.excitation, j.rig or rig,
-                         j.timestep if j.timestep is not None else timestep, j.scale, native, tol=j.tol)
+                         j.timestep if j.timestep is not None else timestep, j.scale, native, tol=j.tol,
+                         integrator=j.integrator)
                 for j in spelled]
 
     def again(i, step):
         j = spelled[i]
         new = prepare(j.params, j.x0, j.v0, j.t_end, j.dt_out, j.excitation, j.rig or rig, step, j.scale, native,
-                       tol=j.tol)
+                       tol=j.tol, integrator=j.integrator)
         new.default_step = True
         return new
 

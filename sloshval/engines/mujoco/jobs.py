@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from sloshval.core.options import check_integrator
 from sloshval.engines.mujoco.model import build_spec, check_rig, rig_physical_from_model
 from sloshval.engines.mujoco.native import native_status
 from sloshval.engines.mujoco.passive import native_config
-from sloshval.engines.mujoco.steps import DEFAULT_TOL, MAX_STEPS, check_steps, reach_amplitude, step_plan
+from sloshval.engines.mujoco.steps import DEFAULT_TOL, MAX_STEPS, MJ_INTEGRATOR, check_steps, reach_amplitude, step_plan
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
 from sloshval.model.trajectory import Trajectory, output_grid
 
@@ -62,6 +63,7 @@ class Job:
     rig: str | None = None
     timestep: float | None = None
     tol: float | None = DEFAULT_TOL
+    integrator: str = "RK4"  #: one of ``sloshval.core.options.MUJOCO_INTEGRATORS``
 
 
 @dataclass
@@ -80,6 +82,8 @@ class Prepared:
     coarse: mujoco.MjModel | None = None  #: the same rig at twice the timestep (step doubling)
     default_step: bool = False  #: the timestep follows the wall (``wall_timestep``)
     amplitude: float = 1.0  #: the wall amplitude the timestep was chosen for
+    integrator: str = "RK4"  #: MuJoCo's integrator (``MUJOCO_INTEGRATORS``)
+    timestep_given: float | None = None  #: the timestep asked for, before it was lowered to a divisor
     meta: dict = field(default_factory=dict)
 
     @property
@@ -115,8 +119,9 @@ def _check_span(excitation, t_end: float) -> None:
 
 
 def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, native, wall_only=False,
-             tol=DEFAULT_TOL, amplitude=None) -> Prepared:
+             tol=DEFAULT_TOL, amplitude=None, integrator="RK4") -> Prepared:
     check_rig(rig)
+    check_integrator("`integrator`", integrator)
     _check_native(native)
     tol = _check_tol(tol)
     physical = as_physical(params, scale)
@@ -125,9 +130,9 @@ def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, nat
     _check_span(excitation, t_end)
     if amplitude is None:
         amplitude = reach_amplitude(physical, x0a, v0a)
-    dt, nsub = step_plan(physical, dt_out, timestep, rig, amplitude)
+    dt, nsub = step_plan(physical, dt_out, timestep, rig, amplitude, integrator)
     if (grid.size - 1) * nsub > MAX_STEPS:
-        raise ValueError(f"the run needs {(grid.size - 1) * nsub} RK4 steps of {dt:.3g} s (t_end {t_end!r}, n "
+        raise ValueError(f"the run needs {(grid.size - 1) * nsub} {integrator} steps of {dt:.3g} s (t_end {t_end!r}, n "
                          f"{physical.n}): more than {MAX_STEPS}; shorten `t_end` or give a larger `timestep`")
     cfg, note = None, ""
     if native is not False:
@@ -144,6 +149,7 @@ def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, nat
 
     def compile_at(step):
         spec = build_spec(physical, rig, step, cfg)
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, MJ_INTEGRATOR[integrator])
         if wall_only:
             spec.option.gravity = [0.0, 0.0, 0.0]
             spec.delete(spec.joint("rod"))
@@ -158,7 +164,8 @@ def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, nat
     y0 = np.array([x0a[0] * th0, x0a[1] * th0, v0a[0] * th0 * w, v0a[1] * th0 * w])
     return Prepared(model=model, rig=rig, physical=rig_phys, excitation=excitation, grid=grid, timestep=dt,
                      nsub=nsub, passive="native" if cfg is not None else "python", passive_note=note, y0=y0,
-                     tol=tol, coarse=coarse, default_step=timestep is None, amplitude=float(amplitude))
+                     tol=tol, coarse=coarse, default_step=timestep is None, amplitude=float(amplitude),
+                     integrator=integrator, timestep_given=None if timestep is None else float(timestep))
 
 
 #: rig_physical_from_model per (PhysicalParams, rig): a rig's bodies depend on those alone (not on
@@ -178,9 +185,11 @@ def _rig_physical(model: mujoco.MjModel, physical: PhysicalParams, rig: str) -> 
 def to_trajectory(job: Prepared, y: np.ndarray, tilt: np.ndarray | None, wall_s: float, source: str) -> Trajectory:
     P = job.physical
     w, th0 = P.time_scale, P.theta0
-    meta = {"timestep": job.timestep, "steps_per_sample": job.nsub, "integrator": "RK4", "rig": job.rig,
+    meta = {"timestep": job.timestep, "steps_per_sample": job.nsub, "integrator": job.integrator, "rig": job.rig,
             "passive": job.passive, "wall_s": wall_s, "timestep_rule": "wall" if job.default_step else "given",
             "wall_amplitude": job.amplitude}
+    if job.timestep_given is not None and not job.default_step:
+        meta["timestep_given"] = job.timestep_given
     meta.update(job.meta)
     if job.passive_note:
         meta["passive_note"] = job.passive_note

@@ -76,7 +76,7 @@ class _Chain:
         self.state = initial_state(job, scratch)
         self.qpos[0], self.qvel[0] = self.state[1:1 + self.nq], self.state[1 + self.nq:1 + self.nq + self.nv]
         self.done = 0  # steps taken
-        self.steps_taken = 0  # every RK4 step run for this job: the run, its step-doubling partners
+        self.steps_taken = 0  # every step run for this job: the run, its step-doubling partners
         self.coarse_states = None  # (check_steps/2, nstate) when the error is estimated
         self.diff = 0.0
         decl = wall_declaration(m)
@@ -248,7 +248,7 @@ def _finish_estimate(chain: _Chain) -> None:
     job = chain.job
     if chain.coarse_states is None:
         return
-    order = error_order(job.rig)
+    order = error_order(job.rig, job.integrator)
     est = richardson(chain.diff, order)  # the error of the finer of the two runs
     stretch = job.check_steps * job.timestep * job.physical.time_scale
     job.meta.update(error_estimate=est, error_stretch=stretch, tol=job.tol)
@@ -263,11 +263,13 @@ def _finish_estimate(chain: _Chain) -> None:
             est, where = late, f"over t_bar {w0:.4g}..{w0 + wl:.4g}, around the largest wall amplitude"
             job.meta["error_estimate"] = est
     if est > job.tol:
-        suggest = suggest_timestep(job.physical, job.rig, job.timestep, job.tol, est, order, chain.wall_max)
+        suggest = suggest_timestep(job.physical, job.rig, job.timestep, job.tol, est, order, chain.wall_max,
+                                   job.integrator)
         job.meta["timestep_suggested"] = suggest
         if job.default_step and job.meta.get("timestep_reruns", 0) < 2:
             return  # run again at the suggested timestep (``execute``)
-        warnings.warn(f"MuJoCo ({job.rig} rig): estimated error {est:.2g} (step doubling {where}) exceeds the "
+        warnings.warn(f"MuJoCo ({job.rig} rig, {job.integrator}, order {order}): estimated error {est:.2g} (step "
+                      f"doubling {where}) exceeds the "
                       f"tolerance {job.tol:.2g} at timestep {job.timestep:.3g} s; a timestep of {suggest:.3g} s "
                       f"would meet it", AccuracyWarning, stacklevel=5)
 

@@ -7,20 +7,31 @@ reaches, ``reach_amplitude``), at most what the rig's own linear dynamics allow
 its own error by step doubling (the first stretch, ``check_steps``, and a window around its
 largest wall amplitude, ``LATE_WINDOW``) at the global order of the rig's error
 (``error_order``): ``richardson`` turns the difference into the finer run's error and
-``suggest_timestep`` gives a timestep that would meet the tolerance. Integrator RK4.
+``suggest_timestep`` gives a timestep that would meet the tolerance. Every rule takes the
+integrator (``sloshval.core.options.MUJOCO_INTEGRATORS``, default RK4): its own order and its
+own fitted timestep rule (``WALL_RULES``).
 """
 
 from __future__ import annotations
 
 import math
 
+from sloshval.core.options import check_integrator
 from sloshval.engines.mujoco.model import check_rig
 from sloshval.model.params import PhysicalParams
 
 __all__ = ["DEFAULT_TIMESTEP", "DEFAULT_TOL", "ERROR_STRETCH", "ERROR_ORDER", "SEGMENT_STEPS", "LATE_WINDOW",
            "MAX_STEPS", "WALL_STEP_COEF", "WALL_RULE_ERROR", "MAX_STEP_GROWTH", "wall_beta", "reach_amplitude",
            "wall_timestep", "accuracy_timestep", "step_plan", "error_order", "check_steps", "richardson",
-           "suggest_timestep"]
+           "suggest_timestep", "rule_error", "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR"]
+
+#: MuJoCo's enum name of each integrator (``mujoco.mjtIntegrator``)
+MJ_INTEGRATOR = {"RK4": "mjINT_RK4", "Euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST",
+                 "implicit": "mjINT_IMPLICIT"}
+#: Order of each integrator's global error in the timestep, on the tree rig (measured: see the
+#: validation case ``integrator-orders``). Euler is semi-implicit Euler (first order); implicitfast
+#: and implicit are first order too (one implicit Euler step in MuJoCo's damping only).
+INTEGRATOR_ORDER = {"RK4": 4, "Euler": 1, "implicitfast": 1, "implicit": 1}
 
 #: Largest default RK4 timestep [s] per rig: what the rig's own (linear) dynamics allow at the
 #: stated accuracy. Measured on the paper's default set (n = 6, theta0 = 0.1, scale M = 2 kg,
@@ -78,23 +89,40 @@ def reach_amplitude(params, x0, v0) -> float:
     return a
 
 
-def wall_timestep(n: int, beta: float, amplitude: float, rig: str, time_scale: float) -> float:
-    """The default RK4 timestep [s] for a wall of exponent n and coefficient beta met at amplitude A.
+#: Per integrator: (c of ``wall_timestep``, the largest error of its rule in the measurement that
+#: fixed c, the largest default timestep [s] per rig). RK4: see WALL_STEP_COEF, WALL_RULE_ERROR and
+#: DEFAULT_TIMESTEP. The first-order integrators: see FIRST_ORDER_RULE below.
+WALL_RULES: dict = {"RK4": (WALL_STEP_COEF, WALL_RULE_ERROR, DEFAULT_TIMESTEP)}
+WALL_RULES.update({name: (WALL_STEP_COEF, WALL_RULE_ERROR, DEFAULT_TIMESTEP)
+                   for name in ("Euler", "implicitfast", "implicit")})
 
-    h_bar = c / (beta sqrt(2n - 1) A^(2n - 2)) in t_bar, at most ``DEFAULT_TIMESTEP[rig]`` (what the
-    rig's linear dynamics allow). The form is the measured one: at fixed n the step that keeps
-    the error at 1e-6 falls as A^(2n-2) and as 1/beta (the square of the wall's frequency
-    sqrt(beta (2n-1)) A^(n-1), not the frequency), across n as sqrt(2n - 1); c (``WALL_STEP_COEF``)
-    is the smallest of the measured values, so the rule's error stays at about 1e-6
-    (``WALL_RULE_ERROR``) over n = 6..24.
+
+def wall_timestep(n: int, beta: float, amplitude: float, rig: str, time_scale: float,
+                  integrator: str = "RK4") -> float:
+    """The default timestep [s] for a wall of exponent n and coefficient beta met at amplitude A.
+
+    h_bar = c / (beta sqrt(2n - 1) A^(2n - 2)) in t_bar, at most the rig's largest default step
+    (what the rig's linear dynamics allow), c and that step per integrator (``WALL_RULES``). The
+    form is the measured one (RK4): at fixed n the step that keeps the error at 1e-6 falls as
+    A^(2n-2) and as 1/beta (the square of the wall's frequency sqrt(beta (2n-1)) A^(n-1), not the
+    frequency), across n as sqrt(2n - 1); c (``WALL_STEP_COEF``) is the smallest of the measured
+    values, so the rule's error stays at about 1e-6 (``WALL_RULE_ERROR``) over n = 6..24.
     """
-    base = DEFAULT_TIMESTEP[check_rig(rig)]
+    check_integrator("`integrator`", integrator)
+    coef, _err, largest = WALL_RULES[integrator]
+    base = largest[check_rig(rig)]
     if not beta > 0:
         return base
     a = max(1.0, float(amplitude))
     log_k = math.log(beta) + 0.5 * math.log(2 * n - 1) + (2 * n - 2) * math.log(a)
-    h_bar = WALL_STEP_COEF * math.exp(-min(log_k, 700.0))
+    h_bar = coef * math.exp(-min(log_k, 700.0))
     return min(base, h_bar / time_scale)
+
+
+def rule_error(integrator: str = "RK4") -> float:
+    """The error [state, paper coordinates] the integrator's default timestep rule was fitted to."""
+    check_integrator("`integrator`", integrator)
+    return WALL_RULES[integrator][1]
 
 
 #: ``accuracy_timestep`` grows the wall rule's timestep by at most this factor: beyond it RK4 leaves
@@ -102,26 +130,28 @@ def wall_timestep(n: int, beta: float, amplitude: float, rig: str, time_scale: f
 MAX_STEP_GROWTH = 8.0
 
 
-def accuracy_timestep(physical: PhysicalParams, rig: str, tol: float, amplitude: float = 1.0) -> float:
+def accuracy_timestep(physical: PhysicalParams, rig: str, tol: float, amplitude: float = 1.0,
+                      integrator: str = "RK4") -> float:
     """A first guess [s] of the timestep whose error is ``tol`` (paper coordinates): the default
     (``wall_timestep`` at ``amplitude``, error about WALL_RULE_ERROR) times
-    (tol / WALL_RULE_ERROR)^(1/order), the order of the rig's global error (ERROR_ORDER), the
+    (tol / WALL_RULE_ERROR)^(1/order), the order of the rig's global error (``error_order``), the
     factor kept within [1/MAX_STEP_GROWTH, MAX_STEP_GROWTH]. A guess only: a caller that needs
     the accuracy checks it (step doubling), as ``sloshval sweep --tol`` does."""
     beta = wall_beta(physical)
-    base = wall_timestep(physical.n, beta, amplitude, rig, physical.time_scale)
-    grow = (float(tol) / WALL_RULE_ERROR) ** (1.0 / error_order(rig))
+    base = wall_timestep(physical.n, beta, amplitude, rig, physical.time_scale, integrator)
+    grow = (float(tol) / rule_error(integrator)) ** (1.0 / error_order(rig, integrator))
     return base * min(MAX_STEP_GROWTH, max(1.0 / MAX_STEP_GROWTH, grow))
 
 
 def step_plan(physical: PhysicalParams, dt_out: float, timestep: float | None, rig: str,
-              amplitude: float = 1.0) -> tuple[float, int]:
+              amplitude: float = 1.0, integrator: str = "RK4") -> tuple[float, int]:
     """(timestep [s], steps per output sample): the timestep (default ``wall_timestep`` at
     ``amplitude``) lowered to an integer divisor of the physical output interval
-    dt_out / sqrt(g/l), so that samples fall on steps."""
+    dt_out / sqrt(g/l), so that samples fall on steps (a given timestep too: samples between
+    steps would give RK4 a spurious first-order error; the trajectory's meta states both)."""
     if timestep is None:
         beta = wall_beta(physical)
-        timestep = wall_timestep(physical.n, beta, amplitude, rig, physical.time_scale)
+        timestep = wall_timestep(physical.n, beta, amplitude, rig, physical.time_scale, integrator)
     if isinstance(timestep, bool) or not (isinstance(timestep, (int, float)) and math.isfinite(timestep)
                                           and timestep > 0):
         raise ValueError(f"`timestep` must be a finite number of seconds > 0, got {timestep!r}")
@@ -140,10 +170,14 @@ def wall_beta(physical: PhysicalParams) -> float:
     return physical.b / (physical.L * physical.m * physical.g * physical.theta0)
 
 
-def error_order(rig: str) -> int:
-    """The order of a rig's global error in the timestep (``ERROR_ORDER``; RK4's 4 for a rig it
-    does not list, the wall-only run)."""
-    return ERROR_ORDER.get(rig, 4)
+def error_order(rig: str, integrator: str = "RK4") -> int:
+    """The order of a rig's global error in the timestep: RK4's per rig (``ERROR_ORDER``; 4 for a rig
+    it does not list, the wall-only run), else the integrator's own (``INTEGRATOR_ORDER``: 1), the
+    lower of the two (the parallelogram's connect gives 2 with RK4, 1 with a first-order integrator)."""
+    check_integrator("`integrator`", integrator)
+    if integrator == "RK4":
+        return ERROR_ORDER.get(rig, 4)
+    return min(INTEGRATOR_ORDER[integrator], ERROR_ORDER.get(rig, 4))
 
 
 def check_steps(h_bar: float, span: float, nsteps: int) -> int:
@@ -162,13 +196,13 @@ def richardson(diff: float, order: int) -> float:
 
 
 def suggest_timestep(physical: PhysicalParams, rig: str, timestep: float, tol: float, estimate: float,
-                     order: int, amplitude: float) -> float:
+                     order: int, amplitude: float, integrator: str = "RK4") -> float:
     """The timestep [s] that would meet ``tol`` after a run at ``timestep`` estimated ``estimate``:
     Richardson's step (0.8 (tol / estimate)^(1/order) times the timestep), unless the wall rule
     at the amplitude reached asks for less (a coarse run's estimate is not in the asymptotic
     range, and then understates the step needed). ``rig``: "wall" (the wall-only run) follows
     the tree rig's rule."""
     rule = wall_timestep(physical.n, wall_beta(physical), amplitude, "tree" if rig == "wall" else rig,
-                         physical.time_scale)
-    rule *= min(1.0, (tol / WALL_RULE_ERROR) ** (1.0 / order))
+                         physical.time_scale, integrator)
+    rule *= min(1.0, (tol / rule_error(integrator)) ** (1.0 / order))
     return min(timestep * 0.8 * (tol / estimate) ** (1.0 / order), rule)
