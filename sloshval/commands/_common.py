@@ -10,10 +10,12 @@ import sys
 
 from sloshval.core.errors import SloshvalError
 from sloshval.core.jsonable import to_jsonable
+from sloshval.core.options import MUJOCO_INTEGRATORS, RunOptions
 from sloshval.model.params import DimensionlessParams
 
 __all__ = ["add_model_options", "params_from_args", "add_json_option", "emit", "to_jsonable", "CommandError",
-           "UsageError", "report_error", "error_object", "positive_int"]
+           "UsageError", "report_error", "error_object", "positive_int", "add_integrator_options",
+           "with_run_options"]
 
 MODEL_OPTIONS = (
     ("beta", float, 1.0, "wall-force coefficient beta = b/(L m g theta0)"),
@@ -149,3 +151,40 @@ def emit(args, obj: dict, text: str | None = None) -> None:
         sys.stdout.write("\n")
     else:
         sys.stdout.write(text.rstrip("\n") + "\n")
+
+
+def add_integrator_options(parser: argparse.ArgumentParser, timestep: bool = True) -> None:
+    """``--integrator`` (and ``--timestep``): the MuJoCo engine options that replace the scenario's."""
+    parser.add_argument("--integrator", default=None, metavar="NAME",
+                        help=f"MuJoCo integrator: {', '.join(MUJOCO_INTEGRATORS)} (default: the scenario's "
+                             f"mujoco_integrator, else RK4)")
+    if timestep:
+        parser.add_argument("--timestep", default=None, metavar="H",
+                            help="MuJoCo timestep [s] (default: the scenario's mujoco_timestep, else the wall rule "
+                                 "of the integrator); lowered to the nearest divisor of the output interval, so that "
+                                 "samples fall on steps")
+
+
+def with_run_options(scenario, args, timestep: bool = True):
+    """The scenario with ``--integrator`` (and ``--timestep``) replacing its [run] options; a bad value
+    is refused in one line naming the option."""
+    changes = {}
+    if getattr(args, "integrator", None) is not None:
+        changes["mujoco_integrator"] = args.integrator
+    if timestep and getattr(args, "timestep", None) is not None:
+        try:
+            changes["mujoco_timestep"] = float(args.timestep)
+        except ValueError:
+            raise CommandError(f"--timestep must be a number of seconds > 0, got {args.timestep!r}",
+                               field="--timestep", value=args.timestep) from None
+    if not changes:
+        return scenario
+    merged = dict(scenario.options.as_dict(), **changes)
+    try:
+        options = RunOptions.from_mapping(merged, "options")
+    except ValueError as exc:
+        flag = "--integrator" if "mujoco_integrator" in str(exc) else "--timestep"
+        text = str(exc).removeprefix("options: ")
+        raise CommandError(f"{flag}: {text}", field=flag,
+                           value=args.integrator if flag == "--integrator" else args.timestep) from None
+    return scenario.replace(options=options)

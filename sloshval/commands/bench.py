@@ -21,6 +21,7 @@ import time
 import warnings
 
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
+from sloshval.core.options import MUJOCO_INTEGRATORS
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -35,6 +36,10 @@ def register(subparsers) -> None:
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
+    p.add_argument("--integrator", default="RK4", choices=MUJOCO_INTEGRATORS,
+                   help="step, timestep: MuJoCo integrator (default RK4)")
+    p.add_argument("--timestep", type=float, default=None, metavar="H",
+                   help="step: MuJoCo timestep [s] (default: the integrator's wall rule)")
     p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch (default 8)")
     p.add_argument("--nstep", type=int, default=2000, help="step: steps per rollout (default 2000)")
     p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
@@ -68,24 +73,26 @@ def _interleaved(variants: dict, repeats: int) -> dict:
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict:
+def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, integrator="RK4", timestep=None) -> dict:
     import mujoco
     import numpy as np
     from mujoco import rollout
 
-    from sloshval.engines.mujoco.model import build_model, set_state
+    from sloshval.engines.mujoco.model import build_spec, set_state
     from sloshval.engines.mujoco.native import native_status
     from sloshval.engines.mujoco.passive import native_config, python_passive
-    from sloshval.engines.mujoco.steps import step_plan
+    from sloshval.engines.mujoco.steps import MJ_INTEGRATOR, step_plan
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
     P = params.to_physical()
-    dt, _ = step_plan(P, 0.05, None, rig)
+    dt, _ = step_plan(P, 0.05, timestep, rig, integrator=integrator)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
     def batch(native):
-        models = [build_model(P, rig, dt, native) for _ in range(nroll)]
+        spec = build_spec(P, rig, dt, native)
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, MJ_INTEGRATOR[integrator])
+        models = [spec.compile() for _ in range(nroll)]
         d = mujoco.MjData(models[0])
         init = np.empty((nroll, mujoco.mj_stateSize(models[0], spec_state)))
         for i in range(nroll):
@@ -115,7 +122,8 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5) -> dict
         variants["native_2threads"] = timer(nmodels, ninit, 2)
     samples = _interleaved(variants, repeats)
     res = {name: _summary(v) for name, v in samples.items()}
-    out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": nstep, "repeats": repeats, "us_per_step": res,
+    out = {"rig": rig, "integrator": integrator, "timestep": dt, "nroll": nroll, "nstep": nstep, "repeats": repeats,
+           "us_per_step": res,
            "native": ok, "native_note": reason,
            "targets": {"native_ratio_max": TARGET_NATIVE_RATIO, "threads2_speedup_min": TARGET_SPEEDUP}}
     # ratios round by round (the same round's variants ran within seconds of each other)
@@ -138,7 +146,7 @@ class _nothing:
 def _step_text(res) -> str:
     u = res["us_per_step"]
     cell = lambda name: "-" if name not in u else f"{u[name]['min']:7.2f} {u[name]['median']:7.2f}"  # noqa: E731
-    lines = [f"MuJoCo {res['rig']} rig, RK4 timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
+    lines = [f"MuJoCo {res['rig']} rig, {res['integrator']} timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
              f"{res['nroll']} x {res['nstep']} steps, {res['repeats']} interleaved rounds (us per step, min median)",
              f"{'path':<16}{'1 thread':>16}{'2 threads':>17}"]
     for label, key in (("bare", "bare"), ("python callback", "python"), ("native plugin", "native")):
@@ -156,7 +164,8 @@ def _step_text(res) -> str:
 
 
 # ---------------------------------------------------------------- timestep
-def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0) -> list[dict]:
+def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0,
+                     integrator="RK4") -> list[dict]:
     """Error of the default timestep (and of the former fixed one) against scipy at rtol 1e-12."""
     from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco
     from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP
@@ -167,12 +176,13 @@ def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_e
         for n in ns:
             p = params.replace(n=n)
             ref = simulate(rig_physical_params(p, rig=rig), (1.1, 0.0), (0.0, 0.0), t_end, rtol=1e-12, atol=1e-13)
-            row = {"rig": rig, "n": n}
+            row = {"rig": rig, "n": n, "integrator": integrator}
             for label, step in (("fixed", DEFAULT_TIMESTEP[rig]), ("wall", None)):
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     start = time.perf_counter()
-                    tr = simulate_mujoco(p, (1.1, 0.0), (0.0, 0.0), t_end, rig=rig, timestep=step)
+                    tr = simulate_mujoco(p, (1.1, 0.0), (0.0, 0.0), t_end, rig=rig, timestep=step,
+                                         integrator=integrator)
                     wall = time.perf_counter() - start
                 row[label] = {"timestep": tr.meta["timestep"], "error": tr.max_state_error(ref),
                               "estimate": tr.meta.get("error_estimate"), "wall_s": wall}
@@ -211,10 +221,10 @@ def run(args) -> int:
         except ValueError:
             raise ValueError(f"`--ns` must be comma-separated integers, got {args.ns!r}") from None
         rigs = (args.rig,) if args.rig else ("tree", "parallelogram")
-        rows = measure_timestep(params, ns, rigs)
+        rows = measure_timestep(params, ns, rigs, integrator=args.integrator)
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
         res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
-                      5 if args.repeats is None else args.repeats)
+                      5 if args.repeats is None else args.repeats, args.integrator, args.timestep)
         emit(args, res, _step_text(res))
     return 0

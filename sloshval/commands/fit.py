@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.commands._common import CommandError, add_integrator_options, add_json_option, emit, with_run_options
+from sloshval.inputs.scenario import load_scenario
 
 
 def register(subparsers) -> None:
@@ -37,6 +38,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed of the starting points (default 0)")
     p.add_argument("--n-range", metavar="LO:HI", default=None, help="exponents n profiled when n is fitted "
                    "(default: the scenario's n +- 2)")
+    add_integrator_options(p)
     p.add_argument("--report", metavar="DIR", help="write DIR/fit.json, fit.md and figures")
     add_json_option(p)
     p.set_defaults(func=handle)
@@ -54,7 +56,8 @@ def handle(args) -> int:
             sys.stderr.flush()
 
     try:
-        result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
+        scenario = with_run_options(load_scenario(args.scenario), args)
+        result = fit(scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
                      n_range=args.n_range, fit_initial=args.fit_initial, progress=progress)
     except EngineUnavailable as exc:

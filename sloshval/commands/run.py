@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from sloshval.commands import _common
-from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.commands._common import CommandError, add_integrator_options, add_json_option, emit, with_run_options
 from sloshval.core import atomic
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
@@ -33,6 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("--excitation", metavar="SPEC",
                    help="replace the scenario's excitation, e.g. 'harmonic(axis=x, amplitude=0.07, omega=1.3) "
                         "+ sawtooth(axis=x, p0=0.07, a=2.5)' (see `sloshval excitations`)")
+    add_integrator_options(p)
     p.add_argument("--out", metavar="DIR", help="write DIR/<engine>.csv")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of all engines side by side (FILE must end "
                                                  "in .rrd, its folder must exist)")
@@ -118,7 +119,7 @@ def handle(args) -> int:
     # every output target is checked before anything is computed
     if args.rrd:
         _common.check_rrd("--rrd", args.rrd)
-    scenario = load_scenario(args.scenario)
+    scenario = with_run_options(load_scenario(args.scenario), args)
     if args.excitation is not None:
         try:
             scenario = scenario.with_excitation(args.excitation)

@@ -10,7 +10,16 @@ from __future__ import annotations
 import argparse
 import math
 
-from sloshval.commands._common import CommandError, add_json_option, check_rrd, emit, positive_int
+from sloshval.commands._common import (
+    CommandError,
+    add_integrator_options,
+    add_json_option,
+    check_rrd,
+    emit,
+    positive_int,
+    with_run_options,
+)
+from sloshval.inputs.scenario import load_scenario
 
 
 def register(subparsers) -> None:
@@ -40,6 +49,7 @@ def register(subparsers) -> None:
     p.add_argument("--measure-time", default=None, help="t_bar measured (non-periodic excitations)")
     p.add_argument("--engine", default="mujoco-tree", help=f"one of {', '.join(SWEEP_ENGINES)} (default mujoco-tree)")
     p.add_argument("--timestep", default=None, help="MuJoCo timestep [s] (default: the scenario's, else the rig's)")
+    add_integrator_options(p, timestep=False)
     p.add_argument("--tol", default=None,
                    help="MuJoCo: the accuracy asked in x1_max (wall angles); each chain's timestep is chosen for it "
                         "by step doubling on its first point and stated in the summary (instead of --timestep)")
@@ -83,7 +93,8 @@ def handle(args) -> int:
     from sloshval.sweeps.plan import plan_sweep
     from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
-    plan = plan_sweep(args.scenario, args.vary, direction=args.direction, engine=args.engine, start=args.start,
+    scenario = with_run_options(load_scenario(args.scenario), args, timestep=False)
+    plan = plan_sweep(scenario, args.vary, direction=args.direction, engine=args.engine, start=args.start,
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
                       settle_time=_num("settle-time", args.settle_time),
                       measure_time=_num("measure-time", args.measure_time), timestep=_num("timestep", args.timestep),

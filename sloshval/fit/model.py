@@ -96,7 +96,7 @@ class Model:
             jobs.append(Job(params=params, x0=x0, v0=v0, t_end=span, dt_out=dt,
                             excitation=None if sc.excitation.is_zero else sc.excitation, scale=sc.scale,
                             rig="parallelogram" if self.engine == "mujoco" else "tree",
-                            timestep=sc.mujoco_timestep))
+                            timestep=sc.mujoco_timestep, integrator=sc.options.mujoco_integrator))
         try:
             trajs = simulate_mujoco_batch(jobs)
         except EngineError:

@@ -126,7 +126,7 @@ def mujoco_job(spec: ChainSpec, job: PointJob, timestep: float | None = None) ->
         timestep = spec.timestep if spec.timestep is not None else sc.mujoco_timestep
     out = {"params": sc.params, "x0": job.x0, "v0": job.v0, "t_end": job.t_end, "dt_out": job.dt,
            "excitation": None if sc.excitation.is_zero else sc.excitation, "scale": sc.scale,
-           "rig": engine_rig(spec.engine), "timestep": timestep}
+           "rig": engine_rig(spec.engine), "timestep": timestep, "integrator": sc.options.mujoco_integrator}
     if spec.tol is not None:
         out["tol"] = spec.tol  # each point still checks its own hardest stretch at the accuracy asked
     return out

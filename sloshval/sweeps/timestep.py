@@ -26,15 +26,16 @@ def _even_step(job: PointJob, physical, h: float) -> float:
 def choose_timesteps(specs: list[ChainSpec], jobs: list[PointJob], nthread: int) -> list[tuple]:
     """Per chain (its first point ``job``): (timestep, choice record, the point's result at it)."""
     from sloshval.core.errors import AccuracyWarning
-    from sloshval.engines.mujoco.steps import ERROR_ORDER, accuracy_timestep
+    from sloshval.engines.mujoco.steps import accuracy_timestep, error_order
 
     rig = engine_rig(specs[0].engine)
-    order = ERROR_ORDER[rig]
+    integrator = jobs[0].scenario.options.mujoco_integrator  # one scenario: one integrator for every chain
+    order = error_order(rig, integrator)
     gain = 2.0 ** order - 1.0
     state = []
     for spec, job in zip(specs, jobs):
         physical = job.scenario.params.to_physical(job.scenario.scale)
-        h = _even_step(job, physical, accuracy_timestep(physical, rig, spec.tol))
+        h = _even_step(job, physical, accuracy_timestep(physical, rig, spec.tol, integrator=integrator))
         state.append({"physical": physical, "h": h, "tries": [], "best": None, "last": None, "done": False,
                       "steps": 0})
     for _ in range(TOL_TRIES):
