@@ -7,7 +7,10 @@ sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a loca
 two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
-t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default.
+t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default (``--integrator``: any
+of MuJoCo's). ``bench stability``: the largest stable step of the explicit wall for Euler and
+implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
+(sloshval/bench/stability.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -16,6 +19,7 @@ drift over every variant alike.
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 import warnings
@@ -30,9 +34,10 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "stability"), default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
-                        "timestep: accuracy of the default timestep (default step)")
+                        "timestep: accuracy of the default timestep; stability: the largest stable step of the "
+                        "wall for Euler and implicitfast against the linear bound (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -42,7 +47,10 @@ def register(subparsers) -> None:
                    help="step: MuJoCo timestep [s] (default: the integrator's wall rule)")
     p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch (default 8)")
     p.add_argument("--nstep", type=int, default=2000, help="step: steps per rollout (default 2000)")
-    p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
+    p.add_argument("--ns", default=None, help="timestep: wall exponents, comma-separated (default 6,12,24; "
+                                              "stability: 2,4,6,12)")
+    p.add_argument("--amplitudes", default="1.0,1.1,1.3",
+                   help="stability: start amplitudes x1, comma-separated (default 1.0,1.1,1.3)")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats of each variant, interleaved (default 5; sweep 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
@@ -202,6 +210,16 @@ def _timestep_text(rows) -> str:
     return "\n".join(lines)
 
 
+def _ints(name: str, text: str) -> tuple:
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"`{name}` must be comma-separated integers, got {text!r}") from None
+    if not all(v >= 1 for v in values):
+        raise ValueError(f"`{name}` must be integers >= 1, got {text!r}")
+    return values
+
+
 def run(args) -> int:
     params = params_from_args(args)
     if args.what == "sweep":
@@ -215,11 +233,20 @@ def run(args) -> int:
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
-    elif args.what == "timestep":
+    elif args.what == "stability":
+        from sloshval.bench.stability import STUDY_NS, stability_table, stability_text
+
+        ns = _ints("--ns", args.ns) if args.ns else STUDY_NS
         try:
-            ns = tuple(int(v) for v in args.ns.split(","))
+            amps = tuple(float(v) for v in args.amplitudes.split(","))
         except ValueError:
-            raise ValueError(f"`--ns` must be comma-separated integers, got {args.ns!r}") from None
+            raise ValueError(f"`--amplitudes` must be comma-separated numbers, got {args.amplitudes!r}") from None
+        if not all(math.isfinite(a) and a > 0 for a in amps):
+            raise ValueError(f"`--amplitudes` must be numbers > 0, got {args.amplitudes!r}")
+        res = stability_table(params, ns, amps)
+        emit(args, res, stability_text(res))
+    elif args.what == "timestep":
+        ns = _ints("--ns", args.ns or "6,12,24")
         rigs = (args.rig,) if args.rig else ("tree", "parallelogram")
         rows = measure_timestep(params, ns, rigs, integrator=args.integrator)
         emit(args, {"rows": rows}, _timestep_text(rows))

@@ -23,7 +23,8 @@ from sloshval.model.params import PhysicalParams
 __all__ = ["DEFAULT_TIMESTEP", "DEFAULT_TOL", "ERROR_STRETCH", "ERROR_ORDER", "SEGMENT_STEPS", "LATE_WINDOW",
            "MAX_STEPS", "WALL_STEP_COEF", "WALL_RULE_ERROR", "MAX_STEP_GROWTH", "wall_beta", "reach_amplitude",
            "wall_timestep", "accuracy_timestep", "step_plan", "error_order", "check_steps", "richardson",
-           "suggest_timestep", "rule_error", "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR"]
+           "suggest_timestep", "rule_error", "FIRST_ORDER_STEP_COEF", "FIRST_ORDER_RULE_ERROR",
+           "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR"]
 
 #: MuJoCo's enum name of each integrator (``mujoco.mjtIntegrator``)
 MJ_INTEGRATOR = {"RK4": "mjINT_RK4", "Euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST",
@@ -91,9 +92,24 @@ def reach_amplitude(params, x0, v0) -> float:
 
 #: Per integrator: (c of ``wall_timestep``, the largest error of its rule in the measurement that
 #: fixed c, the largest default timestep [s] per rig). RK4: see WALL_STEP_COEF, WALL_RULE_ERROR and
-#: DEFAULT_TIMESTEP. The first-order integrators: see FIRST_ORDER_RULE below.
+#: DEFAULT_TIMESTEP. The first-order integrators: FIRST_ORDER_STEP_COEF, FIRST_ORDER_RULE_ERROR.
 WALL_RULES: dict = {"RK4": (WALL_STEP_COEF, WALL_RULE_ERROR, DEFAULT_TIMESTEP)}
-WALL_RULES.update({name: (WALL_STEP_COEF, WALL_RULE_ERROR, DEFAULT_TIMESTEP)
+
+#: c of ``wall_timestep`` for Euler, implicitfast and implicit, and the error its rule was fitted to:
+#: the same measurement as WALL_STEP_COEF's (tree rig, 60 t_bar from x1 = A at rest, max state error
+#: against scipy DOP853 rtol 1e-12 with the rig's inertias), with Euler, for an error of 1e-3 (1e-6
+#: would take steps of nanoseconds: a first-order error falls only as h). Euler at the RK4 rule's
+#: form with c = 7.8e-4 gave, as c = h_bar beta sqrt(2n - 1) A^(2n-2) for 1e-3 (first order: the
+#: error scales as h, measured at n = 6: 1.44e-3 at 29.4 us, 1.01e-4 at 2.05 us): n = 6, 9, 12 (A
+#: 1.1, beta 1) 7.7e-4, 7.3e-4, 6.3e-4; n = 6, A = 1.2: 6.8e-5; n = 6, beta = 4: 4.3e-5. The form
+#: fits first order poorly across beta and A (an 18-fold spread; across n at A = 1.1 it holds within
+#: 20 %): the smallest, 4.3e-5, is taken, so the rule errs low, towards accuracy (its error at n =
+#: 6, A = 1.1 is then about 6e-5). implicitfast and implicit give Euler's error on this rig to three
+#: digits (integrator-implicitfast-vs-euler): one rule for the three. The largest step per rig is
+#: RK4's (it binds only without a wall, beta = 0).
+FIRST_ORDER_STEP_COEF = 4.3e-5
+FIRST_ORDER_RULE_ERROR = 1e-3
+WALL_RULES.update({name: (FIRST_ORDER_STEP_COEF, FIRST_ORDER_RULE_ERROR, DEFAULT_TIMESTEP)
                    for name in ("Euler", "implicitfast", "implicit")})
 
 

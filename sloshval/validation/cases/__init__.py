@@ -51,6 +51,7 @@ CASE_MODULES = (
     "sloshval.validation.cases.fit_cases",
     "sloshval.validation.cases.sweep_cases",
     "sloshval.validation.cases.tank_cases",
+    "sloshval.validation.cases.integrator_cases",
 )
 
 
