@@ -63,7 +63,8 @@ def check_rtol(name: str, value) -> float:
 def check_integrator(name: str, value) -> str:
     """One of MUJOCO_INTEGRATORS (spelled as MuJoCo spells them)."""
     if not isinstance(value, str) or value not in MUJOCO_INTEGRATORS:
-        close = difflib.get_close_matches(str(value), MUJOCO_INTEGRATORS, n=1, cutoff=0.5)
+        folded = [name for name in MUJOCO_INTEGRATORS if name.lower() == str(value).lower()]
+        close = folded or difflib.get_close_matches(str(value), MUJOCO_INTEGRATORS, n=1, cutoff=0.5)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise InputError(f"{name} must be one of {', '.join(MUJOCO_INTEGRATORS)}, got {show(value)}{hint}", name, value)
     return value
