@@ -54,7 +54,7 @@ def test_string_excitation_is_parsed():
 
 @pytest.mark.parametrize("kwargs,match", [
     (dict(engine="scipy14"), r"unknown engine 'scipy14'; did you mean 'scipy'\? \(known: scipy, scipy-eq14"),
-    (dict(rtol=1e-9), r"simulate: unknown option `rtol`.*allowed: mujoco_timestep, scipy_method"),
+    (dict(rtol=1e-9), r"simulate: unknown option `rtol`.*allowed: mujoco_timestep, mujoco_integrator, scipy_method"),
     (dict(scipy_rtol=0.5), r"`scipy_rtol` must lie in \(0, 0.001\]"),
     (dict(scipy_method="Euler"), r"`scipy_method` must be one of DOP853"),
     (dict(mujoco_timestep=-1.0), r"`mujoco_timestep` must be > 0 \(seconds\), got -1.0"),

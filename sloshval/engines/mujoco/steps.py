@@ -189,7 +189,11 @@ def wall_beta(physical: PhysicalParams) -> float:
 def error_order(rig: str, integrator: str = "RK4") -> int:
     """The order of a rig's global error in the timestep: RK4's per rig (``ERROR_ORDER``; 4 for a rig
     it does not list, the wall-only run), else the integrator's own (``INTEGRATOR_ORDER``: 1), the
-    lower of the two (the parallelogram's connect gives 2 with RK4, 1 with a first-order integrator)."""
+    lower of the two (the parallelogram's connect gives 2 with RK4, 1 with a first-order integrator).
+    Measured, 10 t_bar from x1 = 1.1 against scipy with the rig's inertias, slope over three steps:
+    parallelogram, Euler at 0.47, 0.24, 0.12 ms: 2.02e-3, 1.00e-3, 5.01e-4, order 1.005 (the tree
+    rig's errors to three digits: the connect's order-2 error is far below Euler's); RK4 at 0.94,
+    0.47, 0.24 ms: order 1.92."""
     check_integrator("`integrator`", integrator)
     if integrator == "RK4":
         return ERROR_ORDER.get(rig, 4)
