@@ -7,9 +7,16 @@ steps and nothing but the integrator's own error is measured."""
 
 from __future__ import annotations
 
+import os
+import warnings
+
 import numpy as np
 
+from sloshval.core.errors import AccuracyWarning
+from sloshval.engines.registry import initial_state
+from sloshval.inputs.scenario import load_scenario
 from sloshval.model.equations import energy
+from sloshval.model.params import DimensionlessParams
 from sloshval.validation.cases import Case, Check, Claim, Measurement, claim_tolerance, register
 
 #: the output interval [t_bar] every run of these cases samples on
@@ -17,8 +24,6 @@ DT_OUT = 0.05
 
 
 def _params():
-    from sloshval.model.params import DimensionlessParams
-
     return DimensionlessParams()  # the paper's default set (beta 1, lam 0.5, mu 0.5, nu 1, n 6)
 
 
@@ -29,10 +34,7 @@ def _step(params, k: int) -> float:
 
 def _quiet_mujoco(*args, **kwargs):
     """simulate_mujoco without its own accuracy warning: these cases measure the error themselves."""
-    import warnings
-
-    from sloshval.core.errors import AccuracyWarning
-    from sloshval.engines.mujoco.engine import simulate_mujoco  # mujoco: deferred
+    from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", AccuracyWarning)
@@ -51,8 +53,8 @@ ORDER_EXPECTED = {"Euler": 1.0, "RK4": 4.0}
 
 
 def _run_orders(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import rig_physical_params  # mujoco: deferred
-    from sloshval.engines.scipy import simulate_scipy
+    from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     p, t_end = _params(), 10.0
     ref = simulate_scipy(rig_physical_params(p, rig="tree"), (1.1, 0.0), (0.0, 0.0), t_end, rtol=1e-12, atol=1e-13)
@@ -95,13 +97,9 @@ DEFAULT_K = 6
 
 
 def _run_default_euler(quick: bool) -> Measurement:
-    import os
-
-    from sloshval.engines.mujoco.engine import rig_physical_params  # mujoco: deferred
-    from sloshval.engines.mujoco.model import MODELS_DIR  # mujoco: deferred (the shipped models' folder)
-    from sloshval.engines.registry import initial_state
-    from sloshval.engines.scipy import simulate_scipy
-    from sloshval.inputs.scenario import load_scenario
+    from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.mujoco.model import MODELS_DIR  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     sc = load_scenario(os.path.join(MODELS_DIR, "scenarios", "fig09b-out-of-phase.toml"))
     p = sc.params
@@ -178,10 +176,10 @@ def _run_implicitfast(quick: bool) -> Measurement:
 def _eulerdamp_difference(p, h) -> float:
     """max |x| between implicitfast and Euler with eulerdamp disabled, on the tree rig with the wall
     by the Python callback (plain MuJoCo: the engine does not expose the flag)."""
-    import mujoco  # mujoco: deferred
+    import mujoco  # noqa: PLC0415  (defers mujoco)
 
-    from sloshval.engines.mujoco.model import build_model, read_state, set_state
-    from sloshval.engines.mujoco.passive import python_passive
+    from sloshval.engines.mujoco.model import build_model, read_state, set_state  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.mujoco.passive import python_passive  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.passive loads it)
 
     P = p.to_physical()
     out = []
