@@ -10,7 +10,10 @@ efficiency = steps taken x bare µs per step (measured in the same run) / (wall 
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench continuation``:
 the README demo's exact-orbit continuation alone, per round, and where its time goes
 (sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
-and scipy on both rigs (sloshval/bench/engines.py).
+and scipy on both rigs (sloshval/bench/engines.py). and scipy on both rigs (sloshval/bench/engines.py).
+``--integrator``: any of MuJoCo's. ``bench stability``: the largest stable step of the explicit wall for
+Euler and implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
+(sloshval/bench/stability.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -19,6 +22,7 @@ drift over every variant alike.
 
 from __future__ import annotations
 
+import math
 import os
 import statistics
 import sys
@@ -29,9 +33,11 @@ import numpy as np
 
 from sloshval.bench.continuation import bench_continuation, continuation_text
 from sloshval.bench.engines import bench_engines, engines_text
+from sloshval.bench.stability import STUDY_NS, stability_table, stability_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.bench.timing import load, sized_nstep
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
+from sloshval.core.options import MUJOCO_INTEGRATORS
 from sloshval.engines.mujoco.native import native_status
 from sloshval.inputs.limits import MAX_BENCH_ROLLOUTS, check_size, check_work
 
@@ -42,19 +48,27 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines"),
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines", "stability"),
                    default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
                         "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
-                        "continuation; engines: us per t_bar of every rig engine (default step)")
+                        "continuation; engines: us per t_bar of every rig engine; stability: the largest stable "
+                        "step of the wall for Euler and implicitfast against the linear bound (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
+    p.add_argument("--integrator", default="RK4", choices=MUJOCO_INTEGRATORS,
+                   help="step, timestep: MuJoCo integrator (default RK4)")
+    p.add_argument("--timestep", type=float, default=None, metavar="H",
+                   help="step: MuJoCo timestep [s] (default: the integrator's wall rule)")
     p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch (default 8)")
     p.add_argument("--nstep", type=int, default=None,
                    help="step: steps per rollout (default: sized so that a call's overhead is below 5 %%, at least "
                         "2000)")
-    p.add_argument("--ns", default="6,12,24", help="timestep: wall exponents, comma-separated (default 6,12,24)")
+    p.add_argument("--ns", default=None, help="timestep: wall exponents, comma-separated (default 6,12,24; "
+                                              "stability: 2,4,6,12)")
+    p.add_argument("--amplitudes", default="1.0,1.1,1.3",
+                   help="stability: start amplitudes x1, comma-separated (default 1.0,1.1,1.3)")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats of each variant, interleaved (default 5; sweep and continuation 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
@@ -97,16 +111,17 @@ def _interleaved(variants: dict, repeats: int, log=None) -> tuple[dict, dict]:
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5, log=None) -> dict:
-    """us per step by passive path on 1 and 2 threads, interleaved; ``nstep`` None: each call
-    sized (``sized_nstep``, on the 2-thread native or bare pool) so that its overhead stays below
-    5 %; the machine's load beside every figure."""
+def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5, log=None, integrator="RK4",
+            timestep=None) -> dict:
+    """us per step by passive path on 1 and 2 threads, interleaved, with MuJoCo's ``integrator``;
+    ``nstep`` None: each call sized (``sized_nstep``, on the 2-thread native or bare pool) so that its
+    overhead stays below 5 %; the machine's load beside every figure."""
     import mujoco  # noqa: PLC0415  (defers mujoco)
     from mujoco import rollout  # noqa: PLC0415  (defers mujoco)
 
-    from sloshval.engines.mujoco.model import build_model, set_state  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.mujoco.model import build_spec, set_state  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
     from sloshval.engines.mujoco.passive import native_config, python_passive  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.passive loads it)
-    from sloshval.engines.mujoco.steps import step_plan  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
+    from sloshval.engines.mujoco.steps import MJ_INTEGRATOR, step_plan  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
 
     for name, v, lo in (("nroll", nroll, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
@@ -116,11 +131,13 @@ def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5, log=Non
     # every variant (bare, python and native, 1 and 2 threads) runs the batch once per round and once to warm up
     check_work(float(nroll) * (nstep or 2000) * (repeats + 1) * 6, "--nroll x --nstep x (--repeats + 1) x 6 variants")
     P = params.to_physical()
-    dt, _ = step_plan(P, 0.05, None, rig)
+    dt, _ = step_plan(P, 0.05, timestep, rig, integrator=integrator)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
     def batch(native):
-        models = [build_model(P, rig, dt, native) for _ in range(nroll)]
+        spec = build_spec(P, rig, dt, native)
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, MJ_INTEGRATOR[integrator])
+        models = [spec.compile() for _ in range(nroll)]
         d = mujoco.MjData(models[0])
         init = np.empty((nroll, mujoco.mj_stateSize(models[0], spec_state)))
         for i in range(nroll):
@@ -159,8 +176,9 @@ def measure(params, rig="parallelogram", nroll=8, nstep=None, repeats=5, log=Non
     steps = float(nroll) * size[0] * (repeats + 1) * 6
     samples, loads = _interleaved(variants, repeats, log if steps > LONG_BENCH_STEPS else None)
     res = {name: _summary(v) for name, v in samples.items()}
-    out = {"rig": rig, "timestep": dt, "nroll": nroll, "nstep": size[0], "overhead_share": share,
-           "load": {name: _summary(v) for name, v in loads.items()}, "repeats": repeats, "us_per_step": res,
+    out = {"rig": rig, "integrator": integrator, "timestep": dt, "nroll": nroll, "nstep": size[0],
+           "overhead_share": share, "load": {name: _summary(v) for name, v in loads.items()}, "repeats": repeats,
+           "us_per_step": res,
            "native": ok, "native_note": reason,
            "targets": {"native_ratio_max": TARGET_NATIVE_RATIO, "threads2_speedup_min": TARGET_SPEEDUP}}
     # ratios round by round (the same round's variants ran within seconds of each other)
@@ -186,7 +204,7 @@ def _step_text(res) -> str:
     cell = lambda name: "-" if name not in u else (
         f"{u[name]['min']:7.2f} {u[name]['median']:7.2f} ({ld[name]['min']:.1f} {ld[name]['median']:.1f})")
     share = res.get("overhead_share")
-    lines = [f"MuJoCo {res['rig']} rig, RK4 timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
+    lines = [f"MuJoCo {res['rig']} rig, {res.get('integrator', 'RK4')} timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
              f"{res['nroll']} x {res['nstep']} steps"
              + ("" if share is None else f" (a call's overhead {share:.1%})")
              + f", {res['repeats']} interleaved rounds (us per step, min median; the 1-minute load beside each, "
@@ -207,7 +225,8 @@ def _step_text(res) -> str:
 
 
 # ---------------------------------------------------------------- timestep
-def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0) -> list[dict]:
+def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_end=60.0,
+                     integrator="RK4") -> list[dict]:
     """Error of the default timestep (and of the former fixed one) against scipy at rtol 1e-12."""
     from sloshval.engines.mujoco.engine import rig_physical_params, simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
     from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
@@ -218,12 +237,13 @@ def measure_timestep(params, ns=(6, 12, 24), rigs=("tree", "parallelogram"), t_e
         for n in ns:
             p = params.replace(n=n)
             ref = simulate(rig_physical_params(p, rig=rig), (1.1, 0.0), (0.0, 0.0), t_end, rtol=1e-12, atol=1e-13)
-            row = {"rig": rig, "n": n}
+            row = {"rig": rig, "n": n, "integrator": integrator}
             for label, step in (("fixed", DEFAULT_TIMESTEP[rig]), ("wall", None)):
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     start = time.perf_counter()
-                    tr = simulate_mujoco(p, (1.1, 0.0), (0.0, 0.0), t_end, rig=rig, timestep=step)
+                    tr = simulate_mujoco(p, (1.1, 0.0), (0.0, 0.0), t_end, rig=rig, timestep=step,
+                                         integrator=integrator)
                     wall = time.perf_counter() - start
                 row[label] = {"timestep": tr.meta["timestep"], "error": tr.max_state_error(ref),
                               "estimate": tr.meta.get("error_estimate"), "wall_s": wall}
@@ -243,11 +263,19 @@ def _timestep_text(rows) -> str:
     return "\n".join(lines)
 
 
+def _ints(name: str, text: str) -> tuple:
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"`{name}` must be comma-separated integers, got {text!r}") from None
+    if not all(v >= 1 for v in values):
+        raise ValueError(f"`{name}` must be integers >= 1, got {text!r}")
+    return values
+
+
 def run(args) -> int:
     params = params_from_args(args)
     if args.what == "sweep":
-
-
         if args.tol is not None and not (args.tol > 0 and args.tol < 1):
             raise ValueError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")
         res = bench_sweep(repeats=3 if args.repeats is None else args.repeats, tol=args.tol or 1e-3,
@@ -260,17 +288,25 @@ def run(args) -> int:
     elif args.what == "engines":
         res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
         emit(args, res, engines_text(res))
-    elif args.what == "timestep":
+    elif args.what == "stability":
+        ns = _ints("--ns", args.ns) if args.ns else STUDY_NS
         try:
-            ns = tuple(int(v) for v in args.ns.split(","))
+            amps = tuple(float(v) for v in args.amplitudes.split(","))
         except ValueError:
-            raise ValueError(f"`--ns` must be comma-separated integers, got {args.ns!r}") from None
+            raise ValueError(f"`--amplitudes` must be comma-separated numbers, got {args.amplitudes!r}") from None
+        if not all(math.isfinite(a) and a > 0 for a in amps):
+            raise ValueError(f"`--amplitudes` must be numbers > 0, got {args.amplitudes!r}")
+        res = stability_table(params, ns, amps)
+        emit(args, res, stability_text(res))
+    elif args.what == "timestep":
+        ns = _ints("--ns", args.ns or "6,12,24")
         rigs = (args.rig,) if args.rig else ("tree", "parallelogram")
-        rows = measure_timestep(params, ns, rigs)
+        rows = measure_timestep(params, ns, rigs, integrator=args.integrator)
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
         res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
                       5 if args.repeats is None else args.repeats,
-                      log=lambda text: print(text, file=sys.stderr, flush=True))
+                      log=lambda text: print(text, file=sys.stderr, flush=True), integrator=args.integrator,
+                      timestep=args.timestep)
         emit(args, res, _step_text(res))
     return 0

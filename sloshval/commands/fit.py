@@ -4,12 +4,20 @@ from __future__ import annotations
 
 import sys
 
-from sloshval.commands._common import CommandError, add_allow_python_option, add_json_option, emit
+from sloshval.commands._common import (
+    CommandError,
+    add_allow_python_option,
+    add_integrator_options,
+    add_json_option,
+    emit,
+    run_option_changes,
+)
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.fit import fit
 from sloshval.fit.data import SIGNALS
 from sloshval.fit.report import format_table, write_report
 from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
+from sloshval.inputs.scenario import load_scenario
 
 
 def register(subparsers) -> None:
@@ -39,6 +47,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed of the starting points (default 0)")
     p.add_argument("--n-range", metavar="LO:HI", default=None, help="exponents n profiled when n is fitted "
                    "(default: the scenario's n +- 2)")
+    add_integrator_options(p)
     p.add_argument("--report", metavar="DIR", help="write DIR/fit.json, fit.md and figures")
     add_allow_python_option(p)
     add_json_option(p)
@@ -57,7 +66,7 @@ def handle(args) -> int:
         result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
                      n_range=args.n_range, fit_initial=args.fit_initial, progress=progress,
-                     allow_python=args.allow_python)
+                     allow_python=args.allow_python, run_options=run_option_changes(args) or None)
     except EngineUnavailable as exc:
         raise CommandError(f"--engine {args.engine}: {exc}") from None
     except EngineError as exc:

@@ -56,6 +56,7 @@ from sloshval.fit.spec import (
     parse_n_range,
 )
 from sloshval.fit.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
+from sloshval.core.options import RunOptions
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
@@ -167,7 +168,7 @@ class _Setup:
 def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None = None, bounds=None,
         starts: int | None = None, seed: int | None = None, n_range=None, fit_initial: bool | None = None,
         rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None,
-        allow_python: bool = False) -> FitResult:
+        allow_python: bool = False, run_options: dict | None = None) -> FitResult:
     """Fit the model's parameters ``fit`` (names) to the record ``data``.
 
     scenario: a Scenario, or a path to a scenario file (its optional [fit] table gives defaults);
@@ -176,11 +177,12 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     (lo, hi): the exponents profiled when "n" is among ``fit``; fit_initial: also fit the initial
     state (x1_0, x2_0, v1_0, v2_0, paper coordinates); rtol: the scipy engines' tolerance;
     progress: a callable taking one line of text; allow_python: let a scenario file's `python`
-    excitation import its target. See the module docstring for the method.
+    excitation import its target; run_options: [run] options replacing the scenario's (``--integrator``,
+    ``--timestep``). See the module docstring for the method.
     """
     t_start = time.perf_counter()
     setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter,
-                     allow_python)
+                     allow_python, run_options)
     scenario, record, space = setup.scenario, setup.record, setup.space
     tbar, period = _record_times(scenario, record, setup.where)
     noise = {s: noise_level(record.t, y) for s, y in record.signals.items()}
@@ -202,13 +204,16 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
 
 
 def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol,
-             max_iter, allow_python=False) -> _Setup:
+             max_iter, allow_python=False, run_options=None) -> _Setup:
     """The arguments of ``fit`` checked, with the [fit] table's defaults where an argument is None."""
     spec = FitSpec()
     if isinstance(scenario, (str, os.PathLike)):
         scenario, spec = load_fit_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
+    if run_options:
+        scenario = scenario.replace(options=RunOptions.from_mapping(dict(scenario.options.as_dict(), **run_options),
+                                                                    "run_options"))
     engine = engine if engine is not None else spec.engine
     if engine not in FIT_ENGINES:
         raise ValueError(f"--engine {engine!r} cannot fit a record (engines that can: {', '.join(FIT_ENGINES)}; "
