@@ -204,8 +204,8 @@ def _step_text(res) -> str:
     cell = lambda name: "-" if name not in u else (
         f"{u[name]['min']:7.2f} {u[name]['median']:7.2f} ({ld[name]['min']:.1f} {ld[name]['median']:.1f})")
     share = res.get("overhead_share")
-    lines = [f"MuJoCo {res['rig']} rig, {res.get('integrator', 'RK4')} timestep {res['timestep'] * 1e3:.4g} ms, mujoco.rollout of "
-             f"{res['nroll']} x {res['nstep']} steps"
+    lines = [f"MuJoCo {res['rig']} rig, {res.get('integrator', 'RK4')} timestep {res['timestep'] * 1e3:.4g} ms, "
+             f"mujoco.rollout of {res['nroll']} x {res['nstep']} steps"
              + ("" if share is None else f" (a call's overhead {share:.1%})")
              + f", {res['repeats']} interleaved rounds (us per step, min median; the 1-minute load beside each, "
                f"min median, {os.cpu_count()} CPUs)",

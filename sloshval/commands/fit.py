@@ -17,7 +17,6 @@ from sloshval.fit import fit
 from sloshval.fit.data import SIGNALS
 from sloshval.fit.report import format_table, write_report
 from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
-from sloshval.inputs.scenario import load_scenario
 
 
 def register(subparsers) -> None:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.core.options import RunOptions
 from sloshval.engines.registry import simulate
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
@@ -56,7 +57,6 @@ from sloshval.fit.spec import (
     parse_n_range,
 )
 from sloshval.fit.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
-from sloshval.core.options import RunOptions
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
