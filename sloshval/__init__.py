@@ -64,6 +64,8 @@ _LAZY = {
     "FloquetResult": "theory.orbits.floquet", "floquet": "theory.orbits.floquet",
     # identification from a record
     "fit": "fit", "FitResult": "fit", "read_record": "fit",
+    # work-precision studies (``sloshval.precision.study``; the package itself is ``sloshval.precision``)
+    "precision_study": "precision", "PrecisionResult": "precision",
     # the MuJoCo engine's own functions
     "simulate_mujoco": "engines.mujoco.engine", "simulate_mujoco_batch": "engines.mujoco.engine",
     "simulate_wall_only": "engines.mujoco.engine", "rig_physical_params": "engines.mujoco.engine",
@@ -104,6 +106,8 @@ __all__ = [
     "forced_response_curve", "FloquetResult", "floquet",
     # identification from a record
     "fit", "FitResult", "read_record",
+    # work-precision studies
+    "precision_study", "PrecisionResult",
     # response maps
     "sweep", "SweepResult",
     # results
