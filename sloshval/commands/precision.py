@@ -102,7 +102,7 @@ def format_text(result, files: dict, rrd) -> str:
              f"reference: scipy DOP853 rtol {result.reference['rtol']:g}, {result.rig} inertias, from "
              f"{result.reference['start']}", "",
              f"{'column':<22} {'setting':>12} {'max|dx1|':>10} {'max state':>10} {'s/t_bar min':>12} "
-             f"{'median':>10} {'steps':>9} {'force ev.':>10}"]
+             f"{'median':>10} {'cpu med.':>10} {'steps':>9} {'force ev.':>10}"]
     for r in result.rows:
         setting = (f"{r['timestep_s'] * 1e3:.4g} ms" if r["timestep_s"] is not None else
                    f"order {r['order']}" if r["order"] is not None else f"rtol {r['rtol']:.0e}")
@@ -110,8 +110,8 @@ def format_text(result, files: dict, rrd) -> str:
             lines.append(f"{r['column']:<22} {setting:>12}  {r['status']}: {r['message'][:70]}")
             continue
         lines.append(f"{r['column']:<22} {setting:>12} {r['err_x1']:>10.3g} {r['err_state']:>10.3g} "
-                     f"{r['wall_min']:>12.3g} {r['wall_median']:>10.3g} {r['steps'] or '-':>9} "
-                     f"{r['force_evals'] or '-':>10}")
+                     f"{r['wall_min']:>12.3g} {r['wall_median']:>10.3g} {r['cpu_median']:>10.3g} "
+                     f"{r['steps'] or '-':>9} {r['force_evals'] or '-':>10}")
     lines += ["", "fitted orders (least squares of log error on log step, over the stretch named):"]
     for label, o in result.orders.items():
         if not o:

@@ -17,14 +17,13 @@ from dataclasses import dataclass
 
 from sloshval.core.checks import show
 from sloshval.core.errors import InputError
+from sloshval.core.options import MUJOCO_INTEGRATORS
 
 __all__ = ["MUJOCO_INTEGRATORS", "SCIPY_COLUMNS", "INTEGRATOR_ORDER", "FORCE_CALLS", "MAX_RUNGS", "COARSEST_STEP",
            "MAX_RUN_STEPS", "DEFAULT_RTOLS", "RADAU_TIGHTEST", "DEFAULT_TOL", "REFERENCE_RTOL", "Plan",
            "check_integrators", "check_methods", "check_timesteps", "check_rtols", "check_tol", "check_repeats",
            "default_ladder"]
 
-#: MuJoCo's integrators, as ``mujoco_integrator`` spells them
-MUJOCO_INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
 #: the scipy columns (``solve_ivp`` methods)
 SCIPY_COLUMNS = ("RK45", "DOP853", "Radau", "LSODA")
 #: the nominal global order of each MuJoCo integrator (what the fit is compared with)

@@ -12,6 +12,8 @@ The reference is scipy DOP853 at rtol 1e-12 (atol 1e-12) given the rig's own ine
 Errors are on the output grid t = k dt_out: max |dx1| and the max state error (x1, x2, x1', x2',
 paper coordinates). The cost is the wall time per simulated t_bar, min and median over
 ``repeats`` interleaved passes (pass r runs every column and rung once, A B C ... A B C ...),
+and the CPU time of the run's thread, which a loaded machine does not inflate (``cpu_min``,
+``cpu_median``; it includes compiling the MuJoCo model, a few ms),
 and the work: steps and force evaluations (MuJoCo: 4 passive calls per RK4 step, 1 for the
 others; scipy: nfev).
 
@@ -59,20 +61,23 @@ from sloshval.precision.plan import (
     default_ladder,
 )
 
-__all__ = ["study", "PrecisionResult", "FIT_CEILING", "FIT_FLOOR", "ROUNDOFF_FLOOR", "RIGS", "OPTIONAL_ENGINES"]
+__all__ = ["study", "PrecisionResult", "FIT_CEILING", "FIT_FLOOR", "FLOOR_FACTOR", "ROUNDOFF_FLOOR", "RIGS",
+           "OPTIONAL_ENGINES"]
 
 #: the rigs a study runs MuJoCo on: its engine name and the inertias the scipy reference is given
 RIGS = {"tree": "mujoco-tree", "parallelogram": "mujoco"}
 #: further engines that join as columns when the registry has them (an rtol ladder, like scipy's)
 OPTIONAL_ENGINES = {"tree": "pinocchio-tree", "parallelogram": "pinocchio"}
-#: orders are fitted on rungs whose max |dx1| lies in [FIT_FLOOR, FIT_CEILING]: above the ceiling
-#: the error is of the size of the motion (the phase is lost: no asymptotic range); below the floor
-#: it meets the reference's own error (DOP853 at rtol 1e-12 over 40 t_bar of impacts: about 2e-9
-#: measured, the RK4 error stalls there) and round-off
+#: orders are fitted on rungs whose max |dx1| lies in [floor, FIT_CEILING]: above the ceiling the
+#: error is of the size of the motion (the phase is lost: no asymptotic range); the floor is
+#: FLOOR_FACTOR times the reference's own error (``reference_error``: DOP853 at rtol 1e-12 against
+#: 1e-11, an upper bound), at least FIT_FLOOR (round-off): an error within 10 times the reference's
+#: is off by up to 10 %, which bends a fitted slope by about 0.1 over a factor 2 in the step
 FIT_CEILING = 3e-2
-FIT_FLOOR = 1e-7
-#: a default ladder stops after a rung whose error fell by less than this factor once below
-#: FIT_FLOOR: round-off or the reference's own error shows (RK4 at order 4 falls 16-fold per halving)
+FIT_FLOOR = 1e-11
+FLOOR_FACTOR = 10.0
+#: a default ladder stops after a rung whose error fell by less than this factor once below the
+#: floor: round-off or the reference's own error shows (RK4 at order 4 falls 16-fold per halving)
 ROUNDOFF_FLOOR = 1.5
 
 
@@ -185,9 +190,9 @@ class _Runner:
                         excitation=None if sc.excitation.is_zero else sc.excitation, scale=sc.scale, orbit=orbit)
 
 
-def _fit(xs, errs) -> dict | None:
-    """Least-squares slope of log(err) on log(x) over the rungs inside [FIT_FLOOR, FIT_CEILING]."""
-    pts = [(x, e) for x, e in zip(xs, errs) if e is not None and FIT_FLOOR <= e <= FIT_CEILING]
+def _fit(xs, errs, floor: float) -> dict | None:
+    """Least-squares slope of log(err) on log(x) over the rungs inside [floor, FIT_CEILING]."""
+    pts = [(x, e) for x, e in zip(xs, errs) if e is not None and floor <= e <= FIT_CEILING]
     if len(pts) < 2:
         return None
     lx = np.log([p[0] for p in pts])
@@ -210,7 +215,7 @@ def _local_slopes(xs, errs) -> list:
     return out
 
 
-def _orders(col: _Column) -> dict:
+def _orders(col: _Column, floor: float) -> dict:
     ok = [r for r in col.rows if r["status"] == "ok"]
     if col.family == "mujoco":
         xs = [r["h_bar"] for r in ok]
@@ -223,11 +228,12 @@ def _orders(col: _Column) -> dict:
         what = "1 / force evaluations"
         nominal = None
     errs = [r["err_x1"] for r in ok]
-    fit = _fit(xs, errs)
+    fit = _fit(xs, errs, floor)
     out = {"in": what, "nominal": nominal, "local_slopes": _local_slopes(xs, errs),
            "local_at": [[float(a), float(b)] for a, b in zip(xs, xs[1:])]}
     if fit is None:
-        out.update(order=None, why=f"fewer than 2 rungs with max |dx1| in [{FIT_FLOOR:g}, {FIT_CEILING:g}]")
+        out.update(order=None, why=f"fewer than 2 rungs with max |dx1| in [{floor:.2g}, {FIT_CEILING:g}] (above "
+                                   f"the reference's own error, below the size of the motion)")
     else:
         out.update(fit)
         if col.family == "mujoco":
@@ -295,6 +301,9 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
     if rtols is not None:
         plan = dataclasses.replace(plan, rtols=check_rtols(rtols))
     say = progress or (lambda line: None)
+    if not plan.integrators and not plan.methods and not (sttt and sc.orbit is not None):
+        raise InputError("no column to study: `integrators` and `methods` are both empty (and no STTT column: "
+                         "the scenario has no periodic orbit)", "`integrators`", integrators)
 
     columns: list[_Column] = []
     skipped: dict = {}
@@ -321,10 +330,15 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
                  "start": "the exact periodic orbit" if sc.orbit is not None and sc.orbit.start == "exact"
                  else ("the STTT orbit's state" if sc.orbit is not None else "the scenario's state"),
                  "nfev": ref.meta.get("nfev"), "wall_s": ref.meta.get("wall_s")}
+    check = run.scipy("DOP853", 10 * REFERENCE_RTOL, 1e-12)
+    reference["own_error_x1"], reference["own_error_state"] = _errors(check, ref)
+    reference["own_error_how"] = f"against the same at rtol {10 * REFERENCE_RTOL:g} (an upper bound)"
+    floor = max(FIT_FLOOR, FLOOR_FACTOR * reference["own_error_x1"])
+    reference["fit_floor"] = floor
     trajs = {"reference (scipy DOP853 1e-12)": ref}
 
     def one(col: _Column, rung) -> tuple[dict | None, Trajectory | None]:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             if col.family == "mujoco":
                 traj = run.mujoco(col.method, rung)
@@ -340,8 +354,9 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
             raise
         except (EngineError, ValueError) as exc:  # a rung that diverges or that the engine refuses
             return {"status": "failed", "message": " ".join(str(exc).split())}, None
+        cpu = time.thread_time() - c0  # every run is on this thread: its CPU time, whatever the load
         wall = float(traj.meta.get("wall_s", time.perf_counter() - t0))
-        return {"status": "ok", "wall": wall}, traj
+        return {"status": "ok", "wall": wall, "cpu": cpu}, traj
 
     for rep in range(plan.repeats):
         for col in columns:
@@ -369,7 +384,7 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
                         if row["status"] == "ok" else row["message"]))
                     if traj is not None:
                         trajs[f"{col.label} {_rung_text(col, rung)}"] = traj
-                    if col.adaptive and _stalled(col):
+                    if col.adaptive and _stalled(col, floor):
                         break
             else:
                 for row, rung in zip(col.rows, col.rungs):
@@ -378,19 +393,22 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
                     res, _traj = one(col, rung)
                     if res["status"] == "ok":
                         row["walls"].append(res["wall"])
+                        row["cpus"].append(res["cpu"])
     rows = []
     orders, at_tol = {}, {}
     for col in columns:
         if col.label in skipped:
             continue
         for row in col.rows:
-            walls = row.pop("walls", [])
+            walls, cpus = row.pop("walls", []), row.pop("cpus", [])
             if walls:
                 row["wall_min"] = min(walls) / span
                 row["wall_median"] = statistics.median(walls) / span
+                row["cpu_min"] = min(cpus) / span
+                row["cpu_median"] = statistics.median(cpus) / span
                 row["repeats"] = len(walls)
             rows.append(row)
-        orders[col.label] = _orders(col)
+        orders[col.label] = _orders(col, floor)
         hit = _at_tol(col, plan.tol, orders[col.label])
         if hit is not None:
             at_tol[col.label] = hit
@@ -427,14 +445,14 @@ def _rung_text(col: _Column, rung) -> str:
     return f"rtol={rung:.0e}"
 
 
-def _stalled(col: _Column) -> bool:
+def _stalled(col: _Column, floor: float) -> bool:
     """Round-off (or the reference's own error) shows: the last rung's error fell by less than
-    ROUNDOFF_FLOOR while below FIT_FLOOR."""
+    ROUNDOFF_FLOOR while below the fit's floor."""
     ok = [r for r in col.rows if r["status"] == "ok"]
     if len(ok) < 2:
         return False
     a, b = ok[-2]["err_x1"], ok[-1]["err_x1"]
-    return b < FIT_FLOOR and b > a / ROUNDOFF_FLOOR
+    return b < floor and b > a / ROUNDOFF_FLOOR
 
 
 def _row(col: _Column, rung, res: dict, traj, ref, run: _Runner, span: float) -> dict:
@@ -449,12 +467,12 @@ def _row(col: _Column, rung, res: dict, traj, ref, run: _Runner, span: float) ->
     else:
         row["rtol"] = float(rung)
     if traj is None:
-        row["walls"] = []
+        row["walls"], row["cpus"] = [], []
         return row
     try:
         row["err_x1"], row["err_state"] = _errors(traj, ref)
     except EngineError as exc:
-        row.update(status="failed", message=str(exc), walls=[])
+        row.update(status="failed", message=str(exc), walls=[], cpus=[])
         return row
     if col.family == "mujoco":
         steps = int(traj.meta.get("steps", row["steps_per_sample"] * round(span / run.sc.dt_out)))
@@ -465,6 +483,6 @@ def _row(col: _Column, rung, res: dict, traj, ref, run: _Runner, span: float) ->
     elif col.family in ("scipy", "pinocchio"):
         nfev = traj.meta.get("nfev")
         row.update(force_evals=int(nfev) if nfev is not None else None)
-    row["walls"] = [res["wall"]]
+    row["walls"], row["cpus"] = [res["wall"]], [res["cpu"]]
     return row
 
