@@ -34,10 +34,10 @@ FORCE_CALLS = {"RK4": 4, "Euler": 1, "implicitfast": 1, "implicit": 1}
 MAX_RUNGS = 16
 #: the coarsest default timestep [s]: about MuJoCo's 2 ms default, doubled
 COARSEST_STEP = 4e-3
-#: a default MuJoCo ladder stops before a run of more steps than this (about 5 s for Euler on one
-#: core); a first-order integrator that has not met the tolerance by then gets its step extrapolated
-#: from its fitted order, stated as such
-MAX_RUN_STEPS = 1_300_000
+#: a default MuJoCo ladder stops before a run of more steps than this (Euler at 15 us over 40
+#: t_bar: 0.6 M steps, about 2 s on one loaded core); a first-order integrator that has not met the
+#: tolerance by then gets its step extrapolated from its fitted order, stated as such
+MAX_RUN_STEPS = 700_000
 #: the default rtol ladder of the scipy columns (atol = rtol: the state is of order 1 in paper coordinates)
 DEFAULT_RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 #: Radau's default ladder stops here: at 1e-9 it costs 6 s over 40 t_bar of the shipped study

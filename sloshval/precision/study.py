@@ -358,6 +358,23 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
         wall = float(traj.meta.get("wall_s", time.perf_counter() - t0))
         return {"status": "ok", "wall": wall, "cpu": cpu}, traj
 
+    def measure(col: _Column, rung) -> bool:
+        """Run one rung in the first pass and record its row; False: the column cannot run here."""
+        try:
+            res, traj = one(col, rung)
+        except EngineUnavailable as exc:
+            skipped[col.label] = " ".join(str(exc).split())
+            return False
+        row = _row(col, rung, res, traj, ref, run, span)
+        col.rows.append(row)
+        col.rungs.append(rung)
+        say(f"{col.label} {_rung_text(col, rung)}: " + (
+            f"max |dx1| {row['err_x1']:.3g}, state {row['err_state']:.3g}, {row['walls'][0]:.3g} s"
+            if row["status"] == "ok" else row["message"]))
+        if traj is not None:
+            trajs[f"{col.label} {_rung_text(col, rung)}"] = traj
+        return True
+
     for rep in range(plan.repeats):
         for col in columns:
             if col.label in skipped:
@@ -371,21 +388,12 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
                         nsteps = k * round(span / sc.dt_out)
                         if col.adaptive and nsteps > MAX_RUN_STEPS and col.rows:
                             break
-                    try:
-                        res, traj = one(col, rung)
-                    except EngineUnavailable as exc:
-                        skipped[col.label] = " ".join(str(exc).split())
+                    if not measure(col, rung):
                         break
-                    row = _row(col, rung, res, traj, ref, run, span)
-                    col.rows.append(row)
-                    col.rungs.append(rung)
-                    say(f"{col.label} {_rung_text(col, rung)}: " + (
-                        f"max |dx1| {row['err_x1']:.3g}, state {row['err_state']:.3g}, {row['walls'][0]:.3g} s"
-                        if row["status"] == "ok" else row["message"]))
-                    if traj is not None:
-                        trajs[f"{col.label} {_rung_text(col, rung)}"] = traj
                     if col.adaptive and _stalled(col, floor):
                         break
+                if col.family == "mujoco" and col.label not in skipped:
+                    _refine(col, run.interval, plan.tol, lambda rung, col=col: measure(col, rung))
             else:
                 for row, rung in zip(col.rows, col.rungs):
                     if row["status"] != "ok":
@@ -435,6 +443,35 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
     return PrecisionResult(scenario=sc.name, rig=rig, t_end=span, dt_out=sc.dt_out, interval_s=run.interval,
                            tol=plan.tol, repeats=plan.repeats, reference=reference, rows=rows, orders=orders,
                            at_tol=at_tol, skipped=skipped, wall_s=time.perf_counter() - start, trajectories=side)
+
+
+def _refine(col: _Column, interval: float, tol: float, measure) -> None:
+    """Between the coarsest rung that meets ``tol`` (k steps per output interval) and the next
+    coarser one that does not (k' < k), bisect on the integer divisors k' < j < k, so that the
+    largest divisor step meeting ``tol`` is measured, not only the ladder's rung (the error taken
+    as monotone in the step between the two). Rows stay ordered coarsest first."""
+    def k_of(rung):
+        return round(interval / rung)
+
+    def meets(row):
+        return row["status"] == "ok" and row["err_state"] <= tol
+
+    pairs = sorted(zip(col.rungs, col.rows), key=lambda p: -p[0])
+    good = [i for i, (_r, row) in enumerate(pairs) if meets(row)]
+    if not good or good[0] == 0:
+        return
+    lo, hi = k_of(pairs[good[0] - 1][0]), k_of(pairs[good[0]][0])  # lo fails, hi meets
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if not measure(interval / mid):
+            return
+        if meets(col.rows[-1]):
+            hi = mid
+        else:
+            lo = mid
+    pairs = sorted(zip(col.rungs, col.rows), key=lambda p: -p[0])
+    col.rungs[:] = [p[0] for p in pairs]
+    col.rows[:] = [p[1] for p in pairs]
 
 
 def _rung_text(col: _Column, rung) -> str:
