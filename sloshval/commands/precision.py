@@ -7,18 +7,19 @@ import sys
 
 from sloshval.commands import _common
 from sloshval.commands._common import CommandError, add_json_option, emit
+from sloshval.precision import study
+from sloshval.precision.output import check_out, write_outputs
+from sloshval.precision.plan import (
+    COARSEST_STEP,
+    DEFAULT_TOL,
+    MAX_RUNGS,
+    MUJOCO_INTEGRATORS,
+    REFERENCE_RTOL,
+    SCIPY_COLUMNS,
+)
 
 
 def register(subparsers) -> None:
-    from sloshval.precision.plan import (
-        COARSEST_STEP,
-        DEFAULT_TOL,
-        MAX_RUNGS,
-        MUJOCO_INTEGRATORS,
-        REFERENCE_RTOL,
-        SCIPY_COLUMNS,
-    )
-
     p = subparsers.add_parser(
         "precision", help="work-precision study: every MuJoCo integrator and scipy method, error against cost",
         description="Runs every MuJoCo integrator over a ladder of timesteps (divisors of the output interval, from "
@@ -59,15 +60,11 @@ def _names(text):
 
 
 def handle(args) -> int:
-    from sloshval.precision import study
-    from sloshval.precision.output import check_out, write_outputs
-    from sloshval.precision.plan import MUJOCO_INTEGRATORS, SCIPY_COLUMNS
-
     # every output target is checked before anything is computed
     if args.rrd:
         _common.check_rrd("--rrd", args.rrd)
         try:
-            from sloshval.viz.recording import record_run
+            from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun: the recording loads it)
         except ImportError as exc:
             raise CommandError(f"--rrd needs the viz package (rerun): {exc}") from None
     if args.out:

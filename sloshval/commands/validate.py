@@ -7,10 +7,18 @@ import json
 import os
 import platform
 import sys
+import textwrap
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+import numpy
+
+from sloshval import __version__
 from sloshval.commands import _common
+from sloshval.core import atomic
+from sloshval.validation import report as report_mod
+from sloshval.validation.cases import all_cases, run_case
+from sloshval.validation.report import REPORT_ENTRIES
 
 STATUS_ORDER = ("pass", "discrepancy", "skipped", "fail")
 
@@ -37,19 +45,15 @@ def register(sub) -> None:
 
 
 def versions() -> dict:
-    import mujoco
-    import numpy
-    import scipy
+    import mujoco  # noqa: PLC0415  (defers mujoco)
+    import scipy  # noqa: PLC0415  (defers scipy)
 
-    from sloshval import __version__
 
     return {"sloshval": __version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__,
             "scipy": scipy.__version__, "python": platform.python_version()}
 
 
 def select_cases(patterns, quick: bool, extended: bool = False):
-    from sloshval.validation.cases import all_cases
-
     cases = all_cases()
     if patterns:
         chosen = [c for c in cases if any(fnmatch.fnmatchcase(c.id, pat) for pat in patterns)]
@@ -64,7 +68,6 @@ def select_cases(patterns, quick: bool, extended: bool = False):
 
 def _worker(case_id: str, quick: bool, keep_data: bool):
     """Runs in a child process: MuJoCo's passive callback is global to a process."""
-    from sloshval.validation.cases import run_case
 
     result = run_case(case_id, quick)
     m = result.measurement
@@ -135,7 +138,8 @@ def summarize(rows) -> dict:
     return counts
 
 
-def _fmt(v) -> str:
+def format_value(v) -> str:
+    """A verdict value as the table shows it: numbers to 6 significant digits, dicts as key=value."""
     if v is None:
         return "-"
     if isinstance(v, bool):
@@ -143,11 +147,11 @@ def _fmt(v) -> str:
     if isinstance(v, (int, float)):
         return f"{v:.6g}"
     if isinstance(v, dict):
-        return " ".join(f"{k}={_fmt(x)}" for k, x in v.items())
+        return " ".join(f"{k}={format_value(x)}" for k, x in v.items())
     if isinstance(v, list):
         if len(v) > 3:
-            return "[" + ", ".join(_fmt(x) for x in v[:3]) + ", ...]"
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+            return "[" + ", ".join(format_value(x) for x in v[:3]) + ", ...]"
+        return "[" + ", ".join(format_value(x) for x in v) + "]"
     return str(v)
 
 
@@ -168,11 +172,13 @@ def _checks_cell(r) -> str:
 
 
 def table(rows, width: int = TABLE_WIDTH) -> str:
-    """The verdicts as a fixed-width table of at most ``width`` columns: long values are shortened
-    (ending in "~"); the report and the JSON have them whole."""
+    """The verdicts as a fixed-width table of at most ``width`` columns. A value too long for its
+    column is not cut: its cell shows a reference ``[k]`` and the whole value follows the table on
+    the lines ``[k] <case> <column>: <value>`` (wrapped, never shortened). Only the case id, when it
+    is too long, ends in "~" (the id is whole in the lines below and in the JSON)."""
     head = ("id", "measured", "expected", "error", "tolerance", "checks", "verdict")
-    body = [(r["id"], _fmt(r["measured"]), _fmt(r["expected"]), _fmt(r["error"]), _fmt(r["tolerance"]),
-             _checks_cell(r), r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"])
+    body = [[r["id"], *(format_value(r[k]) for k in ("measured", "expected", "error", "tolerance")), _checks_cell(r),
+             r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]]
             for r in rows]
     widths = [min(cap, max([len(h)] + [len(b[i]) for b in body])) for i, (h, cap) in enumerate(zip(head, _MAX))]
     gap = 2
@@ -183,10 +189,18 @@ def table(rows, width: int = TABLE_WIDTH) -> str:
         take = min(over, widths[i] - len(head[i]))
         widths[i] -= take
         over -= take
+    below = []
+    for b in body:
+        for i in range(1, 5):  # measured, expected, error, tolerance: referenced, never cut
+            if len(b[i]) > widths[i]:
+                below.append(f"[{len(below) + 1}] {b[0]} {head[i]}: {b[i]}")
+                b[i] = f"[{len(below)}]"
     lines = [(" " * gap).join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
     lines.append((" " * gap).join("-" * w for w in widths))
     for b in body:
         lines.append((" " * gap).join(_cut(c, w).ljust(w) for c, w in zip(b, widths)).rstrip())
+    for text in below:
+        lines += textwrap.wrap(text, width, subsequent_indent="    ", break_on_hyphens=False)
     return "\n".join(lines)
 
 
@@ -204,8 +218,6 @@ def run(args) -> int:
             print(_cut(f"{c.id:<34} {c.figure:<14} {flags:<10} {c.title}", TABLE_WIDTH))
         return 0
     if args.report:  # every output target is checked before the cases run
-        from sloshval.core import atomic
-        from sloshval.validation.report import REPORT_ENTRIES
 
         atomic.check_folder("--report", args.report, REPORT_ENTRIES)
     if args.rrd:
@@ -217,11 +229,10 @@ def run(args) -> int:
     report = {"versions": versions(), "cases": rows, "summary": summarize(rows), "wall_s": wall,
               "quick": bool(args.quick)}
     if args.report:
-        from sloshval.validation import report as report_mod
 
         report_mod.write_report(args.report, report, data)
     if args.rrd:
-        from sloshval.viz.recording import record_validation
+        from sloshval.viz.recording import record_validation  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
 
         record_validation(args.rrd, report,
                           {cid: d["trajectories"] for cid, d in data.items()},

@@ -13,10 +13,9 @@ loading scipy or MuJoCo.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from dataclasses import dataclass
 
-from sloshval.core.checks import choice, positive, show
+from sloshval.core.checks import choice, did_you_mean, positive, refuse_unknown, show
 from sloshval.core.errors import InputError
 
 __all__ = ["ENGINE_NAMES", "check_engine_name", "check_rtol", "MAX_RTOL", "RunOptions", "SCIPY_METHODS", "INERTIAS",
@@ -64,17 +63,16 @@ def check_integrator(name: str, value) -> str:
     """One of MUJOCO_INTEGRATORS (spelled as MuJoCo spells them)."""
     if not isinstance(value, str) or value not in MUJOCO_INTEGRATORS:
         folded = [name for name in MUJOCO_INTEGRATORS if name.lower() == str(value).lower()]
-        close = folded or difflib.get_close_matches(str(value), MUJOCO_INTEGRATORS, n=1, cutoff=0.5)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = f"; did you mean {folded[0]!r}?" if folded else did_you_mean(value, MUJOCO_INTEGRATORS, value=True,
+                                                                            cutoff=0.5)
         raise InputError(f"{name} must be one of {', '.join(MUJOCO_INTEGRATORS)}, got {show(value)}{hint}", name, value)
     return value
 
 
 def check_engine_name(name) -> str:
     if not isinstance(name, str) or name not in ENGINE_NAMES:
-        close = difflib.get_close_matches(str(name), ENGINE_NAMES, n=1, cutoff=0.5)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown engine {name!r}{hint} (known: {', '.join(ENGINE_NAMES)})")
+        hint = did_you_mean(name, ENGINE_NAMES, value=True, cutoff=0.5)
+        raise InputError(f"unknown engine {name!r}{hint} (known: {', '.join(ENGINE_NAMES)})", "engine", name)
     return name
 
 
@@ -105,11 +103,7 @@ class RunOptions:
         if isinstance(options, cls):
             return options
         names = [f.name for f in dataclasses.fields(cls)]
-        for key in options:
-            if key not in names:
-                close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
-                hint = f" (did you mean `{close[0]}`?)" if close else ""
-                raise ValueError(f"{where}: unknown option `{key}`{hint}; allowed: {', '.join(names)}")
+        refuse_unknown(where, options, names, what="option")
         try:
             return cls(**options)
         except ValueError as exc:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from sloshval.core.checks import show
 from sloshval.core.errors import InputError
-from sloshval.core.options import MUJOCO_INTEGRATORS
+from sloshval.core.options import MAX_RTOL, MUJOCO_INTEGRATORS
 
 __all__ = ["MUJOCO_INTEGRATORS", "SCIPY_COLUMNS", "INTEGRATOR_ORDER", "FORCE_CALLS", "MAX_RUNGS", "COARSEST_STEP",
            "MAX_RUN_STEPS", "DEFAULT_RTOLS", "RADAU_TIGHTEST", "DEFAULT_TOL", "REFERENCE_RTOL", "Plan",
@@ -131,8 +131,6 @@ def check_timesteps(value, interval: float) -> tuple[float, ...]:
 
 
 def check_rtols(value) -> tuple[float, ...]:
-    from sloshval.core.options import MAX_RTOL
-
     rtols = _ladder("`rtols`", value, "")
     for r in rtols:
         if r > MAX_RTOL:
