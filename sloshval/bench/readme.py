@@ -30,6 +30,8 @@ COMMANDS = (
      "--out {out}/sweep-out"),
     ("fit example", "sloshval fit models/scenarios/fit-free-decay.toml --data models/data/fit-free-decay.csv "
                     "--fit beta,delta1,delta2,n --n-range 5:7 --starts 2 --report {out}/fit-report"),
+    ("precision study (shipped scenario)",
+     "sloshval precision models/scenarios/precision-free-impact.toml --out {out}/precision-out"),
     ("default tests", "python -m pytest -q -m 'not slow' -p no:cacheprovider"),
 )
 
