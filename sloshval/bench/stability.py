@@ -49,7 +49,7 @@ STUDY_AMPLITUDES = (1.0, 1.1, 1.3)
 
 
 def _pendulum_inertia(physical) -> float:
-    from sloshval.engines.mujoco.model import DEFAULT_BOB_INERTIA  # noqa: PLC0415  (defers mujoco: the rig's bob inertia)
+    from sloshval.engines.mujoco.model import DEFAULT_BOB_INERTIA  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
 
     j_bob = physical.J_bob if physical.J_bob > 0 else DEFAULT_BOB_INERTIA
     return physical.m * physical.l ** 2 + j_bob
@@ -67,7 +67,7 @@ def is_stable(params: DimensionlessParams, amplitude: float, timestep: float, in
               scale=DEFAULT_SCALE, steps: int = STEPS) -> tuple[bool, float]:
     """(stable, max |x1| / amplitude) of a wall-only run from x1 = amplitude at rest at this timestep:
     one output sample per step, so the timestep is the one asked (it divides the output interval)."""
-    from sloshval.engines.mujoco.engine import simulate_wall_only  # noqa: PLC0415  (defers mujoco)
+    from sloshval.engines.mujoco.engine import simulate_wall_only  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     P = params.to_physical(scale)
     dt_out = timestep * P.time_scale  # t_bar per step: one sample per step

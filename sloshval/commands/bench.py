@@ -236,7 +236,6 @@ def run(args) -> int:
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
     elif args.what == "stability":
-
         ns = _ints("--ns", args.ns) if args.ns else STUDY_NS
         try:
             amps = tuple(float(v) for v in args.amplitudes.split(","))

@@ -64,7 +64,7 @@ def check_integrator(name: str, value) -> str:
     if not isinstance(value, str) or value not in MUJOCO_INTEGRATORS:
         folded = [name for name in MUJOCO_INTEGRATORS if name.lower() == str(value).lower()]
         hint = f"; did you mean {folded[0]!r}?" if folded else did_you_mean(value, MUJOCO_INTEGRATORS, value=True,
-                                                                            cutoff=0.5)
+                                                                             cutoff=0.5)
         raise InputError(f"{name} must be one of {', '.join(MUJOCO_INTEGRATORS)}, got {show(value)}{hint}", name, value)
     return value
 

@@ -24,7 +24,6 @@ DT_OUT = 0.05
 
 
 def _params():
-
     return DimensionlessParams()  # the paper's default set (beta 1, lam 0.5, mu 0.5, nu 1, n 6)
 
 
@@ -35,8 +34,7 @@ def _step(params, k: int) -> float:
 
 def _quiet_mujoco(*args, **kwargs):
     """simulate_mujoco without its own accuracy warning: these cases measure the error themselves."""
-
-    from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco)
+    from sloshval.engines.mujoco.engine import simulate_mujoco  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", AccuracyWarning)
@@ -55,8 +53,8 @@ ORDER_EXPECTED = {"Euler": 1.0, "RK4": 4.0}
 
 
 def _run_orders(quick: bool) -> Measurement:
-    from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco)
-    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy)
+    from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     p, t_end = _params(), 10.0
     ref = simulate_scipy(rig_physical_params(p, rig="tree"), (1.1, 0.0), (0.0, 0.0), t_end, rtol=1e-12, atol=1e-13)
@@ -99,10 +97,9 @@ DEFAULT_K = 6
 
 
 def _run_default_euler(quick: bool) -> Measurement:
-
-    from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco)
-    from sloshval.engines.mujoco.model import MODELS_DIR  # noqa: PLC0415  (defers mujoco: the shipped models' folder)
-    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy)
+    from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
+    from sloshval.engines.mujoco.model import MODELS_DIR  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
     sc = load_scenario(os.path.join(MODELS_DIR, "scenarios", "fig09b-out-of-phase.toml"))
     p = sc.params
@@ -181,8 +178,8 @@ def _eulerdamp_difference(p, h) -> float:
     by the Python callback (plain MuJoCo: the engine does not expose the flag)."""
     import mujoco  # noqa: PLC0415  (defers mujoco)
 
-    from sloshval.engines.mujoco.model import build_model, read_state, set_state  # noqa: PLC0415  (defers mujoco)
-    from sloshval.engines.mujoco.passive import python_passive  # noqa: PLC0415  (defers mujoco)
+    from sloshval.engines.mujoco.model import build_model, read_state, set_state  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.mujoco.passive import python_passive  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.passive loads it)
 
     P = p.to_physical()
     out = []
