@@ -10,7 +10,10 @@ efficiency = steps taken x bare µs per step (measured in the same run) / (wall 
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default (``--integrator``: any
 of MuJoCo's). ``bench stability``: the largest stable step of the explicit wall for Euler and
 implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
-(sloshval/bench/stability.py).
+(sloshval/bench/stability.py). ``bench continuation``: the README demo's exact-orbit continuation
+alone, per round, and where its time goes
+(sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
+and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -27,11 +30,14 @@ import warnings
 
 import numpy as np
 
+from sloshval.bench.continuation import bench_continuation, continuation_text
+from sloshval.bench.engines import bench_engines, engines_text
 from sloshval.bench.stability import STUDY_NS, stability_table, stability_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
 from sloshval.core.options import MUJOCO_INTEGRATORS
 from sloshval.engines.mujoco.native import native_status
+from sloshval.inputs.limits import MAX_BENCH_ROLLOUTS, check_size, check_work
 
 TARGET_NATIVE_RATIO = 1.25
 TARGET_SPEEDUP = 1.6
@@ -40,10 +46,12 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "stability"), default="step",
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "stability", "continuation", "engines"),
+                   default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
                         "timestep: accuracy of the default timestep; stability: the largest stable step of the "
-                        "wall for Euler and implicitfast against the linear bound (default step)")
+                        "wall for Euler and implicitfast against the linear bound; continuation: the demo's "
+                        "exact-orbit continuation; engines: us per t_bar of every rig engine (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -58,7 +66,7 @@ def register(subparsers) -> None:
     p.add_argument("--amplitudes", default="1.0,1.1,1.3",
                    help="stability: start amplitudes x1, comma-separated (default 1.0,1.1,1.3)")
     p.add_argument("--repeats", type=int, default=None,
-                   help="repeats of each variant, interleaved (default 5; sweep 3)")
+                   help="repeats of each variant, interleaved (default 5; sweep and continuation 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
     p.add_argument("--settle", type=int, default=150, help="sweep: forcing periods settled per point (default 150)")
     p.add_argument("--measure", type=int, default=30, help="sweep: forcing periods measured per point (default 30)")
@@ -77,17 +85,27 @@ def _summary(samples: list[float]) -> dict:
     return {"min": min(samples), "median": statistics.median(samples)}
 
 
-def _interleaved(variants: dict, repeats: int) -> dict:
-    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds."""
+#: steps (all variants, all rounds) above which `bench step` reports each round on stderr: about 10 s at 5 us
+LONG_BENCH_STEPS = 2_000_000
+
+
+def _interleaved(variants: dict, repeats: int, log=None) -> dict:
+    """{name: [seconds ...]}: every variant once per round, ``repeats`` rounds (``log``: a line per round)."""
     out = {name: [] for name in variants}
-    for _ in range(repeats):
+    t0 = time.perf_counter()
+    for k in range(repeats):
         for name, fn in variants.items():
             out[name].append(fn())
+        if log is not None:
+            el = time.perf_counter() - t0
+            log(f"bench step: round {k + 1}/{repeats} done, {el:.0f} s, about {el / (k + 1) * (repeats - k - 1):.0f} "
+                f"s left")
     return out
 
 
 # ---------------------------------------------------------------- step
-def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, integrator="RK4", timestep=None) -> dict:
+def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, integrator="RK4", timestep=None,
+            log=None) -> dict:
     import mujoco  # noqa: PLC0415  (defers mujoco)
     from mujoco import rollout  # noqa: PLC0415  (defers mujoco)
 
@@ -97,6 +115,10 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, integra
 
     for name, v, lo in (("nroll", nroll, 1), ("nstep", nstep, 1), ("repeats", repeats, 3)):
         _check_count(name, v, lo)
+    check_size("--nroll", nroll, MAX_BENCH_ROLLOUTS, why="rollouts in one timed batch")
+    # every variant (bare, python and native, 1 and 2 threads) runs the batch once per round and once to warm up
+    steps = check_work(float(nroll) * nstep * (repeats + 1) * 6, "--nroll x --nstep x (--repeats + 1) x 6 variants")
+    log = log if steps > LONG_BENCH_STEPS else None
     P = params.to_physical()
     dt, _ = step_plan(P, 0.05, timestep, rig, integrator=integrator)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -132,7 +154,7 @@ def measure(params, rig="parallelogram", nroll=8, nstep=2000, repeats=5, integra
         nmodels, ninit = batch(native_config(P, None))
         variants["native"] = timer(nmodels, ninit, 1)
         variants["native_2threads"] = timer(nmodels, ninit, 2)
-    samples = _interleaved(variants, repeats)
+    samples = _interleaved(variants, repeats, log)
     res = {name: _summary(v) for name, v in samples.items()}
     out = {"rig": rig, "integrator": integrator, "timestep": dt, "nroll": nroll, "nstep": nstep, "repeats": repeats,
            "us_per_step": res,
@@ -245,6 +267,12 @@ def run(args) -> int:
             raise ValueError(f"`--amplitudes` must be numbers > 0, got {args.amplitudes!r}")
         res = stability_table(params, ns, amps)
         emit(args, res, stability_text(res))
+    elif args.what == "continuation":
+        res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
+        emit(args, res, continuation_text(res))
+    elif args.what == "engines":
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        emit(args, res, engines_text(res))
     elif args.what == "timestep":
         ns = _ints("--ns", args.ns or "6,12,24")
         rigs = (args.rig,) if args.rig else ("tree", "parallelogram")
@@ -252,6 +280,7 @@ def run(args) -> int:
         emit(args, {"rows": rows}, _timestep_text(rows))
     else:
         res = measure(params, args.rig or "parallelogram", args.nroll, args.nstep,
-                      5 if args.repeats is None else args.repeats, args.integrator, args.timestep)
+                      5 if args.repeats is None else args.repeats, args.integrator, args.timestep,
+                      log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, _step_text(res))
     return 0

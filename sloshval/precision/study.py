@@ -158,7 +158,8 @@ class _Runner:
 
     def scipy(self, method: str, rtol: float, atol: float | None = None, engine: str = "scipy") -> Trajectory:
         sc = self.sc
-        opts = {"scipy_rtol": rtol, "scipy_atol": rtol if atol is None else atol}
+        prefix = "scipy" if engine == "scipy" else "pinocchio"  # pinocchio's DOP853 has its own tolerances
+        opts = {f"{prefix}_rtol": rtol, f"{prefix}_atol": rtol if atol is None else atol}
         if engine == "scipy":
             opts.update(scipy_method=method, scipy_inertia=self.rig)
         return simulate(sc.params, self.x0, self.v0, self.t_end, engine=engine, dt_out=sc.dt_out,
@@ -224,6 +225,7 @@ def _orders(col: _Column, floor: float) -> dict:
     elif col.family == "sttt":
         return {}
     else:
+        ok = [r for r in ok if r["force_evals"]]
         xs = [1.0 / r["force_evals"] for r in ok]  # error against work: the order in evaluations
         what = "1 / force evaluations"
         nominal = None
