@@ -46,6 +46,7 @@ def register(subparsers) -> None:
     p.add_argument("--repeats", default=3, type=int, metavar="K", help="interleaved timed passes (default 3)")
     p.add_argument("--t-end", default=None, type=float, metavar="T", help="a shorter span than the scenario's")
     p.add_argument("--no-sttt", action="store_true", help="leave out the STTT column of an orbit scenario")
+    p.add_argument("--no-pinocchio", action="store_true", help="leave out the rig's Pinocchio engine column")
     p.add_argument("--out", metavar="DIR", help="write precision.parquet, precision.json and the two diagrams")
     p.add_argument("--rrd", metavar="FILE", help="a rerun recording of the reference and each column at its tol "
                                                  "step, side by side")
@@ -81,7 +82,8 @@ def handle(args) -> int:
     result = study(args.scenario, rig=args.rig,
                    integrators=MUJOCO_INTEGRATORS if integrators is None else integrators,
                    methods=SCIPY_COLUMNS if methods is None else methods, timesteps=args.timesteps,
-                   rtols=args.rtols, tol=args.tol, repeats=args.repeats, sttt=not args.no_sttt, t_end=args.t_end,
+                   rtols=args.rtols, tol=args.tol, repeats=args.repeats, sttt=not args.no_sttt,
+                   pinocchio=not args.no_pinocchio, t_end=args.t_end,
                    progress=progress)
     files = {}
     if args.out:

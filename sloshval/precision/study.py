@@ -271,17 +271,19 @@ def _at_tol(col: _Column, tol: float, order: dict) -> dict | None:
 
 
 def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, methods=SCIPY_COLUMNS, timesteps=None,
-          rtols=None, tol: float = DEFAULT_TOL, repeats: int = 3, sttt: bool = True, t_end: float | None = None,
-          progress=None) -> PrecisionResult:
+          rtols=None, tol: float = DEFAULT_TOL, repeats: int = 3, sttt: bool = True, pinocchio: bool = True,
+          t_end: float | None = None, progress=None) -> PrecisionResult:
     """The work-precision study of ``scenario`` (a Scenario or a scenario file).
 
     ``integrators``: MuJoCo integrators (RK4, Euler, implicitfast, implicit); ``timesteps``: their
     ladder [s], each an integer divisor of the output interval (default: from about 4 ms, halving
     until round-off shows); ``methods``: scipy columns (RK45, DOP853, Radau, LSODA) over ``rtols``
     (default ``DEFAULT_RTOLS``; Radau stops at ``RADAU_TIGHTEST``); ``sttt``: on a free periodic-orbit
-    scenario, the STTT series at orders 1 and 2. ``tol``: the max state error whose largest step
-    each column reports. ``repeats``: interleaved timed passes. ``t_end``: a shorter span than the
-    scenario's. ``progress(line)``: a line per run. Raises InputError on bad input before any run.
+    scenario, the STTT series at orders 1 and 2; ``pinocchio``: the rig's Pinocchio engine over the
+    rtol ladder, when the registry has it (else skipped, with the reason). ``tol``: the max state
+    error whose largest step each column reports. ``repeats``: interleaved timed passes. ``t_end``:
+    a shorter span than the scenario's. ``progress(line)``: a line per run. Raises InputError on bad
+    input before any run.
     """
     start = time.perf_counter()
     sc = _scenario(scenario)
@@ -316,7 +318,9 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
         rt = plan.rtols or tuple(r for r in DEFAULT_RTOLS if name != "Radau" or r >= RADAU_TIGHTEST)
         columns.append(_Column(f"scipy {name}", "scipy", name, list(rt)))
     extra = OPTIONAL_ENGINES[rig]
-    if extra in ENGINES:
+    if not pinocchio:
+        pass
+    elif extra in ENGINES:
         columns.append(_Column(extra, "pinocchio", extra, list(plan.rtols or DEFAULT_RTOLS)))
     else:
         skipped[extra] = f"engine `{extra}` is not in this build's registry"

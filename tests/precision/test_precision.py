@@ -35,7 +35,7 @@ def smooth(tmp_path_factory) -> str:
 def test_short_study_writes_every_output(tmp_path):
     iv = _interval()
     result = study(SHIPPED, integrators=("RK4", "Euler"), timesteps=[iv / 3, iv / 6], methods=("DOP853",),
-                   rtols=[1e-4, 1e-6], repeats=2, t_end=1.0)
+                   rtols=[1e-4, 1e-6], repeats=2, t_end=1.0, pinocchio=False)
     labels = {r["column"] for r in result.rows}
     assert labels == {"mujoco RK4", "mujoco Euler", "scipy DOP853"}
     assert all(r["status"] == "ok" and r["repeats"] == 2 for r in result.rows)
@@ -61,7 +61,7 @@ def test_command_writes_outputs_rrd_and_json(tmp_path, capsys):
     iv = _interval()
     rrd = tmp_path / "p.rrd"
     status = main(["precision", SHIPPED, "--integrators", "RK4", "--timesteps", f"{iv / 3!r},{iv / 6!r}",
-                   "--methods", "RK45", "--rtols", "1e-5", "--repeats", "1", "--t-end", "0.5",
+                   "--methods", "RK45", "--rtols", "1e-5", "--repeats", "1", "--t-end", "0.5", "--no-pinocchio",
                    "--out", str(tmp_path / "o"), "--rrd", str(rrd), "--json"])
     assert status == 0
     out = json.loads(capsys.readouterr().out)
@@ -116,7 +116,25 @@ def test_fitted_orders_on_a_smooth_stretch(smooth):
     of order h_bar ~ 0.05 at the coarsest rung, the measured bend 0.015)."""
     iv = _interval()
     result = study(smooth, integrators=("RK4", "Euler"), timesteps=[iv / k for k in (1, 2, 4, 8)], methods=(),
-                   repeats=1, t_end=10.0)
+                   repeats=1, t_end=10.0, pinocchio=False)
     rk4, euler = result.orders["mujoco RK4"], result.orders["mujoco Euler"]
     assert rk4["rungs"] >= 3 and rk4["order"] == pytest.approx(4.0, abs=0.15)
     assert euler["rungs"] == 4 and euler["order"] == pytest.approx(1.0, abs=0.05)
+
+
+def test_pinocchio_column_when_the_engine_is_there():
+    """The rig's Pinocchio engine joins as a column over the rtol ladder; without it, the column is
+    skipped with the reason (never a silent gap)."""
+    from sloshval.engines.registry import ENGINES
+
+    result = study(SHIPPED, integrators=("RK4",), timesteps=[_interval() / 6], methods=(), rtols=[1e-6, 1e-8],
+                   repeats=1, t_end=1.0)
+    if "pinocchio-tree" in result.skipped:
+        assert result.skipped["pinocchio-tree"]
+        pytest.skip(f"pinocchio-tree: {result.skipped['pinocchio-tree']}")
+    assert "pinocchio-tree" in ENGINES
+    rows = [r for r in result.rows if r["column"] == "pinocchio-tree"]
+    assert [r["rtol"] for r in rows] == [1e-6, 1e-8] and all(r["status"] == "ok" for r in rows)
+    # the same rig's equations by another library: at rtol 1e-8 its error is far below the motion (measured
+    # 1e-8-ish over 1 t_bar); 1e-5 leaves room for the pre-asymptotic steps of its DOP853
+    assert rows[-1]["err_state"] < 1e-5
