@@ -358,8 +358,12 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
             raise
         except InputError:
             raise
-        except (EngineError, ValueError) as exc:  # a rung that diverges or that the engine refuses
-            return {"status": "failed", "message": " ".join(str(exc).split())}, None
+        except (EngineError, ValueError, ArithmeticError) as exc:  # a rung that diverges (an overflow of the
+            # wall's x^(2n-1) at a loose rtol) or that the engine refuses: a failed row, the column goes on
+            text = " ".join(str(exc).split())
+            if isinstance(exc, ArithmeticError):
+                text = f"numeric failure ({type(exc).__name__}: {text})"
+            return {"status": "failed", "message": text}, None
         cpu = time.thread_time() - c0  # every run is on this thread: its CPU time, whatever the load
         wall = float(traj.meta.get("wall_s", time.perf_counter() - t0))
         return {"status": "ok", "wall": wall, "cpu": cpu}, traj
