@@ -40,6 +40,7 @@ SUMMARY = {
     "fit": "identify parameters from a measured record, with intervals and identifiability",
     "sweep": "stepped-sine sweeps up/down and 2-D response maps over any scenario value",
     "tank": "the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
+    "precision": "work-precision study: every MuJoCo integrator and scipy method, error against cost",
 }
 
 

@@ -7,13 +7,13 @@ sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a loca
 two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
 efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
-t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default. ``bench continuation``:
-the README demo's exact-orbit continuation alone, per round, and where its time goes
+t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default (``--integrator``: any
+of MuJoCo's). ``bench stability``: the largest stable step of the explicit wall for Euler and
+implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
+(sloshval/bench/stability.py). ``bench continuation``: the README demo's exact-orbit continuation
+alone, per round, and where its time goes
 (sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
-and scipy on both rigs (sloshval/bench/engines.py). and scipy on both rigs (sloshval/bench/engines.py).
-``--integrator``: any of MuJoCo's. ``bench stability``: the largest stable step of the explicit wall for
-Euler and implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
-(sloshval/bench/stability.py).
+and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -282,12 +282,6 @@ def run(args) -> int:
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
                           log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, sweep_text(res))
-    elif args.what == "continuation":
-        res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
-        emit(args, res, continuation_text(res))
-    elif args.what == "engines":
-        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
-        emit(args, res, engines_text(res))
     elif args.what == "stability":
         ns = _ints("--ns", args.ns) if args.ns else STUDY_NS
         try:
@@ -298,6 +292,12 @@ def run(args) -> int:
             raise ValueError(f"`--amplitudes` must be numbers > 0, got {args.amplitudes!r}")
         res = stability_table(params, ns, amps)
         emit(args, res, stability_text(res))
+    elif args.what == "continuation":
+        res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
+        emit(args, res, continuation_text(res))
+    elif args.what == "engines":
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        emit(args, res, engines_text(res))
     elif args.what == "timestep":
         ns = _ints("--ns", args.ns or "6,12,24")
         rigs = (args.rig,) if args.rig else ("tree", "parallelogram")
