@@ -185,11 +185,13 @@ def test_every_case_states_reason_and_figure():
 
 
 def test_claim_tolerances_follow_one_rule():
-    """Figs. 7, 11, 12 decide a claim by two engines measuring the claimed quantity: their tolerance is
-    half a unit in the last digit of the number the paper states, and says so."""
+    """Figs. 7, 11, 12 (and Fig. 9(b)'s "good agreement" under MuJoCo's default integrator) decide a claim by
+    two engines measuring the claimed quantity: their tolerance is half a unit in the last digit of the
+    number the paper states, and says so."""
     ruled = {c.id for c in CASES if c.claim is not None and c.claim.unit is not None}
     assert ruled == {"fig7.out-of-phase-tank-amplitude", "fig7.out-of-phase-straight", "fig7.in-phase-slope",
-                     "fig11.parametric-histories", "fig12.lateral-out-of-phase", "sweep.fig12-lateral"}
+                     "fig11.parametric-histories", "fig12.lateral-out-of-phase", "sweep.fig12-lateral",
+                     "integrator-mujoco-default-impacting-orbit"}
     for cid in ruled:
         c = get_case(cid)
         assert c.tolerance == claim_tolerance(c.claim) == 0.5 * c.claim.unit, cid

@@ -17,7 +17,7 @@ from sloshval.engines.registry import initial_state
 from sloshval.inputs.scenario import load_scenario
 from sloshval.model.equations import energy
 from sloshval.model.params import DimensionlessParams
-from sloshval.validation.cases import Case, Check, Claim, Measurement, claim_tolerance, register
+from sloshval.validation.cases import CLAIM_RULE, Case, Check, Claim, Measurement, claim_tolerance, register
 
 #: the output interval [t_bar] every run of these cases samples on
 DT_OUT = 0.05
@@ -136,8 +136,7 @@ register(Case(
              f"orbit (out-of-phase, Omega0^2 - omega2^2 = 30, impacting at amplitude 1.32), Euler at {DEFAULT_K} steps "
              "per 0.05 t_bar (1.88 ms), against scipy DOP853 rtol 1e-11 with the rig's inertias",
     tolerance=claim_tolerance(GOOD_AGREEMENT),
-    reason="the two measurements of the claimed quantity (the native plugin and the Python callback, the same law "
-           "twice) must agree to half a unit of the claim's last digit (CLAIM_RULE)",
+    reason=CLAIM_RULE + ": here the native plugin and the Python callback, the same law twice",
     claim=GOOD_AGREEMENT, run=_run_default_euler, quick=False, slow=True, seconds=17))
 
 
