@@ -30,6 +30,7 @@ from sloshval.viz import blueprint as bp
 from sloshval.viz.rig import axis_angle_quaternions, physical_of, rig_geometry, rig_motion
 
 from sloshval.core import atomic
+from sloshval.core.errors import InputError
 from sloshval.model.trajectory import Trajectory
 
 __all__ = ["AtomicRecording", "record_run",
@@ -91,7 +92,7 @@ def normalise_trajectories(trajectories, what: str = "trajectories") -> dict[str
     out = {}
     for name, tr in items:
         if not isinstance(name, str) or not name.strip():
-            raise ValueError(f"`{what}`: engine names must be non-empty strings, got {name!r}")
+            raise InputError(f"`{what}`: engine names must be non-empty strings, got {name!r}")
         if not isinstance(tr, Trajectory):
             raise TypeError(f"`{what}[{name!r}]` must be a Trajectory, got {type(tr).__name__}")
         out[name] = tr
@@ -359,7 +360,7 @@ class AtomicRecording:
     def __init__(self, path, blueprint_factory):
         self.path = Path(os.fspath(path))
         if self.path.suffix != ".rrd":
-            raise ValueError(f"`path` must name a .rrd file, got {os.fspath(path)!r}")
+            raise InputError(f"`path` must name a .rrd file, got {os.fspath(path)!r}")
         if not self.path.parent.is_dir():
             raise FileNotFoundError(f"`path`: the folder {str(self.path.parent)!r} does not exist "
                                     f"(for {os.fspath(path)!r})")
@@ -392,7 +393,7 @@ def record_run(path, scenario, trajectories, extra_text: str | None = None) -> N
     """
     trajs = normalise_trajectories(trajectories)
     if not trajs:
-        raise ValueError("`trajectories` is empty: a recording needs at least one engine's trajectory")
+        raise InputError("`trajectories` is empty: a recording needs at least one engine's trajectory")
     name = str(getattr(scenario, "name", None) or "run")
     hints = {}
     holder = AtomicRecording(path, lambda: bp.run_blueprint(**hints))
@@ -451,12 +452,12 @@ def _check_curve(case_id: str, name: str, curve) -> tuple[np.ndarray, np.ndarray
     try:
         x, y = curve
     except (TypeError, ValueError):
-        raise ValueError(f"curves_by_case[{case_id!r}][{name!r}] must be a pair (x, y) of arrays, "
+        raise InputError(f"curves_by_case[{case_id!r}][{name!r}] must be a pair (x, y) of arrays, "
                          f"got {type(curve).__name__}") from None
     x = np.asarray(x, dtype=float).reshape(-1)
     y = np.asarray(y, dtype=float).reshape(-1)
     if x.shape != y.shape or x.size < 2:
-        raise ValueError(f"curves_by_case[{case_id!r}][{name!r}]: x and y must be equally long with at least two "
+        raise InputError(f"curves_by_case[{case_id!r}][{name!r}]: x and y must be equally long with at least two "
                          f"points, got {x.size} and {y.size}")
     return x, y
 
@@ -469,23 +470,23 @@ def record_validation(path, report: dict, trajectories_by_case: dict, curves_by_
     strips (``/cases/<id>/curves/<name>``). ``/summary`` holds the table of all verdicts.
     """
     if not isinstance(report, dict) or not isinstance(report.get("cases"), list):
-        raise ValueError(f"`report` must be a dict with a list under 'cases', got {type(report).__name__}"
+        raise InputError(f"`report` must be a dict with a list under 'cases', got {type(report).__name__}"
                          + (f" with keys {sorted(report)!r}" if isinstance(report, dict) else ""))
     cases = report["cases"]
     ids = []
     for k, c in enumerate(cases):
         if not isinstance(c, dict) or not str(c.get("id", "")).strip():
-            raise ValueError(f"`report['cases'][{k}]` must be a dict with a non-empty 'id', got {c!r:.120}")
+            raise InputError(f"`report['cases'][{k}]` must be a dict with a non-empty 'id', got {c!r:.120}")
         ids.append(str(c["id"]))
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})
-        raise ValueError(f"`report['cases']` repeats case ids {dup!r}")
+        raise InputError(f"`report['cases']` repeats case ids {dup!r}")
     for what, table in (("trajectories_by_case", trajectories_by_case), ("curves_by_case", curves_by_case)):
         if not isinstance(table, dict):
             raise TypeError(f"`{what}` must be a dict case id -> ..., got {type(table).__name__}")
         unknown = sorted(set(map(str, table)) - set(ids))
         if unknown:
-            raise ValueError(f"`{what}` names cases {unknown!r} that are not in report['cases'] ({ids!r})")
+            raise InputError(f"`{what}` names cases {unknown!r} that are not in report['cases'] ({ids!r})")
     runs = {cid: normalise_trajectories(trajectories_by_case.get(cid) or {}, f"trajectories_by_case[{cid!r}]")
             for cid in ids}
     curves = {cid: {str(n): _check_curve(cid, str(n), c) for n, c in (curves_by_case.get(cid) or {}).items()}

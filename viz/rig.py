@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.model.params import DEFAULT_SCALE, PhysicalParams
 
 __all__ = ["RigGeometry", "RigMotion", "rig_geometry", "rig_motion", "physical_of", "axis_angle_quaternions"]
@@ -51,7 +52,7 @@ class RigGeometry:
         for name in ("L", "l", "theta0", "H", "bob_radius", "tank_half_width", "tank_half_depth", "rod_radius"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"RigGeometry: `{name}` must be a finite number > 0, got {v!r}")
+                raise InputError(f"RigGeometry: `{name}` must be a finite number > 0, got {v!r}")
 
     @property
     def wall_contact(self) -> np.ndarray:
@@ -81,7 +82,7 @@ def rig_geometry(physical: PhysicalParams, H: float | None = None) -> RigGeometr
     L, l, th0 = physical.L, physical.l, physical.theta0
     H = 0.6 * l if H is None else float(H)
     if not (math.isfinite(H) and 0 < H < l):
-        raise ValueError(f"rig_geometry: `H` must lie in (0, l) = (0, {l!r}) so the bob hangs below the pivot, "
+        raise InputError(f"rig_geometry: `H` must lie in (0, l) = (0, {l!r}) so the bob hangs below the pivot, "
                          f"got {H!r}")
     r = 0.08 * l
     half_w = l * math.sin(th0) + r
@@ -129,7 +130,7 @@ def axis_angle_quaternions(axis, angles) -> np.ndarray:
     axis = np.asarray(axis, dtype=float).reshape(3)
     norm = float(np.linalg.norm(axis))
     if not (math.isfinite(norm) and norm > 0):
-        raise ValueError(f"axis_angle_quaternions: `axis` must be a non-zero finite 3-vector, got {axis.tolist()!r}")
+        raise InputError(f"axis_angle_quaternions: `axis` must be a non-zero finite 3-vector, got {axis.tolist()!r}")
     half = 0.5 * np.asarray(angles, dtype=float).reshape(-1)
     s = np.sin(half)
     return np.column_stack([s * axis[0] / norm, s * axis[1] / norm, s * axis[2] / norm, np.cos(half)])

@@ -22,6 +22,8 @@ import time
 import urllib.parse
 from pathlib import Path
 
+from sloshval.core.errors import InputError
+
 __all__ = ["rerun_executable", "has_display", "free_port", "web_address", "native_command", "web_command",
            "ViewerProcess", "view", "HOST"]
 
@@ -61,7 +63,7 @@ def free_port(host: str = HOST) -> int:
 
 def _check_port(port) -> int:
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
-        raise ValueError(f"`port` must be an integer in [0, 65535] (0: any free port), got {port!r}")
+        raise InputError(f"`port` must be an integer in [0, 65535] (0: any free port), got {port!r}")
     return port
 
 
@@ -87,14 +89,14 @@ def _check_file(path) -> Path:
     if not p.is_file():
         raise FileNotFoundError(f"recording {os.fspath(path)!r} is not a file")
     if p.suffix != ".rrd":
-        raise ValueError(f"recording {os.fspath(path)!r}: the file name must end in .rrd (a rerun recording)")
+        raise InputError(f"recording {os.fspath(path)!r}: the file name must end in .rrd (a rerun recording)")
     try:
         with open(p, "rb") as fh:
             head = fh.read(len(RRD_MAGIC))
     except OSError as exc:
-        raise ValueError(f"recording {os.fspath(path)!r}: cannot read: {exc.strerror or exc}") from None
+        raise InputError(f"recording {os.fspath(path)!r}: cannot read: {exc.strerror or exc}") from None
     if head != RRD_MAGIC:
-        raise ValueError(f"recording {os.fspath(path)!r} is not a rerun recording (it does not begin with rerun's "
+        raise InputError(f"recording {os.fspath(path)!r} is not a rerun recording (it does not begin with rerun's "
                          f"{RRD_MAGIC.decode()} header; got {head!r})")
     return p
 

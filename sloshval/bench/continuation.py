@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import plan_sweep
@@ -141,7 +142,7 @@ def bench_continuation(repeats: int = 3, scenario=None, vary=None, breakdown: bo
     "breakdown": {...}, "kernel": {...}} for the demo's continuation (wall and process CPU seconds: on a
     loaded machine the CPU time is the steadier of the two)."""
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise ValueError(f"`repeats` must be an integer >= 1, got {repeats!r}")
+        raise InputError(f"`repeats` must be an integer >= 1, got {repeats!r}")
     plan = _demo_plan(scenario, vary)
     rounds, cpu = [], []
     for _ in range(repeats):

@@ -17,6 +17,8 @@ import sys
 import tempfile
 import time
 
+from sloshval.core.errors import InputError
+
 __all__ = ["LocalDaskCluster", "dask_command"]
 
 
@@ -58,9 +60,9 @@ class LocalDaskCluster:
 
     def __init__(self, workers: int = 2, nthreads: int = 1, logs: str | None = None, timeout: float = 90.0):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"`workers` must be an integer >= 1, got {workers!r}")
+            raise InputError(f"`workers` must be an integer >= 1, got {workers!r}")
         if isinstance(nthreads, bool) or not isinstance(nthreads, int) or nthreads < 1:
-            raise ValueError(f"`nthreads` must be an integer >= 1, got {nthreads!r}")
+            raise InputError(f"`nthreads` must be an integer >= 1, got {nthreads!r}")
         self.nworkers, self.nthreads, self.timeout = workers, nthreads, timeout
         self.logs = logs
         self.address = None

@@ -13,6 +13,7 @@ from __future__ import annotations
 import statistics
 import time
 
+from sloshval.core.errors import InputError
 from sloshval.engines.registry import simulate
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams
 
@@ -29,9 +30,9 @@ ENGINES = {
 
 def bench_engines(params: DimensionlessParams | None = None, t_end: float = 20.0, repeats: int = 5) -> dict:
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise ValueError(f"`repeats` must be an integer >= 1, got {repeats!r}")
+        raise InputError(f"`repeats` must be an integer >= 1, got {repeats!r}")
     if not (isinstance(t_end, (int, float)) and t_end > 0):
-        raise ValueError(f"`t_end` must be > 0 (t_bar), got {t_end!r}")
+        raise InputError(f"`t_end` must be > 0 (t_bar), got {t_end!r}")
     physical = (params or DimensionlessParams()).to_physical(DEFAULT_SCALE, J_rod=1e-6, J_bob=1e-8)
 
     def one(kw):

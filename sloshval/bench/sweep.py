@@ -45,6 +45,7 @@ import numpy as np
 
 from sloshval.bench.dask_local import LocalDaskCluster
 from sloshval.bench.timing import load, sized_nstep
+from sloshval.core.errors import InputError
 from sloshval.engines.mujoco.native import native_status
 from sloshval.inputs.scenario import load_scenario
 from sloshval.sweeps.sweep import sweep
@@ -108,10 +109,10 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
     """Accuracy, then interleaved timings (see the module docstring); returns the whole record."""
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 2:
-        raise ValueError(f"`repeats` must be an integer >= 2 (min and median of interleaved rounds), got {repeats!r}")
+        raise InputError(f"`repeats` must be an integer >= 2 (min and median of interleaved rounds), got {repeats!r}")
     ok, reason = native_status()
     if not ok:
-        raise ValueError(f"`bench sweep` measures the native path: {reason}")
+        raise InputError(f"`bench sweep` measures the native path: {reason}")
     say = log or (lambda text: None)
     sc = load_scenario(os.path.normpath(scenario or SCENARIO))
     kw = dict(settle=settle, measure=measure, continuation=False)

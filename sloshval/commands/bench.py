@@ -37,6 +37,7 @@ from sloshval.bench.stability import STUDY_NS, stability_table, stability_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.bench.timing import load, sized_nstep
 from sloshval.commands._common import add_json_option, add_model_options, emit, params_from_args
+from sloshval.core.errors import InputError
 from sloshval.core.options import MUJOCO_INTEGRATORS
 from sloshval.engines.mujoco.native import native_status
 from sloshval.inputs.limits import MAX_BENCH_ROLLOUTS, check_size, check_work
@@ -82,7 +83,7 @@ def register(subparsers) -> None:
 
 def _check_count(name, v, lo):
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ValueError(f"`{name}` must be an integer >= {lo}, got {v!r}")
+        raise InputError(f"`{name}` must be an integer >= {lo}, got {v!r}")
 
 
 def _summary(samples: list[float]) -> dict:
@@ -267,9 +268,9 @@ def _ints(name: str, text: str) -> tuple:
     try:
         values = tuple(int(v) for v in text.split(","))
     except ValueError:
-        raise ValueError(f"`{name}` must be comma-separated integers, got {text!r}") from None
+        raise InputError(f"`{name}` must be comma-separated integers, got {text!r}") from None
     if not all(v >= 1 for v in values):
-        raise ValueError(f"`{name}` must be integers >= 1, got {text!r}")
+        raise InputError(f"`{name}` must be integers >= 1, got {text!r}")
     return values
 
 
@@ -277,7 +278,7 @@ def run(args) -> int:
     params = params_from_args(args)
     if args.what == "sweep":
         if args.tol is not None and not (args.tol > 0 and args.tol < 1):
-            raise ValueError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")
+            raise InputError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")
         res = bench_sweep(repeats=3 if args.repeats is None else args.repeats, tol=args.tol or 1e-3,
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
                           log=lambda text: print(text, file=sys.stderr, flush=True))
@@ -287,9 +288,9 @@ def run(args) -> int:
         try:
             amps = tuple(float(v) for v in args.amplitudes.split(","))
         except ValueError:
-            raise ValueError(f"`--amplitudes` must be comma-separated numbers, got {args.amplitudes!r}") from None
+            raise InputError(f"`--amplitudes` must be comma-separated numbers, got {args.amplitudes!r}") from None
         if not all(math.isfinite(a) and a > 0 for a in amps):
-            raise ValueError(f"`--amplitudes` must be numbers > 0, got {args.amplitudes!r}")
+            raise InputError(f"`--amplitudes` must be numbers > 0, got {args.amplitudes!r}")
         res = stability_table(params, ns, amps)
         emit(args, res, stability_text(res))
     elif args.what == "continuation":

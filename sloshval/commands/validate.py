@@ -16,6 +16,7 @@ import numpy
 from sloshval import __version__
 from sloshval.commands import _common
 from sloshval.core import atomic
+from sloshval.core.errors import InputError
 from sloshval.validation import report as report_mod
 from sloshval.validation.cases import all_cases, run_case
 from sloshval.validation.report import REPORT_ENTRIES
@@ -109,7 +110,7 @@ def run_cases(cases, quick: bool, jobs: int | None, keep_data: bool, progress: b
     """Run the cases (``order``: "longest" first, or "registry" order); rows come back in registry order."""
     ids = [c.id for c in cases]
     if order not in ("longest", "registry"):
-        raise ValueError(f"`order` must be 'longest' or 'registry', got {order!r}")
+        raise InputError(f"`order` must be 'longest' or 'registry', got {order!r}")
     submit = [c.id for c in submission_order(cases)] if order == "longest" else ids
     results: dict[str, dict] = {}
     data: dict[str, dict] = {}

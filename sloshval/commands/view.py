@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 
 from sloshval.commands._common import CommandError
+from sloshval.core.errors import InputError
 from sloshval.viz.viewer import has_display, view
 
 __all__ = ["register", "handler", "DEFAULT_PORT"]
@@ -22,9 +23,9 @@ def _port(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise ValueError(f"`--port` must be an integer in [0, 65535], got {text!r}") from None
+        raise InputError(f"`--port` must be an integer in [0, 65535], got {text!r}") from None
     if not 0 <= value <= 65535:
-        raise ValueError(f"`--port` must be an integer in [0, 65535] (0: any free port), got {text!r}")
+        raise InputError(f"`--port` must be an integer in [0, 65535] (0: any free port), got {text!r}")
     return value
 
 

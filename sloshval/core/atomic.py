@@ -55,7 +55,7 @@ import signal
 import stat
 import threading
 
-from sloshval.core.errors import OutputError
+from sloshval.core.errors import InputError, OutputError
 
 __all__ = ["Interrupted", "check_file", "check_folder", "write_text", "write_bytes", "temp_path",
            "OutputFolder", "file_mode", "is_temporary"]
@@ -344,7 +344,7 @@ class OutputFolder:
             raise RuntimeError("OutputFolder.path() outside its `with` block")
         norm = os.path.normpath(name)
         if os.path.isabs(norm) or norm.startswith(".."):
-            raise ValueError(f"an output name must be relative and inside the folder, got {name!r}")
+            raise InputError(f"an output name must be relative and inside the folder, got {name!r}")
         full = os.path.join(self.temp, norm)
         os.makedirs(os.path.dirname(full), mode=0o777, exist_ok=True)
         return full

@@ -58,7 +58,7 @@ def check_rtol(name: str, value) -> float:
     """A relative tolerance in (0, MAX_RTOL]."""
     rtol = positive(name, value)
     if rtol > MAX_RTOL:
-        raise ValueError(f"{name} must lie in (0, {MAX_RTOL:g}] (looser steps do not follow the wall), got {rtol!r}")
+        raise InputError(f"{name} must lie in (0, {MAX_RTOL:g}] (looser steps do not follow the wall), got {rtol!r}")
     return rtol
 
 
@@ -114,7 +114,7 @@ class RunOptions:
         try:
             return cls(**options)
         except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
+            raise InputError(f"{where}: {exc}") from None
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -23,6 +23,8 @@ import os
 import re
 import stat
 
+from sloshval.core.errors import InputError
+
 __all__ = ["read_text", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS"]
 
 MiB = 1 << 20
@@ -57,10 +59,10 @@ def decimal(cell: str) -> float:
     if _DECIMAL.fullmatch(cell):
         return float(cell)
     if cell.strip().lower() in NON_FINITE_WORDS:
-        raise ValueError("is not finite")
+        raise InputError("is not finite")
     if cell != cell.strip() and _DECIMAL.fullmatch(cell.strip()):
-        raise ValueError("has spaces around it")
-    raise ValueError("is not a number")
+        raise InputError("has spaces around it")
+    raise InputError("is not a number")
 
 
 def _size(n: int) -> str:
@@ -74,19 +76,19 @@ def read_text(path, what: str, limit: int) -> str:
         # O_NONBLOCK: opening a FIFO without a writer must not wait; it is refused just below
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise ValueError(f"{path}: no such {what}") from None
+        raise InputError(f"{path}: no such {what}") from None
     except IsADirectoryError:
-        raise ValueError(f"{path}: is a folder, not a {what}") from None
+        raise InputError(f"{path}: is a folder, not a {what}") from None
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
+        raise InputError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
     try:
         st = os.fstat(fd)
         if stat.S_ISDIR(st.st_mode):
-            raise ValueError(f"{path}: is a folder, not a {what}")
+            raise InputError(f"{path}: is a folder, not a {what}")
         if not stat.S_ISREG(st.st_mode):
-            raise ValueError(f"{path}: is not a regular file (a device, FIFO or socket); a {what} must be one")
+            raise InputError(f"{path}: is not a regular file (a device, FIFO or socket); a {what} must be one")
         if st.st_size > limit:
-            raise ValueError(f"{path}: the {what} is {_size(st.st_size)}, more than the {_size(limit)} allowed")
+            raise InputError(f"{path}: the {what} is {_size(st.st_size)}, more than the {_size(limit)} allowed")
         os.set_blocking(fd, True)
         chunks, total = [], 0
         while True:  # a file that grows while read is still bounded
@@ -96,14 +98,14 @@ def read_text(path, what: str, limit: int) -> str:
             chunks.append(chunk)
             total += len(chunk)
             if total > limit:
-                raise ValueError(f"{path}: the {what} is more than the {_size(limit)} allowed")
+                raise InputError(f"{path}: the {what} is more than the {_size(limit)} allowed")
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
+        raise InputError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
     finally:
         os.close(fd)
     data = b"".join(chunks)
     if data.startswith(BOM):
-        raise ValueError(f"{path}: the {what} starts with a UTF-8 byte-order mark (BOM, bytes EF BB BF); "
+        raise InputError(f"{path}: the {what} starts with a UTF-8 byte-order mark (BOM, bytes EF BB BF); "
                          f"save it as UTF-8 without a BOM")
     try:
         return data.decode("utf-8")
@@ -111,4 +113,4 @@ def read_text(path, what: str, limit: int) -> str:
         line = data.count(b"\n", 0, exc.start) + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         bad = data[exc.start:exc.end][:8].hex(" ").upper()
-        raise ValueError(f"{path}:{line}:{col}: the {what} is not UTF-8 text (bytes {bad}); save it as UTF-8") from None
+        raise InputError(f"{path}:{line}:{col}: the {what} is not UTF-8 text (bytes {bad}); save it as UTF-8") from None

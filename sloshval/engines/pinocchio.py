@@ -44,7 +44,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from sloshval.core.checks import pair, positive
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.core.options import check_rtol
 from sloshval.engines.mujoco.model import (
     build_spec,
@@ -361,7 +361,7 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     else:
         grid = np.asarray(t_eval, dtype=float).reshape(-1)
         if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(np.diff(grid) <= 0) or grid[0] < 0:
-            raise ValueError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
+            raise InputError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
                              f"got {t_eval!r}")
     source = SOURCES[rig]
     start = time.perf_counter()

@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sloshval.core.checks import pair, positive
-from sloshval.core.errors import EngineUnavailable
+from sloshval.core.errors import EngineUnavailable, InputError
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
 from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import parse_excitation
@@ -163,7 +163,7 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     t_end = positive("`t_end`", t_end, " (t_bar)")
     dt_out = positive("`dt_out`", dt_out, " (t_bar)")
     if dt_out > t_end:
-        raise ValueError(f"`dt_out` must be <= t_end = {t_end!r}, got {dt_out!r}")
+        raise InputError(f"`dt_out` must be <= t_end = {t_end!r}, got {dt_out!r}")
     if isinstance(excitation, str):
 
         excitation = parse_excitation(excitation)
@@ -175,14 +175,14 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     if orbit is not None:
         orbit = OrbitSpec.coerce(orbit, "`orbit`")
     if (x0 is None) != (v0 is None):
-        raise ValueError("`x0` and `v0` go together: give both, or neither with an `orbit`")
+        raise InputError("`x0` and `v0` go together: give both, or neither with an `orbit`")
     if entry.needs_orbit:
         if orbit is None:
-            raise ValueError(f"engine `{engine}` needs a periodic orbit (`orbit` = OrbitSpec(branch=..., ...)): the "
+            raise InputError(f"engine `{engine}` needs a periodic orbit (`orbit` = OrbitSpec(branch=..., ...)): the "
                              f"STTT series describes periodic regimes only, not a start from x0={x0!r}, v0={v0!r}")
     elif x0 is None:
         if orbit is None:
-            raise ValueError("the initial state needs `x0` and `v0`, or an `orbit`")
+            raise InputError("the initial state needs `x0` and `v0`, or an `orbit`")
         eng = _import("sloshval.engines.sttt", f"{engine} (orbit start)")
         x0, v0 = eng.orbit_initial_state(dim, orbit, excitation=bound)
     if x0 is not None:
@@ -213,11 +213,11 @@ def initial_state(scenario: Scenario) -> tuple[tuple[float, float], tuple[float,
 def run_engine(name: str, scenario: Scenario) -> Trajectory:
     """Run engine ``name`` on ``scenario`` (``simulate`` with the scenario's values)."""
     if not isinstance(scenario, Scenario):
-        raise ValueError(f"`scenario` must be a Scenario, got {type(scenario).__name__}")
+        raise InputError(f"`scenario` must be a Scenario, got {type(scenario).__name__}")
     check_engine_name(name)
     x0, v0 = (None, None) if ENGINES[name].needs_orbit or scenario.x0 is None else (scenario.x0, scenario.v0)
     if ENGINES[name].needs_orbit and scenario.orbit is None:
-        raise ValueError(
+        raise InputError(
             f"engine `sttt` needs a periodic orbit: the STTT series describes periodic regimes only, and "
             f"scenario {scenario.name!r} starts from an arbitrary state x={list(scenario.x0)}, v={list(scenario.v0)}; "
             f"give [initial] orbit = {{ branch = \"in\" or \"out\", detuning = ... or amplitude = ... }}")

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.core.checks import choice, pair, positive
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.core.options import SCIPY_METHODS, check_rtol
 from sloshval.model.equations import Eq14, FullModel, PaperFull
 from sloshval.model.params import (
@@ -109,7 +109,7 @@ def simulate_scipy(
     ``EngineError`` when the solver fails: no partial or NaN trajectory is returned.
     """
     if model not in MODELS:
-        raise ValueError(f"`model` must be 'full' or 'eq14', got {model!r}")
+        raise InputError(f"`model` must be 'full' or 'eq14', got {model!r}")
     choice("`method`", method, SCIPY_METHODS)
     rtol, atol = check_rtol("`rtol`", rtol), positive("`atol`", atol)
     dim, physical = resolve_params(params, scale)
@@ -119,7 +119,7 @@ def simulate_scipy(
     else:
         grid = np.asarray(t_eval, dtype=float).reshape(-1)
         if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(np.diff(grid) <= 0) or grid[0] < 0:
-            raise ValueError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
+            raise InputError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
                              f"got {t_eval!r}")
     t_span = (0.0, float(max(grid[-1], t_end)))
 

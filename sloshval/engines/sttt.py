@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth
 from sloshval.inputs.excitation.base import Excitation, NoExcitation
 from sloshval.inputs.orbit import ROOT_CHOICES, OrbitSpec
@@ -110,25 +110,25 @@ def _select_root(sttt, spec: OrbitSpec):
     roots = [r for r in every if _root_branch(r) == branch]
     if not roots:
         found = f"its roots are: {_root_list(every)}" if every else f"it has no nontrivial real root ({sttt.reason})"
-        raise ValueError(f"`orbit_spec['branch']` = {branch!r}: the {where} has no {branch}-phase root "
+        raise InputError(f"`orbit_spec['branch']` = {branch!r}: the {where} has no {branch}-phase root "
                          f"(in-phase: A02/A01 > 0, out-of-phase: A02/A01 < 0, docs/errata.md item 8); {found}")
     listing = (f"the {branch}-phase roots of the {where}, A01 ascending: {_root_list(roots)}; choose one with "
                f"'root': 'largest' | 'smallest' (by |A01|) or an index")
     if spec.root is None:
         if len(roots) == 1:
             return roots[0], 0
-        raise ValueError(f"`orbit_spec` needs 'root': {listing}")
+        raise InputError(f"`orbit_spec` needs 'root': {listing}")
     choice = spec.root
     if isinstance(choice, str) and choice in ROOT_CHOICES:
         size = [abs(r.A01) for r in roots]
         k = int(np.argmax(size) if choice == "largest" else np.argmin(size))
         ties = [i for i, s in enumerate(size) if i != k and abs(s - size[k]) <= 1e-9 * size[k]]
         if ties:
-            raise ValueError(f"`orbit_spec['root']` = {choice!r} is ambiguous: roots {[k] + ties} have the same "
+            raise InputError(f"`orbit_spec['root']` = {choice!r} is ambiguous: roots {[k] + ties} have the same "
                              f"|A01| = {size[k]:.6g}; {listing}")
         return roots[k], k
     if not 0 <= choice < len(roots):
-        raise ValueError(f"`orbit_spec['root']` must be 'largest', 'smallest' or an index 0..{len(roots) - 1}, "
+        raise InputError(f"`orbit_spec['root']` must be 'largest', 'smallest' or an index 0..{len(roots) - 1}, "
                          f"got {choice!r}; {listing}")
     return roots[int(choice)], int(choice)
 
@@ -137,17 +137,17 @@ def _pick(params, spec: OrbitSpec, excitation):
     """(ForcedSTTT, chosen root, its index, kind) for a forcing ``excitation``."""
     route = forced_route(excitation)
     if route is None:
-        raise ValueError("`excitation` is none: a forced root needs a forcing (use free_sttt for the free series)")
+        raise InputError("`excitation` is none: a forced root needs a forcing (use free_sttt for the free series)")
     kind, p0, W = route
     for key in ("detuning", "amplitude"):
         if getattr(spec, key) is not None:
-            raise ValueError(f"`orbit_spec['{key}']` = {getattr(spec, key)!r} does not apply to a forced response: the "
+            raise InputError(f"`orbit_spec['{key}']` = {getattr(spec, key)!r} does not apply to a forced response: the "
                              f"{kind} forcing fixes Omega0 = {W!r}; choose the root with 'branch' and 'root'")
     if spec.Omega0 is not None and not abs(spec.Omega0 - W) <= 1e-12 * W:
-        raise ValueError(f"`orbit_spec['Omega0']` = {spec.Omega0!r} disagrees with the forcing, whose quarter "
+        raise InputError(f"`orbit_spec['Omega0']` = {spec.Omega0!r} disagrees with the forcing, whose quarter "
                          f"period a gives Omega0 = sqrt(2)/a = {W!r}")
     if spec.order not in (None, 1):
-        raise ValueError(f"`orbit_spec['order']` = {spec.order!r}: the forced STTT series (sections 3.4-3.5) "
+        raise InputError(f"`orbit_spec['order']` = {spec.order!r}: the forced STTT series (sections 3.4-3.5) "
                          f"is first order only; give order = 1 or leave it out")
     sttt = forced_sttt(params, kind, p0, W)
     root, index = _select_root(sttt, spec)
@@ -168,11 +168,11 @@ def forced_root(params: DimensionlessParams, orbit_spec: dict, excitation):
 def _forced_trajectory(params, spec, excitation, t_end, dt_out) -> Trajectory:
     _, root, index, kind = _pick(params, spec, excitation)
     if params.delta1 != 0.0 or params.delta2 != 0.0:
-        raise ValueError(f"`params` carry damping (delta1={params.delta1!r}, delta2={params.delta2!r}) and the forced "
+        raise InputError(f"`params` carry damping (delta1={params.delta1!r}, delta2={params.delta2!r}) and the forced "
                          f"STTT series is undamped theory; {_COVERED}. Damped forced responses: "
                          f"sloshval.theory.orbits.forced.forced_orbit (general periodic shooting)")
     if not root.valid:
-        raise ValueError(f"the {kind} STTT root A0 = ({root.A01:.6g}, {root.A02:.6g}) is not meaningful: {root.reason}")
+        raise InputError(f"the {kind} STTT root A0 = ({root.A01:.6g}, {root.A02:.6g}) is not meaningful: {root.reason}")
     tr = root.trajectory(t_end, dt_out)
     return tr.replace(excitation=excitation,
                       message=f"forced STTT order 1, {kind}, {spec.branch}-phase root {index}",
@@ -209,7 +209,7 @@ def sttt_trajectory(params: DimensionlessParams, orbit_spec: OrbitSpec | dict, t
 
 def _free(params, spec: OrbitSpec):
     if spec.root is not None:
-        raise ValueError(f"`orbit_spec['root']` = {spec.root!r} chooses among forced roots; the free series has one "
+        raise InputError(f"`orbit_spec['root']` = {spec.root!r} chooses among forced roots; the free series has one "
                          f"solution per branch and Omega0 (leave 'root' out)")
     return free_sttt(params, spec.branch, order=spec.free_order, **spec.free_parameter)
 

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.core.options import RunOptions
 from sloshval.engines.registry import simulate
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
@@ -127,7 +128,7 @@ def _check_length(record: Record, tbar: np.ndarray, params: DimensionlessParams,
         last = record.row(len(record) - 1)
         unit = "s" if record.units == "physical" else "t_bar"
         scale = (tbar[-1] / record.t[-1]) if record.t[-1] != 0 else 1.0
-        raise ValueError(f"{where}: {last}, column 't': the record spans {record.t[-1] - record.t[0]:.4g} {unit}, "
+        raise InputError(f"{where}: {last}, column 't': the record spans {record.t[-1] - record.t[0]:.4g} {unit}, "
                          f"shorter than one period of the slowest linear mode ({period / scale:.4g} {unit}); "
                          f"the fit needs at least that")
     return period
@@ -188,7 +189,7 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     noise = {s: noise_level(record.t, y) for s, y in record.signals.items()}
     for s, y in record.signals.items():
         if noise[s] <= max(1e-12 * float(np.max(np.abs(y))), 1e-300):  # noise_level's floor: no noise seen
-            raise ValueError(f"{setup.where}: column {s!r}: the signal is constant or piecewise exactly linear (most "
+            raise InputError(f"{setup.where}: column {s!r}: the signal is constant or piecewise exactly linear (most "
                              f"samples lie on the line through their neighbours), so its noise level cannot be "
                              f"estimated and a fit to it would weigh it without bound; a record must show its "
                              f"measurement noise")
@@ -210,17 +211,17 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
     if isinstance(scenario, (str, os.PathLike)):
         scenario, spec = load_fit_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
-        raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
+        raise InputError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     if run_options:
         scenario = scenario.replace(options=RunOptions.from_mapping(dict(scenario.options.as_dict(), **run_options),
                                                                     "run_options"))
     engine = engine if engine is not None else spec.engine
     if engine not in FIT_ENGINES:
-        raise ValueError(f"--engine {engine!r} cannot fit a record (engines that can: {', '.join(FIT_ENGINES)}; "
+        raise InputError(f"--engine {engine!r} cannot fit a record (engines that can: {', '.join(FIT_ENGINES)}; "
                          f"the STTT series describes periodic orbits only, not an arbitrary record)")
     units = units if units is not None else spec.units
     if units not in UNITS:
-        raise ValueError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+        raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
     record = data if isinstance(data, Record) else read_record(data, units=units)
     where = record.path or "record"
     given = check_fit_values(**{k: v for k, v in (("starts", starts), ("seed", seed), ("rtol", rtol),
@@ -240,12 +241,12 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
         n_values = list(range(lo_n, hi_n + 1))
     else:
         if n_range_given:
-            raise ValueError("--n-range is given but `n` is not among --fit; add n to profile it")
+            raise InputError("--n-range is given but `n` is not among --fit; add n to profile it")
         n_values = [n0]
     bounds = parse_bounds(bounds if bounds is not None else spec.bounds)
     space = make_space(scenario, list(names), bounds, n_values)
     if scenario.orbit is not None and scenario.x0 is None:
-        raise ValueError(f"{scenario.path or scenario.name}: a fit needs [initial] x and v (the state at t = 0)")
+        raise InputError(f"{scenario.path or scenario.name}: a fit needs [initial] x and v (the state at t = 0)")
     return _Setup(scenario=scenario, record=record, where=where, engine=engine, names=names, profile_n=profile_n,
                   n0=n0, n_values=n_values, space=space, starts=starts, seed=seed, rtol=rtol, max_iter=max_iter)
 
@@ -256,7 +257,7 @@ def _record_times(scenario: Scenario, record: Record, where: str) -> tuple[np.nd
     w = scenario.physical.time_scale
     tbar = record.t * w if record.units == "physical" else record.t
     if tbar[0] < -1e-12:
-        raise ValueError(f"{where}: {record.row(0)}, column 't': t = {record.t[0]!r} lies before the scenario's "
+        raise InputError(f"{where}: {record.row(0)}, column 't': t = {record.t[0]!r} lies before the scenario's "
                          f"initial state at t = 0")
     period = _check_length(record, tbar, scenario.params, where)
     return tbar, period

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.core.textfile import MiB, decimal, excerpt, read_text
 
 __all__ = ["SIGNALS", "UNITS", "Record", "read_record", "noise_level", "model_signals", "write_record"]
@@ -56,34 +57,34 @@ class Record:
     def __post_init__(self):
         where = self.path or "record"
         if self.units not in UNITS:
-            raise ValueError(f"{where}: `units` must be one of {', '.join(UNITS)}, got {self.units!r}")
+            raise InputError(f"{where}: `units` must be one of {', '.join(UNITS)}, got {self.units!r}")
         t = np.array(self.t, dtype=float).reshape(-1)
         if not self.signals:
-            raise ValueError(f"{where}: the record has no observed signal; give at least one of "
+            raise InputError(f"{where}: the record has no observed signal; give at least one of "
                              f"{', '.join(SIGNALS)} beside t")
         sig = {}
         for name, y in self.signals.items():
             if name not in SIGNALS:
-                raise ValueError(f"{where}: column {name!r} is not a known signal (known: t, {', '.join(SIGNALS)})")
+                raise InputError(f"{where}: column {name!r} is not a known signal (known: t, {', '.join(SIGNALS)})")
             y = np.array(y, dtype=float).reshape(-1)
             if y.shape != t.shape:
-                raise ValueError(f"{where}: column {name!r} has {y.size} samples, t has {t.size}")
+                raise InputError(f"{where}: column {name!r} has {y.size} samples, t has {t.size}")
             bad = np.flatnonzero(~np.isfinite(y))
             if bad.size:
-                raise ValueError(f"{where}: {self._row(bad[0])}, column {name!r}: value is {float(y[bad[0]])!r}; "
+                raise InputError(f"{where}: {self._row(bad[0])}, column {name!r}: value is {float(y[bad[0]])!r}; "
                                  f"every sample must be a finite number")
             y.setflags(write=False)
             sig[name] = y
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise ValueError(f"{where}: {self._row(bad[0])}, column 't': value is {float(t[bad[0]])!r}; "
+            raise InputError(f"{where}: {self._row(bad[0])}, column 't': value is {float(t[bad[0]])!r}; "
                              f"times must be finite numbers")
         if t.size < 3:
-            raise ValueError(f"{where}: the record has {t.size} samples; at least 3 are needed")
+            raise InputError(f"{where}: the record has {t.size} samples; at least 3 are needed")
         step = np.diff(t)
         if np.any(step <= 0):
             k = int(np.flatnonzero(step <= 0)[0]) + 1
-            raise ValueError(f"{where}: {self._row(k)}, column 't': t = {float(t[k])!r} does not increase "
+            raise InputError(f"{where}: {self._row(k)}, column 't': t = {float(t[k])!r} does not increase "
                              f"(previous t = {float(t[k - 1])!r}); times must be strictly increasing")
         t.setflags(write=False)
         object.__setattr__(self, "t", t)
@@ -111,31 +112,31 @@ def read_record(path, units: str = "dimensionless") -> Record:
     the row and the column."""
     path = os.fspath(path)
     if units not in UNITS:
-        raise ValueError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+        raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
     text = read_text(path, "data file", MAX_RECORD_BYTES)
     numbered = _rows(path, text)
     if not numbered:
-        raise ValueError(f"{path}: the file is empty; expected a header line with `t` and signal columns")
+        raise InputError(f"{path}: the file is empty; expected a header line with `t` and signal columns")
     header_line, header = numbered[0]
     header = [h.strip() for h in header]
     known = ("t", *SIGNALS)
     if not any(name in known for name in header):  # not a record at all: quote nothing of it
-        raise ValueError(f"{path}: row {header_line}: this does not look like a record; expected a CSV header "
+        raise InputError(f"{path}: row {header_line}: this does not look like a record; expected a CSV header "
                          f"line naming `t` and signal columns ({', '.join(SIGNALS)})")
     for j, name in enumerate(header):
         if name not in known:
-            raise ValueError(f"{path}: row {header_line}, column {j + 1}: unknown column {excerpt(name)} "
+            raise InputError(f"{path}: row {header_line}, column {j + 1}: unknown column {excerpt(name)} "
                              f"(known: t, {', '.join(SIGNALS)})")
         if header.index(name) != j:
-            raise ValueError(f"{path}: row {header_line}, column {j + 1}: column {name!r} appears twice")
+            raise InputError(f"{path}: row {header_line}, column {j + 1}: column {name!r} appears twice")
     if "t" not in header:
-        raise ValueError(f"{path}: row {header_line}: no `t` column (the header is {','.join(header)})")
+        raise InputError(f"{path}: row {header_line}: no `t` column (the header is {','.join(header)})")
     data_rows = numbered[1:]
     values = np.empty((len(data_rows), len(header)))
     rows = np.empty(len(data_rows), dtype=int)
     for r, (line, row) in enumerate(data_rows):
         if len(row) != len(header):
-            raise ValueError(f"{path}: row {line}: {len(row)} fields, the header has {len(header)} "
+            raise InputError(f"{path}: row {line}: {len(row)} fields, the header has {len(header)} "
                              f"({','.join(header)})")
         for j, cell in enumerate(row):
             try:
@@ -145,10 +146,10 @@ def read_record(path, units: str = "dimensionless") -> Record:
                     v = math.nan
                 else:
                     why = "" if str(exc) == "is not a number" else f"it {exc}; "
-                    raise ValueError(f"{path}: row {line}, column {header[j]!r}: {excerpt(cell)} is not a number "
+                    raise InputError(f"{path}: row {line}, column {header[j]!r}: {excerpt(cell)} is not a number "
                                      f"({why}expected a number such as 0.25 or -1.5e-3)") from None
             if not math.isfinite(v):
-                raise ValueError(f"{path}: row {line}, column {header[j]!r}: value is {excerpt(cell)}; every "
+                raise InputError(f"{path}: row {line}, column {header[j]!r}: value is {excerpt(cell)}; every "
                                  f"sample must be a finite number (a gap is refused, not interpolated)")
             values[r, j] = v
         rows[r] = line
@@ -167,7 +168,7 @@ def _rows(path: str, text: str) -> list:
         except StopIteration:
             return out
         except csv.Error:  # a cell over csv's field limit, a NUL byte, a broken quote: not a record's line
-            raise ValueError(f"{path}: row {reader.line_num}: not a CSV line (a NUL byte, a broken quote or a "
+            raise InputError(f"{path}: row {reader.line_num}: not a CSV line (a NUL byte, a broken quote or a "
                              f"cell over 128 KiB); expected a record (header `t,...`, then numbers)") from None
         if row and not row[0].lstrip().startswith("#") and any(cell.strip() for cell in row):
             out.append((reader.line_num, row))
@@ -233,5 +234,5 @@ def model_signals(names, x, v, a, theta0: float, units: str, L: float, w: float)
             acc = np.cos(phi) * ddphi - np.sin(phi) * dphi**2  # d^2 sin(phi)/dt_bar^2
             out[name] = acc * (L * w * w if units == "physical" else 1.0)
         else:
-            raise ValueError(f"unknown signal {name!r}")
+            raise InputError(f"unknown signal {name!r}")
     return out

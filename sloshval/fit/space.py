@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.engines.registry import initial_state
 from sloshval.fit.spec import DIMENSIONLESS_NAMES, INITIAL_NAMES, PHYSICAL_NAMES
 from sloshval.inputs.scenario import Scenario
@@ -48,7 +49,7 @@ def _family(names) -> str:
     phys = [n for n in names if n in PHYSICAL_NAMES and n not in DIMENSIONLESS_NAMES]
     dim = [n for n in names if n in DIMENSIONLESS_NAMES and n not in PHYSICAL_NAMES]
     if phys and dim:
-        raise ValueError(f"--fit mixes physical ({', '.join(phys)}) and dimensionless ({', '.join(dim)}) "
+        raise InputError(f"--fit mixes physical ({', '.join(phys)}) and dimensionless ({', '.join(dim)}) "
                          f"parameters; give names of one set")
     return "physical" if phys else "dimensionless"
 
@@ -85,11 +86,11 @@ def make_space(scenario, names, bounds, n_values) -> Space:
         lo[j], hi[j] = _default_bounds(name, start[j], scenario)
     for name, (blo, bhi) in bounds.items():
         if name not in names:
-            raise ValueError(f"--bounds {name}={blo:g}:{bhi:g}: {name!r} is not among the fitted parameters "
+            raise InputError(f"--bounds {name}={blo:g}:{bhi:g}: {name!r} is not among the fitted parameters "
                              f"({', '.join(names)})")
         j = names.index(name)
         if not blo <= start[j] <= bhi:
-            raise ValueError(f"--bounds {name}={blo:g}:{bhi:g} excludes the start {name} = {float(start[j])!r} "
+            raise InputError(f"--bounds {name}={blo:g}:{bhi:g} excludes the start {name} = {float(start[j])!r} "
                              f"(from the scenario); widen the bounds or change the scenario's value")
         lo[j], hi[j] = blo, bhi
     space = Space(scenario, tuple(names), family, start, lo, hi)
@@ -102,6 +103,6 @@ def make_space(scenario, names, bounds, n_values) -> Space:
                 try:
                     space.build(vals, n)
                 except ValueError as exc:
-                    raise ValueError(f"bounds of {name} = [{lo[j]:g}, {hi[j]:g}] leave the model's domain at "
+                    raise InputError(f"bounds of {name} = [{lo[j]:g}, {hi[j]:g}] leave the model's domain at "
                                      f"{name} = {edge:g}: {exc}; give --bounds {name}=LO:HI inside it") from None
     return space

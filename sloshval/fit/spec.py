@@ -80,15 +80,15 @@ def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, Fi
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
     except RecursionError:  # tomllib recurses once per nested array or inline table
-        raise ValueError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
+        raise InputError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
     table = data.pop("fit", {})
     if not isinstance(table, dict):
-        raise ValueError(f"{path}: [fit] must be a table, got {table!r}")
+        raise InputError(f"{path}: [fit] must be a table, got {table!r}")
     for key in table:
         if key not in _FIT_KEYS:
-            raise ValueError(f"{path}: [fit]: unknown key `{key}`; allowed: {', '.join(_FIT_KEYS)}")
+            raise InputError(f"{path}: [fit]: unknown key `{key}`; allowed: {', '.join(_FIT_KEYS)}")
     scenario = scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path,
                                   allow_python=allow_python)
     kw = dict(table)
@@ -100,7 +100,7 @@ def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, Fi
     if "bounds" in kw:
         b = kw["bounds"]
         if not isinstance(b, dict):
-            raise ValueError(f"{path}: [fit] bounds must be a table NAME = [LO, HI], got {b!r}")
+            raise InputError(f"{path}: [fit] bounds must be a table NAME = [LO, HI], got {b!r}")
         kw["bounds"] = {k: pair_bounds(f"{path}: [fit] bounds.{k}", v) for k, v in b.items()}
     if "n_range" in kw:
         kw["n_range"] = parse_n_range(kw["n_range"], f"{path}: [fit] n_range")
@@ -109,16 +109,16 @@ def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, Fi
     try:
         return scenario, FitSpec(**kw)
     except TypeError as exc:
-        raise ValueError(f"{path}: [fit]: {exc}") from None
+        raise InputError(f"{path}: [fit]: {exc}") from None
 
 
 def pair_bounds(where, value) -> tuple[float, float]:
     if (not isinstance(value, (list, tuple)) or len(value) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
-        raise ValueError(f"{where} must be two finite numbers [LO, HI], got {value!r}")
+        raise InputError(f"{where} must be two finite numbers [LO, HI], got {value!r}")
     lo, hi = float(value[0]), float(value[1])
     if not lo < hi:
-        raise ValueError(f"{where} must have LO < HI, got [{lo!r}, {hi!r}]")
+        raise InputError(f"{where} must have LO < HI, got [{lo!r}, {hi!r}]")
     return lo, hi
 
 
@@ -128,11 +128,11 @@ def parse_n_range(value, where) -> tuple[int, int]:
         try:
             value = [int(p) for p in parts]
         except ValueError:
-            raise ValueError(f"{where} must be LO:HI (integers >= 1), got {value!r}") from None
+            raise InputError(f"{where} must be LO:HI (integers >= 1), got {value!r}") from None
     if (not isinstance(value, (list, tuple)) or len(value) != 2
             or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
             or not 1 <= value[0] <= value[1] <= 30):
-        raise ValueError(f"{where} must be LO:HI with 1 <= LO <= HI <= 30, got {value!r}")
+        raise InputError(f"{where} must be LO:HI with 1 <= LO <= HI <= 30, got {value!r}")
     return int(value[0]), int(value[1])
 
 def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
@@ -140,7 +140,7 @@ def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
         names = [s.strip() for s in names.split(",") if s.strip()]
     names = list(names)
     if not names:
-        raise ValueError("--fit needs at least one parameter name")
+        raise InputError("--fit needs at least one parameter name")
     allowed = ("n", *DIMENSIONLESS_NAMES, *[p for p in PHYSICAL_NAMES if p not in DIMENSIONLESS_NAMES],
                *INITIAL_NAMES)
     for name in names:
@@ -149,13 +149,13 @@ def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
             raise InputError(f"--fit: {name!r} is not a parameter that can be fitted{hint}; allowed: "
                              f"{', '.join(allowed)} (n is profiled over --n-range)")
         if names.count(name) > 1:
-            raise ValueError(f"--fit: {name!r} is given twice")
+            raise InputError(f"--fit: {name!r} is given twice")
     profile_n = "n" in names
     names = [n for n in names if n != "n"]
     if fit_initial:
         names += [k for k in INITIAL_NAMES if k not in names]
     if not names and not profile_n:
-        raise ValueError("--fit needs at least one parameter name")
+        raise InputError("--fit needs at least one parameter name")
     return tuple(names), profile_n
 
 def parse_bounds(bounds) -> dict:
@@ -167,7 +167,7 @@ def parse_bounds(bounds) -> dict:
         return out
     for item in bounds or ():
         if "=" not in item or ":" not in item.split("=", 1)[1]:
-            raise ValueError(f"--bounds must be NAME=LO:HI, got {item!r}")
+            raise InputError(f"--bounds must be NAME=LO:HI, got {item!r}")
         name, rng = item.split("=", 1)
         lo, hi = rng.split(":", 1)
         try:
@@ -175,6 +175,6 @@ def parse_bounds(bounds) -> dict:
         except ValueError as exc:
             if "must" in str(exc):
                 raise
-            raise ValueError(f"--bounds {item!r}: LO and HI must be numbers") from None
+            raise InputError(f"--bounds {item!r}: LO and HI must be numbers") from None
     return out
 

@@ -24,6 +24,7 @@ import numbers
 from dataclasses import dataclass
 
 from sloshval.core.checks import finite, refuse_unknown
+from sloshval.core.errors import InputError
 
 __all__ = ["OrbitSpec", "BRANCHES", "ROOT_CHOICES", "START_CHOICES", "ORBIT_KEYS", "DEFAULT_ORDER"]
 
@@ -50,29 +51,29 @@ class OrbitSpec:
     def __post_init__(self):
         s = object.__setattr__
         if self.branch not in BRANCHES:
-            raise ValueError(f"`branch` must be \"in\" (the in-phase mode) or \"out\" (the out-of-phase one), "
+            raise InputError(f"`branch` must be \"in\" (the in-phase mode) or \"out\" (the out-of-phase one), "
                              f"got {self.branch!r}")
         given = [k for k in ("detuning", "amplitude", "Omega0") if getattr(self, k) is not None]
         if len(given) > 1:
-            raise ValueError(f"give at most one of `detuning` (Omega0^2 - omega_i^2), `amplitude` (the pendulum "
+            raise InputError(f"give at most one of `detuning` (Omega0^2 - omega_i^2), `amplitude` (the pendulum "
                              f"amplitude) or `Omega0`, got {', '.join(given)}")
         for key in given:
             s(self, key, finite(key, getattr(self, key)))
         if self.order is not None:
             order = self.order
             if isinstance(order, bool) or not isinstance(order, numbers.Integral) or order not in (1, 2):
-                raise ValueError(f"`order` must be 1 or 2 (the STTT series' order), got {order!r}")
+                raise InputError(f"`order` must be 1 or 2 (the STTT series' order), got {order!r}")
             s(self, "order", int(order))
         root = self.root
         if root is not None and not (
                 root in ROOT_CHOICES or (isinstance(root, numbers.Integral) and not isinstance(root, bool)
                                          and root >= 0)):
-            raise ValueError(f"`root` must be \"largest\", \"smallest\" (by |A01|) or an index >= 0 into the "
+            raise InputError(f"`root` must be \"largest\", \"smallest\" (by |A01|) or an index >= 0 into the "
                              f"branch's forced roots, got {root!r}")
         if isinstance(root, numbers.Integral) and not isinstance(root, str):
             s(self, "root", int(root))
         if self.start not in START_CHOICES:
-            raise ValueError(f"`start` must be \"sttt\" (the series' state at t_bar = 0) or \"exact\" (the exact "
+            raise InputError(f"`start` must be \"sttt\" (the series' state at t_bar = 0) or \"exact\" (the exact "
                              f"periodic orbit), got {self.start!r}")
 
     @classmethod
@@ -81,15 +82,15 @@ class OrbitSpec:
         if isinstance(value, cls):
             return value
         if not isinstance(value, dict):
-            raise ValueError(f"{where} must be a table like {{ branch = \"in\", detuning = 0.001 }}, got {value!r} "
+            raise InputError(f"{where} must be a table like {{ branch = \"in\", detuning = 0.001 }}, got {value!r} "
                              f"({type(value).__name__})")
         refuse_unknown(where, value, ORBIT_KEYS)
         if "branch" not in value:
-            raise ValueError(f"{where} needs `branch` (\"in\" for the in-phase mode, \"out\" for the out-of-phase one)")
+            raise InputError(f"{where} needs `branch` (\"in\" for the in-phase mode, \"out\" for the out-of-phase one)")
         try:
             return cls(**value)
         except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
+            raise InputError(f"{where}: {exc}") from None
 
     @property
     def free_parameter(self) -> dict:

@@ -41,6 +41,7 @@ import tomllib
 from dataclasses import dataclass, field
 
 from sloshval.core.checks import pair, positive, refuse_unknown
+from sloshval.core.errors import InputError
 from sloshval.core.options import ENGINE_NAMES, RUN_OPTION_DOCS, RunOptions, check_engine_name
 from sloshval.core.textfile import MiB, read_text
 from sloshval.inputs.excitation.base import Excitation, NoExcitation
@@ -69,7 +70,7 @@ _RUN_KEYS = ("t_end", "dt_out", "engines", *RUN_OPTIONS)
 
 def _table(where: str, value) -> dict:
     if not isinstance(value, dict):
-        raise ValueError(f"{where} must be a table, got {value!r} ({type(value).__name__})")
+        raise InputError(f"{where} must be a table, got {value!r} ({type(value).__name__})")
     return value
 
 
@@ -101,15 +102,15 @@ class Scenario:
     def __post_init__(self):
         s = object.__setattr__
         if not isinstance(self.name, str) or not self.name.strip():
-            raise ValueError(f"`name` must be a non-empty string, got {self.name!r}")
+            raise InputError(f"`name` must be a non-empty string, got {self.name!r}")
         if not isinstance(self.params, DimensionlessParams):
-            raise ValueError(f"`params` must be a DimensionlessParams, got {type(self.params).__name__}")
+            raise InputError(f"`params` must be a DimensionlessParams, got {type(self.params).__name__}")
         if not isinstance(self.scale, Scale):
-            raise ValueError(f"`scale` must be a Scale, got {type(self.scale).__name__}")
+            raise InputError(f"`scale` must be a Scale, got {type(self.scale).__name__}")
         if (self.x0 is None) != (self.v0 is None):
-            raise ValueError("`x0` and `v0` go together: give both or neither")
+            raise InputError("`x0` and `v0` go together: give both or neither")
         if self.x0 is None and self.orbit is None:
-            raise ValueError("the initial state needs `x` and `v`, or an `orbit`")
+            raise InputError("the initial state needs `x` and `v`, or an `orbit`")
         if self.x0 is not None:
             s(self, "x0", pair("[initial] x", self.x0))
             s(self, "v0", pair("[initial] v", self.v0))
@@ -118,22 +119,22 @@ class Scenario:
         s(self, "t_end", positive("[run] t_end", self.t_end))
         s(self, "dt_out", positive("[run] dt_out", self.dt_out))
         if self.dt_out > self.t_end:
-            raise ValueError(f"[run] dt_out must be <= t_end = {self.t_end!r}, got {self.dt_out!r}")
+            raise InputError(f"[run] dt_out must be <= t_end = {self.t_end!r}, got {self.dt_out!r}")
         check_samples(self.t_end, self.dt_out, "[run] ")
         engines = self.engines
         if isinstance(engines, str) or not isinstance(engines, (list, tuple)) or not engines:
-            raise ValueError(f"[run] engines must be a non-empty list of names ({', '.join(ENGINE_NAMES)}), "
+            raise InputError(f"[run] engines must be a non-empty list of names ({', '.join(ENGINE_NAMES)}), "
                              f"got {engines!r}")
         for name in engines:
             check_engine_name(name)
         if len(set(engines)) != len(engines):
-            raise ValueError(f"[run] engines lists a name twice: {list(engines)!r}")
+            raise InputError(f"[run] engines lists a name twice: {list(engines)!r}")
         s(self, "engines", tuple(engines))
         s(self, "options", RunOptions.from_mapping(self.options, "[run]"))
         exc = as_excitation(self.excitation).bind(self.physical)
         lo, hi = exc.span()
         if lo > 1e-12 or hi < self.t_end - 1e-9 * max(1.0, self.t_end):
-            raise ValueError(f"the excitation is defined on t_bar in [{lo!r}, {hi!r}] only; the run needs "
+            raise InputError(f"the excitation is defined on t_bar in [{lo!r}, {hi!r}] only; the run needs "
                              f"[0, {self.t_end!r}] (t_end)")
         s(self, "excitation", exc)
 
@@ -182,7 +183,7 @@ def scenario_from_dict(data: dict, base_dir=None, where: str = "scenario", path:
     try:
         return _from_dict(data, base_dir, path, allow_python)
     except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
+        raise InputError(f"{where}: {exc}") from None
 
 
 def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
@@ -191,32 +192,32 @@ def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
         try:
             check_no_python(data["excitation"])
         except ValueError as exc:
-            raise ValueError(f"[excitation]: {exc}") from None
+            raise InputError(f"[excitation]: {exc}") from None
     refuse_unknown("top level", data, _TOP_KEYS)
     name = data.get("name")
     if name is None:
-        raise ValueError("`name` is missing (a short name for the scenario)")
+        raise InputError("`name` is missing (a short name for the scenario)")
     if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"`name` must be a non-empty string, got {name!r}")
+        raise InputError(f"`name` must be a non-empty string, got {name!r}")
     description = data.get("description", "")
     if not isinstance(description, str):
-        raise ValueError(f"`description` must be a string, got {description!r}")
+        raise InputError(f"`description` must be a string, got {description!r}")
 
 
     tank = tank_tables(data)
     if tank is not None:
         params, scale = tank.params, tank.scale
     elif "params" in data and "physical" in data:
-        raise ValueError("give [params] (dimensionless) or [physical] (SI), not both")
+        raise InputError("give [params] (dimensionless) or [physical] (SI), not both")
     elif "physical" in data:
         if "scale" in data:
-            raise ValueError("[scale] goes with [params] only: [physical] fixes M, L and g itself")
+            raise InputError("[scale] goes with [params] only: [physical] fixes M, L and g itself")
         table = _table("[physical]", data["physical"])
         refuse_unknown("[physical]", table, _PHYSICAL_KEYS)
         try:
             physical = PhysicalParams(**table)
         except ValueError as exc:
-            raise ValueError(f"[physical]: {exc}") from None
+            raise InputError(f"[physical]: {exc}") from None
         params = physical.to_dimensionless()
         scale = physical.scale
     else:
@@ -225,13 +226,13 @@ def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
         try:
             params = DimensionlessParams(**table)
         except ValueError as exc:
-            raise ValueError(f"[params]: {exc}") from None
+            raise InputError(f"[params]: {exc}") from None
         scale_table = _table("[scale]", data.get("scale", {}))
         refuse_unknown("[scale]", scale_table, _SCALE_KEYS)
         try:
             scale = Scale(**scale_table)
         except ValueError as exc:
-            raise ValueError(f"[scale]: {exc}") from None
+            raise InputError(f"[scale]: {exc}") from None
 
     initial = _table("[initial]", data.get("initial", {}))
     refuse_unknown("[initial]", initial, _INITIAL_KEYS)
@@ -239,7 +240,7 @@ def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
     if orbit is not None:
         orbit = OrbitSpec.coerce(orbit, "[initial] orbit")
     if orbit is not None and "start" in initial["orbit"] and ("x" in initial or "v" in initial):
-        raise ValueError("[initial]: orbit.start chooses the initial state; give it or `x` and `v`, not both")
+        raise InputError("[initial]: orbit.start chooses the initial state; give it or `x` and `v`, not both")
     if orbit is not None and "x" not in initial and "v" not in initial:
         x0 = v0 = None
     else:
@@ -251,14 +252,14 @@ def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
         try:
             excitation = excitation_from_spec(spec, base_dir=base_dir, allow_python=allow_python)
         except ValueError as exc:
-            raise ValueError(f"[excitation]: {exc}") from None
+            raise InputError(f"[excitation]: {exc}") from None
     else:
         excitation = NoExcitation()
 
     run = _table("[run]", data.get("run", {}))
     refuse_unknown("[run]", run, _RUN_KEYS)
     if "t_end" not in run:
-        raise ValueError("[run] t_end is missing (the run's length in t_bar)")
+        raise InputError("[run] t_end is missing (the run's length in t_bar)")
     options = {k: v for k, v in run.items() if k in RUN_OPTIONS}
     return Scenario(
         name=name, params=params, scale=scale, x0=x0, v0=v0, orbit=orbit, excitation=excitation,
@@ -275,8 +276,8 @@ def load_scenario(path, *, allow_python: bool = False) -> Scenario:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
     except RecursionError:  # tomllib recurses once per nested array or inline table
-        raise ValueError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
+        raise InputError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
     return scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path,
                               allow_python=allow_python)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eigh
 
+from sloshval.core.errors import InputError
 from sloshval.model.equations import matrix_B, matrix_K
 from sloshval.model.params import DimensionlessParams
 
@@ -82,7 +83,7 @@ class LinearModes:
 
 def _branch(branch: str) -> str:
     if branch not in ("in", "out"):
-        raise ValueError(f"`branch` must be 'in' (in-phase, low mode) or 'out' (out-of-phase, high mode), "
+        raise InputError(f"`branch` must be 'in' (in-phase, low mode) or 'out' (out-of-phase, high mode), "
                          f"got {branch!r}")
     return branch
 

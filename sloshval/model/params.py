@@ -15,6 +15,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from sloshval.core.errors import InputError
+
 __all__ = [
     "DimensionlessParams",
     "PhysicalParams",
@@ -42,44 +44,44 @@ NU_RANGE = (1e-4, 1e4)
 
 def _finite(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"`{name}` must be a finite real number, got {value!r} ({type(value).__name__})")
+        raise InputError(f"`{name}` must be a finite real number, got {value!r} ({type(value).__name__})")
     v = float(value)
     if not math.isfinite(v):
-        raise ValueError(f"`{name}` must be a finite real number, got {value!r}")
+        raise InputError(f"`{name}` must be a finite real number, got {value!r}")
     return v
 
 
 def _integer(name: str, value, minimum: int, maximum: int | None = None) -> int:
     allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"`{name}` must be an integer {allowed}, got {value!r} ({type(value).__name__})")
+        raise InputError(f"`{name}` must be an integer {allowed}, got {value!r} ({type(value).__name__})")
     try:
         whole = math.isfinite(float(value)) and float(value) == int(value)
     except OverflowError:  # an int too large for a float
         whole = False
     if not whole or int(value) < minimum or (maximum is not None and int(value) > maximum):
-        raise ValueError(f"`{name}` must be an integer {allowed}, got {value!r}")
+        raise InputError(f"`{name}` must be an integer {allowed}, got {value!r}")
     return int(value)
 
 
 def _positive(name: str, value) -> float:
     v = _finite(name, value)
     if v <= 0.0:
-        raise ValueError(f"`{name}` must be > 0, got {value!r}")
+        raise InputError(f"`{name}` must be > 0, got {value!r}")
     return v
 
 
 def _nonnegative(name: str, value) -> float:
     v = _finite(name, value)
     if v < 0.0:
-        raise ValueError(f"`{name}` must be >= 0, got {value!r}")
+        raise InputError(f"`{name}` must be >= 0, got {value!r}")
     return v
 
 
 def _theta0(value) -> float:
     v = _finite("theta0", value)
     if not 0.0 < v < math.pi / 2:
-        raise ValueError(f"`theta0` must lie in (0, pi/2) rad, got {value!r}")
+        raise InputError(f"`theta0` must lie in (0, pi/2) rad, got {value!r}")
     return v
 
 
@@ -125,19 +127,19 @@ class DimensionlessParams:
         s(self, "lam", _positive("lam", self.lam))
         mu = _finite("mu", self.mu)
         if not 0.0 < mu < 1.0:
-            raise ValueError(f"`mu` must lie in (0, 1) (m/M: the sloshing mass is part of the total), got {self.mu!r}")
+            raise InputError(f"`mu` must lie in (0, 1) (m/M: the sloshing mass is part of the total), got {self.mu!r}")
         if not MU_MIN <= mu <= 1.0 - MU_MIN:
-            raise ValueError(f"`mu` must lie in (0, 1) and within [{MU_MIN:g}, 1 - {MU_MIN:g}] (closer to 0 or 1 the "
+            raise InputError(f"`mu` must lie in (0, 1) and within [{MU_MIN:g}, 1 - {MU_MIN:g}] (closer to 0 or 1 the "
                              f"pendulum's mass or the tank's is lost to rounding in 1 - mu), got {self.mu!r}")
         s(self, "mu", mu)
         nu = _finite("nu", self.nu)
         if nu <= 0.0:
-            raise ValueError(
+            raise InputError(
                 f"`nu` must be > 0 (nu^2 = lam (k/(M L g) - 1) > 0; otherwise k <= M L g and the rig "
                 f"is an unstable inverted pendulum), got {self.nu!r}"
             )
         if not NU_RANGE[0] <= nu <= NU_RANGE[1]:
-            raise ValueError(f"`nu` must lie in [{NU_RANGE[0]:g}, {NU_RANGE[1]:g}] (the linear frequencies solve "
+            raise InputError(f"`nu` must lie in [{NU_RANGE[0]:g}, {NU_RANGE[1]:g}] (the linear frequencies solve "
                              f"w^4 - (1 + nu^2)/(1 - mu) w^2 + nu^2/(1 - mu) = 0: beyond it nu^2 or 1/nu^2 is below "
                              f"the rounding of 1 + nu^2), got {self.nu!r}")
         s(self, "nu", nu)
@@ -205,10 +207,10 @@ class PhysicalParams:
         s(self, "n", _integer("n", self.n, 1, N_MAX))
         s(self, "p", _integer("p", self.p, 0, P_MAX))
         if not self.m < self.M:
-            raise ValueError(f"`m` must be < `M` (M is the total mass, tank plus liquid), "
+            raise InputError(f"`m` must be < `M` (M is the total mass, tank plus liquid), "
                              f"got m={self.m!r}, M={self.M!r}")
         if not self.k > self.M * self.L * self.g:
-            raise ValueError(
+            raise InputError(
                 f"`k` must be > M L g = {self.M * self.L * self.g!r} N m/rad (else the rig is an unstable "
                 f"inverted pendulum: nu^2 <= 0), got {self.k!r}"
             )

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from sloshval.core import atomic
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.model.params import DimensionlessParams, PhysicalParams
 
 __all__ = ["Trajectory", "CSV_HEADER", "output_grid"]
@@ -28,9 +28,9 @@ CSV_HEADER = ("t", "x1", "x2", "v1", "v2")
 def output_grid(t_end: float, dt_out: float) -> np.ndarray:
     """t_bar = k dt_out for k = 0, 1, ... while k dt_out <= t_end (+1e-9) (docs/design.md)."""
     if not (math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"`t_end` must be a finite number > 0, got {t_end!r}")
+        raise InputError(f"`t_end` must be a finite number > 0, got {t_end!r}")
     if not (math.isfinite(dt_out) and dt_out > 0):
-        raise ValueError(f"`dt_out` must be a finite number > 0, got {dt_out!r}")
+        raise InputError(f"`dt_out` must be a finite number > 0, got {dt_out!r}")
     count = int(math.floor((t_end + 1e-9) / dt_out)) + 1
     return np.arange(count) * dt_out
 
@@ -62,15 +62,15 @@ class Trajectory:
         x = np.array(self.x, dtype=float)
         v = np.array(self.v, dtype=float)
         if t.size == 0:
-            raise ValueError(f"Trajectory from `{self.source}` is empty: at least one sample is needed")
+            raise InputError(f"Trajectory from `{self.source}` is empty: at least one sample is needed")
         if x.shape != (t.size, 2) or v.shape != (t.size, 2):
-            raise ValueError(
+            raise InputError(
                 f"Trajectory from `{self.source}`: x and v must have shape ({t.size}, 2) to match t, "
                 f"got x {x.shape}, v {v.shape}"
             )
         if t.size > 1 and not np.all(np.diff(t) > 0):
             k = int(np.argmin(np.diff(t)))
-            raise ValueError(
+            raise InputError(
                 f"Trajectory from `{self.source}`: times must be strictly increasing, got t[{k}]={float(t[k])!r} "
                 f"then t[{k + 1}]={float(t[k + 1])!r}"
             )
@@ -130,7 +130,7 @@ class Trajectory:
         lo, hi = self.t[0], self.t[-1]
         tol = 1e-9 * max(1.0, abs(hi))
         if t_new.size and (t_new.min() < lo - tol or t_new.max() > hi + tol):
-            raise ValueError(
+            raise InputError(
                 f"resample: times must lie in [{lo!r}, {hi!r}] of `{self.source}`, "
                 f"got [{t_new.min()!r}, {t_new.max()!r}]"
             )
@@ -158,7 +158,7 @@ class Trajectory:
         lo, hi = max(self.t[0], other.t[0]), min(self.t[-1], other.t[-1])
         grid = self.t[(self.t >= lo) & (self.t <= hi)]
         if grid.size == 0:
-            raise ValueError(f"`{self.source}` and `{other.source}` share no time span")
+            raise InputError(f"`{self.source}` and `{other.source}` share no time span")
         return self.resample(grid).state, other.resample(grid).state
 
     def max_error(self, other: Trajectory, components=slice(0, 2)) -> np.ndarray:

@@ -23,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from math import gamma, pi, sqrt
 
+from sloshval.core.errors import InputError
+
 __all__ = ["WallLaw", "unit_wall_period", "wall_only_period"]
 
 
@@ -72,9 +74,9 @@ def unit_wall_period(n: int, amplitude: float) -> float:
     For n = 1 this is 2 pi, the linear oscillator.
     """
     if n < 1 or int(n) != n:
-        raise ValueError(f"`n` must be an integer >= 1, got {n!r}")
+        raise InputError(f"`n` must be an integer >= 1, got {n!r}")
     if not amplitude > 0:
-        raise ValueError(f"`amplitude` must be > 0, got {amplitude!r}")
+        raise InputError(f"`amplitude` must be > 0, got {amplitude!r}")
     m = 2 * n
     integral = gamma(1.0 / m) * sqrt(pi) / (m * gamma(1.0 / m + 0.5))
     return 4.0 * sqrt(n) * amplitude ** (1 - n) * integral
@@ -86,6 +88,6 @@ def wall_only_period(law: WallLaw, inertia: float, amplitude: float) -> float:
     With x = theta/theta0 the equation is x'' + (b/(I theta0)) x^(2n-1) = 0.
     """
     if not inertia > 0:
-        raise ValueError(f"`inertia` must be > 0, got {inertia!r}")
+        raise InputError(f"`inertia` must be > 0, got {inertia!r}")
     omega = (law.b / (inertia * law.theta0)) ** 0.5
     return unit_wall_period(law.n, amplitude / law.theta0) / omega

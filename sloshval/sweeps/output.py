@@ -14,6 +14,7 @@ import os
 import numpy as np
 
 from sloshval.core import atomic
+from sloshval.core.errors import InputError
 from sloshval.core.jsonable import to_jsonable
 
 __all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_write", "LOCK_NAME"]
@@ -27,13 +28,13 @@ COLOURS = {"up": "tab:red", "down": "tab:blue", "none": "tab:green"}
 def prepare_dir(out_dir: str) -> None:
     """Create ``out_dir`` (or accept an existing folder); one-line ValueError otherwise."""
     if os.path.exists(out_dir) and not os.path.isdir(out_dir):
-        raise ValueError(f"--out {out_dir!r}: exists and is not a folder")
+        raise InputError(f"--out {out_dir!r}: exists and is not a folder")
     try:
         os.makedirs(out_dir, exist_ok=True)
     except OSError as exc:
-        raise ValueError(f"--out {out_dir!r}: cannot create the folder: {exc.strerror or exc}") from None
+        raise InputError(f"--out {out_dir!r}: cannot create the folder: {exc.strerror or exc}") from None
     if not os.access(out_dir, os.W_OK):
-        raise ValueError(f"--out {out_dir!r}: the folder is not writable")
+        raise InputError(f"--out {out_dir!r}: the folder is not writable")
 
 
 @contextlib.contextmanager
@@ -46,7 +47,7 @@ def lock_dir(out_dir: str):
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
         except OSError as exc:
-            raise ValueError(f"--out {out_dir!r}: cannot create its lock file {LOCK_NAME}: "
+            raise InputError(f"--out {out_dir!r}: cannot create its lock file {LOCK_NAME}: "
                              f"{exc.strerror or exc}") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -54,7 +55,7 @@ def lock_dir(out_dir: str):
             holder = os.read(fd, 32).decode("ascii", "replace").strip()
             os.close(fd)
             who = f"pid {holder}" if holder.isdigit() else "another process"
-            raise ValueError(f"--out {out_dir!r}: another sweep ({who}) is writing into this folder; wait for it "
+            raise InputError(f"--out {out_dir!r}: another sweep ({who}) is writing into this folder; wait for it "
                              f"to end or give another --out") from None
         # the holder may have removed the file between our open and our lock: then take the new one
         try:

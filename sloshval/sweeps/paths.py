@@ -59,7 +59,7 @@ def resolve_path(scenario: Scenario, path) -> tuple[str, int | None, str, str]:
     how = tank_defined_param(scenario, m.group(3)) if m is not None and m.group(1) == "params" else None
     if how is not None:
         keys = ", ".join(f"tank.{k}" for k in tank_path_keys(scenario))
-        raise ValueError(f"--vary {path}: scenario {scenario.name!r} has a [tank], whose pendulum sets `{m.group(3)}` "
+        raise InputError(f"--vary {path}: scenario {scenario.name!r} has a [tank], whose pendulum sets `{m.group(3)}` "
                          f"({how}); varying params.{m.group(3)} would override the [tank] silently: vary a [tank] "
                          f"value instead ({keys})")
     if m is None or path not in valid and not (m.group(1) == "excitation" and m.group(2) is None
@@ -92,7 +92,7 @@ def set_value(scenario: Scenario, path: str, value) -> Scenario:
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            raise ValueError(f"--vary {path}: values must be integers, got {value!r}")
+            raise InputError(f"--vary {path}: values must be integers, got {value!r}")
     try:
         if table == "params":
             return scenario.replace(params=scenario.params.replace(**{name: value}))
@@ -104,7 +104,7 @@ def set_value(scenario: Scenario, path: str, value) -> Scenario:
         terms[k] = dataclasses.replace(terms[k], **{name: value})
         return scenario.replace(excitation=terms[0] if len(terms) == 1 else Sum(tuple(terms)))
     except ValueError as exc:
-        raise ValueError(f"--vary {path}={value!r}: {exc}") from None
+        raise InputError(f"--vary {path}={value!r}: {exc}") from None
 
 
 # ---------------------------------------------------------------- ranges
@@ -117,41 +117,41 @@ class Vary:
 
     def __post_init__(self):
         if not self.values:
-            raise ValueError(f"--vary {self.path}: needs at least one value")
+            raise InputError(f"--vary {self.path}: needs at least one value")
         if len(set(self.values)) != len(self.values):
-            raise ValueError(f"--vary {self.path}: a value is given twice: {list(self.values)!r}")
+            raise InputError(f"--vary {self.path}: a value is given twice: {list(self.values)!r}")
 
 
 def _float(text: str, where: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise ValueError(f"{where}: {text!r} is not a number") from None
+        raise InputError(f"{where}: {text!r} is not a number") from None
     if not math.isfinite(v):
-        raise ValueError(f"{where}: {text!r} must be finite")
+        raise InputError(f"{where}: {text!r} must be finite")
     return v
 
 
 def parse_vary(text) -> Vary:
     """``PATH=START:STOP:STEP`` (STOP included when it lies on the grid) or ``PATH=v1,v2,...``."""
     if not isinstance(text, str) or "=" not in text:
-        raise ValueError(f"--vary must read PATH=START:STOP:STEP or PATH=v1,v2,..., got {text!r}")
+        raise InputError(f"--vary must read PATH=START:STOP:STEP or PATH=v1,v2,..., got {text!r}")
     path, _, spec = text.partition("=")
     path, spec = path.strip(), spec.strip()
     where = f"--vary {text}"
     if not path or not spec:
-        raise ValueError(f"--vary must read PATH=START:STOP:STEP or PATH=v1,v2,..., got {text!r}")
+        raise InputError(f"--vary must read PATH=START:STOP:STEP or PATH=v1,v2,..., got {text!r}")
     if ":" in spec:
         parts = spec.split(":")
         if len(parts) != 3:
-            raise ValueError(f"{where}: a range is START:STOP:STEP (three numbers), got {spec!r}")
+            raise InputError(f"{where}: a range is START:STOP:STEP (three numbers), got {spec!r}")
         start, stop, step = (_float(p, where) for p in parts)
         if step == 0 or (stop - start) * step < 0:
-            raise ValueError(f"{where}: STEP must be nonzero and point from START to STOP, got {step!r}")
+            raise InputError(f"{where}: STEP must be nonzero and point from START to STOP, got {step!r}")
         span = (stop - start) / step  # inf when the range overflows (1e300:2e300:1e-10)
         if not span + 1 <= MAX_POINTS:
             shown = f"about {span + 1:.3g}" if math.isfinite(span) else "more than 1e308"
-            raise ValueError(f"{where}: {shown} values; at most {MAX_POINTS} are allowed")
+            raise InputError(f"{where}: {shown} values; at most {MAX_POINTS} are allowed")
         count = int(math.floor(span + 1e-9)) + 1
         # 12 significant digits: 1.6 + 3*0.05 is 1.75, not 1.7500000000000002
         values = tuple(float(f"{start + i * step:.12g}") for i in range(count))
@@ -172,6 +172,6 @@ def as_vary(item) -> Vary:
         try:
             values = tuple(float(v) for v in values)
         except (TypeError, ValueError):
-            raise ValueError(f"`vary` {item[0]}: values must be numbers, got {values!r}") from None
+            raise InputError(f"`vary` {item[0]}: values must be numbers, got {values!r}") from None
         return Vary(item[0], values)
-    raise ValueError(f"`vary` entries must be 'PATH=START:STOP:STEP', 'PATH=v1,v2' or (PATH, values), got {item!r}")
+    raise InputError(f"`vary` entries must be 'PATH=START:STOP:STEP', 'PATH=v1,v2' or (PATH, values), got {item!r}")

@@ -168,7 +168,7 @@ TOL_MIN = 1e-10
 
 def check_count(name: str, value, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < minimum:
-        raise ValueError(f"--{name} must be an integer >= {minimum}, got {value!r}")
+        raise InputError(f"--{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
@@ -176,7 +176,7 @@ def _positive(name: str, value) -> float | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
-        raise ValueError(f"--{name} must be a finite number > 0, got {value!r}")
+        raise InputError(f"--{name} must be a finite number > 0, got {value!r}")
     return float(value)
 
 
@@ -189,14 +189,14 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     if isinstance(scenario, (str, os.PathLike)):
         scenario = load_scenario(scenario, allow_python=allow_python)
     if not isinstance(scenario, Scenario):
-        raise ValueError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
+        raise InputError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
     if engine not in SWEEP_ENGINES:
         hint = did_you_mean(engine, SWEEP_ENGINES, value=True, cutoff=0.5)
         raise InputError(f"--engine must be one of {', '.join(SWEEP_ENGINES)}, got {engine!r}{hint}")
     if direction not in DIRECTIONS:
-        raise ValueError(f"--direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
+        raise InputError(f"--direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
     if start not in STARTS:
-        raise ValueError(f"--start must be 'previous' (stepped sine: each point from the last one's final state) "
+        raise InputError(f"--start must be 'previous' (stepped sine: each point from the last one's final state) "
                          f"or 'scenario' (every point from the scenario's initial state), got {start!r}")
     settle = check_count("settle", settle, 0)
     measure = check_count("measure", measure, 1)
@@ -206,15 +206,15 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     bound = _positive("bound", bound)
     tol = _positive("tol", tol)
     if tol is not None and not TOL_MIN <= tol <= 1.0:
-        raise ValueError(f"--tol must lie in [{TOL_MIN:g}, 1] (the error asked in x1_max, x1 = 1 at the wall), got "
+        raise InputError(f"--tol must lie in [{TOL_MIN:g}, 1] (the error asked in x1_max, x1 = 1 at the wall), got "
                          f"{tol!r}: below {TOL_MIN:g} the rounding of double precision over a chain's steps is larger "
                          f"than the error asked, so no timestep meets it")
     if tol is not None and not engine.startswith("mujoco"):
-        raise ValueError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
+        raise InputError(f"--tol chooses the MuJoCo timestep (engines mujoco-tree, mujoco); the {engine} engine's "
                          f"accuracy is the scenario's [run] scipy_rtol (pinocchio_rtol for Pinocchio), got --tol "
                          f"{tol!r} with --engine {engine}")
     if tol is not None and timestep is not None:
-        raise ValueError(f"--tol chooses the timestep for the accuracy asked; give it or --timestep, not both "
+        raise InputError(f"--tol chooses the timestep for the accuracy asked; give it or --timestep, not both "
                          f"(got --tol {tol!r} and --timestep {timestep!r})")
     if isinstance(vary, (str, Vary)) or (isinstance(vary, tuple) and len(vary) == 2 and isinstance(vary[0], str)):
         vary = [vary]
@@ -222,17 +222,17 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
         vary = list(vary.items())
     axes = tuple(as_vary(v) for v in (vary or ()))
     if not axes:
-        raise ValueError("--vary is needed at least once: PATH=START:STOP:STEP or PATH=v1,v2,...")
+        raise InputError("--vary is needed at least once: PATH=START:STOP:STEP or PATH=v1,v2,...")
     seen: dict[str, str] = {}
     for a in axes:
         same = canonical_path(scenario, a.path)  # checks the PATH (ValueError listing the valid ones)
         if same in seen:
             twice = a.path if seen[same] == a.path else f"{seen[same]!r} and {a.path!r} (one value, two spellings)"
-            raise ValueError(f"--vary names a PATH twice: {twice}; each value may be varied once")
+            raise InputError(f"--vary names a PATH twice: {twice}; each value may be varied once")
         seen[same] = a.path
     total = math.prod(len(a.values) for a in axes) * (2 if direction == "both" else 1)
     if total > MAX_POINTS:
-        raise ValueError(f"--vary: the sweep has {total} points; at most {MAX_POINTS} are allowed")
+        raise InputError(f"--vary: the sweep has {total} points; at most {MAX_POINTS} are allowed")
 
     swept, outer_axes = axes[0], axes[1:]
     # every value is applied once here, so that a bad one fails before anything runs
@@ -247,13 +247,13 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     periodic = all(p is not None for p in periods)
     if start == "previous" and not periodic:
         kind = ", ".join(sorted({t.kind for p, T in zip(points, periods) if T is None for t in p.excitation.terms()}))
-        raise ValueError(f"--start previous (a stepped sine) needs a periodic excitation (harmonic, saw-tooth, sums "
+        raise InputError(f"--start previous (a stepped sine) needs a periodic excitation (harmonic, saw-tooth, sums "
                          f"of commensurate ones); this one ({kind}) is not: use --start scenario with "
                          f"--settle-time/--measure-time")
     if not periodic and measure_time is None:
-        raise ValueError("a non-periodic excitation is measured in t_bar: give --measure-time (and --settle-time)")
+        raise InputError("a non-periodic excitation is measured in t_bar: give --measure-time (and --settle-time)")
     if periodic and (settle_time is not None or measure_time is not None):
-        raise ValueError("--settle-time/--measure-time are for non-periodic excitations; a periodic one is settled "
+        raise InputError("--settle-time/--measure-time are for non-periodic excitations; a periodic one is settled "
                          "and measured in whole forcing periods (--settle, --measure)")
 
     if start == "scenario":

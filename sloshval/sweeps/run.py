@@ -18,6 +18,7 @@ import threading
 import time
 from collections.abc import Callable
 
+from sloshval.core.errors import InputError
 from sloshval.sweeps.chains import run_chain, run_lockstep
 from sloshval.sweeps.output import atomic_write
 from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
@@ -132,7 +133,7 @@ def check_scheduler(address) -> str:
         return address
     m = re.fullmatch(r"(tcp://)?([A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})", str(address))
     if m is None or not 1 <= int(m.group(3)) <= 65535:
-        raise ValueError(f"--scheduler must be 'local' or a Dask scheduler address tcp://HOST:PORT, got {address!r}")
+        raise InputError(f"--scheduler must be 'local' or a Dask scheduler address tcp://HOST:PORT, got {address!r}")
     return address if address.startswith("tcp://") else f"tcp://{address}"
 
 
@@ -170,20 +171,20 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
             try:
                 (size,) = struct.unpack("Q", _recv_exactly(sock, 8, deadline))
                 if not 0 < size <= _HANDSHAKE_MAX:
-                    raise ValueError(f"{where}: what listens there is not a Dask scheduler (its first message is "
+                    raise InputError(f"{where}: what listens there is not a Dask scheduler (its first message is "
                                      f"not a Dask handshake)")
                 body = _recv_exactly(sock, size, deadline)
             except TimeoutError:
-                raise ValueError(f"{where}: something listens there but sent no Dask handshake within "
+                raise InputError(f"{where}: something listens there but sent no Dask handshake within "
                                  f"{timeout:g} s: not a Dask scheduler") from None
     except ValueError:
         raise
     except OSError as exc:
         reason = exc.strerror or (str(exc).splitlines() or [""])[0]
-        raise ValueError(f"{where}: cannot connect to a Dask scheduler there ({type(exc).__name__}: {reason})"
+        raise InputError(f"{where}: cannot connect to a Dask scheduler there ({type(exc).__name__}: {reason})"
                          ) from None
     if b"pickle-protocol" not in body:
-        raise ValueError(f"{where}: what listens there is not a Dask scheduler (its first message is not a Dask "
+        raise InputError(f"{where}: what listens there is not a Dask scheduler (its first message is not a Dask "
                          f"handshake)")
 
 
@@ -197,7 +198,7 @@ def connect(address: str, timeout: float | None = None):
     try:
         return Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError) as exc:
-        raise ValueError(f"--scheduler {address}: cannot connect to a Dask scheduler there "
+        raise InputError(f"--scheduler {address}: cannot connect to a Dask scheduler there "
                          f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
 
 

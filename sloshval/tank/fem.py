@@ -38,6 +38,8 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh
 from scipy.spatial import Delaunay
 
+from sloshval.core.errors import InputError
+
 __all__ = ["Mesh", "SloshMode", "rectangle_mesh", "segment_mesh", "sloshing_modes", "first_lateral_mode",
            "segment_mode", "rectangle_mode", "SegmentResult", "SEGMENT_FILL_RANGE"]
 
@@ -87,7 +89,7 @@ def rectangle_mesh(width: float, depth: float, n: int) -> Mesh:
     """Structured mesh of [-width/2, width/2] x [-depth, 0]: cells of about depth/n, each cut into
     two right triangles along alternating diagonals; the free surface is y = 0."""
     if n < 1:
-        raise ValueError(f"`n` (elements across the depth) must be >= 1, got {n!r}")
+        raise InputError(f"`n` (elements across the depth) must be >= 1, got {n!r}")
     ny = int(n)
     nx = max(2, int(math.ceil(ny * width / depth)))
     xs = np.linspace(-width / 2, width / 2, nx + 1)
@@ -192,7 +194,7 @@ def sloshing_modes(mesh: Mesh, count: int = 3) -> list[SloshMode]:
     sigma = -0.5 / width
     nf = len(mesh.free_surface)
     if count + 2 > nf:
-        raise ValueError(f"the mesh has {nf} free-surface nodes: too few for {count} modes (refine it)")
+        raise InputError(f"the mesh has {nf} free-surface nodes: too few for {count} modes (refine it)")
     # the Krylov space lives in the range of M_F (dimension nf)
     ncv = min(nf, max(2 * count + 3, 20))
     vals, vecs = eigsh(K.tocsc(), k=count + 1, M=M.tocsc(), sigma=sigma, which="LM", ncv=ncv)
@@ -225,7 +227,7 @@ def first_lateral_mode(mesh: Mesh, count: int = 3) -> SloshMode:
     for m in modes:
         if m.mass_per_rho > 1e-9 * biggest:
             return m
-    raise ValueError("no sloshing mode with a lateral sloshing mass among the lowest "
+    raise InputError("no sloshing mode with a lateral sloshing mass among the lowest "
                      f"{count}: the section moves no liquid sideways")
 
 
@@ -258,7 +260,7 @@ def segment_mode(fill_ratio: float, radius: float = 1.0, n: int = 16) -> Segment
     halves it."""
     lo, hi = SEGMENT_FILL_RANGE
     if not lo <= fill_ratio <= hi:
-        raise ValueError(f"fill ratio must lie in [{lo}, {hi}] for the circular-segment solver, got {fill_ratio!r}")
+        raise InputError(f"fill ratio must lie in [{lo}, {hi}] for the circular-segment solver, got {fill_ratio!r}")
     depth = 2.0 * radius * fill_ratio
     half_width = radius * math.sin(math.acos(1.0 - 2.0 * fill_ratio))
     h = min(depth, half_width) / n

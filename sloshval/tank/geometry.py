@@ -42,6 +42,7 @@ import numbers
 from dataclasses import dataclass
 
 from sloshval.core.checks import refuse_unknown, show
+from sloshval.core.errors import InputError
 from sloshval.model.params import PhysicalParams
 
 __all__ = ["Tank", "TankModel", "tank_model", "SHAPES", "XI_11", "TANK_KEYS", "RIG_KEYS", "TankTables",
@@ -65,14 +66,14 @@ THETA0_APPROXIMATION = (
 
 def _real(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
-        raise ValueError(f"`{name}` must be a finite number, got {value!r}")
+        raise InputError(f"`{name}` must be a finite number, got {value!r}")
     return float(value)
 
 
 def _size(name: str, value) -> float:
     v = _real(name, value)
     if v <= 0.0:
-        raise ValueError(f"`{name}` must be > 0 m (a tank size), got {value!r}")
+        raise InputError(f"`{name}` must be > 0 m (a tank size), got {value!r}")
     return v
 
 
@@ -97,36 +98,36 @@ class Tank:
     def __post_init__(self):
         s = object.__setattr__
         if self.shape not in SHAPES:
-            raise ValueError(f"`shape` must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+            raise InputError(f"`shape` must be one of {', '.join(SHAPES)}, got {self.shape!r}")
         need = SIZES[self.shape]
         for name in ("length", "width", "height", "radius"):
             value = getattr(self, name)
             if name in need:
                 if value is None:
-                    raise ValueError(f"the {self.shape} tank needs `{name}` (it takes {', '.join(need)})")
+                    raise InputError(f"the {self.shape} tank needs `{name}` (it takes {', '.join(need)})")
                 s(self, name, _size(name, value))
             elif value is not None:
-                raise ValueError(f"`{name}` does not describe a {self.shape} tank (it takes {', '.join(need)}), "
+                raise InputError(f"`{name}` does not describe a {self.shape} tank (it takes {', '.join(need)}), "
                                  f"got {name}={value!r}")
         d = _real("density", self.density)
         if d <= 0.0:
-            raise ValueError(f"`density` must be > 0 kg/m^3, got {self.density!r}")
+            raise InputError(f"`density` must be > 0 kg/m^3, got {self.density!r}")
         s(self, "density", d)
         if (self.fill_ratio is None) == (self.fill_depth is None):
-            raise ValueError("give one of `fill_ratio` (depth over the tank's height or diameter) or `fill_depth` "
+            raise InputError("give one of `fill_ratio` (depth over the tank's height or diameter) or `fill_depth` "
                              f"[m], got fill_ratio={self.fill_ratio!r}, fill_depth={self.fill_depth!r}")
         top = self.top
         if self.fill_depth is not None:
             depth = _real("fill_depth", self.fill_depth)
             if not 0.0 < depth < top:
-                raise ValueError(f"`fill_depth` must lie in (0, {top:g}) m (empty to full; at {top:g} m the clearance "
+                raise InputError(f"`fill_depth` must lie in (0, {top:g}) m (empty to full; at {top:g} m the clearance "
                                  f"to the top is zero), got {self.fill_depth!r}")
             s(self, "fill_depth", depth)
             s(self, "fill_ratio", depth / top)
         else:
             ratio = _real("fill_ratio", self.fill_ratio)
             if not 0.0 < ratio < 1.0:
-                raise ValueError(f"`fill_ratio` must lie in (0, 1) (empty to full; at 1 the clearance to the top is "
+                raise InputError(f"`fill_ratio` must lie in (0, 1) (empty to full; at 1 the clearance to the top is "
                                  f"zero), got {self.fill_ratio!r}")
             s(self, "fill_ratio", ratio)
             s(self, "fill_depth", ratio * top)
@@ -135,7 +136,7 @@ class Tank:
 
             lo, hi = SEGMENT_FILL_RANGE
             if not lo <= self.fill_ratio <= hi:
-                raise ValueError(f"`fill_ratio` of a horizontal cylinder must lie in [{lo}, {hi}] (the range of the "
+                raise InputError(f"`fill_ratio` of a horizontal cylinder must lie in [{lo}, {hi}] (the range of the "
                                  f"circular-segment solver), got {self.fill_ratio!r}")
 
     @property
@@ -240,10 +241,10 @@ def tank_model(tank: Tank, g: float = 9.81, n: int = 16) -> TankModel:
     """The pendulum of ``tank``'s first lateral sloshing mode. ``n`` sets the horizontal cylinder's
     finite-element size: min(depth, free-surface half-width)/n (then halved, and extrapolated)."""
     if not isinstance(tank, Tank):
-        raise ValueError(f"`tank` must be a Tank, got {type(tank).__name__}")
+        raise InputError(f"`tank` must be a Tank, got {type(tank).__name__}")
     g = _real("g", g)
     if g <= 0.0:
-        raise ValueError(f"`g` must be > 0 m/s^2, got {g!r}")
+        raise InputError(f"`g` must be > 0 m/s^2, got {g!r}")
     h = tank.fill_depth
     mF = tank.m_liquid
     details: dict = {}
@@ -273,7 +274,7 @@ def tank_model(tank: Tank, g: float = 9.81, n: int = 16) -> TankModel:
         details = {"kappa_R": res.kappa, "kappa_R_error_estimate": res.kappa_error, "h_over_R": res.h,
                    "nodes_fine": res.nodes}
     if not m > 1e-9 * mF:
-        raise ValueError(f"the first lateral mode of this {tank.shape} tank has no sloshing mass "
+        raise InputError(f"the first lateral mode of this {tank.shape} tank has no sloshing mass "
                          f"(m = {m!r} kg of m_liquid = {mF!r} kg)")
     omega1 = math.sqrt(omega2)
     return TankModel(tank=tank, m_liquid=mF, m=m, m_rigid=mF - m, omega1=omega1, l=g / omega2,
@@ -309,7 +310,7 @@ class TankTables:
 
 def _pick(rig: dict, physical: str, dimensionless: str):
     if physical in rig and dimensionless in rig:
-        raise ValueError(f"[rig]: give `{physical}` or `{dimensionless}`, not both")
+        raise InputError(f"[rig]: give `{physical}` or `{dimensionless}`, not both")
     return rig.get(physical), rig.get(dimensionless)
 
 
@@ -321,48 +322,48 @@ def tank_tables(data: dict) -> TankTables | None:
 
     if "tank" not in data:
         if "rig" in data:
-            raise ValueError("[rig] goes with [tank] (the rig's data beside a tank's geometry)")
+            raise InputError("[rig] goes with [tank] (the rig's data beside a tank's geometry)")
         return None
     for other in ("params", "physical", "scale"):
         if other in data:
-            raise ValueError(f"[tank] and [{other}] together: [tank] gives the pendulum (l, m, theta0) and [rig] the "
+            raise InputError(f"[tank] and [{other}] together: [tank] gives the pendulum (l, m, theta0) and [rig] the "
                              f"rest; give the rig's data in [rig], not [{other}]")
     tank_t = data["tank"]
     rig_t = data.get("rig", {})
     if not isinstance(tank_t, dict):
-        raise ValueError(f"[tank] must be a table, got {tank_t!r}")
+        raise InputError(f"[tank] must be a table, got {tank_t!r}")
     if not isinstance(rig_t, dict):
-        raise ValueError(f"[rig] must be a table, got {rig_t!r}")
+        raise InputError(f"[rig] must be a table, got {rig_t!r}")
     for key in ("l", "m", "lam", "mu", "theta0"):
         if key in rig_t:
-            raise ValueError(f"[rig] `{key}` together with [tank]: the tank gives the pendulum's l, m and theta0 "
+            raise InputError(f"[rig] `{key}` together with [tank]: the tank gives the pendulum's l, m and theta0 "
                              "(an explicit theta0 goes in [tank])")
     refuse_unknown("[tank]", tank_t, TANK_KEYS)
     refuse_unknown("[rig]", rig_t, RIG_KEYS)
     try:
         tank = Tank(**{k: v for k, v in tank_t.items() if k != "theta0"})
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"[tank]: {exc}") from None
+        raise InputError(f"[tank]: {exc}") from None
     g = rig_t.get("g", 9.81)
     try:
         model = tank_model(tank, g=g)
     except ValueError as exc:
-        raise ValueError(f"[tank]: {exc}") from None
+        raise InputError(f"[tank]: {exc}") from None
     theta0 = model.theta0
     if "theta0" in tank_t:
         theta0 = _real("[tank] theta0", tank_t["theta0"])
         if not 0.0 < theta0 < math.pi / 2:  # checked here: the [rig] conversion below would be blamed for it
-            raise ValueError(f"[tank] theta0 must lie in (0, pi/2) rad (the wall angle), got {show(tank_t['theta0'])}")
+            raise InputError(f"[tank] theta0 must lie in (0, pi/2) rad (the wall angle), got {show(tank_t['theta0'])}")
     elif not model.theta0_usable:
-        raise ValueError(f"[tank]: the clearance gives theta0 = {theta0:.6g} rad >= pi/2 ({THETA0_APPROXIMATION}; a "
+        raise InputError(f"[tank]: the clearance gives theta0 = {theta0:.6g} rad >= pi/2 ({THETA0_APPROXIMATION}; a "
                          f"horizontal cylinder reaches its crown below pi/2 only when more than half full, fill_ratio "
                          f"{tank.fill_ratio:g}); give [tank] theta0 explicitly")
     for key in ("M_empty", "L", "k"):
         if key not in rig_t:
-            raise ValueError(f"[rig] `{key}` is missing ({_RIG_HELP[key]})")
+            raise InputError(f"[rig] `{key}` is missing ({_RIG_HELP[key]})")
     M_empty = _real("[rig] M_empty", rig_t["M_empty"])
     if M_empty <= 0.0:
-        raise ValueError(f"[rig] `M_empty` must be > 0 kg ({_RIG_HELP['M_empty']}), got {rig_t['M_empty']!r}")
+        raise InputError(f"[rig] `M_empty` must be > 0 kg ({_RIG_HELP['M_empty']}), got {rig_t['M_empty']!r}")
     L = rig_t["L"]
     m, l = model.m, model.l
     b, beta = _pick(rig_t, "b", "beta")
@@ -382,7 +383,7 @@ def tank_tables(data: dict) -> TankTables | None:
                                   J_rod=rig_t.get("J_rod", 0.0), J_bob=rig_t.get("J_bob", 0.0))
         params = physical.to_dimensionless()
     except ValueError as exc:
-        raise ValueError(f"[rig]: {exc}") from None
+        raise InputError(f"[rig]: {exc}") from None
     return TankTables(model=model, params=params, scale=physical.scale, physical=physical,
                       tables={"tank": dict(tank_t), "rig": dict(rig_t)})
 
@@ -392,9 +393,9 @@ def set_tank_value(data: dict, key: str, value) -> dict:
     ``tank.<key>`` of a sweep). Setting fill_ratio drops a fill_depth and the reverse, so that a
     sweep over either works on a table that gave the other."""
     if "tank" not in data:
-        raise ValueError(f"`tank.{key}`: the scenario has no [tank] table")
+        raise InputError(f"`tank.{key}`: the scenario has no [tank] table")
     if key not in TANK_KEYS:
-        raise ValueError(f"`tank.{key}`: unknown [tank] key; allowed: {', '.join(TANK_KEYS)}")
+        raise InputError(f"`tank.{key}`: unknown [tank] key; allowed: {', '.join(TANK_KEYS)}")
     out = dict(data)
     tank = dict(data["tank"])
     tank[key] = value
@@ -410,7 +411,7 @@ def with_tank_value(scenario, key: str, value):
     """``scenario`` (built from [tank] and [rig]) with [tank] ``key`` set to ``value`` and the model's
     parameters rebuilt from the tank: the path ``tank.<key>`` of a sweep (``tank.fill_ratio``)."""
     if getattr(scenario, "tank", None) is None:
-        raise ValueError(f"`tank.{key}`: scenario {getattr(scenario, 'name', scenario)!r} has no [tank] table")
+        raise InputError(f"`tank.{key}`: scenario {getattr(scenario, 'name', scenario)!r} has no [tank] table")
     tables = tank_tables(set_tank_value(scenario.tank["tables"], key, value))
     return scenario.replace(params=tables.params, scale=tables.scale, tank=tables.summary())
 

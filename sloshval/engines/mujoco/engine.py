@@ -23,6 +23,7 @@ import math
 import mujoco
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.engines.mujoco.jobs import Job, as_physical, prepare, to_trajectory, wall_joint
 from sloshval.engines.mujoco.model import (
     SOURCES,
@@ -86,7 +87,7 @@ def simulate_wall_only(params, x0_1: float, t_end: float, dt_out: float = 0.05, 
     the tree rig; x2 stays 0. The trajectory's ``physical`` carries the bob's inertia J_bob.
     """
     if isinstance(x0_1, bool) or not (isinstance(x0_1, (int, float)) and math.isfinite(x0_1)):
-        raise ValueError(f"`x0_1` must be a finite number, got {x0_1!r}")
+        raise InputError(f"`x0_1` must be a finite number, got {x0_1!r}")
     job = prepare(params, (x0_1, 0.0), (v0_1, 0.0), t_end, dt_out, None, "tree", timestep, scale, native,
                    wall_only=True, tol=tol, integrator=integrator)
     job.rig = "wall"
@@ -121,7 +122,7 @@ def _as_job(item, defaults: dict) -> Job:
     elif isinstance(item, dict):
         unknown = set(item) - set(Job.__dataclass_fields__)
         if unknown:
-            raise ValueError(f"batch job has unknown keys {sorted(unknown)}; "
+            raise InputError(f"batch job has unknown keys {sorted(unknown)}; "
                              f"allowed: {sorted(Job.__dataclass_fields__)}")
         job = Job(**{**defaults, **item})
     else:
@@ -148,7 +149,7 @@ def simulate_mujoco_batch(jobs, nthread: int | None = None, rig: str = "parallel
     if t_end is not None:
         defaults["t_end"] = t_end
     if nthread is not None and (isinstance(nthread, bool) or not (isinstance(nthread, int) and nthread >= 1)):
-        raise ValueError(f"`nthread` must be an integer >= 1 or None, got {nthread!r}")
+        raise InputError(f"`nthread` must be an integer >= 1 or None, got {nthread!r}")
     spelled = [_as_job(j, defaults) for j in jobs]
     if not spelled:
         return []

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.core.options import check_integrator
 from sloshval.engines.mujoco.model import build_spec, check_rig, rig_physical_from_model
 from sloshval.engines.mujoco.native import native_status
@@ -40,13 +41,13 @@ def as_physical(params, scale: Scale) -> PhysicalParams:
 def _check_pair(name: str, value) -> np.ndarray:
     arr = np.asarray(value, dtype=float).reshape(-1)
     if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"`{name}` must be two finite numbers (x1, x2), got {value!r}")
+        raise InputError(f"`{name}` must be two finite numbers (x1, x2), got {value!r}")
     return arr
 
 
 def _check_native(native):
     if native not in (None, True, False):
-        raise ValueError(f"`native` must be None (native if available), True or False, got {native!r}")
+        raise InputError(f"`native` must be None (native if available), True or False, got {native!r}")
 
 
 @dataclass
@@ -102,7 +103,7 @@ def _check_tol(tol):
     if tol is None or tol is False:
         return None
     if isinstance(tol, bool) or not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise ValueError(f"`tol` must be a finite number > 0 (the error allowed in the state, paper coordinates) or "
+        raise InputError(f"`tol` must be a finite number > 0 (the error allowed in the state, paper coordinates) or "
                          f"None (no estimate), got {tol!r}")
     return float(tol)
 
@@ -132,7 +133,7 @@ def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, nat
         amplitude = reach_amplitude(physical, x0a, v0a)
     dt, nsub = step_plan(physical, dt_out, timestep, rig, amplitude, integrator)
     if (grid.size - 1) * nsub > MAX_STEPS:
-        raise ValueError(f"the run needs {(grid.size - 1) * nsub} {integrator} steps of {dt:.3g} s (t_end {t_end!r}, n "
+        raise InputError(f"the run needs {(grid.size - 1) * nsub} {integrator} steps of {dt:.3g} s (t_end {t_end!r}, n "
                          f"{physical.n}): more than {MAX_STEPS}; shorten `t_end` or give a larger `timestep`")
     cfg, note = None, ""
     if native is not False:
@@ -145,7 +146,7 @@ def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, nat
         else:
             note = reason
         if native is True and cfg is None:
-            raise ValueError(f"`native=True` but the native path cannot run this job: {note}")
+            raise InputError(f"`native=True` but the native path cannot run this job: {note}")
 
     def compile_at(step):
         spec = build_spec(physical, rig, step, cfg)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.model.params import N_MAX, P_MAX, PhysicalParams
 
 __all__ = [
@@ -67,7 +68,7 @@ CONNECT_TIMECONST_STEPS = 2.0
 
 def check_rig(rig) -> str:
     if rig not in RIGS:
-        raise ValueError(f"`rig` must be one of {', '.join(repr(r) for r in RIGS)}, got {rig!r}")
+        raise InputError(f"`rig` must be one of {', '.join(repr(r) for r in RIGS)}, got {rig!r}")
     return rig
 
 
@@ -115,13 +116,13 @@ def parse_number(text: str, what: str) -> float:
     the other (test)."""
     if not _NUMBER.fullmatch(text) or not math.isfinite(float(text)):
         shown = text if len(text) <= 40 else text[:40] + "..."
-        raise ValueError(f"{what} must be a finite decimal number, got {shown!r}")
+        raise InputError(f"{what} must be a finite decimal number, got {shown!r}")
     return float(text)
 
 
 def _whole(name: str, value: float, lo: int, hi: int) -> int:
     if not (math.isfinite(value) and value == math.floor(value) and lo <= value <= hi):
-        raise ValueError(f"custom numeric `sloshval_wall`: `{name}` must be an integer in [{lo}, {hi}], got {value!r}")
+        raise InputError(f"custom numeric `sloshval_wall`: `{name}` must be an integer in [{lo}, {hi}], got {value!r}")
     return int(value)
 
 
@@ -138,34 +139,34 @@ def wall_declaration(m: mujoco.MjModel) -> WallDecl | None:
     adr, size = int(m.numeric_adr[i]), int(m.numeric_size[i])
     data = np.array(m.numeric_data[adr:adr + size], dtype=float)
     if size != 5:
-        raise ValueError(f"custom numeric `sloshval_wall` must hold 5 numbers (b, n, theta0, d, p), got {size}")
+        raise InputError(f"custom numeric `sloshval_wall` must hold 5 numbers (b, n, theta0, d, p), got {size}")
     n = _whole("n", float(data[1]), 1, N_MAX)
     p = _whole("p", float(data[4]), 0, P_MAX)
     b, theta0, d = float(data[0]), float(data[2]), float(data[3])
     if not (math.isfinite(b) and math.isfinite(theta0) and theta0 > 0 and math.isfinite(d)):
-        raise ValueError(f"custom numeric `sloshval_wall`: b, theta0, d must be finite and theta0 > 0, "
+        raise InputError(f"custom numeric `sloshval_wall`: b, theta0, d must be finite and theta0 > 0, "
                          f"got b={b!r}, theta0={theta0!r}, d={d!r}")
     text = _custom_text(m, "sloshval_theta")
     if text is None:
-        raise ValueError("a model that declares `sloshval_wall` must also declare the text `sloshval_theta`")
+        raise InputError("a model that declares `sloshval_wall` must also declare the text `sloshval_theta`")
     joints, coefs, qadr, dadr = [], [], [], []
     for item in _SPACE.split(text):
         if not item:
             continue
         if len(joints) >= MAX_WALL_JOINTS:
-            raise ValueError(f"`sloshval_theta` names more than {MAX_WALL_JOINTS} joints")
+            raise InputError(f"`sloshval_theta` names more than {MAX_WALL_JOINTS} joints")
         name, colon, coef = item.partition(":")
         if not colon:
-            raise ValueError(f"`sloshval_theta` entry {item[:40]!r} must read joint:weight")
+            raise InputError(f"`sloshval_theta` entry {item[:40]!r} must read joint:weight")
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
         if j < 0:
-            raise ValueError(f"`sloshval_theta` names joint {name!r}, which the model does not have")
+            raise InputError(f"`sloshval_theta` names joint {name!r}, which the model does not have")
         joints.append(name)
         coefs.append(parse_number(coef, f"`sloshval_theta` weight of joint {name!r}"))
         qadr.append(int(m.jnt_qposadr[j]))
         dadr.append(int(m.jnt_dofadr[j]))
     if not joints:
-        raise ValueError("`sloshval_theta` names no joint")
+        raise InputError("`sloshval_theta` names no joint")
     rig = _custom_text(m, "sloshval_rig") or ""
     return WallDecl(b=b, n=n, theta0=theta0, d=d, p=p, joints=tuple(joints), coefs=tuple(coefs),
                     qpos_adr=tuple(qadr), dof_adr=tuple(dadr), rig=rig)
@@ -208,7 +209,7 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
         raise TypeError(f"`physical` must be a PhysicalParams, got {type(physical).__name__}")
     P = physical
     if scene and rig != "parallelogram":
-        raise ValueError(f"`scene` includes the parallelogram rig only, got rig={rig!r}")
+        raise InputError(f"`scene` includes the parallelogram rig only, got rig={rig!r}")
     spec = mujoco.MjSpec.from_file(os.path.join(MODELS_DIR, "scene.xml")) if scene else _rig_spec(rig).copy()
     j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA[rig]
     j_bob = P.J_bob if P.J_bob > 0 else DEFAULT_BOB_INERTIA
@@ -319,7 +320,7 @@ def rig_physical_from_model(m: mujoco.MjModel) -> PhysicalParams:
     """
     decl = wall_declaration(m)
     if decl is None:
-        raise ValueError("the model declares no wall force (custom numeric `sloshval_wall`)")
+        raise InputError("the model declares no wall force (custom numeric `sloshval_wall`)")
     body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
     joint = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
     d = mujoco.MjData(m)
@@ -337,7 +338,7 @@ def rig_physical_from_model(m: mujoco.MjModel) -> PhysicalParams:
         c += float(m.dof_damping[m.jnt_dofadr[jid]])
         anchor = d.xanchor[jid]
         if float(np.linalg.norm(d.xipos[bid] - anchor)) > 1e-12:
-            raise ValueError(f"rod body `{name}` must have its mass on the hinge axis "
+            raise InputError(f"rod body `{name}` must have its mass on the hinge axis "
                              f"(eq. 9 has no rod gravity torque)")
         j_rod += _axis_inertia(m, bid, d.xaxis[jid], anchor)
     rod0 = joint(rods[0])
@@ -346,7 +347,7 @@ def rig_physical_from_model(m: mujoco.MjModel) -> PhysicalParams:
         # the tank turns with the rod: its own inertia adds to J_rod; its mass sits at distance L
         j_rod += _axis_inertia(m, tank, (0, 1, 0), d.xipos[tank])
         if float(np.linalg.norm(d.xipos[tank] - d.xpos[tank])) > 1e-12:
-            raise ValueError("the tree rig's tank must be a point mass at the rod tip")
+            raise InputError("the tree rig's tank must be a point mass at the rod tip")
     g = float(-m.opt.gravity[2])
     return PhysicalParams(M=mass_tank + mass_bob, m=mass_bob, L=L, l=l, k=k, b=decl.b, c=c, d=decl.d,
                           theta0=decl.theta0, g=g, n=decl.n, p=decl.p, J_rod=j_rod, J_bob=j_bob)

@@ -35,6 +35,7 @@ import threading
 import mujoco
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.engines.mujoco.model import wall_declaration
 from sloshval.engines.mujoco.native import PLUGIN_NAME, native_available, native_status
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
@@ -64,7 +65,7 @@ class _Job:
         self.mtotal = float(m.body_subtreemass[0])
         self.jacp = np.zeros((3, m.nv))
         if excitation is not None and physical is None:
-            raise ValueError("an excitation needs the rig's PhysicalParams (for g, l and theta0)")
+            raise InputError("an excitation needs the rig's PhysicalParams (for g, l and theta0)")
 
     def apply(self, m, d) -> None:
         qpos, qvel, qfrc = d.qpos, d.qvel, d.qfrc_passive
@@ -104,9 +105,9 @@ class PythonPassive:
 
     def add(self, m, excitation=None, physical: PhysicalParams | None = None) -> None:
         if wall_declaration(m) is None:
-            raise ValueError("the model declares no wall force (custom numeric `sloshval_wall`)")
+            raise InputError("the model declares no wall force (custom numeric `sloshval_wall`)")
         if model_has_native(m):
-            raise ValueError("the model carries the native plugin: the Python callback would add its forces twice")
+            raise InputError("the model carries the native plugin: the Python callback would add its forces twice")
         self._jobs[m._address] = _Job(m, excitation, physical)
 
     def _job(self, m):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+from sloshval.core.errors import InputError
 from sloshval.core.options import check_integrator
 from sloshval.engines.mujoco.model import check_rig
 from sloshval.model.params import PhysicalParams
@@ -170,11 +171,11 @@ def step_plan(physical: PhysicalParams, dt_out: float, timestep: float | None, r
         timestep = wall_timestep(physical.n, beta, amplitude, rig, physical.time_scale, integrator)
     if isinstance(timestep, bool) or not (isinstance(timestep, (int, float)) and math.isfinite(timestep)
                                           and timestep > 0):
-        raise ValueError(f"`timestep` must be a finite number of seconds > 0, got {timestep!r}")
+        raise InputError(f"`timestep` must be a finite number of seconds > 0, got {timestep!r}")
     interval = dt_out / physical.time_scale
     ratio = interval / timestep - 1e-9
     if not ratio < MAX_STEPS:
-        raise ValueError(f"`timestep` {timestep!r} s is too small for `dt_out` {dt_out!r}: more than {MAX_STEPS} "
+        raise InputError(f"`timestep` {timestep!r} s is too small for `dt_out` {dt_out!r}: more than {MAX_STEPS} "
                          f"steps per output sample")
     nsub = max(1, int(math.ceil(ratio)))
     return interval / nsub, nsub

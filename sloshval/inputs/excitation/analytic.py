@@ -15,6 +15,7 @@ from typing import ClassVar, final
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.base import (
     AXIS_FIELD,
     Excitation,
@@ -188,10 +189,10 @@ class Random(Excitation):
     def __post_init__(self):
         validate_fields(self)
         if self.count > MAX_RANDOM_COUNT:
-            raise ValueError(f"`random.count` must be an integer in [1, {MAX_RANDOM_COUNT}] (every force evaluation "
+            raise InputError(f"`random.count` must be an integer in [1, {MAX_RANDOM_COUNT}] (every force evaluation "
                              f"sums `count` cosines), got {self.count}")
         if not self.omega_max > self.omega_min:
-            raise ValueError(f"`random.omega_max` must be > `random.omega_min` = {self.omega_min!r}, "
+            raise InputError(f"`random.omega_max` must be > `random.omega_min` = {self.omega_min!r}, "
                              f"got {self.omega_max!r}")
         rng = np.random.default_rng(self.seed)
         width = (self.omega_max - self.omega_min) / self.count

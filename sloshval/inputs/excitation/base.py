@@ -29,6 +29,8 @@ from typing import ClassVar, final
 
 import numpy as np
 
+from sloshval.core.errors import InputError
+
 __all__ = [
     "Excitation", "NoExcitation", "Sum", "physical_force", "MISSING", "NUMBER_RE",
     "spec_field", "internal_field", "validate_fields", "axis_forces", "AXIS_FIELD",
@@ -63,31 +65,31 @@ def _check_value(kind: str, name: str, check: str, choices: tuple, value):
     where = f"`{kind}.{name}`"
     if check in ("number", "positive", "nonnegative"):
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise ValueError(f"{where} must be a finite number, got {value!r} ({type(value).__name__})")
+            raise InputError(f"{where} must be a finite number, got {value!r} ({type(value).__name__})")
         v = float(value)
         if not math.isfinite(v):
-            raise ValueError(f"{where} must be a finite number, got {value!r}")
+            raise InputError(f"{where} must be a finite number, got {value!r}")
         if check == "positive" and not v > 0.0:
-            raise ValueError(f"{where} must be > 0, got {value!r}")
+            raise InputError(f"{where} must be > 0, got {value!r}")
         if check == "nonnegative" and v < 0.0:
-            raise ValueError(f"{where} must be >= 0, got {value!r}")
+            raise InputError(f"{where} must be >= 0, got {value!r}")
         return v
     if check == "count":
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 1:
-            raise ValueError(f"{where} must be an integer >= 1, got {value!r} ({type(value).__name__})")
+            raise InputError(f"{where} must be an integer >= 1, got {value!r} ({type(value).__name__})")
         return int(value)
     if check == "seed":
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 0:
-            raise ValueError(f"{where} must be an integer >= 0, got {value!r} ({type(value).__name__})")
+            raise InputError(f"{where} must be an integer >= 0, got {value!r} ({type(value).__name__})")
         return int(value)
     if check in ("string", "choice"):
         if not isinstance(value, str):
-            raise ValueError(f"{where} must be a string, got {value!r} ({type(value).__name__})")
+            raise InputError(f"{where} must be a string, got {value!r} ({type(value).__name__})")
         if check == "choice" and value not in choices:
             allowed = ", ".join(repr(c) for c in choices)
-            raise ValueError(f"{where} must be one of {allowed}, got {value!r}")
+            raise InputError(f"{where} must be one of {allowed}, got {value!r}")
         if check == "string" and not value.strip():
-            raise ValueError(f"{where} must be a non-empty string, got {value!r}")
+            raise InputError(f"{where} must be a non-empty string, got {value!r}")
         return value
     raise AssertionError(f"unknown field check {check!r}")
 
@@ -202,10 +204,10 @@ class Sum(Excitation):
         flat = []
         for term in self.parts:
             if not isinstance(term, Excitation):
-                raise ValueError(f"`sum` terms must be excitations, got {term!r} ({type(term).__name__})")
+                raise InputError(f"`sum` terms must be excitations, got {term!r} ({type(term).__name__})")
             flat.extend(term.terms())
         if not flat:
-            raise ValueError("`sum` needs at least one term")
+            raise InputError("`sum` needs at least one term")
         object.__setattr__(self, "parts", tuple(flat))
 
     def terms(self) -> tuple[Excitation, ...]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 from sloshval.core.checks import finite, positive
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth
 from sloshval.model.params import DimensionlessParams
 
@@ -26,7 +27,7 @@ FORCING_KINDS = ("lateral", "parametric")
 
 def check_kind(kind) -> str:
     if kind not in FORCING_KINDS:
-        raise ValueError(f"`kind` must be 'lateral' (f_x = p0 tau(t/a)) or 'parametric' (f_y = p0 cos(pi t/a)), "
+        raise InputError(f"`kind` must be 'lateral' (f_x = p0 tau(t/a)) or 'parametric' (f_y = p0 cos(pi t/a)), "
                          f"got {kind!r}")
     return kind
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 from sloshval.inputs.excitation.base import Excitation, NoExcitation
 from sloshval.inputs.excitation.python import Python
@@ -29,7 +30,7 @@ def as_excitation(obj) -> Excitation:
         return obj
     if callable(obj):
         return Python.from_callable(obj)
-    raise ValueError(f"an excitation must be an Excitation, a callable of t_bar or None, got {obj!r} "
+    raise InputError(f"an excitation must be an Excitation, a callable of t_bar or None, got {obj!r} "
                      f"({type(obj).__name__})")
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import ClassVar, final
 
 from sloshval.core.checks import show
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.base import Excitation, internal_field, spec_field, validate_fields
 
 __all__ = ["Python"]
@@ -24,7 +25,7 @@ __all__ = ["Python"]
 def _load_target(target: str) -> Callable:
     module_name, sep, attr = target.rpartition(":")
     if not sep or not module_name or not attr:
-        raise ValueError(f"`python.target` must read 'package.module:function' (or 'file.py:function'), got {target!r}")
+        raise InputError(f"`python.target` must read 'package.module:function' (or 'file.py:function'), got {target!r}")
     try:
         if module_name.endswith(".py"):
             spec = importlib.util.spec_from_file_location(f"_sloshval_target_{abs(hash(module_name))}", module_name)
@@ -35,15 +36,15 @@ def _load_target(target: str) -> Callable:
         else:
             module = importlib.import_module(module_name)
     except (Exception, SystemExit) as exc:  # any failure while importing the user's module is a bad target
-        raise ValueError(f"`python.target` {target!r}: module {module_name!r} does not import: "
+        raise InputError(f"`python.target` {target!r}: module {module_name!r} does not import: "
                          f"{_failure(exc)}") from None
     obj = module
     for part in attr.split("."):
         if not hasattr(obj, part):
-            raise ValueError(f"`python.target` {target!r}: module {module_name!r} has no attribute {attr!r}")
+            raise InputError(f"`python.target` {target!r}: module {module_name!r} has no attribute {attr!r}")
         obj = getattr(obj, part)
     if not callable(obj):
-        raise ValueError(f"`python.target` {target!r} is not callable ({type(obj).__name__})")
+        raise InputError(f"`python.target` {target!r} is not callable ({type(obj).__name__})")
     return obj
 
 
@@ -60,10 +61,10 @@ def _two_numbers(target: str, t, value) -> tuple[float, float]:
         fx, fy = value
         fx, fy = float(fx), float(fy)
     except (TypeError, ValueError):
-        raise ValueError(f"`python.target` {target!r} must return two numbers (fx, fy), got {show(value)} "
+        raise InputError(f"`python.target` {target!r} must return two numbers (fx, fy), got {show(value)} "
                          f"at t_bar={float(t)!r}") from None
     if not (math.isfinite(fx) and math.isfinite(fy)):
-        raise ValueError(f"`python.target` {target!r} returned non-finite ({fx!r}, {fy!r}) at t_bar={float(t)!r}")
+        raise InputError(f"`python.target` {target!r} returned non-finite ({fx!r}, {fy!r}) at t_bar={float(t)!r}")
     return fx, fy
 
 
@@ -85,7 +86,7 @@ class Python(Excitation):
         validate_fields(self)
         fn = self.function if self.function is not None else _load_target(self.target)
         if not callable(fn):
-            raise ValueError(f"`python.function` must be callable, got {fn!r}")
+            raise InputError(f"`python.function` must be callable, got {fn!r}")
         object.__setattr__(self, "function", fn)
         self._call(0.0)
 
@@ -98,7 +99,7 @@ class Python(Excitation):
         try:
             value = self.function(t)
         except (Exception, SystemExit) as exc:  # sys.exit() in the user's function is the user's error too
-            raise ValueError(f"`python.target` {self.target!r} failed at t_bar={float(t)!r}: "
+            raise InputError(f"`python.target` {self.target!r} failed at t_bar={float(t)!r}: "
                              f"{_failure(exc)}") from None
         return _two_numbers(self.target, t, value)
 

@@ -67,7 +67,7 @@ def kind_fields(kind: str) -> list[FieldInfo]:
 
 def _kind_class(kind) -> type[Excitation]:
     if not isinstance(kind, str):
-        raise ValueError(f"excitation `kind` must be a string, got {kind!r} ({type(kind).__name__})")
+        raise InputError(f"excitation `kind` must be a string, got {kind!r} ({type(kind).__name__})")
     if kind not in KINDS:
         hint = did_you_mean(kind, KINDS, value=True, cutoff=0.5)
         raise InputError(f"unknown excitation kind {kind!r}{hint} (known: {', '.join(KINDS)})")
@@ -114,13 +114,13 @@ def excitation_from_spec(spec, base_dir=None, *, allow_python: bool = False) -> 
         check_no_python(spec)
     if isinstance(spec, (list, tuple)):
         if not spec:
-            raise ValueError("an excitation list must have at least one entry")
+            raise InputError("an excitation list must have at least one entry")
         terms = [excitation_from_spec(s, base_dir, allow_python=allow_python) for s in spec]
         return terms[0] if len(terms) == 1 else Sum(tuple(terms))
     if not isinstance(spec, dict):
-        raise ValueError(f"an excitation must be a table with a `kind`, got {spec!r} ({type(spec).__name__})")
+        raise InputError(f"an excitation must be a table with a `kind`, got {spec!r} ({type(spec).__name__})")
     if "kind" not in spec:
-        raise ValueError(f"an excitation table needs a `kind` (one of {', '.join(KINDS)}), got keys {sorted(spec)}")
+        raise InputError(f"an excitation table needs a `kind` (one of {', '.join(KINDS)}), got keys {sorted(spec)}")
     kind = spec["kind"]
     fields = kind_fields(kind)
     allowed = {f.name for f in fields}
@@ -132,7 +132,7 @@ def excitation_from_spec(spec, base_dir=None, *, allow_python: bool = False) -> 
                          f"{', '.join(f.name for f in fields) or '(none)'}")
     missing = [f.name for f in fields if f.required and f.name not in given]
     if missing:
-        raise ValueError(f"`{kind}` needs field `{missing[0]}` ({_field_doc(kind, missing[0])}); "
+        raise InputError(f"`{kind}` needs field `{missing[0]}` ({_field_doc(kind, missing[0])}); "
                          f"required: {', '.join(f.name for f in fields if f.required)}")
     if kind == "table" and isinstance(given.get("path"), str):
         given["path"] = _resolve(given["path"], base_dir)
@@ -168,7 +168,7 @@ def _tokens(text: str):
         m = _TOKEN_RE.match(text, pos)
         if not m or m.end() == pos:
             col = pos + len(text[pos:]) - len(text[pos:].lstrip()) + 1
-            raise ValueError(f"excitation spec {text!r}: unexpected character {text[col - 1]!r} at column {col}")
+            raise InputError(f"excitation spec {text!r}: unexpected character {text[col - 1]!r} at column {col}")
         col = m.start(m.lastgroup) + 1
         if m.group("str") is not None:
             raw = m.group("str")[1:-1]
@@ -198,7 +198,7 @@ def parse_excitation(text: str, base_dir=None, *, allow_python: bool = False) ->
     term is refused unless ``allow_python`` (see the module docstring).
     """
     if not isinstance(text, str) or not text.strip():
-        raise ValueError(f"excitation spec must be a non-empty string like 'harmonic(axis=x, amplitude=0.07, "
+        raise InputError(f"excitation spec must be a non-empty string like 'harmonic(axis=x, amplitude=0.07, "
                          f"omega=1.3)', got {text!r}")
     toks = _tokens(text)
     i = 0
@@ -207,10 +207,10 @@ def parse_excitation(text: str, base_dir=None, *, allow_python: bool = False) ->
     def expect(kind_, what):
         nonlocal i
         if i >= len(toks):
-            raise ValueError(f"excitation spec {text!r}: expected {what} at the end")
+            raise InputError(f"excitation spec {text!r}: expected {what} at the end")
         tok = toks[i]
         if tok[0] != kind_:
-            raise ValueError(f"excitation spec {text!r}: expected {what} at column {tok[2]}, got {tok[1]!r}")
+            raise InputError(f"excitation spec {text!r}: expected {what} at column {tok[2]}, got {tok[1]!r}")
         i += 1
         return tok
 
@@ -226,18 +226,18 @@ def parse_excitation(text: str, base_dir=None, *, allow_python: bool = False) ->
                     key = expect("word", "a field name")
                     expect("=", f"'=' after `{key[1]}`")
                     if i >= len(toks):
-                        raise ValueError(f"excitation spec {text!r}: expected a value for `{key[1]}` at the end")
+                        raise InputError(f"excitation spec {text!r}: expected a value for `{key[1]}` at the end")
                     tok = toks[i]
                     if tok[0] == "str":
                         value = tok[1]
                     elif tok[0] == "word":
                         value = _word_value(tok[1])
                     else:
-                        raise ValueError(f"excitation spec {text!r}: expected a value for `{key[1]}` at column "
+                        raise InputError(f"excitation spec {text!r}: expected a value for `{key[1]}` at column "
                                          f"{tok[2]}, got {tok[1]!r}")
                     i += 1
                     if key[1] in spec:
-                        raise ValueError(f"excitation spec {text!r}: field `{key[1]}` given twice")
+                        raise InputError(f"excitation spec {text!r}: field `{key[1]}` given twice")
                     spec[key[1]] = value
                     if i < len(toks) and toks[i][0] == ",":
                         i += 1
@@ -249,7 +249,7 @@ def parse_excitation(text: str, base_dir=None, *, allow_python: bool = False) ->
             i += 1
             continue
         if i < len(toks):
-            raise ValueError(f"excitation spec {text!r}: expected '+' or the end at column {toks[i][2]}, "
+            raise InputError(f"excitation spec {text!r}: expected '+' or the end at column {toks[i][2]}, "
                              f"got {toks[i][1]!r}")
         break
     return excitation_from_spec(specs if len(specs) > 1 else specs[0], base_dir, allow_python=allow_python)

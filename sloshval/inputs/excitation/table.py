@@ -17,6 +17,7 @@ from typing import ClassVar, final
 
 import numpy as np
 
+from sloshval.core.errors import InputError
 from sloshval.core.textfile import MiB, decimal, excerpt, read_text, shorten
 from sloshval.inputs.excitation.base import Excitation, internal_field, spec_field, validate_fields
 
@@ -32,7 +33,7 @@ def _read_table(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     try:
         text = read_text(path, "table", MAX_TABLE_BYTES)
     except ValueError as exc:
-        raise ValueError(f"`table.path`: {exc}") from None
+        raise InputError(f"`table.path`: {exc}") from None
     rows: list[tuple[float, float, float]] = []
     header_seen = False
     reader = csv.reader(io.StringIO(text, newline=""))
@@ -42,7 +43,7 @@ def _read_table(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         except StopIteration:
             break
         except csv.Error as exc:  # a cell over csv's field limit (128 KiB), a NUL byte, a broken quote
-            raise ValueError(f"{path}:{reader.line_num}: not a CSV row: {shorten(str(exc), 60)}") from None
+            raise InputError(f"{path}:{reader.line_num}: not a CSV row: {shorten(str(exc), 60)}") from None
         lineno = reader.line_num
         if not cells or all(not c.strip() for c in cells) or cells[0].lstrip().startswith("#"):
             continue
@@ -52,11 +53,11 @@ def _read_table(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 # a header naming none of t, fx, fy is no table's: quote nothing of that file
                 got = f", got `{shorten(','.join(names))}`" if set(names) & {"t", "fx", "fy"} else \
                     "; this does not look like a table"
-                raise ValueError(f"{path}:{lineno}: the header must be `t,fx,fy`{got}")
+                raise InputError(f"{path}:{lineno}: the header must be `t,fx,fy`{got}")
             header_seen = True
             continue
         if len(cells) != 3:
-            raise ValueError(f"{path}:{lineno}: expected 3 cells (t, fx, fy), got {len(cells)}: "
+            raise InputError(f"{path}:{lineno}: expected 3 cells (t, fx, fy), got {len(cells)}: "
                              f"{excerpt(','.join(cells))}")
         values = []
         for col, (name, cell) in enumerate(zip(("t", "fx", "fy"), cells), 1):
@@ -64,22 +65,22 @@ def _read_table(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 v = decimal(cell)
             except ValueError as exc:
                 if str(exc) == "is not finite":
-                    raise ValueError(f"{path}:{lineno}: `{name}` must be finite, got {excerpt(cell)} "
+                    raise InputError(f"{path}:{lineno}: `{name}` must be finite, got {excerpt(cell)} "
                                      f"(column {col})") from None
                 why = "" if str(exc) == "is not a number" else f"it {exc}; "
-                raise ValueError(f"{path}:{lineno}: `{name}` is not a number: {excerpt(cell)} ({why}column {col}; "
+                raise InputError(f"{path}:{lineno}: `{name}` is not a number: {excerpt(cell)} ({why}column {col}; "
                                  f"expected a number such as 0.25 or -1.5e-3)") from None
             if not math.isfinite(v):
-                raise ValueError(f"{path}:{lineno}: `{name}` must be finite, got {excerpt(cell)}")
+                raise InputError(f"{path}:{lineno}: `{name}` must be finite, got {excerpt(cell)}")
             values.append(v)
         if rows and not values[0] > rows[-1][0]:
-            raise ValueError(f"{path}:{lineno}: times must increase strictly, got t={shorten(cells[0])} "
+            raise InputError(f"{path}:{lineno}: times must increase strictly, got t={shorten(cells[0])} "
                              f"after t={rows[-1][0]!r}")
         rows.append(tuple(values))
     if not header_seen:
-        raise ValueError(f"{path}:1: the file is empty; expected the header `t,fx,fy` and at least two rows")
+        raise InputError(f"{path}:1: the file is empty; expected the header `t,fx,fy` and at least two rows")
     if len(rows) < 2:
-        raise ValueError(f"{path}: at least two data rows are needed to interpolate, got {len(rows)}")
+        raise InputError(f"{path}: at least two data rows are needed to interpolate, got {len(rows)}")
     data = np.array(rows)
     return data[:, 0].copy(), data[:, 1].copy(), data[:, 2].copy()
 
@@ -121,11 +122,11 @@ class Table(Excitation):
         """A table from arrays (checked as a file would be)."""
         t, fx, fy = (np.asarray(a, dtype=float).reshape(-1) for a in (t, fx, fy))
         if not (t.size == fx.size == fy.size) or t.size < 2:
-            raise ValueError(f"`table`: t, fx, fy must have one equal length >= 2, got {t.size}, {fx.size}, {fy.size}")
+            raise InputError(f"`table`: t, fx, fy must have one equal length >= 2, got {t.size}, {fx.size}, {fy.size}")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(fx)) and np.all(np.isfinite(fy))):
-            raise ValueError("`table`: t, fx, fy must be finite")
+            raise InputError("`table`: t, fx, fy must be finite")
         if not np.all(np.diff(t) > 0):
-            raise ValueError("`table`: times must increase strictly")
+            raise InputError("`table`: times must increase strictly")
         return cls(path=path, units=units, data=(t, fx, fy))
 
     @property
@@ -139,7 +140,7 @@ class Table(Excitation):
 
     def _require_bound(self):
         if not self.is_bound:
-            raise ValueError(f"`table` {self.path!r} is in physical units: bind it to a rig "
+            raise InputError(f"`table` {self.path!r} is in physical units: bind it to a rig "
                              f"(excitation.bind(physical_params)) before evaluating it")
 
     def span(self) -> tuple[float, float]:

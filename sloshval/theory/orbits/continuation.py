@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sloshval.core.errors import InputError
+
 __all__ = ["Branch", "continue_branch", "tangent", "newton_correct", "fd_jacobian"]
 
 
@@ -177,24 +179,24 @@ def continue_branch(F: Callable, u0, jac: Callable | None = None, tangent0=None,
     """
     u0 = np.asarray(u0, dtype=float).reshape(-1)
     if u0.size < 2 or not np.all(np.isfinite(u0)):
-        raise ValueError(f"`u0` must be a vector of >= 2 finite numbers, got {u0!r}")
+        raise InputError(f"`u0` must be a vector of >= 2 finite numbers, got {u0!r}")
     dim = u0.size
     p = param_index % dim
     for name, v in (("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max)):
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"`{name}` must be a finite number > 0, got {v!r}")
+            raise InputError(f"`{name}` must be a finite number > 0, got {v!r}")
     if not ds_min <= ds <= ds_max:
-        raise ValueError(f"need ds_min <= ds <= ds_max, got ds_min={ds_min!r}, ds={ds!r}, ds_max={ds_max!r}")
+        raise InputError(f"need ds_min <= ds <= ds_max, got ds_min={ds_min!r}, ds={ds!r}, ds_max={ds_max!r}")
     if int(max_steps) < 1:
-        raise ValueError(f"`max_steps` must be >= 1, got {max_steps!r}")
+        raise InputError(f"`max_steps` must be >= 1, got {max_steps!r}")
     bounds = dict(bounds or {})
     for key, (lo, hi) in bounds.items():
         if not lo < hi:
-            raise ValueError(f"`bounds[{key}]` must be (lo, hi) with lo < hi, got {(lo, hi)!r}")
+            raise InputError(f"`bounds[{key}]` must be (lo, hi) with lo < hi, got {(lo, hi)!r}")
 
     f0 = np.asarray(F(u0), dtype=float)
     if f0.size != dim - 1:
-        raise ValueError(f"F must return {dim - 1} equations for u of size {dim}, got {f0.size}")
+        raise InputError(f"F must return {dim - 1} equations for u of size {dim}, got {f0.size}")
     # correct the start with the parameter component held
     e_p = np.zeros(dim)
     e_p[p] = 1.0

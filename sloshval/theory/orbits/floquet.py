@@ -32,6 +32,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import linear_sum_assignment
 
+from sloshval.core.errors import InputError
+
 __all__ = ["monodromy", "multipliers", "remove_trivial_pair", "FloquetResult", "floquet", "decide_stability"]
 
 
@@ -45,7 +47,7 @@ SHOOT_RTOL = 1e-11
 def _check_tol(name: str, value) -> float:
     v = float(value)
     if not (math.isfinite(v) and 0.0 < v < 1.0):
-        raise ValueError(f"`{name}` must be a number in (0, 1), got {value!r}")
+        raise InputError(f"`{name}` must be a number in (0, 1), got {value!r}")
     return v
 
 
@@ -59,10 +61,10 @@ def monodromy(rhs, jac, y0, T: float, rtol: float = 1e-11, atol: float = 1e-12, 
     y0 = np.asarray(y0, dtype=float).reshape(-1)
     d = y0.size
     if d == 0 or not np.all(np.isfinite(y0)):
-        raise ValueError(f"`y0` must be a non-empty vector of finite numbers, got {y0!r}")
+        raise InputError(f"`y0` must be a non-empty vector of finite numbers, got {y0!r}")
     T = float(T)
     if not (math.isfinite(T) and T > 0.0):
-        raise ValueError(f"`T` (the period) must be a finite number > 0, got {T!r}")
+        raise InputError(f"`T` (the period) must be a finite number > 0, got {T!r}")
     rtol = _check_tol("rtol", rtol)
     atol = _check_tol("atol", atol)
 
@@ -86,7 +88,7 @@ def multipliers(Phi) -> np.ndarray:
     """Eigenvalues of the monodromy matrix, largest modulus first."""
     Phi = np.asarray(Phi, dtype=float)
     if Phi.ndim != 2 or Phi.shape[0] != Phi.shape[1]:
-        raise ValueError(f"`Phi` must be a square matrix, got shape {Phi.shape}")
+        raise InputError(f"`Phi` must be a square matrix, got shape {Phi.shape}")
     m = np.linalg.eigvals(Phi)
     return m[np.argsort(-np.abs(m), kind="stable")]
 
@@ -101,7 +103,7 @@ def remove_trivial_pair(Phi) -> np.ndarray:
     Phi = np.asarray(Phi, dtype=float)
     d = Phi.shape[0]
     if d < 2:
-        raise ValueError(f"a trivial pair needs a monodromy of size >= 2, got {Phi.shape}")
+        raise InputError(f"a trivial pair needs a monodromy of size >= 2, got {Phi.shape}")
     coeffs = np.real(np.poly(Phi))
     quotient, _ = np.polydiv(coeffs, np.array([1.0, -2.0, 1.0]))
     if d == 2:
@@ -181,10 +183,10 @@ def floquet(rhs, jac, y0, T: float, rtol: float = 1e-11, atol: float | None = No
     atol = rtol / 10.0 if atol is None else _check_tol("atol", atol)
     factors = sorted(float(f) for f in check_factors)
     if not factors or factors[0] <= 1.0:
-        raise ValueError(f"`check_factors` must be numbers > 1 (looser tolerances), got {check_factors!r}")
+        raise InputError(f"`check_factors` must be numbers > 1 (looser tolerances), got {check_factors!r}")
     rtols = [rtol] + [rtol * f for f in factors]
     if rtols[-1] >= 1.0:
-        raise ValueError(f"`rtol` * max(`check_factors`) must stay below 1, got {rtols[-1]!r}")
+        raise InputError(f"`rtol` * max(`check_factors`) must stay below 1, got {rtols[-1]!r}")
     runs = []
     for r in rtols:
         yT, Phi = monodromy(rhs, jac, y0, T, rtol=r, atol=atol * r / rtol, t0=t0)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth, excitation_period
 from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum
 from sloshval.inputs.excitation.forcing import (
@@ -178,7 +178,7 @@ def _initial_guess(params, kind, p0, W, guess):
     if g.size == 4 and not damped:
         return g[2:]
     if g.size != want or not np.all(np.isfinite(g)):
-        raise ValueError(f"`guess` must be a ForcedRoot, v0 = (v1, v2) or y0 = (x1, x2, v1, v2) of finite numbers, "
+        raise InputError(f"`guess` must be a ForcedRoot, v0 = (v1, v2) or y0 = (x1, x2, v1, v2) of finite numbers, "
                          f"got {guess!r}")
     return g
 
@@ -260,7 +260,7 @@ def _forced_orbit(params, kind, p0, W, guess, rtol, stability, tol, max_iter) ->
     if guess is None:
         sttt = forced_sttt(params, kind, p0, W)
         if not sttt.roots:
-            raise ValueError(f"no guess given and the STTT has no root at Omega0={W!r}: {sttt.reason}")
+            raise InputError(f"no guess given and the STTT has no root at Omega0={W!r}: {sttt.reason}")
         guess = max(sttt.roots, key=lambda r: abs(r.A01))
     if not isinstance(guess, ForcedRoot):
         u, res, it = _shoot(params, kind, p0, W, _initial_guess(params, kind, p0, W, guess), rtol, tol, max_iter)
@@ -337,7 +337,7 @@ def scale_frequency(excitation: Excitation, factor: float) -> Excitation:
         return dataclasses.replace(excitation, a=excitation.a / factor)
     if isinstance(excitation, NoExcitation):
         return excitation
-    raise ValueError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
+    raise InputError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
                      f"(harmonic, saw-tooth or commensurate sums of them)")
 
 
@@ -347,17 +347,17 @@ def _general_curve(params, excitation, p0, value_range, start, ds, ds_max, max_s
     from sloshval.theory.orbits.forced_periodic import continue_periodic  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
 
     if p0 is not None:
-        raise ValueError(f"`p0` must be None with an excitation as `kind` (its amplitude is the excitation's own), "
+        raise InputError(f"`p0` must be None with an excitation as `kind` (its amplitude is the excitation's own), "
                          f"got {p0!r}")
     if isinstance(periods, bool) or not (isinstance(periods, int) and periods >= 1):
-        raise ValueError(f"`periods` must be an integer >= 1 (the response period in forcing periods), got {periods!r}")
+        raise InputError(f"`periods` must be an integer >= 1 (the response period in forcing periods), got {periods!r}")
     T_ref = excitation_period(excitation)
     if T_ref is None:
-        raise ValueError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
+        raise InputError(f"`kind`: the excitation {excitation.describe()!r} is not periodic with a known period "
                          f"(harmonic, saw-tooth or commensurate sums of them)")
     lo, hi = (float(v) for v in value_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
-        raise ValueError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {value_range!r}")
+        raise InputError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {value_range!r}")
     w_ref = 2.0 * math.pi / T_ref
 
     def excitation_at(w):
@@ -370,7 +370,7 @@ def _general_curve(params, excitation, p0, value_range, start, ds, ds_max, max_s
     if start is not None:
         guess = np.asarray(start, dtype=float).reshape(-1)
         if guess.size != 4 or not np.all(np.isfinite(guess)):
-            raise ValueError(f"`start` must be a state y0 = (x1, x2, v1, v2) of finite numbers or None with an "
+            raise InputError(f"`start` must be a state y0 = (x1, x2, v1, v2) of finite numbers or None with an "
                              f"excitation as `kind`, got {start!r}")
     w0 = lo if direction > 0 else hi
     branch = continue_periodic(system_at, (lo, hi), w0, samples_at=lambda w: PEAK_SAMPLES - 1, model="eq14",
@@ -421,26 +421,26 @@ def forced_response_curve(params: DimensionlessParams, kind, p0: float | None, O
         return _general_curve(params, kind, p0, Omega0_range, start, ds, ds_max, max_steps, rtol, stability,
                               direction, periods)
     if periods != 1:
-        raise ValueError(f"`periods` is for an excitation as `kind`; the paper's forcings fix their response period "
+        raise InputError(f"`periods` is for an excitation as `kind`; the paper's forcings fix their response period "
                          f"4a, got {periods!r}")
     params = check_params(params)
     kind = check_kind(kind)
     p0 = check_p0(p0)
     lo, hi = (float(v) for v in Omega0_range)
     if not (0.0 < lo < hi and math.isfinite(hi)):
-        raise ValueError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {Omega0_range!r}")
+        raise InputError(f"`Omega0_range` must be (lo, hi) with 0 < lo < hi, got {Omega0_range!r}")
     damped = _damped(params)
     if start is None:
         W0 = lo if direction > 0 else hi
         sttt = forced_sttt(params, kind, p0, W0)
         if not sttt.roots:
-            raise ValueError(f"no `start` given and the STTT has no root at Omega0={W0!r}: {sttt.reason}")
+            raise InputError(f"no `start` given and the STTT has no root at Omega0={W0!r}: {sttt.reason}")
         small = min(sttt.roots, key=lambda r: abs(r.A01))
         # plain Newton from the smallest root: near-linear there, its orbit is the one nearby
         start = forced_orbit(params, kind, p0, W0, guess=np.concatenate([[0.0, 0.0], small.A0 / small.a]),
                              rtol=rtol, stability=False)
     elif not isinstance(start, ForcedOrbit):
-        raise ValueError(f"`start` must be a ForcedOrbit or None, got {type(start).__name__}")
+        raise InputError(f"`start` must be a ForcedOrbit or None, got {type(start).__name__}")
     k = 4 if damped else 2
     s0 = np.concatenate([start.x0, start.v0]) if damped else np.array(start.v0)
     u0 = np.concatenate([s0, [start.Omega0]])

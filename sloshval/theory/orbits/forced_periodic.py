@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.model.equations import Eq14, FullModel, PaperFull
 from sloshval.theory.orbits.continuation import continue_branch
 from sloshval.theory.orbits.shooting import damped_newton
@@ -67,7 +67,7 @@ def orbit_equations(model: str, params, excitation, scale=None):
     if model == "full":
         physical = params.to_physical(scale) if scale is not None else params.to_physical()
         return PaperFull(FullModel(physical, excitation))
-    raise ValueError(f"`model` must be 'eq14' or 'full', got {model!r}")
+    raise InputError(f"`model` must be 'eq14' or 'full', got {model!r}")
 
 
 def orbit_system(model: str, params, excitation, scale=None):
@@ -178,7 +178,7 @@ def continue_periodic(system_at: Callable[[float], tuple], value_range, start_va
     """
     lo, hi = (float(v) for v in value_range)
     if not lo < hi:
-        raise ValueError(f"`value_range` must be (lo, hi) with lo < hi, got {value_range!r}")
+        raise InputError(f"`value_range` must be (lo, hi) with lo < hi, got {value_range!r}")
 
     def models_at(value):
         params, exc, T, scale = system_at(value)

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.model.equations import Eq14
 from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams
@@ -42,7 +42,7 @@ __all__ = ["FreeOrbit", "free_orbit", "backbone", "Backbone", "quarter_shoot", "
 
 def _check_branch(branch) -> str:
     if branch not in ("in", "out"):
-        raise ValueError(f"`branch` must be 'in' (in-phase) or 'out' (out-of-phase), got {branch!r}")
+        raise InputError(f"`branch` must be 'in' (in-phase) or 'out' (out-of-phase), got {branch!r}")
     return branch
 
 
@@ -50,7 +50,7 @@ def _free_params(params: DimensionlessParams) -> DimensionlessParams:
     if not isinstance(params, DimensionlessParams):
         raise TypeError(f"`params` must be a DimensionlessParams, got {type(params).__name__}")
     if params.delta1 != 0.0 or params.delta2 != 0.0:
-        raise ValueError(f"free periodic orbits need an undamped system: got delta1={params.delta1!r}, "
+        raise InputError(f"free periodic orbits need an undamped system: got delta1={params.delta1!r}, "
                          f"delta2={params.delta2!r} (both must be 0)")
     return params
 
@@ -225,7 +225,7 @@ def _solve_family_point(params, branch, amplitude, period, guess, rtol, energy=N
     if guess is not None:
         g = np.asarray(guess, dtype=float).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)) or not g[2] > 0:
-            raise ValueError(f"`guess` must be (v01, v02, a) with a > 0, got {guess!r}")
+            raise InputError(f"`guess` must be (v01, v02, a) with a > 0, got {guess!r}")
         guesses.append(("given", g))
     if amplitude is not None:
         sg = _sttt_guess(params, branch, amplitude)
@@ -283,13 +283,13 @@ def free_orbit(params: DimensionlessParams, branch: str, *, amplitude: float | N
     _check_branch(branch)
     given = [k for k, v in (("amplitude", amplitude), ("period", period), ("energy", energy)) if v is not None]
     if len(given) != 1:
-        raise ValueError(f"give exactly one of `amplitude`, `period` and `energy`, got {given or 'none'}")
+        raise InputError(f"give exactly one of `amplitude`, `period` and `energy`, got {given or 'none'}")
     for name, val in (("amplitude", amplitude), ("period", period), ("energy", energy)):
         if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float, np.floating))
                                 or not math.isfinite(val) or not val > 0):
-            raise ValueError(f"`{name}` must be a finite number > 0, got {val!r}")
+            raise InputError(f"`{name}` must be a finite number > 0, got {val!r}")
     if not (isinstance(rtol, float) and 1e-14 <= rtol <= 1e-6):
-        raise ValueError(f"`rtol` must be a float in [1e-14, 1e-6], got {rtol!r}")
+        raise InputError(f"`rtol` must be a float in [1e-14, 1e-6], got {rtol!r}")
     u, yT, res, it, how = _solve_family_point(params, branch, amplitude, period, guess, rtol, energy)
     return _finish(params, branch, u, yT, res, rtol, stability, {"newton_iterations": it, "guess": how})
 
@@ -364,14 +364,14 @@ def backbone(params: DimensionlessParams, branch: str, amplitudes=None, *, ampli
     params = _free_params(params)
     _check_branch(branch)
     if (amplitudes is None) == (amplitude_range is None):
-        raise ValueError("give exactly one of `amplitudes` (a list) and `amplitude_range` (lo, hi)")
+        raise InputError("give exactly one of `amplitudes` (a list) and `amplitude_range` (lo, hi)")
     eq = Eq14(params)
     rows = []
     message = ""
     if amplitudes is not None:
         amps = np.asarray(amplitudes, dtype=float).reshape(-1)
         if amps.size == 0 or not np.all(np.isfinite(amps)) or not np.all(amps > 0):
-            raise ValueError(f"`amplitudes` must be finite numbers > 0, got {amplitudes!r}")
+            raise InputError(f"`amplitudes` must be finite numbers > 0, got {amplitudes!r}")
         first = free_orbit(params, branch, amplitude=float(amps[0]), rtol=rtol, stability=False)
         u = np.array([first.v0[0], first.v0[1], first.a])
         for A in amps:
@@ -381,7 +381,7 @@ def backbone(params: DimensionlessParams, branch: str, amplitudes=None, *, ampli
     else:
         lo, hi = (float(x) for x in amplitude_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-            raise ValueError(f"`amplitude_range` must be (lo, hi) with 0 < lo < hi, got {amplitude_range!r}")
+            raise InputError(f"`amplitude_range` must be (lo, hi) with 0 < lo < hi, got {amplitude_range!r}")
         first = free_orbit(params, branch, amplitude=lo, rtol=rtol, stability=False)
 
         F, J = _family_equations(eq, rtol)

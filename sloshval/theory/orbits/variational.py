@@ -26,6 +26,8 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sloshval.core.errors import InputError
+
 __all__ = ["plain_rhs", "augmented_rhs", "variational_period", "PARAM_STEP"]
 
 #: relative step of the central difference df/ds at fixed (t, y)
@@ -132,10 +134,10 @@ def variational_period(eq, y0, T: float, rtol: float, atol: float, *, eq_minus=N
     ``sloshval.theory.orbits.floquet.monodromy``)."""
     y0 = np.asarray(y0, dtype=float).reshape(4)
     if column and h is None:
-        raise ValueError("variational_period: the parameter column needs the step h")
+        raise InputError("variational_period: the parameter column needs the step h")
     z0 = np.concatenate([y0, _EYE, np.zeros(4)] if column else [y0, _EYE])
     if not (math.isfinite(T) and T > 0.0) or not np.all(np.isfinite(y0)):
-        raise ValueError(f"variational_period: need a finite y0 and T > 0, got y0={y0!r}, T={T!r}")
+        raise InputError(f"variational_period: need a finite y0 and T > 0, got y0={y0!r}, T={T!r}")
     fun = augmented_rhs(eq, eq_minus, eq_plus, h, exc_minus=exc_minus, exc_plus=exc_plus) if column else \
         augmented_rhs(eq)
     sol = solve_ivp(fun, (0.0, float(T)), z0, method="DOP853", rtol=rtol,

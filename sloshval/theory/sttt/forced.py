@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.forcing import (
     check_kind,
     check_omega0,
@@ -67,7 +68,7 @@ def omega_p_sq(params: DimensionlessParams, p: float) -> tuple[float, float]:
     c0 = float(np.linalg.det(Kp))
     disc = c1 * c1 - 4.0 * c2 * c0
     if disc < 0.0:
-        raise ValueError(f"det(K + p P - s B) = 0 has complex roots (discriminant {disc!r}) for p={p!r}")
+        raise InputError(f"det(K + p P - s B) = 0 has complex roots (discriminant {disc!r}) for p={p!r}")
     r = math.sqrt(disc)
     # stable pair: the larger-magnitude root from the sum, the other from the product
     big = (c1 + math.copysign(r, c1)) / (2.0 * c2)
@@ -90,7 +91,7 @@ def omega_p_sq_paper(params: DimensionlessParams, p: float) -> tuple[float, floa
     rad = (D * D - p * g * S + p * (nu * nu - lam) / (1.0 - mu)
            + 0.25 * p * p * ((1 + lam) ** 2 - 4 * lam * mu) / (1 - mu) ** 2)
     if rad < 0.0:
-        raise ValueError(f"the closed form of omega_p has a negative radicand {rad!r} for p={p!r}")
+        raise InputError(f"the closed form of omega_p has a negative radicand {rad!r} for p={p!r}")
     c = S - 0.5 * p * g
     return c - math.sqrt(rad), c + math.sqrt(rad)
 

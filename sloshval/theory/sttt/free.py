@@ -46,6 +46,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from sloshval.core.checks import finite
+from sloshval.core.errors import InputError
 from sloshval.inputs.orbit import BRANCHES, DEFAULT_ORDER
 from sloshval.model.equations import jacobian_N, matrix_B, matrix_K, vector_N
 from sloshval.model.modes import linear_modes
@@ -60,14 +61,14 @@ __all__ = ["FreeSTTT", "free_sttt", "component_first_order", "branch_interval", 
 
 def _check_branch(branch) -> str:
     if branch not in BRANCHES:
-        raise ValueError(f"`branch` must be 'in' (in-phase, omega1 < Omega0 < nu) or 'out' "
+        raise InputError(f"`branch` must be 'in' (in-phase, omega1 < Omega0 < nu) or 'out' "
                          f"(out-of-phase, Omega0 > omega2), got {branch!r}")
     return branch
 
 
 def _check_order(order) -> int:
     if isinstance(order, bool) or order not in (1, 2):
-        raise ValueError(f"`order` must be 1 or 2 (first or second STTT approximation), got {order!r}")
+        raise InputError(f"`order` must be 1 or 2 (first or second STTT approximation), got {order!r}")
     return int(order)
 
 
@@ -152,7 +153,7 @@ class FreeSTTT:
 
     def _require_valid(self):
         if not self.valid:
-            raise ValueError(f"the STTT series ({self.branch}-phase, order {self.order}) is not meaningful here: "
+            raise InputError(f"the STTT series ({self.branch}-phase, order {self.order}) is not meaningful here: "
                              f"{self.reason}")
 
     def trajectory(self, t_end: float, dt_out: float, t0: float = 0.0) -> Trajectory:
@@ -301,18 +302,18 @@ def free_sttt(params: DimensionlessParams, branch: str = "in", *, Omega0: float 
     order = _check_order(order)
     given = {k: v for k, v in (("Omega0", Omega0), ("detuning", detuning), ("amplitude", amplitude)) if v is not None}
     if len(given) != 1:
-        raise ValueError(f"give exactly one of `Omega0`, `detuning`, `amplitude`, got {sorted(given) or 'none'}")
+        raise InputError(f"give exactly one of `Omega0`, `detuning`, `amplitude`, got {sorted(given) or 'none'}")
     (name, value), = given.items()
     value = finite(f"`{name}`", value)
     if name == "Omega0":
         if not value > 0:
-            raise ValueError(f"`Omega0` must be > 0, got {value!r}")
+            raise InputError(f"`Omega0` must be > 0, got {value!r}")
         return _solve(params, branch, value * value, order)
     if name == "detuning":
         wsq = linear_modes(params).omega(branch) ** 2
         return _solve(params, branch, wsq + value, order)
     if not value > 0:
-        raise ValueError(f"`amplitude` (the pendulum amplitude x1hat) must be > 0, got {value!r}")
+        raise InputError(f"`amplitude` (the pendulum amplitude x1hat) must be > 0, got {value!r}")
     return _solve_amplitude(params, branch, value, order)
 
 
@@ -327,7 +328,7 @@ def component_first_order(params: DimensionlessParams, Omega0_sq: float) -> dict
     W = Omega0_sq
     rhs = n * lam * (1 - mu) * (W - w1sq) * (W - w2sq) / (W - nu**2)  # eq. (48)
     if not rhs / beta > 0:
-        raise ValueError(f"`Omega0_sq` = {Omega0_sq!r}: eq. (48) gives beta A01^(2n-2) = {rhs!r} <= 0 (no real root)")
+        raise InputError(f"`Omega0_sq` = {Omega0_sq!r}: eq. (48) gives beta A01^(2n-2) = {rhs!r} <= 0 (no real root)")
     A01 = (rhs / beta) ** (1.0 / (2 * n - 2))
     A02 = lam * mu * W / (nu**2 - W) * A01  # eq. (47)
     h0 = 2.0 / W

@@ -89,7 +89,7 @@ CLAIM_RULE = ("the engines measuring the claimed quantity must agree to half a u
 def claim_tolerance(claim: Claim) -> float:
     """The tolerance ``CLAIM_RULE`` gives a claim: half its ``unit``."""
     if not (isinstance(claim.unit, (int, float)) and math.isfinite(claim.unit) and claim.unit > 0):
-        raise ValueError(f"claim {claim.text!r}: `unit` must be a finite number > 0, got {claim.unit!r}")
+        raise InputError(f"claim {claim.text!r}: `unit` must be a finite number > 0, got {claim.unit!r}")
     return 0.5 * float(claim.unit)
 
 
@@ -111,14 +111,14 @@ class Check:
 
     def __post_init__(self):
         if not (isinstance(self.name, str) and self.name.strip()):
-            raise ValueError(f"a check needs a name, got {self.name!r}")
+            raise InputError(f"a check needs a name, got {self.name!r}")
         if not (isinstance(self.reason, str) and self.reason.strip()):
-            raise ValueError(f"check `{self.name}`: a bound needs its reason")
+            raise InputError(f"check `{self.name}`: a bound needs its reason")
         if self.relation not in _RELATIONS:
-            raise ValueError(f"check `{self.name}`: `relation` must be one of {', '.join(_RELATIONS)}, "
+            raise InputError(f"check `{self.name}`: `relation` must be one of {', '.join(_RELATIONS)}, "
                              f"got {self.relation!r}")
         if isinstance(self.bound, bool) or not isinstance(self.bound, (int, float)) or math.isnan(self.bound):
-            raise ValueError(f"check `{self.name}`: `bound` must be a number, got {self.bound!r}")
+            raise InputError(f"check `{self.name}`: `bound` must be a number, got {self.bound!r}")
 
     def number(self) -> float:
         """The value as a float (NaN when it is not a number)."""
@@ -175,7 +175,7 @@ class Measurement:
                 raise TypeError(f"`checks` must hold Check objects, got {type(c).__name__}")
         names = [c.name for c in checks]
         if len(set(names)) != len(names):
-            raise ValueError(f"`checks` names must be distinct, got {names}")
+            raise InputError(f"`checks` names must be distinct, got {names}")
         object.__setattr__(self, "checks", checks)
 
 
@@ -202,16 +202,16 @@ class Case:
 
     def __post_init__(self):
         if not self.reason.strip():
-            raise ValueError(f"case `{self.id}`: a tolerance needs its reason")
+            raise InputError(f"case `{self.id}`: a tolerance needs its reason")
         tols = self.tolerance.items() if isinstance(self.tolerance, Mapping) else (("tolerance", self.tolerance),)
         if isinstance(self.tolerance, Mapping) and not self.tolerance:
-            raise ValueError(f"case `{self.id}`: a tolerance per engine pair needs at least one pair")
+            raise InputError(f"case `{self.id}`: a tolerance per engine pair needs at least one pair")
         for name, tol in tols:
             if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol >= 0 and math.isfinite(tol)):
-                raise ValueError(f"case `{self.id}`: {name} must be finite and >= 0, got {tol!r}")
+                raise InputError(f"case `{self.id}`: {name} must be finite and >= 0, got {tol!r}")
         if self.seconds is not None and not (isinstance(self.seconds, (int, float)) and not isinstance(
                 self.seconds, bool) and self.seconds > 0 and math.isfinite(self.seconds)):
-            raise ValueError(f"case `{self.id}`: `seconds` must be a finite number > 0 or None, got {self.seconds!r}")
+            raise InputError(f"case `{self.id}`: `seconds` must be a finite number > 0 or None, got {self.seconds!r}")
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,7 @@ _REGISTRY: dict[str, Case] = {}
 
 def register(case: Case) -> Case:
     if case.id in _REGISTRY and _REGISTRY[case.id] is not case:
-        raise ValueError(f"case id `{case.id}` is registered twice")
+        raise InputError(f"case id `{case.id}` is registered twice")
     _REGISTRY[case.id] = case
     return case
 
