@@ -56,11 +56,6 @@ def stray(folder) -> list[str]:
     return out
 
 
-def run_cli(capsys, argv):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
 
 def assert_one_line_error(code, out, err, match, status=2, command="run"):
     assert code == status, err
@@ -81,31 +76,31 @@ SILENT = [
 
 
 @pytest.mark.parametrize("name,excitation,match", SILENT, ids=[s[0] for s in SILENT])
-def test_silent_wrong_results_become_errors(tmp_path, capsys, name, excitation, match):
+def test_silent_wrong_results_become_errors(tmp_path, cli, name, excitation, match):
     extra = "scipy_rtol = 0.5\n" if name == "loose-rtol" else ""
     path = tmp_path / "s.toml"
     path.write_text(scenario_text(run_extra=extra, excitation=excitation))
     out_dir = tmp_path / "out"
-    code, out, err = run_cli(capsys, ["run", str(path), "--allow-python", "--out", str(out_dir)])
+    code, out, err = cli(["run", str(path), "--allow-python", "--out", str(out_dir)])
     assert_one_line_error(code, out, err, match)
     assert not out_dir.exists() and not stray(tmp_path)
 
 
-def test_engines_disagreeing_warn_and_fail_under_strict(tmp_path, capsys):
+def test_engines_disagreeing_warn_and_fail_under_strict(tmp_path, cli):
     path = tmp_path / "s.toml"
     path.write_text(scenario_text().replace('engines = ["scipy-eq14"]', 'engines = ["scipy", "mujoco-tree"]')
                     .replace("t_end = 2.0", "t_end = 0.5"))
     out_dir = tmp_path / "out"
     # the two solve the same equations; at the default tolerance they agree (no warning)
-    code, out, err = run_cli(capsys, ["run", str(path), "--json"])
+    code, out, err = cli(["run", str(path), "--json"])
     assert code == 0 and err == "" and json.loads(out)["disagreements"] == []
     # at a tolerance far below MuJoCo's RK4 error they disagree: a warning, exit 0, files written
-    code, out, err = run_cli(capsys, ["run", str(path), "--tolerance", "1e-15", "--out", str(out_dir)])
+    code, out, err = cli(["run", str(path), "--tolerance", "1e-15", "--out", str(out_dir)])
     assert code == 0 and "warning: engines scipy and mujoco-tree disagree: max |dx|" in err
     assert sorted(os.listdir(out_dir)) == ["mujoco-tree.csv", "scipy.csv"]
     # --strict: exit status 1, one error line, nothing written
     strict_dir = tmp_path / "strict"
-    code, out, err = run_cli(capsys, ["run", str(path), "--tolerance", "1e-15", "--strict", "--out", str(strict_dir),
+    code, out, err = cli(["run", str(path), "--tolerance", "1e-15", "--strict", "--out", str(strict_dir),
                                       "--json"])
     assert code == 1 and "sloshval run: error: --strict: 1 engine pair(s) disagree" in err
     assert json.loads(out)["error"]["field"] == "--tolerance"
@@ -135,7 +130,7 @@ OUTPUTS = [
 
 
 @pytest.mark.parametrize("extra,match", OUTPUTS, ids=[m for _, m in OUTPUTS])
-def test_output_targets_are_checked_before_computing(tmp_path, capsys, monkeypatch, extra, match):
+def test_output_targets_are_checked_before_computing(tmp_path, cli, monkeypatch, extra, match):
     _targets(tmp_path)
     path = tmp_path / "s.toml"
     path.write_text(scenario_text())
@@ -144,7 +139,7 @@ def test_output_targets_are_checked_before_computing(tmp_path, capsys, monkeypat
     before = sorted(os.listdir(tmp_path))
     calls = []
     monkeypatch.setattr("sloshval.commands.run.run_engine", lambda *a: calls.append(a))
-    code, out, err = run_cli(capsys, ["run", str(path), *extra])
+    code, out, err = cli(["run", str(path), *extra])
     assert_one_line_error(code, out, err, match)
     assert calls == []  # refused before any engine ran
     assert sorted(os.listdir(tmp_path)) == before and os.listdir(tmp_path / "out_with_dir") == ["scipy.csv"]
@@ -162,12 +157,12 @@ def test_output_targets_are_checked_before_computing(tmp_path, capsys, monkeypat
     (["validate", "--jobs", "0"], r"--jobs must be an integer >= 1, got 0", None),
     (["validate", "--jobs", "-3"], r"--jobs must be an integer >= 1, got -3", None),
 ])
-def test_validate_outputs_and_jobs_are_refused_up_front(tmp_path, capsys, monkeypatch, argv, match, command):
+def test_validate_outputs_and_jobs_are_refused_up_front(tmp_path, cli, monkeypatch, argv, match, command):
     _targets(tmp_path)
     monkeypatch.chdir(tmp_path)
     argv = [{"PLAIN": str(tmp_path / "plain_file"), "DIR": str(tmp_path / "a_dir.rrd")}.get(a, a) for a in argv]
     monkeypatch.setattr("sloshval.commands.validate.run_cases", lambda *a, **k: pytest.fail("cases ran"))
-    code, out, err = run_cli(capsys, argv)
+    code, out, err = cli(argv)
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err and re.search(match, err), err
     assert not stray(tmp_path)
 
@@ -269,7 +264,7 @@ CRASHES = [
 
 
 @pytest.mark.parametrize("name,file,pieces,extra,match", CRASHES, ids=[c[0] for c in CRASHES])
-def test_crashes_and_hangs_become_one_line_errors(tmp_path, capsys, name, file, pieces, extra, match):
+def test_crashes_and_hangs_become_one_line_errors(tmp_path, cli, name, file, pieces, extra, match):
     _files(tmp_path)
     if file is None:
         text = scenario_text(**pieces)
@@ -282,7 +277,7 @@ def test_crashes_and_hangs_become_one_line_errors(tmp_path, capsys, name, file, 
         path = file if os.path.isabs(file) else tmp_path / file
     out_dir = tmp_path / "out"
     start = time.perf_counter()
-    code, out, err = run_cli(capsys, ["run", str(path), "--out", str(out_dir)])
+    code, out, err = cli(["run", str(path), "--out", str(out_dir)])
     assert time.perf_counter() - start < 60  # refused up front, never a hang
     assert_one_line_error(code, out, err, match)
     assert not out_dir.exists() and not stray(tmp_path)
@@ -293,16 +288,16 @@ def test_crashes_and_hangs_become_one_line_errors(tmp_path, capsys, name, file, 
     (["modes", "--mu", "1e-320"], r"`mu` must lie in \(0, 1\) and within \[1e-09, 1 - 1e-09\] .*got 1e-320"),
     (["modes", "--mu", "0.9999999999999"], r"`mu` must lie .* got 0.9999999999999"),
 ])
-def test_modes_degenerate_parameters(capsys, argv, match):
-    code, out, err = run_cli(capsys, argv)
+def test_modes_degenerate_parameters(cli, argv, match):
+    code, out, err = cli(argv)
     assert_one_line_error(code, out, err, match, command="modes")
 
 
-def test_forced_shooting_work_is_bounded(capsys, monkeypatch):
+def test_forced_shooting_work_is_bounded(cli, monkeypatch):
     # the real budget (MAX_SHOOT_EVALUATIONS) takes about a minute of shooting at p0 = 1e6
     # (test_forced_huge_p0_finishes in the slow run); a small one shows the same path quickly
     monkeypatch.setattr("sloshval.theory.orbits.forced.MAX_SHOOT_EVALUATIONS", 3000)
-    code, out, err = run_cli(capsys, ["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
+    code, out, err = cli(["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
     assert code == 0 and err == ""
     exact = json.loads(out)["roots"][0]["exact"]
     assert exact["valid"] is False and "the shooting spent 3000 evaluations" in exact["reason"]
@@ -310,9 +305,9 @@ def test_forced_shooting_work_is_bounded(capsys, monkeypatch):
 
 
 @pytest.mark.slow
-def test_forced_huge_p0_finishes(capsys):
+def test_forced_huge_p0_finishes(cli):
     start = time.perf_counter()
-    code, out, err = run_cli(capsys, ["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
+    code, out, err = cli(["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
     assert code == 0 and time.perf_counter() - start < 300
     assert "the shooting spent 100000 evaluations" in json.loads(out)["roots"][0]["exact"]["reason"]
 
@@ -365,7 +360,7 @@ MESSAGES = [
 
 
 @pytest.mark.parametrize("what,match", MESSAGES, ids=[m[0] for m in MESSAGES])
-def test_messages_name_the_file_and_show_numbers_as_numbers(tmp_path, capsys, what, match):
+def test_messages_name_the_file_and_show_numbers_as_numbers(tmp_path, cli, what, match):
     _files(tmp_path)
     if what.startswith("TABLE:"):
         path = tmp_path / "s.toml"
@@ -375,16 +370,16 @@ def test_messages_name_the_file_and_show_numbers_as_numbers(tmp_path, capsys, wh
         path.write_text(scenario_text(excitation=_exc(f'kind = "python"\ntarget = "{FUNCS}:{what[3:]}"')))
     else:
         path = tmp_path / what
-    code, out, err = run_cli(capsys, ["run", str(path), "--allow-python", "--out", str(tmp_path / "out")])
+    code, out, err = cli(["run", str(path), "--allow-python", "--out", str(tmp_path / "out")])
     assert_one_line_error(code, out, err, match)
     assert "np.float64" not in err and len(err) < 600  # short excerpts only
     assert not (tmp_path / "out").exists()
 
 
-def test_mid_run_numbers_are_numbers(tmp_path, capsys):
+def test_mid_run_numbers_are_numbers(tmp_path, cli):
     path = tmp_path / "s.toml"
     path.write_text(scenario_text(excitation=_exc(f'kind = "python"\ntarget = "{FUNCS}:exits_late"\n')))
-    code, out, err = run_cli(capsys, ["run", str(path), "--allow-python"])
+    code, out, err = cli(["run", str(path), "--allow-python"])
     assert code == 2 and "np.float64" not in err and re.search(r"t_bar=1\.\d+:", err)
 
 
@@ -394,9 +389,9 @@ def test_mid_run_numbers_are_numbers(tmp_path, capsys):
     (["validate", "--jobs", "0", "--json"], "--jobs", 0.0),
     (["modes", "--beta", "abc", "--json"], "--beta", None),
 ])
-def test_json_errors_are_one_object_on_stdout(capsys, argv, field, value):
+def test_json_errors_are_one_object_on_stdout(cli, argv, field, value):
     argv = ["/no/such/scenario.toml" if a == "NOFILE" else a for a in argv]
-    code, out, err = run_cli(capsys, argv)
+    code, out, err = cli(argv)
     assert code == 2 and err.count("\n") == 1
     obj = json.loads(out)
     assert set(obj) == {"error"} and set(obj["error"]) == {"message", "field", "value"}
@@ -410,13 +405,13 @@ def test_relative_paths_are_documented_in_help(capsys):
     assert "relative to the current folder" in text and "to the scenario file's folder" in text
 
 
-def test_scenario_relative_table_path_resolves_against_its_folder(tmp_path, monkeypatch, capsys):
+def test_scenario_relative_table_path_resolves_against_its_folder(tmp_path, monkeypatch, cli):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "force.csv").write_text("t,fx,fy\n0,0,0\n5,0.01,0\n")
     path = tmp_path / "sub" / "s.toml"
     path.write_text(scenario_text(excitation=_exc('kind = "table"\npath = "force.csv"')))
     monkeypatch.chdir(tmp_path)  # the current folder holds no force.csv
-    code, out, err = run_cli(capsys, ["run", "sub/s.toml", "--out", "o"])
+    code, out, err = cli(["run", "sub/s.toml", "--out", "o"])
     assert code == 0, err
     assert sorted(os.listdir(tmp_path / "o")) == ["scipy-eq14.csv"]
 
@@ -431,25 +426,25 @@ def recording(tmp_path):
     return path
 
 
-def test_view_refuses_a_file_that_is_not_a_recording(tmp_path, capsys):
+def test_view_refuses_a_file_that_is_not_a_recording(tmp_path, cli):
     fake = tmp_path / "fake.rrd"
     fake.write_text("hello")
-    code, out, err = run_cli(capsys, ["view", str(fake), "--web"])
+    code, out, err = cli(["view", str(fake), "--web"])
     assert_one_line_error(code, out, err, r"fake.rrd' is not a rerun recording", command="view")
-    code, out, err = run_cli(capsys, ["view", str(tmp_path / "notes.txt")])
+    code, out, err = cli(["view", str(tmp_path / "notes.txt")])
     assert code == 2 and "does not exist" in err
     (tmp_path / "notes.txt").write_text("x")
-    code, out, err = run_cli(capsys, ["view", str(tmp_path / "notes.txt"), "--web"])
+    code, out, err = cli(["view", str(tmp_path / "notes.txt"), "--web"])
     assert_one_line_error(code, out, err, r"the file name must end in \.rrd", command="view")
 
 
-def test_view_reports_a_taken_port_at_once(recording, capsys):
+def test_view_reports_a_taken_port_at_once(recording, cli):
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
         port = s.getsockname()[1]
         start = time.perf_counter()
-        code, out, err = run_cli(capsys, ["view", str(recording), "--web", "--port", str(port)])
+        code, out, err = cli(["view", str(recording), "--web", "--port", str(port)])
         assert time.perf_counter() - start < 5
     assert_one_line_error(code, out, err, rf"`--port {port}`: 127.0.0.1:{port} is in use", command="view")
 
@@ -499,7 +494,7 @@ def test_viewer_child_dies_with_a_killed_parent(recording):
                 pass
 
 
-def test_rrd_names_follow_one_rule(tmp_path, capsys):
+def test_rrd_names_follow_one_rule(tmp_path, cli):
     sc = tmp_path / "s.toml"
     sc.write_text(textwrap.dedent(BASE))
     messages = []
@@ -509,7 +504,7 @@ def test_rrd_names_follow_one_rule(tmp_path, capsys):
         cwd = os.getcwd()
         os.chdir(tmp_path)
         try:
-            code, out, err = run_cli(capsys, argv)
+            code, out, err = cli(argv)
         finally:
             os.chdir(cwd)
         assert code == 2, err
@@ -666,18 +661,18 @@ def _lines_of(path) -> list[str]:
 
 
 @pytest.mark.parametrize("name,data,secrets", ECHO, ids=[e[0] for e in ECHO])
-def test_echo_errors_quote_nothing_they_read(tmp_path, capsys, name, data, secrets):
+def test_echo_errors_quote_nothing_they_read(tmp_path, cli, name, data, secrets):
     data = data(tmp_path) if callable(data) else data
     if not os.path.exists(data):
         pytest.skip(f"{data} does not exist here")
-    code, out, err = run_cli(capsys, ["fit", _fit_scenario(tmp_path), "--data", data, "--fit", "delta1"])
+    code, out, err = cli(["fit", _fit_scenario(tmp_path), "--data", data, "--fit", "delta1"])
     assert_clean_error(code, out, err, "fit", re.escape(data))
     for piece in secrets or [s.decode("latin-1")[:12] for s in _lines_of(data)]:
         assert piece not in err, err
     assert len(err) < 400
 
 
-def test_echo_table_path_quotes_no_unrelated_file(tmp_path, capsys):
+def test_echo_table_path_quotes_no_unrelated_file(tmp_path, cli):
     secret = tmp_path / "notes.txt"
     secret.write_text(f"{SECRET}:x:0:0\n")
     path = tmp_path / "s.toml"
@@ -685,7 +680,7 @@ def test_echo_table_path_quotes_no_unrelated_file(tmp_path, capsys):
         if not os.path.exists(target):
             continue
         path.write_text(scenario_text(excitation=_exc(f'kind = "table"\npath = "{target}"')))
-        code, out, err = run_cli(capsys, ["run", str(path)])
+        code, out, err = cli(["run", str(path)])
         assert_clean_error(code, out, err, "run", r"the header must be `t,fx,fy`; this does not look like a table")
         assert "root:x" not in err and SECRET[:12] not in err
 
@@ -700,7 +695,7 @@ READER = [
 
 
 @pytest.mark.parametrize("name,data,match", READER, ids=[r[0] for r in READER])
-def test_reader_every_user_file_is_bounded_and_regular(tmp_path, capsys, name, data, match):
+def test_reader_every_user_file_is_bounded_and_regular(tmp_path, cli, name, data, match):
     os.mkfifo(tmp_path / "fifo.csv")
     (tmp_path / "a_folder").mkdir()
     scenario = _fit_scenario(tmp_path)
@@ -710,14 +705,14 @@ def test_reader_every_user_file_is_bounded_and_regular(tmp_path, capsys, name, d
     if not os.path.isabs(data):
         data = str(tmp_path / data)
     start = time.perf_counter()
-    code, out, err = run_cli(capsys, ["fit", scenario, "--data", data, "--fit", "delta1"])
+    code, out, err = cli(["fit", scenario, "--data", data, "--fit", "delta1"])
     assert time.perf_counter() - start < 30  # refused at once: nothing blocks on the FIFO or reads /dev/zero
     assert_clean_error(code, out, err, "fit", match)
 
 
-def test_reader_record_size_is_bounded(tmp_path, capsys, monkeypatch):
+def test_reader_record_size_is_bounded(tmp_path, cli, monkeypatch):
     monkeypatch.setattr("sloshval.fit.data.MAX_RECORD_BYTES", 1000)
-    code, out, err = run_cli(capsys, ["fit", _fit_scenario(tmp_path), "--data", _record_with(tmp_path, "0.5"),
+    code, out, err = cli(["fit", _fit_scenario(tmp_path), "--data", _record_with(tmp_path, "0.5"),
                                       "--fit", "delta1"])
     assert_clean_error(code, out, err, "fit", r"cell.csv: the data file is \d+ bytes, more than the 1000 bytes")
 
@@ -738,16 +733,16 @@ NUMBERS = [
 
 
 @pytest.mark.parametrize("name,cell,where,match", NUMBERS, ids=[n[0] for n in NUMBERS])
-def test_numbers_a_data_file_takes_one_syntax(tmp_path, capsys, name, cell, where, match):
+def test_numbers_a_data_file_takes_one_syntax(tmp_path, cli, name, cell, where, match):
     if where == "table":
         (tmp_path / "num.csv").write_text(f"t,fx,fy\n0,0,0\n5,{cell},0\n")
         path = tmp_path / "s.toml"
         path.write_text(scenario_text(excitation=_exc('kind = "table"\npath = "num.csv"')))
-        code, out, err = run_cli(capsys, ["run", str(path), "--out", str(tmp_path / "out")])
+        code, out, err = cli(["run", str(path), "--out", str(tmp_path / "out")])
         command = "run"
     else:
         data = _record_with(tmp_path, cell, "t" if where == "data-t" else "x1")
-        code, out, err = run_cli(capsys, ["fit", _fit_scenario(tmp_path), "--data", data, "--fit", "delta1"])
+        code, out, err = cli(["fit", _fit_scenario(tmp_path), "--data", data, "--fit", "delta1"])
         command = "fit"
     assert_clean_error(code, out, err, command, match)
     assert not (tmp_path / "out").exists()
@@ -766,13 +761,13 @@ TANK = [
 
 
 @pytest.mark.parametrize("name,argv,match", TANK, ids=[t[0] for t in TANK])
-def test_tank_values_the_tank_fixes_are_not_overridden(tmp_path, capsys, name, argv, match):
+def test_tank_values_the_tank_fixes_are_not_overridden(tmp_path, cli, name, argv, match):
     if "THETA0" in argv:
         with open(TANKER) as fh:
             text = fh.read().replace("[tank]\n", "[tank]\ntheta0 = 5.0\n", 1)
         (tmp_path / "t.toml").write_text(text)
         argv = [argv[0], str(tmp_path / "t.toml")]
-    code, out, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "out")])
+    code, out, err = cli([*argv, "--out", str(tmp_path / "out")])
     assert_clean_error(code, out, err, argv[0], match)
     assert not (tmp_path / "out").exists()
 
@@ -812,14 +807,14 @@ def test_internals_stay_inside(tmp_path, capfd, monkeypatch, name, argv, match, 
 @pytest.mark.parametrize("exc,absent", [(OverflowError("math range error"), "OverflowError"),
                                         (ZeroDivisionError("float division by zero"), "ZeroDivisionError"),
                                         (MemoryError("Unable to allocate 45.8 TiB"), "MemoryError")])
-def test_internals_exception_names_are_not_messages(tmp_path, capsys, monkeypatch, exc, absent):
+def test_internals_exception_names_are_not_messages(tmp_path, cli, monkeypatch, exc, absent):
     def boom(*a):
         raise exc
 
     monkeypatch.setattr("sloshval.commands.run.run_engine", boom)
     path = tmp_path / "s.toml"
     path.write_text(scenario_text())
-    code, out, err = run_cli(capsys, ["run", str(path)])
+    code, out, err = cli(["run", str(path)])
     assert_clean_error(code, out, err, "run")
     assert absent not in err and "numeric failure" not in err
 
@@ -901,8 +896,8 @@ FIT = [
 
 
 @pytest.mark.parametrize("name,beta,extra,verdict,fits,words", FIT, ids=[f[0] for f in FIT])
-def test_fit_a_model_that_does_not_fit_identifies_nothing(fit_record, capsys, name, beta, extra, verdict, fits, words):
-    code, out, err = run_cli(capsys, ["fit", _decay_scenario(fit_record, beta), "--data", str(fit_record / "rec.csv"),
+def test_fit_a_model_that_does_not_fit_identifies_nothing(fit_record, cli, name, beta, extra, verdict, fits, words):
+    code, out, err = cli(["fit", _decay_scenario(fit_record, beta), "--data", str(fit_record / "rec.csv"),
                                       "--fit", "delta1", "--engine", "scipy-eq14", "--starts", "1", *extra, "--json"])
     assert code == 0, err
     d = json.loads(out)
@@ -926,11 +921,11 @@ FIT_REFUSED = [
 
 
 @pytest.mark.parametrize("name,value,extra,match", FIT_REFUSED, ids=[f[0] for f in FIT_REFUSED])
-def test_fit_records_and_options_that_cannot_give_a_fit_are_refused(fit_record, tmp_path, capsys, name, value, extra,
+def test_fit_records_and_options_that_cannot_give_a_fit_are_refused(fit_record, tmp_path, cli, name, value, extra,
                                                                     match):
     data = str(fit_record / "rec.csv")
     if value is not None:
         data = _write(tmp_path / "flat.csv", "t,x1\n" + "".join(f"{0.1 * k:.1f},{value}\n" for k in range(121)))
     scenario = _decay_scenario(tmp_path, 1.0, "".join(extra))
-    code, out, err = run_cli(capsys, ["fit", scenario, "--data", data, "--fit", "delta1", "--engine", "scipy-eq14"])
+    code, out, err = cli(["fit", scenario, "--data", data, "--fit", "delta1", "--engine", "scipy-eq14"])
     assert_clean_error(code, out, err, "fit", match)

@@ -26,7 +26,6 @@ import time
 
 import pytest
 
-from sloshval.cli import main
 from sloshval.sweeps import run as sweep_run
 from sloshval.sweeps import theory as sweep_theory
 from sloshval.sweeps.output import LOCK_NAME, lock_dir
@@ -73,11 +72,6 @@ def sweep_file(tmp_path):
     path.write_text(textwrap.dedent(SWEEP))
     return str(path)
 
-
-def run_cli(capsys, argv):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def assert_one_line(code, err, command, match):
@@ -132,14 +126,14 @@ SCHEDULERS = [
 
 
 @pytest.mark.parametrize("listener,match", [s[1:] for s in SCHEDULERS], ids=[s[0] for s in SCHEDULERS])
-def test_hang_a_scheduler_that_is_no_dask_scheduler_is_refused_in_seconds(sweep_file, tmp_path, capsys, monkeypatch,
+def test_hang_a_scheduler_that_is_no_dask_scheduler_is_refused_in_seconds(sweep_file, tmp_path, cli, monkeypatch,
                                                                           listener, match):
     monkeypatch.setattr(sweep_run, "HANDSHAKE_TIMEOUT", 1.0)
     _, port, stop = listener()
     out = tmp_path / "out"
     try:
         t0 = time.monotonic()
-        code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
+        code, text, err = cli(["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
                                            "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out)])
         wall = time.monotonic() - t0
     finally:
@@ -149,10 +143,10 @@ def test_hang_a_scheduler_that_is_no_dask_scheduler_is_refused_in_seconds(sweep_
     assert not out.exists()
 
 
-def _diverging_sweep(capsys, sweep_file, out):
-    code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.amplitude=0.4,0.5,1e6",
-                                       "--engine", "mujoco-tree", "--settle", "2", "--measure", "2", "--workers", "1",
-                                       "--quiet", "--out", str(out), "--json"])
+def _diverging_sweep(cli, sweep_file, out):
+    code, text, err = cli(["sweep", sweep_file, "--vary", "excitation.amplitude=0.4,0.5,1e6",
+                           "--engine", "mujoco-tree", "--settle", "2", "--measure", "2", "--workers", "1",
+                           "--quiet", "--out", str(out), "--json"])
     assert code == 0, err
     return json.loads(text)
 
@@ -160,7 +154,7 @@ def _diverging_sweep(capsys, sweep_file, out):
 NOTE = "continuation over excitation.amplitude = 0.4..0.5 only: the sweep's points diverged at 1e+06"
 
 
-def test_hang_a_diverging_swept_value_is_left_out_of_the_continuation(sweep_file, tmp_path, capsys, monkeypatch):
+def test_hang_a_diverging_swept_value_is_left_out_of_the_continuation(sweep_file, tmp_path, cli, monkeypatch):
     # the MuJoCo chains finish (the 1e6 points diverge); the continuation is asked only over the bounded values.
     # Its cost is not this test's business (the slow test below runs it): what it is asked is
     asked = []
@@ -170,18 +164,18 @@ def test_hang_a_diverging_swept_value_is_left_out_of_the_continuation(sweep_file
         raise sweep_theory.Budget("stopped here by the test")
 
     monkeypatch.setattr(forced_periodic, "continue_periodic", asked_only)
-    s = _diverging_sweep(capsys, sweep_file, tmp_path / "out")
+    s = _diverging_sweep(cli, sweep_file, tmp_path / "out")
     assert s["diverged"] >= 1 and asked == [(0.4, 0.5)]
     assert NOTE in s["continuation"]["notes"]
     assert {"points.parquet", "sweep.json", "sweep.png"} <= set(os.listdir(tmp_path / "out"))
 
 
 @pytest.mark.slow
-def test_hang_a_diverging_swept_value_ends_with_a_note(sweep_file, tmp_path, capsys, monkeypatch):
+def test_hang_a_diverging_swept_value_ends_with_a_note(sweep_file, tmp_path, cli, monkeypatch):
     # the real continuation, its budget made small so that the test ends in a minute (the rule is the same)
     monkeypatch.setattr(sweep_theory, "MAX_SHOOTS", 40)
     t0 = time.monotonic()
-    s = _diverging_sweep(capsys, sweep_file, tmp_path / "out")
+    s = _diverging_sweep(cli, sweep_file, tmp_path / "out")
     assert time.monotonic() - t0 < 300.0  # the audit's run never ended
     assert NOTE in s["continuation"]["notes"]
 
@@ -227,10 +221,10 @@ SIZES = [
 
 
 @pytest.mark.parametrize("argv,command,match", [s[1:] for s in SIZES], ids=[s[0] for s in SIZES])
-def test_hang_user_sized_work_is_capped_before_it_starts(tmp_path, capsys, monkeypatch, argv, command, match):
+def test_hang_user_sized_work_is_capped_before_it_starts(tmp_path, cli, monkeypatch, argv, command, match):
     monkeypatch.chdir(tmp_path)
     t0 = time.monotonic()
-    code, text, err = run_cli(capsys, argv)
+    code, text, err = cli(argv)
     assert_one_line(code, err, command, match.rstrip("$"))
     assert time.monotonic() - t0 < 30.0 and os.listdir(tmp_path) == []
 
@@ -298,17 +292,17 @@ def _table_sweep(tmp_path, rows):
     return str(path)
 
 
-def test_stale_a_changed_table_file_is_computed_again(tmp_path, capsys):
+def test_stale_a_changed_table_file_is_computed_again(tmp_path, cli):
     sc = _table_sweep(tmp_path, [(0, 0.0), (2, 0.3), (4, 0.0)])
     argv = ["sweep", sc, "--vary", "params.delta1=0.01,0.02", "--start", "scenario", "--settle-time", "0.5",
             "--measure-time", "1.0", *QUICK, "--out", str(tmp_path / "out"), "--json"]
-    code, text, err = run_cli(capsys, argv)
+    code, text, err = cli(argv)
     assert code == 0, err
     first = json.loads(text)
-    code, text, err = run_cli(capsys, argv)
+    code, text, err = cli(argv)
     assert code == 0 and json.loads(text)["reused_chains"] == 1  # unchanged: reused
     _table_sweep(tmp_path, [(0, 0.0), (2, 0.6), (4, 0.0)])  # the same scenario file, another record
-    code, text, err = run_cli(capsys, argv)
+    code, text, err = cli(argv)
     again = json.loads(text)
     assert code == 0 and again["reused_chains"] == 0, err
     assert [p["x1_max"] for p in again["points"]] != [p["x1_max"] for p in first["points"]]
@@ -334,29 +328,29 @@ def test_stale_a_changed_python_source_changes_the_chain_key(sweep_file, tmp_pat
     assert key_with("0.1") != key_with("0.2")  # the same target, another function body: another chain
 
 
-def test_wrong_one_axis_under_two_spellings_is_refused(sweep_file, tmp_path, capsys):
+def test_wrong_one_axis_under_two_spellings_is_refused(sweep_file, tmp_path, cli):
     out = tmp_path / "out"
-    code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", "--vary",
+    code, text, err = cli(["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", "--vary",
                                        "excitation[0].omega=1.8,2.1", *QUICK, "--out", str(out)])
     assert_one_line(code, err, "sweep", r"--vary names a PATH twice: 'excitation.omega' and 'excitation\[0\]\.omega' "
                                         r"\(one value, two spellings\)")
     assert not out.exists()
 
 
-def test_wrong_two_sweeps_on_one_out_the_second_is_refused_naming_the_holder(sweep_file, tmp_path, capsys):
+def test_wrong_two_sweeps_on_one_out_the_second_is_refused_naming_the_holder(sweep_file, tmp_path, cli):
     out = tmp_path / "out"
     out.mkdir()
     with lock_dir(str(out)):  # a sweep in progress on out/ (this process holds its lock)
         before = sorted(os.listdir(out))
         t0 = time.monotonic()
-        code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
+        code, text, err = cli(["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
                                            "--out", str(out)])
         assert time.monotonic() - t0 < 10.0  # at once, not after computing
         assert_one_line(code, err, "sweep", rf"--out '.*out': another sweep \(pid {os.getpid()}\) is writing into "
                                             r"this folder")
         assert sorted(os.listdir(out)) == before == [LOCK_NAME]
     assert os.listdir(out) == []  # the lock goes with its holder
-    code, text, err = run_cli(capsys, ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
+    code, text, err = cli(["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK,
                                        "--out", str(out)])
     assert code == 0, err and LOCK_NAME not in os.listdir(out)
 
@@ -386,17 +380,17 @@ CORRUPT = ["[]", "null"]  # the audit's two; other forms: test_runs_fuzz.py ("[]
 
 
 @pytest.mark.parametrize("content", CORRUPT)
-def test_wrong_a_corrupt_chain_file_is_computed_again(sweep_file, tmp_path, capsys, content):
+def test_wrong_a_corrupt_chain_file_is_computed_again(sweep_file, tmp_path, cli, content):
     out = tmp_path / "out"
     argv = ["sweep", sweep_file, "--vary", "excitation.omega=1.9,2.0", *QUICK, "--direction", "up", "--out", str(out),
             "--json"]
-    code, text, err = run_cli(capsys, argv)
+    code, text, err = cli(argv)
     assert code == 0, err
     good = json.loads(text)["points"]
     (chain,) = [f for f in os.listdir(out) if f.startswith("chain-")]
     key = chain[len("chain-"):-len(".json")]
     (out / chain).write_text(content.replace("KEY", key))
-    code, text, err = run_cli(capsys, argv)
+    code, text, err = cli(argv)
     assert code == 0 and "Traceback" not in err, err
     s = json.loads(text)
     assert s["reused_chains"] == 0 and s["points"] == good
@@ -428,9 +422,9 @@ def test_wrong_a_corrupt_continuation_file_is_computed_again(sweep_file, tmp_pat
     ("max_iter = 1.5", r"\[fit\] max_iter must be an integer in \[1, 1000\], got 1\.5"),
     ("seed = -1", r"\[fit\] seed must be an integer in \[0, "),
 ])
-def test_wrong_a_fit_table_value_is_one_line_naming_the_field(tmp_path, capsys, line, match):
+def test_wrong_a_fit_table_value_is_one_line_naming_the_field(tmp_path, cli, line, match):
     text = open(FIT_SCENARIO).read() + f"\n[fit]\n{line}\n"
     path = tmp_path / "fit.toml"
     path.write_text(text)
-    code, out, err = run_cli(capsys, ["fit", str(path), "--data", FIT_DATA, "--fit", "beta"])
+    code, out, err = cli(["fit", str(path), "--data", FIT_DATA, "--fit", "beta"])
     assert_one_line(code, err, "fit", match)
