@@ -30,7 +30,7 @@ test-slow: $(STAMP)
 
 # ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml)
 lint: $(STAMP)
-	$(VENV)/bin/ruff check sloshval viz tests models
+	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports
 
 bench: $(STAMP)

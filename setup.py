@@ -16,7 +16,7 @@ from setuptools import Extension, setup
 
 def _native_extension():
     try:
-        import mujoco
+        import mujoco  # noqa: PLC0415  (the build environment may lack mujoco: the extension is optional)
     except ImportError as exc:
         print(f"sloshval: not building the native plugin: mujoco is not importable at build time ({exc})",
               file=sys.stderr)
