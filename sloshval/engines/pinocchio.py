@@ -25,7 +25,9 @@ Dynamics: ``pinocchio.aba`` for the tree rig; for the parallelogram ``pinocchio.
 with the connect (converted by ``pinocchio.convertToRigidConstraintModel``) as a holonomic
 constraint held at the acceleration level, with Baumgarte stabilisation against drift
 (``BAUMGARTE``). Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's
-units), at ``pinocchio_rtol`` / ``pinocchio_atol``. No equation of motion of the project enters:
+units), at ``pinocchio_rtol`` / ``pinocchio_atol``; a trial stage whose wall force leaves the
+floating-point range answers NaN and DOP853 rejects the step (as for the scipy engine), so a loose
+rtol runs and a divergence ends as an EngineError. No equation of motion of the project enters:
 this module knows the MJCF file, the wall law and the excitation only.
 """
 
@@ -294,7 +296,10 @@ class _System:
         self.gravity = r.gravity.copy()
         self.prox = pin.ProximalSettings(PROXIMAL["accuracy"], PROXIMAL["mu"], PROXIMAL["max_iter"])
         self.tau = np.zeros(self.nv)
+        self.nan = np.full(self.nq + self.nv, np.nan)
         self.calls = 0
+        self.overflows = 0  #: trial states whose wall force is beyond the floating-point range
+        self.last = None  #: (t_bar, y) of the last state the dynamics saw
 
     def accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         r = self.r
@@ -317,12 +322,35 @@ class _System:
         return pin.aba(r.model, r.data, q, v, tau)
 
     def rhs(self, tb: float, y: np.ndarray) -> np.ndarray:
+        """The derivative, or NaN at a trial state the dynamics cannot evaluate: a state no longer
+        finite, or one so far into the wall that the force (theta/theta0)^(2n-1) leaves the range of
+        floating-point numbers (Python's ``**`` raises OverflowError where numpy's would answer inf).
+        DOP853 rejects a step whose stages are NaN and retries a shorter one, as it does for the scipy
+        engine's equations; a run that truly diverges ends with the solver's own failure, which
+        ``simulate_pinocchio`` reports as an EngineError with the last state reached."""
+        s = y.sum()
+        if s - s != 0.0:  # inf or nan somewhere in y
+            return self.nan
         self.calls += 1
+        self.last = (tb, y)
         th0, w, nq = self.th0, self.w, self.nq
         q = y[:nq] * th0
         v = y[nq:] * (th0 * w)
-        a = self.accel(tb / w, q, v)
+        try:
+            a = self.accel(tb / w, q, v)
+        except OverflowError:
+            self.overflows += 1
+            return self.nan
         return np.concatenate([v / (th0 * w), a / (th0 * w * w)])
+
+    def describe(self) -> str:
+        """The last state the dynamics saw, in the paper's coordinates, for an error message."""
+        if self.last is None:
+            return ""
+        tb, y = self.last
+        big = float(np.max(np.abs(y)))
+        hint = " (the run diverges: a wall force or an excitation too large for the dynamics)" if big > 1e6 else ""
+        return f"; last state reached at t_bar={float(tb)!r}: max |q/theta0, v/(theta0 w)| = {big:.3g}{hint}"
 
 
 def _physical(params, scale: Scale) -> PhysicalParams:
@@ -364,6 +392,9 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
             raise InputError(f"`t_eval` must be a non-empty, strictly increasing array of finite times >= 0, "
                              f"got {t_eval!r}")
     source = SOURCES[rig]
+    if not np.all(np.isfinite(system.rhs(0.0, y0))):  # DOP853 would take a NaN first step size and never end
+        raise EngineError(f"{source}: the dynamics cannot be evaluated at the initial state (the wall force "
+                          f"leaves the range of floating-point numbers): start nearer the wall")
     start = time.perf_counter()
     try:
         with np.errstate(over="ignore", invalid="ignore"):
@@ -374,11 +405,13 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     wall = time.perf_counter() - start
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):
         reached = float(sol.t[-1]) if len(sol.t) else 0.0
-        raise EngineError(f"{source} (DOP853, rtol={rtol:g}) failed at t_bar={reached!r}: {sol.message}")
+        raise EngineError(f"{source} (DOP853, rtol={rtol:g}) failed at t_bar={reached!r}: {sol.message}"
+                          f"{system.describe()}")
     q = sol.y[:r.model.nq].T * th0
     v = sol.y[r.model.nq:].T * (th0 * w)
     y, tilt = _read_state(r, q, v)
     meta = {"method": "DOP853", "rtol": rtol, "atol": atol, "nfev": int(sol.nfev), "wall_s": wall, "rig": rig,
+            "overflow_trials": system.overflows,
             "dynamics": "constraintDynamics (Baumgarte)" if r.constraints else "aba"}
     if r.constraints:
         meta["connect_residual_max"] = max(connect_residual(r, qi) for qi in q)

@@ -23,7 +23,7 @@ import sloshval.engines.mujoco.jobs as mj_jobs  # noqa: E402
 import sloshval.engines.mujoco.model as mj_model  # noqa: E402
 import sloshval.engines.pinocchio as pin_engine  # noqa: E402
 from sloshval.cli import main  # noqa: E402
-from sloshval.core.errors import EngineUnavailable  # noqa: E402
+from sloshval.core.errors import EngineError, EngineUnavailable  # noqa: E402
 from sloshval.engines.registry import simulate  # noqa: E402
 from sloshval.inputs.excitation.spec import parse_excitation  # noqa: E402
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams  # noqa: E402
@@ -222,3 +222,56 @@ def test_bad_input_is_one_line_naming_the_field(kwargs, match):
     x0, v0 = args.pop("x0"), args.pop("v0")
     with pytest.raises(ValueError, match=match):
         pin_engine.simulate_pinocchio(PAPER, x0, v0, 1.0, **args)
+
+
+@pytest.mark.parametrize("engine, rtol", [("pinocchio-tree", 1e-3), ("pinocchio", 1e-4)])
+def test_a_trial_step_beyond_the_float_range_is_rejected_not_raised(engine, rtol):
+    """At a loose rtol DOP853 tries a step whose stage lands so far in the wall that the wall force
+    (theta/theta0)^11 overflows a Python float: the stage answers NaN, the step is rejected and the run
+    goes on (it raised a bare OverflowError before). Both settings met such a trial (measured: 2 each)."""
+    tr = simulate(PAPER, X0, V0, 40.0, engine=engine, pinocchio_rtol=rtol)
+    assert tr.meta["overflow_trials"] >= 1
+    assert np.all(np.isfinite(tr.state)) and len(tr.t) == 801
+    ref = simulate(PAPER, X0, V0, 40.0, engine="scipy", scipy_inertia="tree" if engine == "pinocchio-tree"
+                   else "parallelogram")
+    # the loose run still follows the motion: measured max |dx1| 0.10 (tree, rtol 1e-3) and 0.02
+    # (parallelogram, rtol 1e-4) against the reference, on a motion of amplitude 1.2; 0.3 bounds both
+    # and fails for a run that lost the motion
+    assert np.max(np.abs(tr.x[:, 0] - ref.x[:, 0])) <= 0.3
+
+
+def test_dynamics_that_overflow_from_some_time_on_end_as_an_engine_error(monkeypatch):
+    """Where no further step can be taken (every evaluation past t_bar = 0.5 overflows) the run ends as
+    the scipy engine's does: an EngineError naming the engine, the solver's failure and where, no bare
+    OverflowError (and no endless loop of rejected steps)."""
+    accel = pin_engine._System.accel
+
+    def overflow_late(self, t, q, v):
+        if t * self.w > 0.5:
+            raise OverflowError(34, "Numerical result out of range")
+        return accel(self, t, q, v)
+
+    monkeypatch.setattr(pin_engine._System, "accel", overflow_late)
+    with pytest.raises(EngineError, match=r"^pinocchio-tree \(DOP853, rtol=1e-11\) failed at t_bar=0\.[45]\d*: "
+                                          r"Required step size"):
+        pin_engine.simulate_pinocchio(PAPER, X0, V0, 1.0, rig="tree")
+
+
+def test_dynamics_that_overflow_at_the_initial_state_end_as_an_engine_error(monkeypatch):
+    def overflow(self, t, q, v):
+        raise OverflowError(34, "Numerical result out of range")
+
+    monkeypatch.setattr(pin_engine._System, "accel", overflow)
+    with pytest.raises(EngineError, match="pinocchio-tree: the dynamics cannot be evaluated at the initial state"):
+        pin_engine.simulate_pinocchio(PAPER, X0, V0, 1.0, rig="tree")
+
+
+def test_sloshval_run_at_a_loose_pinocchio_rtol_finishes(tmp_path, capsys):
+    scenario = os.path.join(mj_model.MODELS_DIR, "scenarios", "precision-free-impact.toml")
+    text = open(scenario, encoding="utf-8").read().replace("scipy_rtol = 1e-12", "scipy_rtol = 1e-12\npinocchio_rtol = 1e-3")
+    path = tmp_path / "loose.toml"
+    path.write_text(text)
+    code = main(["run", str(path), "--engine", "pinocchio-tree", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert json.loads(out)["engines"]["pinocchio-tree"]["samples"] == 801
