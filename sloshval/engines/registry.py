@@ -34,7 +34,7 @@ from sloshval.core.errors import EngineUnavailable, InputError
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
 from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import parse_excitation
-from sloshval.inputs.limits import check_run_cost, check_samples
+from sloshval.inputs.limits import MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import (
@@ -46,7 +46,8 @@ from sloshval.model.params import (
 )
 from sloshval.model.trajectory import Trajectory
 
-__all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "initial_state", "run_engine", "run_engines"]
+__all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "initial_state", "run_engine", "run_engines", "check_cost",
+           "PYTHON_ENGINES"]
 
 
 def _import(module: str, engine: str):
@@ -119,6 +120,23 @@ def _sttt(call: _Call) -> Trajectory:
     return eng.sttt_trajectory(call.dim, call.orbit, call.t_end, call.dt_out, excitation=call.excitation)
 
 
+#: the engines that integrate in Python (solve_ivp's DOP853 or Radau calling a Python right-hand side): their
+#: step budget is ``MAX_PYTHON_STEPS``
+PYTHON_ENGINES = ("scipy", "scipy-eq14", "pinocchio", "pinocchio-tree")
+
+
+def check_cost(engine: str, dim: DimensionlessParams, physical: PhysicalParams, x0, t_end: float, excitation=None,
+               mujoco_timestep: float | None = None) -> float | None:
+    """Refuse a run of ``engine`` whose integration cannot finish (``check_run_cost`` with the engine's step
+    budget; ``excitation`` bound or None); returns the estimated steps (None for the series, which is
+    evaluated, not integrated)."""
+    if engine == "sttt":
+        return None
+    return check_run_cost(dim, x0, t_end, excitation, time_scale=physical.time_scale,
+                          timestep=mujoco_timestep if engine.startswith("mujoco") else None,
+                          max_steps=MAX_PYTHON_STEPS if engine in PYTHON_ENGINES else MAX_STEPS)
+
+
 @dataclass(frozen=True)
 class Engine:
     """One registry entry: ``run`` gets the checked call; ``needs_orbit``: starts on an OrbitSpec only."""
@@ -140,6 +158,7 @@ ENGINES: dict[str, Engine] = {
     "sttt": Engine("sttt", "the STTT series (section 3)", _sttt, needs_orbit=True),
 }
 assert tuple(ENGINES) == ENGINE_NAMES
+assert set(PYTHON_ENGINES) <= set(ENGINES)
 
 
 def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=None, dt_out: float = 0.05,
@@ -188,9 +207,7 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     if x0 is not None:
         x0, v0 = pair("`x0`", x0), pair("`v0`", v0)
     check_samples(t_end, dt_out)
-    if engine != "sttt":  # the series is evaluated, not integrated
-        check_run_cost(dim, x0, t_end, bound, time_scale=physical.time_scale,
-                       timestep=opts.mujoco_timestep if engine.startswith("mujoco") else None)
+    check_cost(engine, dim, physical, x0, t_end, bound, opts.mujoco_timestep)
     call = _Call(dim=dim, physical=physical, given=params, x0=x0, v0=v0, t_end=t_end, dt_out=dt_out,
                  excitation=bound, scale=scale, orbit=orbit, options=opts)
     start = time.perf_counter()

@@ -8,6 +8,7 @@ means the same thing for both models.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -35,11 +36,15 @@ _JAC_METHODS = ("Radau", "BDF", "LSODA")
 assert set(_JAC_METHODS) <= set(SCIPY_METHODS)
 
 
-#: a scipy run that would take longer than this (projected from its pace, checked after _PACE_AFTER_S of
-#: wall time) is stopped with an error instead of running for hours: a long ordinary run (20000 t_bar,
-#: n = 6) takes minutes
-MAX_SCIPY_SECONDS = 3600.0
-_PACE_AFTER_S = 10.0
+#: the right-hand-side evaluations one scipy run may spend. A run that would need more, projected from the
+#: evaluations it spent on the t_bar it has covered (checked every 4096 evaluations once it has spent
+#: _PACE_AFTER), is stopped with an error instead of running for hours; so is a run that spends them all.
+#: 1.5e8 evaluations are about an hour (measured 18 us an evaluation of eq. 14, 26 us of the full model);
+#: the budget counts work, not seconds, so that where it stops a run does not depend on the machine or its
+#: load. The cost estimate before the run (``sloshval.inputs.limits.MAX_PYTHON_STEPS``) refuses most such
+#: runs before they start: this catches the motions that grow beyond what that estimate foresees.
+MAX_SCIPY_EVALUATIONS = 150_000_000
+_PACE_AFTER = 1 << 18
 
 
 class _FiniteRhs:
@@ -67,16 +72,17 @@ class _FiniteRhs:
         return self.rhs(t, y)
 
     def _pace(self, t) -> None:
-        """Stop a run that, at its pace so far, would take more than MAX_SCIPY_SECONDS."""
-        elapsed = time.perf_counter() - self.start
-        if elapsed < _PACE_AFTER_S or t <= 0.0:
+        """Stop a run that, at its pace so far, would spend more than MAX_SCIPY_EVALUATIONS."""
+        if self.calls < _PACE_AFTER:
             return
-        projected = elapsed * self.t_end / float(t)
-        if projected > MAX_SCIPY_SECONDS:
+        projected = self.calls * self.t_end / float(t) if t > 0.0 else math.inf
+        if projected > MAX_SCIPY_EVALUATIONS or self.calls >= MAX_SCIPY_EVALUATIONS:
+            elapsed = time.perf_counter() - self.start
             raise EngineError(f"{self.source}: at its pace so far (t_bar={float(t):.4g} of {self.t_end:g} after "
-                              f"{elapsed:.0f} s, {self.calls} evaluations) the run would take about {projected:.2g} s, "
-                              f"more than the {MAX_SCIPY_SECONDS:g} s allowed: the wall is too steep for this "
-                              f"amplitude (lower n or the initial state, or shorten t_end)")
+                              f"{self.calls} evaluations, {elapsed:.0f} s) the run would need about {projected:.2g} "
+                              f"evaluations of the equations, more than the {MAX_SCIPY_EVALUATIONS:.3g} allowed (about "
+                              f"an hour): the wall is too steep for this amplitude (lower n or the initial state, or "
+                              f"shorten t_end)")
 
     def describe(self) -> str:
         if self.last is None:

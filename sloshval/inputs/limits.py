@@ -11,8 +11,10 @@ the cost, instead of exhausting memory or running for days:
   the amplitude A the run reaches at least (the initial |x1|, or the static deflection
   (F/beta)^(1/(2n-1)) under the largest force F the excitation can exert). At ``STEPS_PER_CYCLE``
   steps per cycle (RK4 and DOP853 need more than 10 for any accuracy), the estimate is a LOWER
-  bound of the step count; above ``MAX_STEPS`` the run is refused. A fixed MuJoCo timestep gives
-  the step count exactly: t_end sqrt(l/g) / timestep.
+  bound of the step count; above ``MAX_STEPS`` the run is refused (above ``MAX_PYTHON_STEPS`` for
+  the engines that integrate in Python: a step of theirs costs 40 to 110 times one of MuJoCo's). A fixed
+  MuJoCo timestep gives the step count exactly: t_end sqrt(l/g) / timestep. A sweep checks each
+  of its points so before any runs.
 - the wall force beta x1^(2n-1) must be a double at the initial state (|x1|^(2n-1) beta < 1e300).
 
 Bounds of single values (the random excitation's ``count``) sit with the value's check.
@@ -34,12 +36,16 @@ from sloshval.core.checks import show
 from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 
-__all__ = ["MAX_SAMPLES", "MAX_STEPS", "STEPS_PER_CYCLE", "MAX_FIT_STARTS", "MAX_FIT_ITER", "MAX_BENCH_ROLLOUTS",
-           "check_samples", "check_run_cost", "check_size", "check_work", "excitation_bounds"]
+__all__ = ["MAX_SAMPLES", "MAX_STEPS", "MAX_PYTHON_STEPS", "STEPS_PER_CYCLE", "MAX_FIT_STARTS", "MAX_FIT_ITER",
+           "MAX_BENCH_ROLLOUTS", "check_samples", "check_run_cost", "check_size", "check_work", "excitation_bounds"]
 
 MAX_SAMPLES = 5_000_000
 #: 1e8 steps: about 10 minutes of MuJoCo's RK4 on the tree rig (5 us a step), hours of scipy
 MAX_STEPS = 100_000_000
+#: the step budget of the engines that integrate in Python with solve_ivp (scipy, scipy-eq14, pinocchio-tree,
+#: pinocchio): a DOP853 step is 12 evaluations of the right-hand side, measured 18, 26, 33 and 46 us each
+#: (200 t_bar of the paper's free impact), so 2e6 steps are 7 to 18 minutes, the order of MuJoCo's MAX_STEPS
+MAX_PYTHON_STEPS = 2_000_000
 STEPS_PER_CYCLE = 20
 #: fit starts: each is a whole Levenberg-Marquardt fit on the growing windows; the README example takes 77 s for
 #: 2 starts at 3 values of n (about 13 s a fit), so 1000 starts are some 4 hours: more is a typo, not a plan
@@ -109,11 +115,12 @@ def excitation_bounds(excitation) -> tuple[float, float, str]:
 
 
 def check_run_cost(dim, x0, t_end: float, excitation=None, engine: str = "", time_scale: float | None = None,
-                   timestep: float | None = None) -> float:
+                   timestep: float | None = None, max_steps: float = MAX_STEPS) -> float:
     """Refuse a run whose integration cannot finish (see the module docstring); returns the estimated steps.
 
     ``dim``: DimensionlessParams; ``x0``: (x1, x2) or None; ``excitation``: bound or None;
-    ``time_scale`` sqrt(g/l) and ``timestep`` [s] for a MuJoCo run at a fixed step.
+    ``time_scale`` sqrt(g/l) and ``timestep`` [s] for a MuJoCo run at a fixed step; ``max_steps``: the
+    engine's budget of estimated steps (``MAX_PYTHON_STEPS`` for the engines that integrate in Python).
     """
     prefix = f"engine `{engine}`: " if engine else ""
     beta, n = dim.beta, dim.n
@@ -144,9 +151,11 @@ def check_run_cost(dim, x0, t_end: float, excitation=None, engine: str = "", tim
             raise InputError(f"{prefix}t_end = {show(t_end)} at mujoco_timestep = {show(timestep)} s is "
                              f"{exact:.3g} steps; at most {MAX_STEPS:.3g} are allowed (shorten t_end or raise the "
                              f"timestep)", "mujoco_timestep", timestep)
-    if steps > MAX_STEPS:
+    if steps > max_steps:
         field = "excitation" if cause.startswith("the forcing") else (source if "wall" in cause else "t_end")
+        python = (" for an engine that integrates in Python (some 10 minutes of it)"
+                  if max_steps == MAX_PYTHON_STEPS else "")
         raise InputError(f"{prefix}this run needs at least {steps:.3g} integration steps ({STEPS_PER_CYCLE} a cycle of "
                          f"{cause}, rate {rate:.3g} per unit t_bar, over t_end = {show(t_end)}); at most "
-                         f"{MAX_STEPS:.3g} are allowed", field, None)
+                         f"{max_steps:.3g} are allowed{python}", field, None)
     return steps

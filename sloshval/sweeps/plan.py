@@ -18,6 +18,7 @@ import numpy as np
 from sloshval import __version__
 from sloshval.core.checks import did_you_mean
 from sloshval.core.errors import InputError
+from sloshval.engines.registry import check_cost
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.inputs.excitation.python import Python
 from sloshval.inputs.excitation.table import Table
@@ -180,6 +181,26 @@ def _positive(name: str, value) -> float | None:
     return float(value)
 
 
+def _check_point_cost(sc: Scenario, engine: str, period, label: tuple, settle: int, measure: int, settle_time,
+                      measure_time, timestep) -> None:
+    """Refuse, before anything runs, a point whose integration cannot finish (the cost estimate of one run,
+    ``sloshval.engines.registry.check_cost``, over the point's settled and measured span, from the scenario's
+    initial state: a point that starts from the previous one's state reaches at least the amplitude its
+    excitation forces). The message names the point's values."""
+    span = (settle + measure) * period if period is not None else (settle_time or 0.0) + measure_time
+    bound = None if sc.excitation.is_zero else sc.excitation.bind(sc.physical)
+    try:
+        check_cost(engine, sc.params, sc.physical, sc.x0, span, bound, timestep or sc.mujoco_timestep)
+        return
+    except InputError as exc:
+        why = str(exc)
+    # raised outside the handler: the field is the swept value (the estimate's own names the model's input)
+    (path, value), *_ = label
+    where = ", ".join(f"{p}={v!r}" for p, v in label)
+    raise InputError(f"--vary {where}: engine `{engine}`: {why} (t_end: the point's --settle and --measure); "
+                     f"leave this value out of --vary, or shorten --settle/--measure", f"--vary {path}", value)
+
+
 def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco-tree", start: str = "previous",
                settle: int = DEFAULT_SETTLE, measure: int = DEFAULT_MEASURE, settle_time: float | None = None,
                measure_time: float | None = None, timestep: float | None = None,
@@ -236,13 +257,14 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
 
     swept, outer_axes = axes[0], axes[1:]
     # every value is applied once here, so that a bad one fails before anything runs
-    points = []
+    points, labels = [], []
     for combo in product([a.values for a in outer_axes]):
         sc = scenario
         for a, v in zip(outer_axes, combo):
             sc = set_value(sc, a.path, v)
         for v in swept.values:
             points.append(set_value(sc, swept.path, v))
+            labels.append(((swept.path, v), *zip((a.path for a in outer_axes), combo)))
     periods = [excitation_period(p.excitation) for p in points]
     periodic = all(p is not None for p in periods)
     if start == "previous" and not periodic:
@@ -255,6 +277,9 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     if periodic and (settle_time is not None or measure_time is not None):
         raise InputError("--settle-time/--measure-time are for non-periodic excitations; a periodic one is settled "
                          "and measured in whole forcing periods (--settle, --measure)")
+
+    for p, T, label in zip(points, periods, labels):
+        _check_point_cost(p, engine, T, label, settle, measure, settle_time, measure_time, timestep)
 
     if start == "scenario":
         dirs = ("none",)

@@ -21,9 +21,11 @@ import time
 import pytest
 
 import sloshval as sv
+import sloshval.engines.scipy as scipy_engine
+import sloshval.theory.orbits.forced as forced_orbits
 from sloshval.cli import main
 from sloshval.core import atomic
-from sloshval.core.errors import AccuracyWarning
+from sloshval.core.errors import AccuracyWarning, InputError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DATA = os.path.join(ROOT, "tests", "data")
@@ -306,20 +308,43 @@ def test_forced_shooting_work_is_bounded(cli, monkeypatch):
 
 @pytest.mark.slow
 def test_forced_huge_p0_finishes(cli):
-    start = time.perf_counter()
+    # the real budget: the shooting stops at MAX_SHOOT_EVALUATIONS and the command ends with the orbit invalid
     code, out, err = cli(["forced", "--kind", "lateral", "--p0", "1e6", "--omega0", "1.5", "--json"])
-    assert code == 0 and time.perf_counter() - start < 300
-    assert "the shooting spent 100000 evaluations" in json.loads(out)["roots"][0]["exact"]["reason"]
+    assert code == 0 and err == ""
+    exact = json.loads(out)["roots"][0]["exact"]
+    assert exact["valid"] is False
+    assert f"the shooting spent {forced_orbits.MAX_SHOOT_EVALUATIONS} evaluations" in exact["reason"]
+
+
+#: from x1 = 1.5 with n = 24 the full model needs about 1e4 DOP853 steps per t_bar (the estimate of the run's cost
+#: says at least 2.5e5)
+STEEP = dict(params=sv.DimensionlessParams(n=24), x0=(1.5, 0.0), v0=(0.0, 0.0))
+
+
+def test_scipy_run_too_costly_for_its_wall_is_refused_up_front():
+    with pytest.raises(InputError, match=r"this run needs at least 4.9e\+06 integration steps .* at most 2e\+06 are "
+                                            r"allowed for an engine that integrates in Python"):
+        sv.simulate(STEEP["params"], STEEP["x0"], STEEP["v0"], 20.0, engine="scipy")
+
+
+def test_scipy_run_too_slow_for_its_budget_is_stopped_at_its_first_check(monkeypatch):
+    # the engine's own guard (for a motion the estimate does not foresee), its budget made small: the run is
+    # stopped at the first check, after _PACE_AFTER evaluations, whatever the machine's speed
+    monkeypatch.setattr(scipy_engine, "_PACE_AFTER", 8192)
+    monkeypatch.setattr(scipy_engine, "MAX_SCIPY_EVALUATIONS", 100_000)
+    with pytest.raises(sv.EngineError, match=r"^scipy: at its pace so far \(t_bar=[\d.e-]+ of 20 after 8192 "
+                                             r"evaluations, .* more than the 1e\+05 allowed"):
+        scipy_engine.simulate_scipy(STEEP["params"], STEEP["x0"], STEEP["v0"], 20.0)
 
 
 @pytest.mark.slow
 def test_scipy_run_too_slow_for_its_wall_is_stopped():
-    # from x1 = 1.5 with n = 24 the full model needs about 3e6 DOP853 steps per 20 t_bar (hours of
-    # Python): the pace check stops it once its projection passes MAX_SCIPY_SECONDS
-    start = time.perf_counter()
-    with pytest.raises(sv.EngineError, match=r"scipy: at its pace so far .* the run would take about"):
-        sv.simulate(sv.DimensionlessParams(n=24), (1.5, 0.0), (0.0, 0.0), 20.0, engine="scipy")
-    assert time.perf_counter() - start < 300
+    # the real budget: from x1 = 2 with n = 24 the run would need some 1e10 evaluations (the estimate: 1e10 steps);
+    # below the cost estimate, the engine's guard stops it at its first check, after _PACE_AFTER evaluations
+    with pytest.raises(sv.EngineError, match=rf"^scipy: at its pace so far \(t_bar=[\d.e-]+ of 20 after "
+                                             rf"{scipy_engine._PACE_AFTER} evaluations, .* more than the 1.5e\+08 "
+                                             r"allowed \(about an hour\)"):
+        scipy_engine.simulate_scipy(STEEP["params"], (2.0, 0.0), STEEP["v0"], 20.0)
 
 
 API_MISUSE = [
