@@ -93,7 +93,7 @@ def _num(name: str, text):
 
 
 def handle(args) -> int:
-    scenario = with_run_options(load_scenario(args.scenario), args, timestep=False)
+    scenario = with_run_options(load_scenario(args.scenario, allow_python=args.allow_python), args, timestep=False)
     plan = plan_sweep(scenario, args.vary, direction=args.direction, engine=args.engine, start=args.start,
                       settle=_int("settle", args.settle), measure=_int("measure", args.measure),
                       settle_time=_num("settle-time", args.settle_time),

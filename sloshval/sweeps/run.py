@@ -9,6 +9,7 @@ import hashlib
 import json
 import math
 import os
+import pickle
 import re
 import signal
 import socket
@@ -16,6 +17,7 @@ import struct
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable
 
 from sloshval.core.errors import InputError
@@ -260,6 +262,39 @@ def execute(plan: SweepPlan, *, out_dir: str | None = None, scheduler: str = "lo
     return SweepResult(plan=plan, chains=chains, summary=summary, continuation=theory)
 
 
+def chain_with_warnings(spec: ChainSpec) -> tuple[dict, list]:
+    """``run_chain`` in another process (a pool or Dask worker), with the warnings it raised: (result,
+    [(category, text, filename, lineno), ...]), each distinct warning once, in the order first raised. A
+    worker's own warnings would never reach the command line's (a forked worker records them into its
+    copy of the parent's list, a spawned one prints them raw): ``reemit`` raises them again in the sweep."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run_chain(spec)
+    seen = dict.fromkeys((_portable(w.category), str(w.message), w.filename, w.lineno) for w in caught)
+    return result, list(seen)
+
+
+def _portable(category: type) -> type:
+    """The warning's category, or the nearest base class of it that pickles (a class defined in a function
+    does not)."""
+    for cls in category.__mro__:
+        if issubclass(cls, Warning):
+            try:
+                pickle.dumps(cls)
+                return cls
+            except (pickle.PicklingError, AttributeError, TypeError):
+                continue
+    return UserWarning
+
+
+def reemit(caught: dict[int, list]) -> None:
+    """Raise the workers' warnings (``chain_with_warnings``) in this process, chain by chain in the plan's
+    order (not the order the chains finished in), each distinct one once."""
+    for w in dict.fromkeys(w for i in sorted(caught) for w in caught[i]):
+        category, text, filename, lineno = w
+        warnings.warn_explicit(text, category, filename, lineno)
+
+
 def _run_processes(plan, todo, workers, done, progress):
     if workers == 1 or len(todo) == 1:
         for i in todo:
@@ -268,14 +303,19 @@ def _run_processes(plan, todo, workers, done, progress):
                 progress(len(plan.chains[i].values))
         return
 
-    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
-                                initargs=(os.getpid(),)) as pool:
-        futures = {pool.submit(run_chain, plan.chains[i]): i for i in todo}
-        for fut in cf.as_completed(futures):
-            i = futures[fut]
-            done(i, fut.result())
-            if progress is not None:
-                progress(len(plan.chains[i].values))
+    caught: dict[int, list] = {}
+    try:
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
+                                    initargs=(os.getpid(),)) as pool:
+            futures = {pool.submit(chain_with_warnings, plan.chains[i]): i for i in todo}
+            for fut in cf.as_completed(futures):
+                i = futures[fut]
+                result, caught[i] = fut.result()
+                done(i, result)
+                if progress is not None:
+                    progress(len(plan.chains[i].values))
+    finally:
+        reemit(caught)
 
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -324,10 +364,15 @@ def _run_dask(client, plan, todo, done, progress):
     # a chain is one task: a worker lost mid-map has its chains rerun elsewhere by the scheduler
     # (each from the chain's start, so the result is the same); retries cover a task that raised
     with client.as_current():
-        futures = {client.submit(run_chain, plan.chains[i], key=f"sloshval-chain-{plan.chains[i].key}",
+        futures = {client.submit(chain_with_warnings, plan.chains[i], key=f"sloshval-chain-{plan.chains[i].key}",
                                  pure=False, retries=2): i for i in todo}
-        for fut in as_completed(list(futures)):
-            i = futures[fut]
-            done(i, fut.result())
-            if progress is not None:
-                progress(len(plan.chains[i].values))
+        caught: dict[int, list] = {}
+        try:
+            for fut in as_completed(list(futures)):
+                i = futures[fut]
+                result, caught[i] = fut.result()
+                done(i, result)
+                if progress is not None:
+                    progress(len(plan.chains[i].values))
+        finally:
+            reemit(caught)

@@ -23,6 +23,7 @@ import sys
 import textwrap
 import threading
 import time
+import warnings
 
 import pytest
 
@@ -180,6 +181,29 @@ def test_hang_a_diverging_swept_value_ends_with_a_note(sweep_file, tmp_path, cli
     assert NOTE in s["continuation"]["notes"]
 
 
+@pytest.mark.parametrize("engine", ["scipy-eq14", "scipy"])
+def test_hang_a_swept_value_too_costly_for_a_python_engine_is_refused_before_any_point(sweep_file, tmp_path, cli,
+                                                                                     engine):
+    # at amplitude 1e6 each point of 150 + 30 periods needs about 3.2e6 DOP853 steps (measured 6.4e4 evaluations
+    # per t_bar at t_bar 20, 565 t_bar a point: some 11 minutes a point of eq. 14), and the sweep never checked
+    # a point's cost: the command ran for tens of minutes; it is refused in one line before anything runs
+    out = tmp_path / "out"
+    code, text, err = cli(["sweep", sweep_file, "--vary", "excitation.amplitude=0.4,0.5,1e6", "--engine", engine,
+                           "--workers", "1", "--out", str(out), "--json"])
+    assert_one_line(code, err, "sweep", rf"--vary excitation.amplitude=1000000.0: engine `{engine}`: this run needs "
+                                        r"at least 3.\d+e\+06 integration steps .* at most 2e\+06 are allowed for an "
+                                        r"engine that integrates in Python")
+    assert json.loads(text)["error"]["field"] == "--vary excitation.amplitude"
+    assert json.loads(text)["error"]["value"] == 1e6
+    assert not out.exists()
+
+
+def test_hang_a_costly_swept_value_is_allowed_where_the_points_are_short(sweep_file):
+    # the same point over 2 + 2 periods is 7e4 steps: the estimate is per point, of its own span
+    plan = plan_sweep(sweep_file, "excitation.amplitude=0.4,1e6", engine="scipy-eq14", settle=2, measure=2)
+    assert len(plan.chains) == 2
+
+
 def test_hang_a_continuation_over_its_budget_is_cut_off(sweep_file, monkeypatch):
     # a continuation that never ends on its own (it asks for the model at one value after another)
     def endless(system_at, value_range, start, **k):
@@ -282,6 +306,39 @@ def test_orphans_a_process_pool_sweep_killed_with_sigkill_leaves_no_worker(sweep
     for w in survivors:  # never leave them running, whatever the assertion says
         os.kill(w, signal.SIGKILL)
     assert survivors == []
+
+
+# ------------------------------------------------------------------ messages
+def test_a_warning_raised_in_a_pool_worker_is_printed_once_by_the_command_line(tmp_path, cli):
+    # a python excitation that warns mid-run (t_bar > 1, never at the check at t_bar = 0 in this process),
+    # two chains in two worker processes: each worker's warnings came back to no one (a forked worker recorded
+    # them in its copy of the command's list); now one line as the command line prints every warning
+    path = tmp_path / "warns.toml"
+    path.write_text(textwrap.dedent(f"""
+        name = "warns"
+        [excitation]
+        kind = "python"
+        target = "{os.path.join(ROOT, 'tests', 'data', 'excitation_functions.py')}:extrapolated"
+        [run]
+        t_end = 4.0
+        dt_out = 0.1
+    """))
+    code, text, err = cli(["sweep", "--allow-python", str(path), "--vary", "params.delta1=0.01,0.02", "--vary",
+                           "params.delta2=0.01,0.02", "--engine", "scipy-eq14", "--start", "scenario", "--settle-time",
+                           "1", "--measure-time", "2", "--workers", "2", "--no-continuation", "--quiet", "--json"])
+    assert code == 0, err
+    assert json.loads(text)["computed_chains"] == 2
+    assert err == "sloshval sweep: warning: extrapolated: the record ends at t_bar = 1, its last value held\n"
+
+
+def test_pool_warnings_are_raised_again_in_the_plans_order_once_each(monkeypatch):
+    from sloshval.sweeps.run import reemit
+
+    w = (UserWarning, "a", "f.py", 1), (RuntimeWarning, "b", "g.py", 2)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reemit({3: [w[1], w[0]], 0: [w[0]], 1: []})  # chain 3 finished first
+    assert [(c.category, str(c.message), c.filename, c.lineno) for c in caught] == [w[0], w[1]]
 
 
 # ------------------------------------------------------------------ silent stale or wrong results

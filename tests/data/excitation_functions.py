@@ -34,3 +34,14 @@ def exits_late(t):
     if t > 1.0:
         sys.exit(0)
     return 0.0, 0.0
+
+
+def extrapolated(t):
+    """A recorded force of one t_bar, held at its last value beyond the record, with a warning that says so:
+    a user's function that warns in the middle of a run (in a sweep, inside its pool worker)."""
+    import warnings
+
+    if t > 1.0:
+        warnings.warn("extrapolated: the record ends at t_bar = 1, its last value held", UserWarning, stacklevel=2)
+        return 0.05, 0.0
+    return 0.05 * t, 0.0

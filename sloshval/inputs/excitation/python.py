@@ -90,6 +90,13 @@ class Python(Excitation):
         object.__setattr__(self, "function", fn)
         self._call(0.0)
 
+    def __reduce__(self):
+        """A target loaded from a file lives in a module no other process can import by name: a sweep's
+        process-pool worker (or a Dask worker) loads the target again instead of unpickling the function."""
+        if self.target.rpartition(":")[0].endswith(".py"):
+            return (type(self), (self.target,))
+        return super().__reduce__()
+
     @classmethod
     def from_callable(cls, fn: Callable) -> Python:
         name = f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
