@@ -316,8 +316,8 @@ def test_forced_huge_p0_finishes(cli):
     assert f"the shooting spent {forced_orbits.MAX_SHOOT_EVALUATIONS} evaluations" in exact["reason"]
 
 
-#: from x1 = 1.5 with n = 24 the full model needs about 1e4 DOP853 steps per t_bar (the estimate of the run's cost
-#: says at least 2.5e5)
+#: from x1 = 1.5 with n = 24 over 20 t_bar the cost estimate says at least 4.9e6 steps (the wall's rate 7.7e4 per
+#: t_bar); run past the estimate, the engine took 630 s (measured once, on a loaded machine)
 STEEP = dict(params=sv.DimensionlessParams(n=24), x0=(1.5, 0.0), v0=(0.0, 0.0))
 
 
@@ -339,8 +339,8 @@ def test_scipy_run_too_slow_for_its_budget_is_stopped_at_its_first_check(monkeyp
 
 @pytest.mark.slow
 def test_scipy_run_too_slow_for_its_wall_is_stopped():
-    # the real budget: from x1 = 2 with n = 24 the run would need some 1e10 evaluations (the estimate: 1e10 steps);
-    # below the cost estimate, the engine's guard stops it at its first check, after _PACE_AFTER evaluations
+    # the real budget: from x1 = 2 with n = 24 the run projects 2.5e10 evaluations at its first check (measured);
+    # below the cost estimate, the engine's own guard stops it there, after _PACE_AFTER evaluations
     with pytest.raises(sv.EngineError, match=rf"^scipy: at its pace so far \(t_bar=[\d.e-]+ of 20 after "
                                              rf"{scipy_engine._PACE_AFTER} evaluations, .* more than the 1.5e\+08 "
                                              r"allowed \(about an hour\)"):
