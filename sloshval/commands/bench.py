@@ -13,7 +13,9 @@ implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
 (sloshval/bench/stability.py). ``bench continuation``: the README demo's exact-orbit continuation
 alone, per round, and where its time goes
 (sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
-and scipy on both rigs (sloshval/bench/engines.py).
+and scipy on both rigs (sloshval/bench/engines.py). ``bench fit``: the README's fit example on the
+scipy engine and on MuJoCo's tree rig, wall time, AccuracyWarnings and estimates
+(sloshval/bench/fit.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -33,6 +35,7 @@ import numpy as np
 
 from sloshval.bench.continuation import bench_continuation, continuation_text
 from sloshval.bench.engines import bench_engines, engines_text
+from sloshval.bench.fit import bench_fit, fit_text
 from sloshval.bench.stability import STUDY_NS, stability_table, stability_text
 from sloshval.bench.sweep import bench_sweep, sweep_text
 from sloshval.bench.timing import load, sized_nstep
@@ -49,12 +52,14 @@ TARGET_SPEEDUP = 1.6
 def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines", "stability"),
+    p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines", "stability",
+                                                  "fit"),
                    default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
                         "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
                         "continuation; engines: us per t_bar of every rig engine; stability: the largest stable "
-                        "step of the wall for Euler and implicitfast against the linear bound (default step)")
+                        "step of the wall for Euler and implicitfast against the linear bound; fit: the README's "
+                        "fit example on scipy and on MuJoCo's tree rig (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -71,7 +76,7 @@ def register(subparsers) -> None:
     p.add_argument("--amplitudes", default="1.0,1.1,1.3",
                    help="stability: start amplitudes x1, comma-separated (default 1.0,1.1,1.3)")
     p.add_argument("--repeats", type=int, default=None,
-                   help="repeats of each variant, interleaved (default 5; sweep and continuation 3)")
+                   help="repeats of each variant, interleaved (default 5; sweep, continuation and fit 3)")
     p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
     p.add_argument("--settle", type=int, default=150, help="sweep: forcing periods settled per point (default 150)")
     p.add_argument("--measure", type=int, default=30, help="sweep: forcing periods measured per point (default 30)")
@@ -296,6 +301,10 @@ def run(args) -> int:
     elif args.what == "continuation":
         res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
         emit(args, res, continuation_text(res))
+    elif args.what == "fit":
+        res = bench_fit(repeats=3 if args.repeats is None else args.repeats,
+                        log=lambda text: print(text, file=sys.stderr, flush=True))
+        emit(args, res, fit_text(res))
     elif args.what == "engines":
         res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
         emit(args, res, engines_text(res))

@@ -79,7 +79,8 @@ def handle(args) -> int:
 
     d = result.to_dict()
     lines = [f"fit of {d['scenario']} to {d['data']} ({result.engine}, {d['samples']} samples, "
-             f"{d['wall_s']:.1f} s)", "", d["goodness_of_fit"]["reason"], "", format_table(result), ""]
+             f"{d['wall_s']:.1f} s)", "", d["goodness_of_fit"]["reason"], d["accuracy"]["reason"], "",
+             format_table(result), ""]
     for name, why in result.reasons.items():
         lines.append(f"{name}: {why}")
     for label, c in d["combinations"].items():

@@ -37,7 +37,9 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,6 +47,7 @@ import numpy as np
 from sloshval.core.errors import InputError
 from sloshval.core.options import RunOptions
 from sloshval.engines.registry import simulate
+from sloshval.fit.accuracy import engine_accuracy
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
 from sloshval.fit.space import Space, make_space
@@ -278,17 +281,51 @@ def _starting_points(space: Space, scale: np.ndarray, starts: int, seed: int) ->
     return starting
 
 
-def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int):
+def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int,
+           nthread=None):
     """One box-bounded Levenberg-Marquardt fit on the first m record times at n:
-    (z, cost, iterations, residuals)."""
+    (z, cost, iterations, residuals, engine runs). nthread: as ``Residuals.at``."""
     from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
 
-    resid = residuals.at(m, n)
+    resid = residuals.at(m, n, nthread)
     z, trace = minimize.least_squares(np.asarray(z0, float), resid, bounds=[space.lo / scale, space.hi / scale],
                                       eps=FD_STEP, max_iter=its_max, verbose=0, xtol=1e-6, gtol=1e-10,
                                       x_scale="jac", mu_factor=10.0 ** 0.5)
     r = resid(z.reshape(-1, 1))[:, 0]  # the optimiser's last point: from ``recent``, not run again
-    return z.reshape(-1), float(r @ r), len(trace), r
+    return z.reshape(-1), float(r @ r), len(trace), r, resid.runs
+
+
+class _Lanes:
+    """Independent solves side by side on threads, where the engine runs without the GIL
+    (``Model.parallel``): at most one solve per CPU, and each MuJoCo batch gets the CPUs
+    divided by the solves still running (a solve left alone gets them all back). A run's result
+    does not depend on its thread count, so the fit's numbers do not depend on the lanes."""
+
+    def __init__(self, parallel: bool):
+        self.cpus = os.cpu_count() or 1
+        self.parallel = parallel and self.cpus > 1
+        self.active = 0
+        self._lock = threading.Lock()
+
+    def nthread(self) -> int:
+        with self._lock:
+            return max(1, self.cpus // max(1, self.active))
+
+    def _run(self, task):
+        with self._lock:
+            self.active += 1
+        try:
+            return task(self.nthread)
+        finally:
+            with self._lock:
+                self.active -= 1
+
+    def map(self, tasks: list) -> list:
+        """The results of ``tasks`` (callables taking the nthread callable), in order."""
+        if not self.parallel or len(tasks) < 2:
+            return [task(None) for task in tasks]
+        with ThreadPoolExecutor(min(len(tasks), self.cpus)) as pool:
+            return [f.result() for f in [pool.submit(self._run, task) for task in tasks]]
 
 
 def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: list, ends: list, tbar: np.ndarray,
@@ -306,20 +343,23 @@ def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: l
     # estimate has its phase locked over the whole record already)
     n_first = n0 if n0 in n_values else n_values[len(n_values) // 2]
     order = [n_first] + sorted((v for v in n_values if v != n_first), key=lambda v: (abs(v - n_first), v))
-    warm = None
+    lanes = _Lanes(model.parallel)
+    z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n_first, say, lanes)
+    iterations += its
+    warm = z.copy()
+    solved = {n_first: (z, cost, r, runs)}
+    rest = order[1:]
+
+    def task(n):
+        return lambda nthread: _solve(residuals, space, scale, warm, tbar.size, n, max_iter, nthread)
+    for n, (z, cost, its, r, nruns) in zip(rest, lanes.map([task(n) for n in rest])):
+        iterations += its
+        solved[n] = (z, cost, r, [{"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
+                                   "estimate": dict(zip(names, (z * scale).tolist()))}])
+        say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
+            f"({its} iterations, {nruns} engine runs)")
     for n in order:
-        if warm is None:
-            z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n, say)
-            iterations += its
-            warm = z.copy()
-        else:
-            runs = []
-            z, cost, its, r = _solve(residuals, space, scale, warm, tbar.size, n, max_iter)
-            iterations += its
-            runs.append({"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
-                         "estimate": dict(zip(names, (z * scale).tolist()))})
-            say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
-                f"({its} iterations, {model.runs} engine runs so far)")
+        z, cost, r, runs = solved[n]
         N = residuals.data_vec.size
         k_par = len(names) + (1 if setup.profile_n else 0)
         entry = {"n": n, "cost": cost, "bic": bic(cost, N, k_par), "estimates": dict(zip(names, (z * scale).tolist())),
@@ -335,27 +375,29 @@ def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: l
 
 
 def _fit_from_starts(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: list, ends: list,
-                     tbar: np.ndarray, n: int, say) -> tuple:
-    """Every start on the first window at n, then the best one on through the growing windows:
-    (z, cost, residuals, the starts' runs, iterations)."""
-    names, space, max_iter, model = setup.names, setup.space, setup.max_iter, residuals.model
+                     tbar: np.ndarray, n: int, say, lanes: _Lanes) -> tuple:
+    """Every start on the first window at n (side by side on ``lanes``), then the best one on
+    through the growing windows: (z, cost, residuals, the starts' runs, iterations)."""
+    names, space, max_iter = setup.names, setup.space, setup.max_iter
     runs, found, iterations = [], [], 0
-    for k, z0 in enumerate(starting):
+
+    def task(k, z0):
         # an extra start only has to show that it beats the others on the first window
         its_max = max_iter if k == 0 else min(max_iter, START_ITER)
-        z, cost, its, r = _solve(residuals, space, scale, z0, ends[0], n, its_max)
+        return lambda nthread: _solve(residuals, space, scale, z0, ends[0], n, its_max, nthread)
+    solves = lanes.map([task(k, z0) for k, z0 in enumerate(starting)])
+    for k, (z0, (z, cost, its, r, nruns)) in enumerate(zip(starting, solves)):
         iterations += its
         found.append((z, cost, r))
         runs.append({"start": dict(zip(names, (z0 * scale).tolist())), "cost": cost,
                      "estimate": dict(zip(names, (z * scale).tolist()))})
         say(f"n = {n}: start {k + 1}/{len(starting)} on t_bar <= {tbar[ends[0] - 1]:.4g}: cost {cost:.6g} "
-            f"({its} iterations, {model.runs} engine runs so far)")
+            f"({its} iterations, {nruns} engine runs)")
     z, cost, r = found[int(np.argmin([f[1] for f in found]))]
     for m in ends[1:]:
-        z, cost, its, r = _solve(residuals, space, scale, z, m, n, max_iter)
+        z, cost, its, r, nruns = _solve(residuals, space, scale, z, m, n, max_iter)
         iterations += its
-        say(f"n = {n}: window t_bar <= {tbar[m - 1]:.4g}: cost {cost:.6g} ({its} iterations, "
-            f"{model.runs} engine runs so far)")
+        say(f"n = {n}: window t_bar <= {tbar[m - 1]:.4g}: cost {cost:.6g} ({its} iterations, {nruns} engine runs)")
     return z, cost, r, runs, iterations
 
 
@@ -383,10 +425,16 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     residual_rms = {s: float(np.sqrt(np.mean((fitted[s] - record.signals[s]) ** 2))) for s in record.names}
     params, x0, v0 = space.build(x_hat, n)
 
-    trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
-                          excitation=None if scenario.excitation.is_zero else scenario.excitation,
-                          dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
-                          **scenario.options.as_dict())
+    if engine.startswith("mujoco"):
+        # the optimum's run as the fit made it, on the scenario's output grid (its accuracy: the
+        # check below, not the run's own step doubling)
+        trajectory = model.last[0]
+    else:
+        trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
+                              excitation=None if scenario.excitation.is_zero else scenario.excitation,
+                              dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
+                              **scenario.options.as_dict())
+    accuracy = engine_accuracy(model, residuals, x_hat, z, r, Jz, scale, stats["stderr"], names, n, m)
     x1max = float(np.max(np.abs(trajectory.x1)))
     gof = goodness_of_fit(residual_rms, noise)
     bounded = at_bound(names, x_hat, space.lo, space.hi)
@@ -406,6 +454,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
                             "(mujoco.sysid.calculate_intervals), r the residuals weighted by the noise estimates",
         "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
         "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
+        "accuracy": accuracy,
     }
     if profile_n:
         stats["estimates"]["n"] = n

@@ -1,13 +1,20 @@
 """The engine runs of a fit: the model's signals at the record's times for a batch of parameter
-vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``)."""
+vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``).
+
+Both are shared by solves that run side by side on threads (``sloshval.fit.core``): their
+counters and the residual cache are guarded by locks; the engine runs themselves are pure
+functions of their inputs, so which thread runs one, and how many threads it gets, changes
+nothing in its result."""
 
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
 from sloshval.core.errors import EngineError
+from sloshval.engines.mujoco.native import native_available
 from sloshval.fit.data import Record, model_signals
 from sloshval.fit.space import Space
 from sloshval.inputs.scenario import Scenario
@@ -29,6 +36,14 @@ class Model:
         self.L = sc.scale.L
         self.units = record.units
         self.runs = 0
+        self._lock = threading.Lock()
+        #: the trajectories of the last ``evaluate`` (on the scenario's output grid for a MuJoCo
+        #: engine): ``sloshval.fit.core`` reads the optimum's, after the solves
+        self.last = []
+        #: solves on threads side by side speed a fit up only where the engine runs without the
+        #: GIL: MuJoCo on the native passive plugin (the Python callback takes the GIL at every
+        #: step, and scipy's right-hand side is Python)
+        self.parallel = engine.startswith("mujoco") and native_available()
 
     def _scenario(self, params, x0, v0, t_end) -> Scenario:
         return self.space.scenario.replace(params=params, x0=x0, v0=v0, orbit=None, t_end=t_end,
@@ -39,18 +54,22 @@ class Model:
         w = math.sqrt(self.space.scenario.scale.g / (p.lam * self.space.scenario.scale.L))
         return model_signals(self.names, tr.x, tr.v, acc, p.theta0, self.units, self.L, w)
 
-    def evaluate(self, vectors, m: int, n: int) -> list:
+    def evaluate(self, vectors, m: int, n: int, *, nthread: int | None = None, timestep: float | None = None,
+                 rtol: float | None = None) -> list:
         """For each parameter vector: the signals (dict) at the first m record times, or None
-        where the engine failed (diverged) at that point."""
+        where the engine failed (diverged) at that point. nthread: the MuJoCo batch's threads
+        (default one per job up to the CPU count); timestep [s] / rtol: instead of the scenario's
+        MuJoCo timestep / the fit's rtol (the accuracy check at the optimum)."""
         tq = self.tbar[:m]
         t_end = float(tq[-1])
         built = [self.space.build(vec, n) for vec in vectors]
-        self.runs += len(built)
+        with self._lock:
+            self.runs += len(built)
         if self.engine.startswith("mujoco"):
-            return self._mujoco(built, tq, t_end)
-        return [self._scipy(b, tq, t_end) for b in built]
+            return self._mujoco(built, tq, t_end, nthread, timestep)
+        return [self._scipy(b, tq, t_end, rtol or self.rtol) for b in built]
 
-    def _scipy(self, built, tq, t_end):
+    def _scipy(self, built, tq, t_end, rtol):
         from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: scipy: deferred)
 
         params, x0, v0 = built
@@ -72,7 +91,7 @@ class Model:
             tr = simulate_scipy(given, x0, v0, float(t_eval[-1]),
                                 excitation=None if sc.excitation.is_zero else sc.excitation,
                                 model="eq14" if self.engine == "scipy-eq14" else "full", scale=sc.scale,
-                                method=sc.option("scipy_method"), rtol=self.rtol, atol=self.rtol * 0.1,
+                                method=sc.option("scipy_method"), rtol=rtol, atol=rtol * 0.1,
                                 t_eval=t_eval)
         except EngineError:
             return None
@@ -84,7 +103,7 @@ class Model:
             tr = tr.replace(t=tr.t[at(tq)], x=tr.x[at(tq)], v=tr.v[at(tq)])
         return self._signals(tr, tq, acc)
 
-    def _mujoco(self, built, tq, t_end):
+    def _mujoco(self, built, tq, t_end, nthread, timestep):
         from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
 
         sc0 = self.space.scenario
@@ -93,22 +112,26 @@ class Model:
         jobs = []
         for params, x0, v0 in built:
             sc = self._scenario(params, x0, v0, span)
+            # tol=None: no step doubling in every run; the fit checks its own accuracy once, at the
+            # optimum, by what the timestep does to the estimates (``sloshval.fit.accuracy``)
             jobs.append(Job(params=params, x0=x0, v0=v0, t_end=span, dt_out=dt,
                             excitation=None if sc.excitation.is_zero else sc.excitation, scale=sc.scale,
                             rig="parallelogram" if self.engine == "mujoco" else "tree",
-                            timestep=sc.mujoco_timestep, integrator=sc.options.mujoco_integrator))
+                            timestep=timestep or sc.mujoco_timestep, integrator=sc.options.mujoco_integrator,
+                            tol=None))
         try:
-            trajs = simulate_mujoco_batch(jobs)
+            trajs = simulate_mujoco_batch(jobs, nthread=nthread)
         except EngineError:
             if len(jobs) == 1:
                 return [None]
             out = []
             for job in jobs:  # find which job diverged: the others are still good
                 try:
-                    out.extend(simulate_mujoco_batch([job]))
+                    out.extend(simulate_mujoco_batch([job], nthread=1))
                 except EngineError:
                     out.append(None)
             trajs = out
+        self.last = trajs
         res = []
         for tr in trajs:
             if tr is None:
@@ -132,31 +155,44 @@ class Residuals:
         self.model, self.record, self.noise, self.data_vec, self.scale = model, record, noise, data_vec, scale
         self.size = model.tbar.size
         self.recent = {}
+        self._lock = threading.Lock()
 
     def weighted(self, sig: dict, m: int) -> np.ndarray:
         return np.concatenate([sig[s] / self.noise[s] for s in self.record.names])
 
-    def at(self, m: int, n: int):
-        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n."""
+    def target(self, m: int) -> np.ndarray:
+        """The weighted data on the first m record times, in the residuals' order."""
         idx = np.concatenate([np.arange(m) + k * self.size for k in range(len(self.record.names))])
-        target = self.data_vec[idx]
-        recent, scale, p = self.recent, self.scale, self.scale.size
+        return self.data_vec[idx]
+
+    def at(self, m: int, n: int, nthread=None):
+        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n.
+        nthread: a callable giving the MuJoCo batch's threads at each call (None: the default);
+        ``resid.runs`` counts the engine runs it made."""
+        target = self.target(m)
+        recent, scale, p, lock = self.recent, self.scale, self.scale.size, self._lock
 
         def resid(Z):
             Z = np.asarray(Z, float).reshape(p, -1)
             out = np.empty((target.size, Z.shape[1]))
             keys = [(m, n, Z[:, c].tobytes()) for c in range(Z.shape[1])]
-            got = {key: recent[key] for key in keys if key in recent}  # copied before any eviction below
+            with lock:
+                got = {key: recent[key] for key in keys if key in recent}  # copied before any eviction below
             todo = list(dict.fromkeys(key for key in keys if key not in got))  # (a column given twice runs once)
             cols = {key: c for c, key in reversed(list(enumerate(keys)))}
-            sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n) if todo else []
-            for key, sig in zip(todo, sigs):
-                # a point where the engine diverged gets a residual far above any fit's, so the
-                # optimiser steps back from it
-                got[key] = recent[key] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
-                while len(recent) > RECENT:
-                    del recent[next(iter(recent))]
+            sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n,
+                                       nthread=nthread() if nthread else None) if todo else []
+            resid.runs += len(todo)
+            with lock:
+                for key, sig in zip(todo, sigs):
+                    # a point where the engine diverged gets a residual far above any fit's, so the
+                    # optimiser steps back from it
+                    got[key] = recent[key] = (np.full(target.size, 1e6) if sig is None
+                                              else self.weighted(sig, m) - target)
+                    while len(recent) > RECENT:
+                        del recent[next(iter(recent))]
             for c, key in enumerate(keys):
                 out[:, c] = got[key]
             return out
+        resid.runs = 0
         return resid

@@ -128,6 +128,7 @@ def markdown(result, figures: dict) -> str:
            f"{d.get('residuals')} weighted residuals, chosen n = {result.n}, "
            f"reduced chi-square s^2 = {d.get('chi2_reduced', float('nan')):.4g}, wall time {d.get('wall_s', 0):.1f} s.",
            "", f"Goodness of fit: {d['goodness_of_fit']['reason']}." if "goodness_of_fit" in d else "",
+           "", f"Engine accuracy: {d['accuracy']['reason']}." if "accuracy" in d else "",
            "", "```", format_table(result), "```", "",
            f"Intervals: {d.get('interval_formula')}. `weakly identified`: 95 % half-width above "
            f"{d.get('weak_fraction')} of the estimate; `not identifiable`: above the estimate itself.", "",

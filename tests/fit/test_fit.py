@@ -243,7 +243,7 @@ def test_residual_cache_keeps_a_cached_column_its_batch_evicts(monkeypatch):
         tbar = np.arange(3.0)
         runs = 0
 
-        def evaluate(self, vectors, m, n):
+        def evaluate(self, vectors, m, n, nthread=None):
             self.runs += len(vectors)
             return [{"x1": np.full(m, float(v[0])) * n} for v in vectors]
 
