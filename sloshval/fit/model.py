@@ -8,6 +8,7 @@ nothing in its result."""
 
 from __future__ import annotations
 
+import collections
 import math
 import threading
 
@@ -147,8 +148,8 @@ class Model:
 
 class Residuals:
     """The weighted residuals (model - data) / sigma on the first m record times at exponent n, for
-    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points (per window
-    and n) are kept, so that the optimiser's final point, and the optimum's residual for the
+    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points of each
+    residual function (each solve) are kept, so that the optimiser's final point, and the optimum's residual for the
     statistics, are not run again."""
 
     def __init__(self, model: Model, record: Record, noise: dict, data_vec: np.ndarray, scale: np.ndarray):
@@ -171,6 +172,7 @@ class Residuals:
         ``resid.runs`` counts the engine runs it made."""
         target = self.target(m)
         recent, scale, p, lock = self.recent, self.scale, self.scale.size, self._lock
+        own = collections.deque()  # the keys this function stored, oldest first
 
         def resid(Z):
             Z = np.asarray(Z, float).reshape(p, -1)
@@ -189,8 +191,9 @@ class Residuals:
                     # optimiser steps back from it
                     got[key] = recent[key] = (np.full(target.size, 1e6) if sig is None
                                               else self.weighted(sig, m) - target)
-                    while len(recent) > RECENT:
-                        del recent[next(iter(recent))]
+                    own.append(key)
+                    while len(own) > RECENT:  # each solve evicts its own oldest only: solves side by
+                        recent.pop(own.popleft(), None)  # side keep each other's points
             for c, key in enumerate(keys):
                 out[:, c] = got[key]
             return out

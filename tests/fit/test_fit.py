@@ -150,6 +150,10 @@ def test_fit_recovers_parameters_inside_intervals_and_reports_everything():
         assert key in d, key
     assert d["engine"] == "scipy-eq14" and d["n"] == 6
     assert res.trajectory.t[-1] == pytest.approx(rec.t[-1], abs=0.05)
+    # the fit's own accuracy check: the optimum again at a hundredth of the rtol
+    acc = d["accuracy"]
+    assert acc["check_rtol"] == pytest.approx(acc["rtol"] / 100) and acc["met"]
+    assert set(acc["shift_over_stderr"]) == {"beta", "delta1"}
 
 
 def test_b_and_theta0_are_seen_only_through_b_over_theta0_to_the_2n_minus_1():

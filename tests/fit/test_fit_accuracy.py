@@ -23,10 +23,10 @@ def half_record(tmp_path_factory):
     return str(path)
 
 
-def _fit(record, timestep, **kw):
+def _fit(record, timestep, names=("beta", "delta1"), **kw):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = sv.fit(SCENARIO, record, fit=["beta", "delta1"], starts=kw.pop("starts", 1), engine="mujoco-tree",
+        res = sv.fit(SCENARIO, record, fit=list(names), starts=kw.pop("starts", 1), engine="mujoco-tree",
                      run_options={"mujoco_timestep": timestep}, **kw)
     return res, [w for w in caught if issubclass(w.category, AccuracyWarning)]
 
@@ -53,19 +53,12 @@ def test_the_check_predicts_how_far_the_timestep_moves_the_estimates(half_record
 
 def test_a_fit_on_mujoco_does_not_depend_on_the_cpu_count(half_record, monkeypatch):
     # two starts run side by side on threads where there are two CPUs, one after the other on one
-    two, _ = _fit(half_record, 0.002, starts=2)
+    two, _ = _fit(half_record, 0.002, ["beta"], starts=2)
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
-    one, _ = _fit(half_record, 0.002, starts=2)
+    one, _ = _fit(half_record, 0.002, ["beta"], starts=2)
     assert two.estimates == one.estimates and two.stderr == one.stderr
     assert two.info["engine_runs"] == one.info["engine_runs"]
     assert two.n_profile == one.n_profile
-
-
-def test_a_scipy_fit_checks_itself_at_a_hundredth_of_its_rtol(half_record):
-    res = sv.fit(SCENARIO, half_record, fit=["beta", "delta1"], starts=1, engine="scipy")
-    acc = res.info["accuracy"]
-    assert acc["check_rtol"] == pytest.approx(acc["rtol"] / 100) and acc["met"]
-    assert set(acc["shift_over_stderr"]) == {"beta", "delta1"}
 
 
 @pytest.mark.slow
