@@ -63,7 +63,7 @@ class ChainSpec:
                 "outer": [[p, repr(v)] for p, v in self.outer], "direction": self.direction, "start": self.start,
                 "settle": self.settle, "measure": self.measure, "settle_time": self.settle_time,
                 "measure_time": self.measure_time, "timestep": self.timestep, "bound": self.bound, "tol": self.tol,
-                "versions": _versions(self.engine)}
+                "versions": _versions(self.engine, self.scenario.options.mujoco_integrator)}
 
     @functools.cached_property
     def key(self) -> str:
@@ -110,7 +110,7 @@ def input_digests(scenario: Scenario) -> list:
     return out
 
 
-def _versions(engine: str) -> dict:
+def _versions(engine: str, integrator: str = "RK4") -> dict:
     import scipy  # noqa: PLC0415  (defers scipy)
 
 
@@ -128,9 +128,14 @@ def _versions(engine: str) -> dict:
         from sloshval.engines.mujoco import steps as me  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco loads it)
 
         out["mujoco"] = mujoco.__version__
-        # the default timestep follows the wall by this rule, checked by step doubling at this tolerance: a
-        # chain run under another rule is another computation
-        out["timestep_rule"] = {"default": me.DEFAULT_TIMESTEP, "wall_coef": me.WALL_STEP_COEF, "tol": me.DEFAULT_TOL,
+        # the default timestep follows the wall by the rule of the integrator the chain runs (its coefficient, the
+        # error it was fitted to, the largest step per rig: what ``wall_timestep`` and ``accuracy_timestep`` read),
+        # checked by step doubling at this tolerance and at that integrator's order on this rig: a chain run under
+        # another rule, or another integrator's, is another computation
+        coef, fitted, largest = me.WALL_RULES[integrator]
+        rig = "parallelogram" if engine == "mujoco" else "tree"
+        out["timestep_rule"] = {"integrator": integrator, "default": largest, "wall_coef": coef,
+                                "rule_error": fitted, "order": me.error_order(rig, integrator), "tol": me.DEFAULT_TOL,
                                 "segment": [me.SEGMENT_STEPS, "binary rest"],
                                 "tol_search": [rules.TOL_TRIES, rules.TOL_SAFETY, rules.TOL_GROW_MARGIN,
                                                me.MAX_STEP_GROWTH]}

@@ -1,6 +1,7 @@
 """`sloshval sweep` and `sloshval.sweeps`: paths, ranges, stepped-sine chains, metrics, jumps,
 outputs, resume, independence of the worker count, and bad input that writes nothing."""
 
+import dataclasses
 import json
 import math
 import os
@@ -437,8 +438,39 @@ def test_chain_key_follows_the_metric_rules_and_the_default_timestep_rule(scenar
     assert key("scipy-eq14") != base_scipy
     monkeypatch.undo()
     assert key("scipy-eq14") == base_scipy and key("mujoco-tree") == base_mujoco
-    monkeypatch.setattr(mujoco_steps, "WALL_STEP_COEF", 0.05)
+    # the RK4 rule as the default timestep reads it (``wall_timestep``: WALL_RULES, WALL_STEP_COEF's value)
+    coef, fitted, largest = mujoco_steps.WALL_RULES["RK4"]
+    monkeypatch.setitem(mujoco_steps.WALL_RULES, "RK4", (coef * 1.5, fitted, largest))
     assert key("mujoco-tree") != base_mujoco and key("scipy-eq14") == base_scipy
+
+
+def _chain_key(path, integrator, engine="mujoco-tree"):
+    sc = load_scenario(path)
+    sc = sc.replace(options=dataclasses.replace(sc.options, mujoco_integrator=integrator))
+    return plan_sweep(sc, "excitation.omega=1.8,2.0", direction="up", engine=engine).chains[0].key
+
+
+def test_chain_key_covers_the_integrator_and_its_own_timestep_rule(scenario, monkeypatch):
+    # a chain run with Euler steps by Euler's wall rule, not RK4's: its key must change with that rule (and with
+    # the integrator), or a rerun of the sweep in the same --out would reuse a chain stepped by a stale rule
+    keys = {name: _chain_key(scenario, name) for name in ("RK4", "Euler", "implicitfast")}
+    assert len(set(keys.values())) == 3  # keys that differ only by the integrator differ
+    assert _chain_key(scenario, "Euler", "mujoco") != _chain_key(scenario, "RK4", "mujoco")
+    physical = load_scenario(scenario).params.to_physical()
+    before = mujoco_steps.wall_timestep(physical.n, 1.0, 1.1, "tree", physical.time_scale, "Euler")
+    coef, fitted, largest = mujoco_steps.WALL_RULES["Euler"]
+    monkeypatch.setitem(mujoco_steps.WALL_RULES, "Euler", (coef * 2.0, fitted, largest))
+    # (the patched constant is the one Euler's default timestep is computed from: the key follows the computation)
+    assert mujoco_steps.wall_timestep(physical.n, 1.0, 1.1, "tree", physical.time_scale, "Euler") == 2.0 * before
+    assert _chain_key(scenario, "Euler") != keys["Euler"]
+    assert _chain_key(scenario, "RK4") == keys["RK4"]
+    monkeypatch.setitem(mujoco_steps.WALL_RULES, "Euler", (coef, fitted * 10.0, largest))  # the error it was fit to
+    assert _chain_key(scenario, "Euler") != keys["Euler"] and _chain_key(scenario, "RK4") == keys["RK4"]
+    monkeypatch.undo()
+    monkeypatch.setitem(mujoco_steps.INTEGRATOR_ORDER, "Euler", 2)  # the order --tol's search uses
+    assert _chain_key(scenario, "Euler") != keys["Euler"] and _chain_key(scenario, "RK4") == keys["RK4"]
+    monkeypatch.undo()
+    assert {name: _chain_key(scenario, name) for name in keys} == keys
 
 
 def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scenario, tmp_path, monkeypatch):
