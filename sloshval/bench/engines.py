@@ -4,8 +4,9 @@ One run: the paper's set with J_rod = 1e-6, J_bob = 1e-8 kg m^2 (the engine matr
 impacting from x = (1.2, 0.3), v = (0, 0.5) over ``t_end`` t_bar. Each engine runs once to warm
 its caches (model files parsed, rigs built), then the engines run interleaved (A B C ... A B C),
 ``repeats`` rounds, reported by min and median and as ratios to MuJoCo's parallelogram. Each
-engine runs as ``simulate`` runs it: MuJoCo at its default timestep with its step-doubling error
-estimate, Pinocchio and scipy DOP853 at rtol 1e-11, atol 1e-12.
+engine runs as ``simulate`` runs it: MuJoCo with ``integrator`` (default RK4) at that integrator's
+default timestep (its wall rule) or a fixed ``timestep``, with its step-doubling error estimate,
+Pinocchio and scipy DOP853 at rtol 1e-11, atol 1e-12.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import statistics
 import time
 
 from sloshval.core.errors import InputError
+from sloshval.core.options import RunOptions, check_integrator
 from sloshval.engines.registry import simulate
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams
 
@@ -28,34 +30,53 @@ ENGINES = {
 }
 
 
-def bench_engines(params: DimensionlessParams | None = None, t_end: float = 20.0, repeats: int = 5) -> dict:
+def _engine_options(integrator: str, timestep: float | None) -> dict:
+    """Each row's ``simulate`` options: the MuJoCo rows at ``integrator`` and ``timestep``."""
+    mj = {"mujoco_integrator": integrator, **({} if timestep is None else {"mujoco_timestep": timestep})}
+    return {name: dict(kw, **mj) if kw["engine"].startswith("mujoco") else dict(kw) for name, kw in ENGINES.items()}
+
+
+def bench_engines(params: DimensionlessParams | None = None, t_end: float = 20.0, repeats: int = 5,
+                  integrator: str = "RK4", timestep: float | None = None) -> dict:
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise InputError(f"`repeats` must be an integer >= 1, got {repeats!r}")
     if not (isinstance(t_end, (int, float)) and t_end > 0):
         raise InputError(f"`t_end` must be > 0 (t_bar), got {t_end!r}")
+    check_integrator("--integrator", integrator)
+    if timestep is not None:
+        try:
+            RunOptions(mujoco_timestep=timestep)
+        except ValueError as exc:
+            raise InputError(f"--timestep: {exc}") from None
     physical = (params or DimensionlessParams()).to_physical(DEFAULT_SCALE, J_rod=1e-6, J_bob=1e-8)
+    engines = _engine_options(integrator, timestep)
 
     def one(kw):
         start = time.perf_counter()
         simulate(physical, (1.2, 0.3), (0.0, 0.5), t_end, **kw)
         return (time.perf_counter() - start) / t_end * 1e6
 
-    for kw in ENGINES.values():
+    for kw in engines.values():
         one(kw)
-    samples = {name: [] for name in ENGINES}
+    samples = {name: [] for name in engines}
     for _ in range(repeats):
-        for name, kw in ENGINES.items():
+        for name, kw in engines.items():
             samples[name].append(one(kw))
     rows = {name: {"min": min(v), "median": statistics.median(v)} for name, v in samples.items()}
     ref = rows["mujoco"]["median"]
     for row in rows.values():
         row["median_over_mujoco"] = row["median"] / ref
-    return {"t_end": t_end, "repeats": repeats, "us_per_t_bar": rows}
+    return {"t_end": t_end, "repeats": repeats, "integrator": integrator,
+            "step_rule": "the integrator's wall rule" if timestep is None else "fixed", "timestep": timestep,
+            "us_per_t_bar": rows}
 
 
 def engines_text(res: dict) -> str:
+    step = ("its wall rule" if res.get("timestep") is None else
+            f"--timestep {res['timestep']:g} s (lowered to a divisor of the sampling interval)")
     lines = [f"µs of wall time per simulated t_bar ({res['t_end']:g} t_bar, free impacting, {res['repeats']} "
-             f"interleaved rounds)", f"{'engine':<24}{'min':>10}{'median':>10}{'median / mujoco':>18}"]
+             f"interleaved rounds); MuJoCo {res.get('integrator', 'RK4')} at {step}",
+             f"{'engine':<24}{'min':>10}{'median':>10}{'median / mujoco':>18}"]
     for name, row in res["us_per_t_bar"].items():
         lines.append(f"{name:<24}{row['min']:>10.0f}{row['median']:>10.0f}{row['median_over_mujoco']:>18.2f}")
     return "\n".join(lines)

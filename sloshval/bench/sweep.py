@@ -3,14 +3,18 @@
 The map: the shipped lateral-harmonic scenario, the forcing frequency swept over 4 values for 4
 amplitudes, up and down: 8 chains of 4 points (``settle`` + ``measure`` forcing periods each,
 the sweep's defaults 150 + 30),
-native plugin, the timestep chosen by ``--tol`` (step doubling on each chain's first point).
+native plugin, MuJoCo's ``integrator`` (default RK4), the timestep chosen by ``--tol`` (step
+doubling on each chain's first point, at that integrator's own order on the tree rig, as
+``sloshval sweep --tol``) or fixed by ``--timestep`` (the two refused together, as by
+``sloshval sweep``). The bare rollouts and the map run the same integrator.
 
 Accuracy first, so that the comparison is at equal accuracy in x1_max:
 - the reference: the scipy engine (DOP853) at rtol ``REFERENCE_RTOL`` with the tree rig's own
   inertias (the exact equations of the rig MuJoCo steps), point by point;
 - MuJoCo's error: max over the points of |x1_max - reference|;
 - the peer a researcher would write, the project's scipy engine point by point in one process:
-  the loosest rtol of PEER_RTOLS whose error meets the same tolerance.
+  the loosest rtol of PEER_RTOLS whose error meets the same tolerance (--tol, or with a fixed
+  --timestep MuJoCo's own measured error).
 
 Then the timings, every variant once per round, ``repeats`` rounds, interleaved (A B C A B C ...),
 each reported by its min and median:
@@ -46,17 +50,21 @@ import numpy as np
 from sloshval.bench.dask_local import LocalDaskCluster
 from sloshval.bench.timing import load, sized_nstep
 from sloshval.core.errors import InputError
+from sloshval.core.options import check_integrator
 from sloshval.engines.mujoco.native import native_status
-from sloshval.inputs.scenario import load_scenario
+from sloshval.inputs.scenario import Scenario, load_scenario
+from sloshval.sweeps.plan import plan_sweep
 from sloshval.sweeps.sweep import sweep
 
-__all__ = ["bench_sweep", "sweep_text", "MAP", "PEER_RTOLS", "REFERENCE_RTOL"]
+__all__ = ["bench_sweep", "sweep_text", "mujoco_map_setup", "MAP", "PEER_RTOLS", "REFERENCE_RTOL", "DEFAULT_TOL"]
 
 SCENARIO = os.path.join(os.path.dirname(__file__), "..", "..", "models", "scenarios", "sweep-lateral-harmonic.toml")
 MAP = ("excitation.omega=2.0,2.1,2.2,2.3", "excitation.amplitude=0.3,0.4,0.5,0.6")
 #: The reference's rtol: four decades below the loosest peer setting that meets 1e-3.
 REFERENCE_RTOL = 1e-10
 PEER_RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+#: --tol when neither --tol nor --timestep is given
+DEFAULT_TOL = 1e-3
 TARGETS = {"efficiency_min": 0.8, "threads2_speedup_min": 1.7, "dask_ratio_max": 1.2, "peer_ratio_min": 2.0}
 
 
@@ -70,15 +78,33 @@ def _summary(values) -> dict:
     return {"min": min(values), "median": statistics.median(values)}
 
 
-def _bare(physical, timestep: float, nthread: int, nstep: int | None = None, nroll: int = 8):
-    """A timer of the bare tree rig: us per step per thread (wall x threads / steps), its calls
-    sized by ``sized_nstep`` unless ``nstep`` is given; returns (timer, nstep, overhead share)."""
+def mujoco_map_setup(scenario: Scenario, integrator: str = "RK4", tol: float | None = None,
+                     timestep: float | None = None, settle: int = 150, measure: int = 30) -> tuple[Scenario, dict]:
+    """(scenario, ``sweep`` keywords) of the bench's MuJoCo map: the scenario's [run] mujoco_integrator
+    set to ``integrator``, every chain's step chosen by ``tol`` (at that integrator's order) or fixed
+    at ``timestep``; checked as ``sloshval sweep`` checks them (``plan_sweep``, which refuses --tol and
+    --timestep together), before anything runs."""
+    check_integrator("--integrator", integrator)
+    sc = scenario.replace(options=dataclasses.replace(scenario.options, mujoco_integrator=integrator))
+    kw = dict(engine="mujoco-tree", tol=tol, timestep=timestep, settle=settle, measure=measure)
+    plan_sweep(sc, list(MAP), **kw)
+    return sc, dict(kw, continuation=False)
+
+
+def _bare(physical, timestep: float, nthread: int, nstep: int | None = None, nroll: int = 8,
+          integrator: str = "RK4"):
+    """A timer of the bare tree rig with MuJoCo's ``integrator``: us per step per thread (wall x
+    threads / steps), its calls sized by ``sized_nstep`` unless ``nstep`` is given; returns (timer,
+    nstep, overhead share)."""
     import mujoco  # noqa: PLC0415  (defers mujoco)
     from mujoco import rollout  # noqa: PLC0415  (defers mujoco)
 
-    from sloshval.engines.mujoco.model import build_model  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.mujoco.model import build_spec  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
+    from sloshval.engines.mujoco.steps import MJ_INTEGRATOR  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
 
-    m = build_model(physical, "tree", timestep)
+    spec = build_spec(physical, "tree", timestep)
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, MJ_INTEGRATOR[integrator])
+    m = spec.compile()
     datas = [mujoco.MjData(m) for _ in range(nthread)]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     s0 = np.zeros((nroll, mujoco.mj_stateSize(m, spec)))
@@ -104,23 +130,39 @@ def _x1_max(result) -> np.ndarray:
     return result.points["x1_max"].to_numpy(dtype=float)
 
 
-def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure: int = 30, dask: bool = True,
-                peer: bool = True, scenario: str | None = None, log=None) -> dict:
-    """Accuracy, then interleaved timings (see the module docstring); returns the whole record."""
+def _ran(result) -> list:
+    """The timesteps [s] the map's chains ran on: each chain's smallest and largest."""
+    return [c["meta"]["timestep"] for c in result.chains if c.get("meta", {}).get("timestep")]
+
+
+def bench_sweep(repeats: int = 3, tol: float | None = None, settle: int = 150, measure: int = 30, dask: bool = True,
+                peer: bool = True, scenario: str | None = None, log=None, integrator: str = "RK4",
+                timestep: float | None = None) -> dict:
+    """Accuracy, then interleaved timings (see the module docstring); returns the whole record.
+    ``tol`` None: DEFAULT_TOL unless a fixed ``timestep`` [s] is given (not both)."""
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 2:
         raise InputError(f"`repeats` must be an integer >= 2 (min and median of interleaved rounds), got {repeats!r}")
+    if tol is None and timestep is None:
+        tol = DEFAULT_TOL
+    sc = load_scenario(os.path.normpath(scenario or SCENARIO))
+    sc_mj, mj_kw = mujoco_map_setup(sc, integrator, tol, timestep, settle, measure)  # checked before anything runs
     ok, reason = native_status()
     if not ok:
         raise InputError(f"`bench sweep` measures the native path: {reason}")
     say = log or (lambda text: None)
-    sc = load_scenario(os.path.normpath(scenario or SCENARIO))
     kw = dict(settle=settle, measure=measure, continuation=False)
+    from sloshval.engines.mujoco.steps import error_order  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.steps loads it)
+
+    order = error_order("tree", integrator)
+    rule = ({"rule": "tol", "tol": tol, "on": "x1_max", "check": "step doubling on each chain's first point",
+             "order": order} if tol is not None else
+            {"rule": "timestep", "timestep": timestep, "note": "fixed, lowered to a divisor of the sampling interval"})
 
     def mujoco_map(workers=None, scheduler="local"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return sweep(sc, list(MAP), engine="mujoco-tree", tol=tol, workers=workers, scheduler=scheduler, **kw)
+            return sweep(sc_mj, list(MAP), workers=workers, scheduler=scheduler, **mj_kw)
 
     def scipy_map(rtol):
         return sweep(_scipy_scenario(sc, rtol), list(MAP), engine="scipy", workers=1, **kw)
@@ -133,9 +175,13 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
         f"{time.perf_counter() - t0:.1f} s")
     first = mujoco_map(workers=2)
     mj_err = float(np.max(np.abs(_x1_max(first) - ref_x)))
-    timesteps = [c["timestep"] for c in first.summary["timestep"]["chains"]]
-    say(f"MuJoCo --tol {tol:g}: timesteps {min(timesteps) * 1e3:.4g}..{max(timesteps) * 1e3:.4g} ms, "
-        f"x1_max error {mj_err:.2g}")
+    if tol is not None:
+        timesteps = [c["timestep"] for c in first.summary["timestep"]["chains"]]
+    else:
+        timesteps = [span[0] for span in _ran(first)]
+    say(f"MuJoCo {integrator} {_rule_text(rule)}: timesteps {min(timesteps) * 1e3:.4g}..{max(timesteps) * 1e3:.4g} "
+        f"ms, x1_max error {mj_err:.2g}")
+    target = tol if tol is not None else mj_err  # equal accuracy: the tolerance asked, else MuJoCo's own error
     ladder, peer_rtol = [], None
     if peer:
         for rtol in PEER_RTOLS:
@@ -143,16 +189,17 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
             err = float(np.max(np.abs(_x1_max(scipy_map(rtol)) - ref_x)))
             ladder.append({"rtol": rtol, "x1_max_error": err, "wall_s": time.perf_counter() - t0})
             say(f"peer scipy rtol {rtol:g}: x1_max error {err:.2g} ({ladder[-1]['wall_s']:.1f} s)")
-            if err <= tol:
+            if err <= target:
                 peer_rtol = rtol
                 break
 
     # ---- timings, interleaved
     physical = sc.params.to_physical(sc.scale)
-    bare1, n1, share1 = _bare(physical, timesteps[0], 1)
-    bare2, n2, share2 = _bare(physical, timesteps[0], 2)
+    bare1, n1, share1 = _bare(physical, timesteps[0], 1, integrator=integrator)
+    bare2, n2, share2 = _bare(physical, timesteps[0], 2, integrator=integrator)
     nstep = max(n1, n2)  # both on the same calls: the larger of the two sizes
-    bare1, bare2 = _bare(physical, timesteps[0], 1, nstep)[0], _bare(physical, timesteps[0], 2, nstep)[0]
+    bare1 = _bare(physical, timesteps[0], 1, nstep, integrator=integrator)[0]
+    bare2 = _bare(physical, timesteps[0], 2, nstep, integrator=integrator)[0]
     say(f"bare calls: 8 rollouts x {nstep} steps (one-step overhead {share1:.1%} on 1 thread, {share2:.1%} on 2 "
         f"at the sizes found)")
     variants = {"bare 1 thread": bare1, "bare 2 threads": bare2}
@@ -204,9 +251,15 @@ def bench_sweep(repeats: int = 3, tol: float = 1e-3, settle: int = 150, measure:
             "efficiency_vs_bare_same_threads": _summary(steps * b * 1e-6 / (w * n) for w, b in zip(walls, bare_n)),
             "identical_to_1_thread": same[name], "load": _summary(loads[name])})
     ratio = lambda a, b: _summary(x / y for x, y in zip(samples[a], samples[b]))
+    # what the chains themselves report having run (their meta), over every map timed
+    ran_integrators = sorted({c["meta"]["integrator"] for r in (first, *maps.values()) if r is not None
+                              and r.plan.engine.startswith("mujoco") for c in r.chains if "integrator" in c["meta"]})
     out = {
-        "map": list(MAP), "settle": settle, "measure": measure, "tol": tol, "repeats": repeats,
-        "timesteps_s": timesteps, "mujoco_x1_max_error": mj_err, "reference_rtol": REFERENCE_RTOL,
+        "map": list(MAP), "settle": settle, "measure": measure, "integrator": integrator, "step_rule": rule,
+        "tol": tol, "timestep": timestep, "peer_target": target, "repeats": repeats,
+        "chains_integrator": ran_integrators, "timesteps_s": timesteps,
+        "timesteps_ran_s": [min(s[0] for s in _ran(first)), max(s[1] for s in _ran(first))],
+        "mujoco_x1_max_error": mj_err, "reference_rtol": REFERENCE_RTOL,
         "peer_ladder": ladder, "peer_rtol": peer_rtol,
         "bare_us_per_step": {k: _summary(samples[k]) for k in ("bare 1 thread", "bare 2 threads")},
         "bare_nstep": nstep, "bare_overhead_share": {"1 thread": share1, "2 threads": share2},
@@ -229,14 +282,23 @@ def _load(res: dict, name: str) -> str:
     return "" if lo is None else f" (load {lo['min']:.1f} / {lo['median']:.1f} on {res.get('cpus')} CPUs)"
 
 
+def _rule_text(rule: dict) -> str:
+    if rule["rule"] == "tol":
+        return f"--tol {rule['tol']:g} (step doubling on each chain's first point, order {rule['order']})"
+    return f"--timestep {rule['timestep']:g} s (fixed, lowered to a divisor of the sampling interval)"
+
+
 def sweep_text(res: dict) -> str:
     """The benchmark's record as the table a reader checks against the targets."""
     T = res["targets"]
     b = res["bare_us_per_step"]
+    integrator = res.get("integrator", "RK4")
+    rule = res.get("step_rule") or {"rule": "tol", "tol": res["tol"], "order": 4}
     lines = [f"MuJoCo sweep of {' x '.join(res['map'])}, up and down (settle {res['settle']}, measure "
-             f"{res['measure']} periods), tree rig, native plugin, {res['repeats']} interleaved rounds (min / median)",
-             f"accuracy in x1_max against scipy rtol {res['reference_rtol']:g} (tree inertias): MuJoCo at --tol "
-             f"{res['tol']:g} (timesteps {min(res['timesteps_s']) * 1e3:.4g}..{max(res['timesteps_s']) * 1e3:.4g} ms)"
+             f"{res['measure']} periods), tree rig, native plugin, integrator {integrator}, step {_rule_text(rule)}, "
+             f"{res['repeats']} interleaved rounds (min / median)",
+             f"accuracy in x1_max against scipy rtol {res['reference_rtol']:g} (tree inertias): MuJoCo {integrator} "
+             f"(timesteps {min(res['timesteps_s']) * 1e3:.4g}..{max(res['timesteps_s']) * 1e3:.4g} ms)"
              f" {res['mujoco_x1_max_error']:.2g}"
              + ("" if not res["peer_ladder"] else "; peer scipy " + ", ".join(
                  f"rtol {r['rtol']:g} {r['x1_max_error']:.2g}" for r in res["peer_ladder"])),
@@ -269,5 +331,6 @@ def sweep_text(res: dict) -> str:
                      f"{_load(res, 'peer scipy')}) "
                      f"over MuJoCo on 2 threads: {p['min']:.2f} / {p['median']:.2f} (target >= {T['peer_ratio_min']})")
     elif res["peer_ladder"]:
-        lines.append(f"peer: no rtol of {[r['rtol'] for r in res['peer_ladder']]} met {res['tol']:g}")
+        lines.append(f"peer: no rtol of {[r['rtol'] for r in res['peer_ladder']]} met "
+                     f"{res.get('peer_target', res['tol']):g}")
     return "\n".join(lines)

@@ -3,17 +3,19 @@
 ``bench`` (or ``bench step``): µs per RK4 step in ``mujoco.rollout``: bare (the rig with no
 passive force beyond its springs), with the Python callback, with the native plugin; one
 thread and two. ``bench sweep``: a stepped-sine map of 8 chains of 4 points of the shipped lateral-harmonic
-sweep at the accuracy asked (``--tol`` in x1_max), on 1 and 2 threads, on a local Dask cluster of
-two single-thread workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py):
-efficiency = steps taken x bare µs per step (measured in the same run) / (wall x threads).
+sweep at the accuracy asked (``--tol`` in x1_max, each chain's step by step doubling at the
+order of ``--integrator``, default RK4) or at a fixed ``--timestep``, on 1 and 2 threads, on a
+local Dask cluster of two single-thread workers, and the scipy peer at equal accuracy
+(sloshval/bench/sweep.py): efficiency = steps taken x bare µs per step (the same integrator,
+measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default (``--integrator``: any
 of MuJoCo's). ``bench stability``: the largest stable step of the explicit wall for Euler and
 implicitfast, bisected on real runs, against the linear bound h omega_wall = 2
 (sloshval/bench/stability.py). ``bench continuation``: the README demo's exact-orbit continuation
 alone, per round, and where its time goes
-(sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo, Pinocchio
-and scipy on both rigs (sloshval/bench/engines.py).
+(sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo (at
+``--integrator``, ``--timestep``), Pinocchio and scipy on both rigs (sloshval/bench/engines.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -59,9 +61,11 @@ def register(subparsers) -> None:
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
     p.add_argument("--integrator", default="RK4", choices=MUJOCO_INTEGRATORS,
-                   help="step, timestep: MuJoCo integrator (default RK4)")
+                   help="step, timestep, sweep, engines: MuJoCo integrator (default RK4; sweep: --tol then picks "
+                        "each chain's step at this integrator's order)")
     p.add_argument("--timestep", type=float, default=None, metavar="H",
-                   help="step: MuJoCo timestep [s] (default: the integrator's wall rule)")
+                   help="step, engines: MuJoCo timestep [s] (default: the integrator's wall rule); sweep: a fixed "
+                        "step for every chain instead of --tol (not both)")
     p.add_argument("--nroll", type=int, default=8, help="step: rollouts in a batch (default 8)")
     p.add_argument("--nstep", type=int, default=None,
                    help="step: steps per rollout (default: sized so that a call's overhead is below 5 %%, at least "
@@ -72,7 +76,8 @@ def register(subparsers) -> None:
                    help="stability: start amplitudes x1, comma-separated (default 1.0,1.1,1.3)")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats of each variant, interleaved (default 5; sweep and continuation 3)")
-    p.add_argument("--tol", type=float, default=None, help="sweep: the accuracy asked in x1_max (default 1e-3)")
+    p.add_argument("--tol", type=float, default=None,
+                   help="sweep: the accuracy asked in x1_max (default 1e-3 unless --timestep is given)")
     p.add_argument("--settle", type=int, default=150, help="sweep: forcing periods settled per point (default 150)")
     p.add_argument("--measure", type=int, default=30, help="sweep: forcing periods measured per point (default 30)")
     p.add_argument("--no-dask", action="store_true", help="sweep: leave out the run on a local Dask cluster")
@@ -279,9 +284,10 @@ def run(args) -> int:
     if args.what == "sweep":
         if args.tol is not None and not (args.tol > 0 and args.tol < 1):
             raise InputError(f"`--tol` must lie in (0, 1) (wall angles in x1_max), got {args.tol!r}")
-        res = bench_sweep(repeats=3 if args.repeats is None else args.repeats, tol=args.tol or 1e-3,
+        res = bench_sweep(repeats=3 if args.repeats is None else args.repeats, tol=args.tol,
                           settle=args.settle, measure=args.measure, dask=not args.no_dask, peer=not args.no_peer,
-                          log=lambda text: print(text, file=sys.stderr, flush=True))
+                          log=lambda text: print(text, file=sys.stderr, flush=True), integrator=args.integrator,
+                          timestep=args.timestep)
         emit(args, res, sweep_text(res))
     elif args.what == "stability":
         ns = _ints("--ns", args.ns) if args.ns else STUDY_NS
@@ -297,7 +303,8 @@ def run(args) -> int:
         res = bench_continuation(repeats=3 if args.repeats is None else args.repeats)
         emit(args, res, continuation_text(res))
     elif args.what == "engines":
-        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats)
+        res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats, integrator=args.integrator,
+                            timestep=args.timestep)
         emit(args, res, engines_text(res))
     elif args.what == "timestep":
         ns = _ints("--ns", args.ns or "6,12,24")

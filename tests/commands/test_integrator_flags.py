@@ -29,8 +29,9 @@ def test_unknown_integrator_one_line(command, argv, tmp_path, capsys):
     assert not out.exists()
 
 
-def test_bench_refuses_unknown_integrator(capsys):
-    assert main(["bench", "step", "--integrator", "rk4"]) == 2
+@pytest.mark.parametrize("what", ["step", "sweep", "engines", "timestep"])
+def test_bench_refuses_unknown_integrator(what, capsys):
+    assert main(["bench", what, "--integrator", "rk4"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("sloshval bench: error: argument --integrator: invalid choice: 'rk4'") and "\n" not in err
 
