@@ -300,7 +300,8 @@ def sweep_text(res: dict) -> str:
              f"accuracy in x1_max against scipy rtol {res['reference_rtol']:g} (tree inertias): MuJoCo {integrator} "
              f"(timesteps {min(res['timesteps_s']) * 1e3:.4g}..{max(res['timesteps_s']) * 1e3:.4g} ms)"
              f" {res['mujoco_x1_max_error']:.2g}"
-             + ("" if not res["peer_ladder"] else "; peer scipy " + ", ".join(
+             + ("" if not res["peer_ladder"] else "; peer scipy (to meet "
+                + ("--tol" if rule["rule"] == "tol" else "MuJoCo's own error") + ") " + ", ".join(
                  f"rtol {r['rtol']:g} {r['x1_max_error']:.2g}" for r in res["peer_ladder"])),
              f"bare step ({res['bare_nstep']} steps a call, overhead {res['bare_overhead_share']['1 thread']:.1%} / "
              f"{res['bare_overhead_share']['2 threads']:.1%}): 1 thread {b['bare 1 thread']['min']:.2f} / "

@@ -1,13 +1,13 @@
 """`sloshval bench`: speed and accuracy of the MuJoCo engine (benchmarks, outside the tests).
 
-``bench`` (or ``bench step``): µs per RK4 step in ``mujoco.rollout``: bare (the rig with no
-passive force beyond its springs), with the Python callback, with the native plugin; one
-thread and two. ``bench sweep``: a stepped-sine map of 8 chains of 4 points of the shipped lateral-harmonic
-sweep at the accuracy asked (``--tol`` in x1_max, each chain's step by step doubling at the
-order of ``--integrator``, default RK4) or at a fixed ``--timestep``, on 1 and 2 threads, on a
-local Dask cluster of two single-thread workers, and the scipy peer at equal accuracy
-(sloshval/bench/sweep.py): efficiency = steps taken x bare µs per step (the same integrator,
-measured in the same run) / (wall x threads).
+``bench`` (or ``bench step``): µs per MuJoCo step (``--integrator``, default RK4) in
+``mujoco.rollout``: bare (the rig with no passive force beyond its springs), with the Python
+callback, with the native plugin; one thread and two. ``bench sweep``: a stepped-sine map of 8
+chains of 4 points of the shipped lateral-harmonic sweep at the accuracy asked (``--tol`` in
+x1_max, each chain's step by step doubling at the order of ``--integrator``, default RK4) or at
+a fixed ``--timestep``, on 1 and 2 threads, on a local Dask cluster of two single-thread
+workers, and the scipy peer at equal accuracy (sloshval/bench/sweep.py): efficiency = steps
+taken x bare µs per step (the same integrator, measured in the same run) / (wall x threads).
 ``bench timestep``: the default timestep's error against scipy (DOP853, rtol 1e-12) over 60
 t_bar from x1 = 1.1, per wall exponent n, beside the former fixed default (``--integrator``: any
 of MuJoCo's). ``bench stability``: the largest stable step of the explicit wall for Euler and
