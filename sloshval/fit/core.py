@@ -37,9 +37,7 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -281,13 +279,12 @@ def _starting_points(space: Space, scale: np.ndarray, starts: int, seed: int) ->
     return starting
 
 
-def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int,
-           nthread=None):
+def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int):
     """One box-bounded Levenberg-Marquardt fit on the first m record times at n:
-    (z, cost, iterations, residuals, engine runs). nthread: as ``Residuals.at``."""
+    (z, cost, iterations, residuals, engine runs)."""
     from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
 
-    resid = residuals.at(m, n, nthread)
+    resid = residuals.at(m, n)
     z, trace = minimize.least_squares(np.asarray(z0, float), resid, bounds=[space.lo / scale, space.hi / scale],
                                       eps=FD_STEP, max_iter=its_max, verbose=0, xtol=1e-6, gtol=1e-10,
                                       x_scale="jac", mu_factor=10.0 ** 0.5)
@@ -295,44 +292,11 @@ def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n:
     return z.reshape(-1), float(r @ r), len(trace), r, resid.runs
 
 
-class _Lanes:
-    """Independent solves side by side on threads, where the engine runs without the GIL
-    (``Model.parallel``): at most one solve per CPU, and each MuJoCo batch gets the CPUs
-    divided by the solves still running (a solve left alone gets them all back). A run's result
-    does not depend on its thread count, so the fit's numbers do not depend on the lanes."""
-
-    def __init__(self, parallel: bool):
-        self.cpus = os.cpu_count() or 1
-        self.parallel = parallel and self.cpus > 1
-        self.active = 0
-        self._lock = threading.Lock()
-
-    def nthread(self) -> int:
-        with self._lock:
-            return max(1, self.cpus // max(1, self.active))
-
-    def _run(self, task):
-        with self._lock:
-            self.active += 1
-        try:
-            return task(self.nthread)
-        finally:
-            with self._lock:
-                self.active -= 1
-
-    def map(self, tasks: list) -> list:
-        """The results of ``tasks`` (callables taking the nthread callable), in order."""
-        if not self.parallel or len(tasks) < 2:
-            return [task(None) for task in tasks]
-        with ThreadPoolExecutor(min(len(tasks), self.cpus)) as pool:
-            return [f.result() for f in [pool.submit(self._run, task) for task in tasks]]
-
-
 def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: list, ends: list, tbar: np.ndarray,
              say) -> tuple[list, tuple, int]:
     """The fit at every n of the profile: (the entries sorted by n, each with its BIC and
     delta_bic; (best entry, its z, its residuals); iterations in all)."""
-    names, space, max_iter, model = setup.names, setup.space, setup.max_iter, residuals.model
+    names, space, max_iter = setup.names, setup.space, setup.max_iter
     n_values, n0 = setup.n_values, setup.n0
     profile = []
     best = None
@@ -343,16 +307,12 @@ def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: l
     # estimate has its phase locked over the whole record already)
     n_first = n0 if n0 in n_values else n_values[len(n_values) // 2]
     order = [n_first] + sorted((v for v in n_values if v != n_first), key=lambda v: (abs(v - n_first), v))
-    lanes = _Lanes(model.parallel)
-    z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n_first, say, lanes)
+    z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n_first, say)
     iterations += its
     warm = z.copy()
     solved = {n_first: (z, cost, r, runs)}
-    rest = order[1:]
-
-    def task(n):
-        return lambda nthread: _solve(residuals, space, scale, warm, tbar.size, n, max_iter, nthread)
-    for n, (z, cost, its, r, nruns) in zip(rest, lanes.map([task(n) for n in rest])):
+    for n in order[1:]:
+        z, cost, its, r, nruns = _solve(residuals, space, scale, warm, tbar.size, n, max_iter)
         iterations += its
         solved[n] = (z, cost, r, [{"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
                                    "estimate": dict(zip(names, (z * scale).tolist()))}])
@@ -375,18 +335,15 @@ def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: l
 
 
 def _fit_from_starts(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: list, ends: list,
-                     tbar: np.ndarray, n: int, say, lanes: _Lanes) -> tuple:
-    """Every start on the first window at n (side by side on ``lanes``), then the best one on
-    through the growing windows: (z, cost, residuals, the starts' runs, iterations)."""
+                     tbar: np.ndarray, n: int, say) -> tuple:
+    """Every start on the first window at n, then the best one on through the growing windows:
+    (z, cost, residuals, the starts' runs, iterations)."""
     names, space, max_iter = setup.names, setup.space, setup.max_iter
     runs, found, iterations = [], [], 0
-
-    def task(k, z0):
+    for k, z0 in enumerate(starting):
         # an extra start only has to show that it beats the others on the first window
         its_max = max_iter if k == 0 else min(max_iter, START_ITER)
-        return lambda nthread: _solve(residuals, space, scale, z0, ends[0], n, its_max, nthread)
-    solves = lanes.map([task(k, z0) for k, z0 in enumerate(starting)])
-    for k, (z0, (z, cost, its, r, nruns)) in enumerate(zip(starting, solves)):
+        z, cost, its, r, nruns = _solve(residuals, space, scale, z0, ends[0], n, its_max)
         iterations += its
         found.append((z, cost, r))
         runs.append({"start": dict(zip(names, (z0 * scale).tolist())), "cost": cost,

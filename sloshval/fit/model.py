@@ -1,21 +1,14 @@
 """The engine runs of a fit: the model's signals at the record's times for a batch of parameter
-vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``).
-
-Both are shared by solves that run side by side on threads (``sloshval.fit.core``): their
-counters and the residual cache are guarded by locks; the engine runs themselves are pure
-functions of their inputs, so which thread runs one, and how many threads it gets, changes
-nothing in its result."""
+vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``)."""
 
 from __future__ import annotations
 
 import collections
 import math
-import threading
 
 import numpy as np
 
 from sloshval.core.errors import EngineError
-from sloshval.engines.mujoco.native import native_available
 from sloshval.fit.data import Record, model_signals
 from sloshval.fit.space import Space
 from sloshval.inputs.scenario import Scenario
@@ -37,14 +30,9 @@ class Model:
         self.L = sc.scale.L
         self.units = record.units
         self.runs = 0
-        self._lock = threading.Lock()
-        #: the trajectories of the last ``evaluate`` (on the scenario's output grid for a MuJoCo
-        #: engine): ``sloshval.fit.core`` reads the optimum's, after the solves
+        #: the MuJoCo trajectories of the last ``evaluate`` (on the scenario's output grid):
+        #: ``sloshval.fit.core`` reads the optimum's
         self.last = []
-        #: solves on threads side by side speed a fit up only where the engine runs without the
-        #: GIL: MuJoCo on the native passive plugin (the Python callback takes the GIL at every
-        #: step, and scipy's right-hand side is Python)
-        self.parallel = engine.startswith("mujoco") and native_available()
 
     def _scenario(self, params, x0, v0, t_end) -> Scenario:
         return self.space.scenario.replace(params=params, x0=x0, v0=v0, orbit=None, t_end=t_end,
@@ -55,19 +43,16 @@ class Model:
         w = math.sqrt(self.space.scenario.scale.g / (p.lam * self.space.scenario.scale.L))
         return model_signals(self.names, tr.x, tr.v, acc, p.theta0, self.units, self.L, w)
 
-    def evaluate(self, vectors, m: int, n: int, *, nthread: int | None = None, timestep: float | None = None,
-                 rtol: float | None = None) -> list:
+    def evaluate(self, vectors, m: int, n: int, *, timestep: float | None = None, rtol: float | None = None) -> list:
         """For each parameter vector: the signals (dict) at the first m record times, or None
-        where the engine failed (diverged) at that point. nthread: the MuJoCo batch's threads
-        (default one per job up to the CPU count); timestep [s] / rtol: instead of the scenario's
-        MuJoCo timestep / the fit's rtol (the accuracy check at the optimum)."""
+        where the engine failed (diverged) at that point. timestep [s] / rtol: instead of the
+        scenario's MuJoCo timestep / the fit's rtol (the accuracy check at the optimum)."""
         tq = self.tbar[:m]
         t_end = float(tq[-1])
         built = [self.space.build(vec, n) for vec in vectors]
-        with self._lock:
-            self.runs += len(built)
+        self.runs += len(built)
         if self.engine.startswith("mujoco"):
-            return self._mujoco(built, tq, t_end, nthread, timestep)
+            return self._mujoco(built, tq, t_end, timestep)
         return [self._scipy(b, tq, t_end, rtol or self.rtol) for b in built]
 
     def _scipy(self, built, tq, t_end, rtol):
@@ -104,7 +89,7 @@ class Model:
             tr = tr.replace(t=tr.t[at(tq)], x=tr.x[at(tq)], v=tr.v[at(tq)])
         return self._signals(tr, tq, acc)
 
-    def _mujoco(self, built, tq, t_end, nthread, timestep):
+    def _mujoco(self, built, tq, t_end, timestep):
         from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
 
         sc0 = self.space.scenario
@@ -121,14 +106,14 @@ class Model:
                             timestep=timestep or sc.mujoco_timestep, integrator=sc.options.mujoco_integrator,
                             tol=None))
         try:
-            trajs = simulate_mujoco_batch(jobs, nthread=nthread)
+            trajs = simulate_mujoco_batch(jobs)
         except EngineError:
             if len(jobs) == 1:
                 return [None]
             out = []
             for job in jobs:  # find which job diverged: the others are still good
                 try:
-                    out.extend(simulate_mujoco_batch([job], nthread=1))
+                    out.extend(simulate_mujoco_batch([job]))
                 except EngineError:
                     out.append(None)
             trajs = out
@@ -156,7 +141,6 @@ class Residuals:
         self.model, self.record, self.noise, self.data_vec, self.scale = model, record, noise, data_vec, scale
         self.size = model.tbar.size
         self.recent = {}
-        self._lock = threading.Lock()
 
     def weighted(self, sig: dict, m: int) -> np.ndarray:
         return np.concatenate([sig[s] / self.noise[s] for s in self.record.names])
@@ -166,34 +150,29 @@ class Residuals:
         idx = np.concatenate([np.arange(m) + k * self.size for k in range(len(self.record.names))])
         return self.data_vec[idx]
 
-    def at(self, m: int, n: int, nthread=None):
-        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n.
-        nthread: a callable giving the MuJoCo batch's threads at each call (None: the default);
+    def at(self, m: int, n: int):
+        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n;
         ``resid.runs`` counts the engine runs it made."""
         target = self.target(m)
-        recent, scale, p, lock = self.recent, self.scale, self.scale.size, self._lock
+        recent, scale, p = self.recent, self.scale, self.scale.size
         own = collections.deque()  # the keys this function stored, oldest first
 
         def resid(Z):
             Z = np.asarray(Z, float).reshape(p, -1)
             out = np.empty((target.size, Z.shape[1]))
             keys = [(m, n, Z[:, c].tobytes()) for c in range(Z.shape[1])]
-            with lock:
-                got = {key: recent[key] for key in keys if key in recent}  # copied before any eviction below
+            got = {key: recent[key] for key in keys if key in recent}  # copied before any eviction below
             todo = list(dict.fromkeys(key for key in keys if key not in got))  # (a column given twice runs once)
             cols = {key: c for c, key in reversed(list(enumerate(keys)))}
-            sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n,
-                                       nthread=nthread() if nthread else None) if todo else []
+            sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n) if todo else []
             resid.runs += len(todo)
-            with lock:
-                for key, sig in zip(todo, sigs):
-                    # a point where the engine diverged gets a residual far above any fit's, so the
-                    # optimiser steps back from it
-                    got[key] = recent[key] = (np.full(target.size, 1e6) if sig is None
-                                              else self.weighted(sig, m) - target)
-                    own.append(key)
-                    while len(own) > RECENT:  # each solve evicts its own oldest only: solves side by
-                        recent.pop(own.popleft(), None)  # side keep each other's points
+            for key, sig in zip(todo, sigs):
+                # a point where the engine diverged gets a residual far above any fit's, so the
+                # optimiser steps back from it
+                got[key] = recent[key] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
+                own.append(key)
+                while len(own) > RECENT:  # each solve evicts its own oldest only: the last solve's points
+                    recent.pop(own.popleft(), None)  # do not push out the best one's
             for c, key in enumerate(keys):
                 out[:, c] = got[key]
             return out

@@ -247,7 +247,7 @@ def test_residual_cache_keeps_a_cached_column_its_batch_evicts(monkeypatch):
         tbar = np.arange(3.0)
         runs = 0
 
-        def evaluate(self, vectors, m, n, nthread=None):
+        def evaluate(self, vectors, m, n):
             self.runs += len(vectors)
             return [{"x1": np.full(m, float(v[0])) * n} for v in vectors]
 

@@ -52,7 +52,7 @@ def test_the_check_predicts_how_far_the_timestep_moves_the_estimates(half_record
 
 
 def test_a_fit_on_mujoco_does_not_depend_on_the_cpu_count(half_record, monkeypatch):
-    # two starts run side by side on threads where there are two CPUs, one after the other on one
+    # the Jacobian's columns run as one batch on one thread per column up to the CPU count
     two, _ = _fit(half_record, 0.002, ["beta"], starts=2)
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
     one, _ = _fit(half_record, 0.002, ["beta"], starts=2)
