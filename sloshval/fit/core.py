@@ -282,7 +282,7 @@ def _starting_points(space: Space, scale: np.ndarray, starts: int, seed: int) ->
 def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int):
     """One box-bounded Levenberg-Marquardt fit on the first m record times at n:
     (z, cost, iterations, residuals, engine runs)."""
-    from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+    from mujoco import minimize  # noqa: PLC0415  (defers mujoco)
 
     resid = residuals.at(m, n)
     z, trace = minimize.least_squares(np.asarray(z0, float), resid, bounds=[space.lo / scale, space.hi / scale],
@@ -370,7 +370,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     # statistics at the optimum (r: its residuals), on the whole record
     m = tbar.size
     resid = residuals.at(m, n)
-    from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+    from mujoco import minimize  # noqa: PLC0415  (defers mujoco)
 
     lo_z, hi_z = (space.lo / scale).reshape(-1, 1), (space.hi / scale).reshape(-1, 1)
     Jz, _ = minimize.jacobian_fd(resid, z.reshape(-1, 1), r.reshape(-1, 1), FD_STEP, 0, [lo_z, hi_z])

@@ -56,7 +56,7 @@ class Model:
         return [self._scipy(b, tq, t_end, rtol or self.rtol) for b in built]
 
     def _scipy(self, built, tq, t_end, rtol):
-        from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: scipy: deferred)
+        from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy)
 
         params, x0, v0 = built
         sc = self._scenario(params, x0, v0, t_end)
@@ -64,7 +64,7 @@ class Model:
         if inertia == "paper":
             given = params
         else:  # the rig's own small rod and bob inertias: masses and inertias only, no dynamics
-            from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+            from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco)
 
             given = rig_physical_params(sc.physical, sc.scale, inertia)
         acc_h = 1e-4
@@ -90,7 +90,7 @@ class Model:
         return self._signals(tr, tq, acc)
 
     def _mujoco(self, built, tq, t_end, timestep):
-        from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+        from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco)
 
         sc0 = self.space.scenario
         dt = sc0.dt_out

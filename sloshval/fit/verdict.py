@@ -95,7 +95,7 @@ def at_bound(names, x_hat, lo, hi) -> dict:
 def statistics(names, x_hat, r, J, profile_n) -> dict:
     """At the optimum x_hat (r its weighted residuals, J their Jacobian in the parameters): the
     estimates, covariance, 95 % half-widths and intervals, correlation and singular values."""
-    from mujoco import sysid  # noqa: PLC0415  (defers mujoco, scipy, matplotlib: mujoco: deferred)
+    from mujoco import sysid  # noqa: PLC0415  (defers mujoco, scipy, matplotlib)
 
     p = len(names)
     N = r.size
@@ -137,7 +137,7 @@ def identifiability(names, x_hat, st, x1max, family, profile_n, profile, n, para
     with its reason, and the combinations x_i x_j^e that the near-null directions leave determined.
     ``gof`` (``goodness_of_fit``) and ``bounded`` (``at_bound``) overrule: a model that does not fit
     or an estimate on a bound is never identified."""
-    from scipy import special  # noqa: PLC0415  (defers scipy: scipy: deferred)
+    from scipy import special  # noqa: PLC0415  (defers scipy)
 
     verdicts, reasons, combos = {}, {}, {}
     half, sv, Vt = st["half"], st["sv"], st["Vt"]
