@@ -15,6 +15,7 @@ from sloshval.engines.mujoco.engine import Job, simulate_mujoco, simulate_mujoco
 from sloshval.engines.mujoco.model import build_model, build_spec, parse_number, wall_declaration
 from sloshval.engines.mujoco.native import native_available
 from sloshval.engines.mujoco.passive import native_config, python_passive
+from sloshval.engines.mujoco.steps import ASYMPTOTIC_MAX
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 from sloshval.inputs.excitation.base import NoExcitation, Sum
@@ -257,6 +258,20 @@ def test_coarse_timestep_on_a_steep_wall_warns_with_a_timestep_that_would_do():
         warnings.simplefilter("error", AccuracyWarning)
         fine = simulate_mujoco(p, (0.0, 0.0), (5.0, 0.0), 6.0, rig="tree", timestep=suggested)
     assert fine.meta["error_estimate"] <= fine.meta["tol"]
+
+
+def test_an_estimate_in_the_asymptotic_range_suggests_richardsons_step_and_it_meets_the_tolerance():
+    # n = 6 from rest at x1 = 1.3 at 2 ms: an estimate of ~1e-3, well inside the asymptotic range
+    p = DimensionlessParams(n=6)
+    with pytest.warns(AccuracyWarning, match="would meet it"):
+        tr = simulate_mujoco(p, (1.3, 0.0), (0.0, 0.0), 20.0, rig="tree", timestep=0.002)
+    est, tol = tr.meta["error_estimate"], tr.meta["tol"]
+    assert tol < est <= ASYMPTOTIC_MAX
+    assert tr.meta["timestep_suggested"] == pytest.approx(tr.meta["timestep"] * 0.8 * (tol / est) ** 0.25)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", AccuracyWarning)
+        fine = simulate_mujoco(p, (1.3, 0.0), (0.0, 0.0), 20.0, rig="tree", timestep=tr.meta["timestep_suggested"])
+    assert fine.meta["error_estimate"] <= tol
 
 
 def test_step_doubling_estimate_brackets_the_true_error():

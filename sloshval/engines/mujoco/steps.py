@@ -25,7 +25,7 @@ __all__ = ["DEFAULT_TIMESTEP", "DEFAULT_TOL", "ERROR_STRETCH", "ERROR_ORDER", "S
            "MAX_STEPS", "WALL_STEP_COEF", "WALL_RULE_ERROR", "MAX_STEP_GROWTH", "wall_beta", "reach_amplitude",
            "wall_timestep", "accuracy_timestep", "step_plan", "error_order", "check_steps", "richardson",
            "suggest_timestep", "rule_error", "FIRST_ORDER_STEP_COEF", "FIRST_ORDER_RULE_ERROR",
-           "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR"]
+           "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR", "ASYMPTOTIC_MAX"]
 
 #: MuJoCo's enum name of each integrator (``mujoco.mjtIntegrator``)
 MJ_INTEGRATOR = {"RK4": "mjINT_RK4", "Euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST",
@@ -216,14 +216,28 @@ def richardson(diff: float, order: int) -> float:
     return diff / (2.0 ** order - 1.0)
 
 
+#: above this estimate (a state error of a tenth of the wall clearance) a run is taken to be
+#: outside the asymptotic range of its step doubling, whose estimate then understates the step
+#: needed. Measured on the tree rig with RK4 from rest at x1 = 1.3 (n = 6) and x1 = 1.2 (n = 12),
+#: and at v1 = 5 (n = 24), 20 t_bar: estimates 1.5e-3 and 3.3e-2 (n = 6 at 2 and 4 ms) give a
+#: Richardson step that meets 1e-4 (3.0e-5 and 1.7e-5 there), while the wall rule asks 4.6 and
+#: 4.2 times less; an estimate of 0.69 (n = 24 at 2 ms) gives one that misses it 24-fold (2.4e-3).
+#: The bound is on the safe side: n = 12 at 2 ms estimates 0.65, and its Richardson step would
+#: have met 1e-4 (2.6e-5) where the rule, which applies there, asks 5.8 times less
+ASYMPTOTIC_MAX = 0.1
+
+
 def suggest_timestep(physical: PhysicalParams, rig: str, timestep: float, tol: float, estimate: float,
                      order: int, amplitude: float, integrator: str = "RK4") -> float:
     """The timestep [s] that would meet ``tol`` after a run at ``timestep`` estimated ``estimate``:
-    Richardson's step (0.8 (tol / estimate)^(1/order) times the timestep), unless the wall rule
-    at the amplitude reached asks for less (a coarse run's estimate is not in the asymptotic
-    range, and then understates the step needed). ``rig``: "wall" (the wall-only run) follows
-    the tree rig's rule."""
+    Richardson's step (0.8 (tol / estimate)^(1/order) times the timestep). Above
+    ``ASYMPTOTIC_MAX`` the estimate is not in the asymptotic range and understates the step
+    needed: then the wall rule at the amplitude reached caps it. ``rig``: "wall" (the wall-only
+    run) follows the tree rig's rule."""
+    step = timestep * 0.8 * (tol / estimate) ** (1.0 / order)
+    if estimate <= ASYMPTOTIC_MAX:
+        return step
     rule = wall_timestep(physical.n, wall_beta(physical), amplitude, "tree" if rig == "wall" else rig,
                          physical.time_scale, integrator)
     rule *= min(1.0, (tol / rule_error(integrator)) ** (1.0 / order))
-    return min(timestep * 0.8 * (tol / estimate) ** (1.0 / order), rule)
+    return min(step, rule)
