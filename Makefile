@@ -22,8 +22,9 @@ validate: $(STAMP)
 validate-all: $(STAMP)
 	$(VENV)/bin/sloshval validate --extended
 
+# one pytest worker per CPU (pytest-xdist): every test is independent of the others' order and process
 test: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n auto
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow

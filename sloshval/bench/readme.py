@@ -1,9 +1,11 @@
 """The README's timings, measured: ``make docs-numbers`` (``python -m sloshval.bench.readme``).
 
 Runs the README's shell commands as written (the validation suite, the sweep demo, the fit
-example) and the default test run, each as a fresh process from the repository root, and prints
-the table the README shows, with the machine, the load and the date. A benchmark, never a test:
-on a shared machine the figures move with the load, which is printed beside each one.
+example on scipy and on MuJoCo, Pinocchio against scipy, the engine timings, the precision
+study) and the default test run (one worker per CPU, as ``make test`` runs it), each as a
+fresh process from the repository root, and prints the table the README shows, with the
+machine, the load and the date. A benchmark, never a test: on a shared machine the figures
+move with the load, which is printed beside each one.
 """
 
 from __future__ import annotations
@@ -30,9 +32,15 @@ COMMANDS = (
      "--out {out}/sweep-out"),
     ("fit example", "sloshval fit models/scenarios/fit-free-decay.toml --data models/data/fit-free-decay.csv "
                     "--fit beta,delta1,delta2,n --n-range 5:7 --starts 2 --report {out}/fit-report"),
+    ("fit example on MuJoCo's tree rig", "sloshval fit models/scenarios/fit-free-decay.toml --data "
+                                         "models/data/fit-free-decay.csv --fit beta,delta1,delta2,n --n-range 5:7 "
+                                         "--starts 2 --engine mujoco-tree"),
+    ("Pinocchio against scipy", "sloshval run models/scenarios/precision-free-impact.toml --engine pinocchio-tree "
+                                "--engine scipy"),
+    ("engine timings", "sloshval bench engines"),
     ("precision study (shipped scenario)",
      "sloshval precision models/scenarios/precision-free-impact.toml --out {out}/precision-out"),
-    ("default tests", "python -m pytest -q -m 'not slow' -p no:cacheprovider"),
+    ("default tests", "python -m pytest -q -m 'not slow' -n auto -p no:cacheprovider"),
 )
 
 
