@@ -206,9 +206,13 @@ def table(rows, width: int = TABLE_WIDTH) -> str:
 
 
 def notes(rows, width: int = TABLE_WIDTH) -> list[str]:
-    """One line per case that did not pass, shortened to ``width`` columns."""
-    return [_cut(f"  {r['status']:<11} {r['id']}: {r['note']}", width) for r in rows
-            if r["status"] in ("fail", "discrepancy", "skipped")]
+    """The note of each case that did not pass, wrapped to ``width`` columns (never shortened)."""
+    out = []
+    for r in rows:
+        if r["status"] in ("fail", "discrepancy", "skipped"):
+            out += textwrap.wrap(f"  {r['status']:<11} {r['id']}: {r['note']}", width, subsequent_indent=" " * 14,
+                                 break_on_hyphens=False)
+    return out
 
 
 def run(args) -> int:
@@ -216,7 +220,8 @@ def run(args) -> int:
     if args.list:
         for c in cases:
             flags = ",".join(f for f, on in (("quick", c.quick), ("slow", c.slow), ("extended", c.extended)) if on)
-            print(_cut(f"{c.id:<34} {c.figure:<14} {flags:<10} {c.title}", TABLE_WIDTH))
+            print("\n".join(textwrap.wrap(f"{c.id:<42} {c.figure:<14} {flags:<10} {c.title}", TABLE_WIDTH,
+                                           subsequent_indent=" " * 69, break_on_hyphens=False)))
         return 0
     if args.report:  # every output target is checked before the cases run
 

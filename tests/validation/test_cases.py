@@ -214,7 +214,7 @@ def _long_rows():
                      "expected": {"mujoco-tree": 0.123456789, "scipy": 0.987654321, "exact": 3.14159},
                      "error": {f"engine-{k} vs exact": 1.2345e-7 for k in range(4)}, "tolerance": c.tolerance,
                      "checks": [{"name": "tilt", "holds": True}], "status": "discrepancy",
-                     "note": "paper's claim missed: " + "x" * 200})
+                     "note": "paper's claim missed: " + ", ".join(["Euler (Python callback) 0.5378"] * 8)})
     return rows
 
 
@@ -225,7 +225,10 @@ def test_validate_table_fits_120_columns():
     text = table(rows)
     lines = text.splitlines() + notes(rows)
     assert max(len(line) for line in lines) <= 120
-    assert all(line.endswith("~") for line in notes(rows))  # shortened, and marked so
+    # every note whole: wrapped, never shortened
+    flat_notes = " ".join(line.strip() for line in notes(rows))
+    for r in rows:
+        assert f"{r['id']}: {r['note']}" in flat_notes
     # no value is hidden: a value too long for its column is referenced and written whole below
     flat = " ".join(line.strip() for line in text.splitlines())
     for r in rows:
