@@ -45,6 +45,7 @@ import numpy as np
 from sloshval.core.errors import InputError
 from sloshval.core.options import RunOptions
 from sloshval.engines.registry import simulate
+from sloshval.fit.accuracy import engine_accuracy
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
 from sloshval.fit.space import Space, make_space
@@ -280,22 +281,22 @@ def _starting_points(space: Space, scale: np.ndarray, starts: int, seed: int) ->
 
 def _solve(residuals: Residuals, space: Space, scale: np.ndarray, z0, m: int, n: int, its_max: int):
     """One box-bounded Levenberg-Marquardt fit on the first m record times at n:
-    (z, cost, iterations, residuals)."""
-    from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+    (z, cost, iterations, residuals, engine runs)."""
+    from mujoco import minimize  # noqa: PLC0415  (defers mujoco)
 
     resid = residuals.at(m, n)
     z, trace = minimize.least_squares(np.asarray(z0, float), resid, bounds=[space.lo / scale, space.hi / scale],
                                       eps=FD_STEP, max_iter=its_max, verbose=0, xtol=1e-6, gtol=1e-10,
                                       x_scale="jac", mu_factor=10.0 ** 0.5)
     r = resid(z.reshape(-1, 1))[:, 0]  # the optimiser's last point: from ``recent``, not run again
-    return z.reshape(-1), float(r @ r), len(trace), r
+    return z.reshape(-1), float(r @ r), len(trace), r, resid.runs
 
 
 def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: list, ends: list, tbar: np.ndarray,
              say) -> tuple[list, tuple, int]:
     """The fit at every n of the profile: (the entries sorted by n, each with its BIC and
     delta_bic; (best entry, its z, its residuals); iterations in all)."""
-    names, space, max_iter, model = setup.names, setup.space, setup.max_iter, residuals.model
+    names, space, max_iter = setup.names, setup.space, setup.max_iter
     n_values, n0 = setup.n_values, setup.n0
     profile = []
     best = None
@@ -306,20 +307,19 @@ def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: l
     # estimate has its phase locked over the whole record already)
     n_first = n0 if n0 in n_values else n_values[len(n_values) // 2]
     order = [n_first] + sorted((v for v in n_values if v != n_first), key=lambda v: (abs(v - n_first), v))
-    warm = None
+    z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n_first, say)
+    iterations += its
+    warm = z.copy()
+    solved = {n_first: (z, cost, r, runs)}
+    for n in order[1:]:
+        z, cost, its, r, nruns = _solve(residuals, space, scale, warm, tbar.size, n, max_iter)
+        iterations += its
+        solved[n] = (z, cost, r, [{"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
+                                   "estimate": dict(zip(names, (z * scale).tolist()))}])
+        say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
+            f"({its} iterations, {nruns} engine runs)")
     for n in order:
-        if warm is None:
-            z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n, say)
-            iterations += its
-            warm = z.copy()
-        else:
-            runs = []
-            z, cost, its, r = _solve(residuals, space, scale, warm, tbar.size, n, max_iter)
-            iterations += its
-            runs.append({"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
-                         "estimate": dict(zip(names, (z * scale).tolist()))})
-            say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
-                f"({its} iterations, {model.runs} engine runs so far)")
+        z, cost, r, runs = solved[n]
         N = residuals.data_vec.size
         k_par = len(names) + (1 if setup.profile_n else 0)
         entry = {"n": n, "cost": cost, "bic": bic(cost, N, k_par), "estimates": dict(zip(names, (z * scale).tolist())),
@@ -338,24 +338,23 @@ def _fit_from_starts(setup: _Setup, residuals: Residuals, scale: np.ndarray, sta
                      tbar: np.ndarray, n: int, say) -> tuple:
     """Every start on the first window at n, then the best one on through the growing windows:
     (z, cost, residuals, the starts' runs, iterations)."""
-    names, space, max_iter, model = setup.names, setup.space, setup.max_iter, residuals.model
+    names, space, max_iter = setup.names, setup.space, setup.max_iter
     runs, found, iterations = [], [], 0
     for k, z0 in enumerate(starting):
         # an extra start only has to show that it beats the others on the first window
         its_max = max_iter if k == 0 else min(max_iter, START_ITER)
-        z, cost, its, r = _solve(residuals, space, scale, z0, ends[0], n, its_max)
+        z, cost, its, r, nruns = _solve(residuals, space, scale, z0, ends[0], n, its_max)
         iterations += its
         found.append((z, cost, r))
         runs.append({"start": dict(zip(names, (z0 * scale).tolist())), "cost": cost,
                      "estimate": dict(zip(names, (z * scale).tolist()))})
         say(f"n = {n}: start {k + 1}/{len(starting)} on t_bar <= {tbar[ends[0] - 1]:.4g}: cost {cost:.6g} "
-            f"({its} iterations, {model.runs} engine runs so far)")
+            f"({its} iterations, {nruns} engine runs)")
     z, cost, r = found[int(np.argmin([f[1] for f in found]))]
     for m in ends[1:]:
-        z, cost, its, r = _solve(residuals, space, scale, z, m, n, max_iter)
+        z, cost, its, r, nruns = _solve(residuals, space, scale, z, m, n, max_iter)
         iterations += its
-        say(f"n = {n}: window t_bar <= {tbar[m - 1]:.4g}: cost {cost:.6g} ({its} iterations, "
-            f"{model.runs} engine runs so far)")
+        say(f"n = {n}: window t_bar <= {tbar[m - 1]:.4g}: cost {cost:.6g} ({its} iterations, {nruns} engine runs)")
     return z, cost, r, runs, iterations
 
 
@@ -371,7 +370,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     # statistics at the optimum (r: its residuals), on the whole record
     m = tbar.size
     resid = residuals.at(m, n)
-    from mujoco import minimize  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+    from mujoco import minimize  # noqa: PLC0415  (defers mujoco)
 
     lo_z, hi_z = (space.lo / scale).reshape(-1, 1), (space.hi / scale).reshape(-1, 1)
     Jz, _ = minimize.jacobian_fd(resid, z.reshape(-1, 1), r.reshape(-1, 1), FD_STEP, 0, [lo_z, hi_z])
@@ -383,10 +382,16 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     residual_rms = {s: float(np.sqrt(np.mean((fitted[s] - record.signals[s]) ** 2))) for s in record.names}
     params, x0, v0 = space.build(x_hat, n)
 
-    trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
-                          excitation=None if scenario.excitation.is_zero else scenario.excitation,
-                          dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
-                          **scenario.options.as_dict())
+    if engine.startswith("mujoco"):
+        # the optimum's run as the fit made it, on the scenario's output grid (its accuracy: the
+        # check below, not the run's own step doubling)
+        trajectory = model.last[0]
+    else:
+        trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
+                              excitation=None if scenario.excitation.is_zero else scenario.excitation,
+                              dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
+                              **scenario.options.as_dict())
+    accuracy = engine_accuracy(model, residuals, x_hat, z, r, Jz, scale, stats["stderr"], names, n, m)
     x1max = float(np.max(np.abs(trajectory.x1)))
     gof = goodness_of_fit(residual_rms, noise)
     bounded = at_bound(names, x_hat, space.lo, space.hi)
@@ -406,6 +411,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
                             "(mujoco.sysid.calculate_intervals), r the residuals weighted by the noise estimates",
         "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
         "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
+        "accuracy": accuracy,
     }
     if profile_n:
         stats["estimates"]["n"] = n

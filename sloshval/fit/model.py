@@ -3,6 +3,7 @@ vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals`
 
 from __future__ import annotations
 
+import collections
 import math
 
 import numpy as np
@@ -29,6 +30,9 @@ class Model:
         self.L = sc.scale.L
         self.units = record.units
         self.runs = 0
+        #: the MuJoCo trajectories of the last ``evaluate`` (on the scenario's output grid):
+        #: ``sloshval.fit.core`` reads the optimum's
+        self.last = []
 
     def _scenario(self, params, x0, v0, t_end) -> Scenario:
         return self.space.scenario.replace(params=params, x0=x0, v0=v0, orbit=None, t_end=t_end,
@@ -39,19 +43,20 @@ class Model:
         w = math.sqrt(self.space.scenario.scale.g / (p.lam * self.space.scenario.scale.L))
         return model_signals(self.names, tr.x, tr.v, acc, p.theta0, self.units, self.L, w)
 
-    def evaluate(self, vectors, m: int, n: int) -> list:
+    def evaluate(self, vectors, m: int, n: int, *, timestep: float | None = None, rtol: float | None = None) -> list:
         """For each parameter vector: the signals (dict) at the first m record times, or None
-        where the engine failed (diverged) at that point."""
+        where the engine failed (diverged) at that point. timestep [s] / rtol: instead of the
+        scenario's MuJoCo timestep / the fit's rtol (the accuracy check at the optimum)."""
         tq = self.tbar[:m]
         t_end = float(tq[-1])
         built = [self.space.build(vec, n) for vec in vectors]
         self.runs += len(built)
         if self.engine.startswith("mujoco"):
-            return self._mujoco(built, tq, t_end)
-        return [self._scipy(b, tq, t_end) for b in built]
+            return self._mujoco(built, tq, t_end, timestep)
+        return [self._scipy(b, tq, t_end, rtol or self.rtol) for b in built]
 
-    def _scipy(self, built, tq, t_end):
-        from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: scipy: deferred)
+    def _scipy(self, built, tq, t_end, rtol):
+        from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy)
 
         params, x0, v0 = built
         sc = self._scenario(params, x0, v0, t_end)
@@ -59,7 +64,7 @@ class Model:
         if inertia == "paper":
             given = params
         else:  # the rig's own small rod and bob inertias: masses and inertias only, no dynamics
-            from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+            from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco)
 
             given = rig_physical_params(sc.physical, sc.scale, inertia)
         acc_h = 1e-4
@@ -72,7 +77,7 @@ class Model:
             tr = simulate_scipy(given, x0, v0, float(t_eval[-1]),
                                 excitation=None if sc.excitation.is_zero else sc.excitation,
                                 model="eq14" if self.engine == "scipy-eq14" else "full", scale=sc.scale,
-                                method=sc.option("scipy_method"), rtol=self.rtol, atol=self.rtol * 0.1,
+                                method=sc.option("scipy_method"), rtol=rtol, atol=rtol * 0.1,
                                 t_eval=t_eval)
         except EngineError:
             return None
@@ -84,8 +89,8 @@ class Model:
             tr = tr.replace(t=tr.t[at(tq)], x=tr.x[at(tq)], v=tr.v[at(tq)])
         return self._signals(tr, tq, acc)
 
-    def _mujoco(self, built, tq, t_end):
-        from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco: mujoco: deferred)
+    def _mujoco(self, built, tq, t_end, timestep):
+        from sloshval.engines.mujoco.engine import Job, simulate_mujoco_batch  # noqa: PLC0415  (defers mujoco)
 
         sc0 = self.space.scenario
         dt = sc0.dt_out
@@ -93,10 +98,13 @@ class Model:
         jobs = []
         for params, x0, v0 in built:
             sc = self._scenario(params, x0, v0, span)
+            # tol=None: no step doubling in every run; the fit checks its own accuracy once, at the
+            # optimum, by what the timestep does to the estimates (``sloshval.fit.accuracy``)
             jobs.append(Job(params=params, x0=x0, v0=v0, t_end=span, dt_out=dt,
                             excitation=None if sc.excitation.is_zero else sc.excitation, scale=sc.scale,
                             rig="parallelogram" if self.engine == "mujoco" else "tree",
-                            timestep=sc.mujoco_timestep, integrator=sc.options.mujoco_integrator))
+                            timestep=timestep or sc.mujoco_timestep, integrator=sc.options.mujoco_integrator,
+                            tol=None))
         try:
             trajs = simulate_mujoco_batch(jobs)
         except EngineError:
@@ -109,6 +117,7 @@ class Model:
                 except EngineError:
                     out.append(None)
             trajs = out
+        self.last = trajs
         res = []
         for tr in trajs:
             if tr is None:
@@ -124,8 +133,8 @@ class Model:
 
 class Residuals:
     """The weighted residuals (model - data) / sigma on the first m record times at exponent n, for
-    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points (per window
-    and n) are kept, so that the optimiser's final point, and the optimum's residual for the
+    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points of each
+    residual function (each solve) are kept, so that the optimiser's final point, and the optimum's residual for the
     statistics, are not run again."""
 
     def __init__(self, model: Model, record: Record, noise: dict, data_vec: np.ndarray, scale: np.ndarray):
@@ -136,11 +145,17 @@ class Residuals:
     def weighted(self, sig: dict, m: int) -> np.ndarray:
         return np.concatenate([sig[s] / self.noise[s] for s in self.record.names])
 
-    def at(self, m: int, n: int):
-        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n."""
+    def target(self, m: int) -> np.ndarray:
+        """The weighted data on the first m record times, in the residuals' order."""
         idx = np.concatenate([np.arange(m) + k * self.size for k in range(len(self.record.names))])
-        target = self.data_vec[idx]
+        return self.data_vec[idx]
+
+    def at(self, m: int, n: int):
+        """The residual function Z (p x c, scaled) -> (residuals x c) on the window m at n;
+        ``resid.runs`` counts the engine runs it made."""
+        target = self.target(m)
         recent, scale, p = self.recent, self.scale, self.scale.size
+        own = collections.deque()  # the keys this function stored, oldest first
 
         def resid(Z):
             Z = np.asarray(Z, float).reshape(p, -1)
@@ -150,13 +165,16 @@ class Residuals:
             todo = list(dict.fromkeys(key for key in keys if key not in got))  # (a column given twice runs once)
             cols = {key: c for c, key in reversed(list(enumerate(keys)))}
             sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n) if todo else []
+            resid.runs += len(todo)
             for key, sig in zip(todo, sigs):
                 # a point where the engine diverged gets a residual far above any fit's, so the
                 # optimiser steps back from it
                 got[key] = recent[key] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
-                while len(recent) > RECENT:
-                    del recent[next(iter(recent))]
+                own.append(key)
+                while len(own) > RECENT:  # each solve evicts its own oldest only: the last solve's points
+                    recent.pop(own.popleft(), None)  # do not push out the best one's
             for c, key in enumerate(keys):
                 out[:, c] = got[key]
             return out
+        resid.runs = 0
         return resid
