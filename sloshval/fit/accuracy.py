@@ -43,10 +43,11 @@ SCIPY_FINER = 100.0
 RTOL_FLOOR = 100 * np.finfo(float).eps
 
 
-def engine_accuracy(model, residuals, x_hat: np.ndarray, z: np.ndarray, r: np.ndarray, Jz: np.ndarray,
-                    scale: np.ndarray, stderr: dict, names, n: int, m: int) -> dict:
-    """The check at the optimum x_hat (scaled z, weighted residuals r, scaled Jacobian Jz, on
-    the first m record times at n): a dict for the fit's result; warns when it is not met."""
+def engine_accuracy(model, residuals, x_hat: np.ndarray, r: np.ndarray, Jz: np.ndarray, scale: np.ndarray,
+                    stderr: dict, names, n: int, m: int) -> dict:
+    """The check at the optimum x_hat (weighted residuals r, Jacobian Jz in the variables scaled by
+    ``scale``, on the first m record times at n): a dict for the fit's result; warns when it is
+    not met."""
     if model.engine.startswith("mujoco"):
         from sloshval.engines.mujoco.steps import error_order  # noqa: PLC0415  (defers mujoco: its steps import it)
 

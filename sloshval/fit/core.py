@@ -307,19 +307,19 @@ def _profile(setup: _Setup, residuals: Residuals, scale: np.ndarray, starting: l
     # estimate has its phase locked over the whole record already)
     n_first = n0 if n0 in n_values else n_values[len(n_values) // 2]
     order = [n_first] + sorted((v for v in n_values if v != n_first), key=lambda v: (abs(v - n_first), v))
-    z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n_first, say)
-    iterations += its
-    warm = z.copy()
-    solved = {n_first: (z, cost, r, runs)}
-    for n in order[1:]:
-        z, cost, its, r, nruns = _solve(residuals, space, scale, warm, tbar.size, n, max_iter)
-        iterations += its
-        solved[n] = (z, cost, r, [{"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
-                                   "estimate": dict(zip(names, (z * scale).tolist()))}])
-        say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
-            f"({its} iterations, {nruns} engine runs)")
+    warm = None
     for n in order:
-        z, cost, r, runs = solved[n]
+        if warm is None:
+            z, cost, r, runs, its = _fit_from_starts(setup, residuals, scale, starting, ends, tbar, n, say)
+            iterations += its
+            warm = z.copy()
+        else:
+            z, cost, its, r, nruns = _solve(residuals, space, scale, warm, tbar.size, n, max_iter)
+            iterations += its
+            runs = [{"start": dict(zip(names, (warm * scale).tolist())), "cost": cost,
+                     "estimate": dict(zip(names, (z * scale).tolist()))}]
+            say(f"n = {n}: from the n = {n_first} estimate on t_bar <= {tbar[-1]:.4g}: cost {cost:.6g} "
+                f"({its} iterations, {nruns} engine runs)")
         N = residuals.data_vec.size
         k_par = len(names) + (1 if setup.profile_n else 0)
         entry = {"n": n, "cost": cost, "bic": bic(cost, N, k_par), "estimates": dict(zip(names, (z * scale).tolist())),
@@ -391,7 +391,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
                               excitation=None if scenario.excitation.is_zero else scenario.excitation,
                               dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
                               **scenario.options.as_dict())
-    accuracy = engine_accuracy(model, residuals, x_hat, z, r, Jz, scale, stats["stderr"], names, n, m)
+    accuracy = engine_accuracy(model, residuals, x_hat, r, Jz, scale, stats["stderr"], names, n, m)
     x1max = float(np.max(np.abs(trajectory.x1)))
     gof = goodness_of_fit(residual_rms, noise)
     bounded = at_bound(names, x_hat, space.lo, space.hi)

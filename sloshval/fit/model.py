@@ -3,7 +3,6 @@ vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals`
 
 from __future__ import annotations
 
-import collections
 import math
 
 import numpy as np
@@ -133,8 +132,8 @@ class Model:
 
 class Residuals:
     """The weighted residuals (model - data) / sigma on the first m record times at exponent n, for
-    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points of each
-    residual function (each solve) are kept, so that the optimiser's final point, and the optimum's residual for the
+    a batch of scaled parameter vectors (columns); the last ``RECENT`` parameter points (per window
+    and n) are kept, so that the optimiser's final point, and the optimum's residual for the
     statistics, are not run again."""
 
     def __init__(self, model: Model, record: Record, noise: dict, data_vec: np.ndarray, scale: np.ndarray):
@@ -155,7 +154,6 @@ class Residuals:
         ``resid.runs`` counts the engine runs it made."""
         target = self.target(m)
         recent, scale, p = self.recent, self.scale, self.scale.size
-        own = collections.deque()  # the keys this function stored, oldest first
 
         def resid(Z):
             Z = np.asarray(Z, float).reshape(p, -1)
@@ -170,9 +168,8 @@ class Residuals:
                 # a point where the engine diverged gets a residual far above any fit's, so the
                 # optimiser steps back from it
                 got[key] = recent[key] = np.full(target.size, 1e6) if sig is None else self.weighted(sig, m) - target
-                own.append(key)
-                while len(own) > RECENT:  # each solve evicts its own oldest only: the last solve's points
-                    recent.pop(own.popleft(), None)  # do not push out the best one's
+                while len(recent) > RECENT:
+                    del recent[next(iter(recent))]
             for c, key in enumerate(keys):
                 out[:, c] = got[key]
             return out

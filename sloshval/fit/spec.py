@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 
 from sloshval.core.checks import did_you_mean, show
 from sloshval.core.errors import InputError
 from sloshval.core.options import MAX_RTOL
-from sloshval.core.textfile import read_text
 from sloshval.inputs.limits import MAX_FIT_ITER, MAX_FIT_STARTS, check_size
-from sloshval.inputs.scenario import MAX_SCENARIO_BYTES, Scenario, scenario_from_dict
+from sloshval.inputs.scenario import Scenario, read_scenario_toml, scenario_from_dict
 
 __all__ = ["FitSpec", "load_fit_scenario", "check_fit_values", "MIN_FIT_RTOL", "FIT_ENGINES",
            "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
@@ -76,13 +74,7 @@ def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, Fi
     scenario (``sloshval.inputs.scenario``), read by the same bounded reader, and a `python`
     excitation in it needs ``allow_python``."""
     path = os.fspath(path)
-    text = read_text(path, "scenario file", MAX_SCENARIO_BYTES)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
-    except RecursionError:  # tomllib recurses once per nested array or inline table
-        raise InputError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
+    data = read_scenario_toml(path)
     table = data.pop("fit", {})
     if not isinstance(table, dict):
         raise InputError(f"{path}: [fit] must be a table, got {table!r}")

@@ -52,7 +52,7 @@ from sloshval.inputs.orbit import OrbitSpec
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
 from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
 
-__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "ENGINE_NAMES", "RUN_OPTIONS"]
+__all__ = ["Scenario", "load_scenario", "read_scenario_toml", "scenario_from_dict", "ENGINE_NAMES", "RUN_OPTIONS"]
 
 #: [run] options beside t_end, dt_out, engines (the fields of RunOptions): name -> doc
 RUN_OPTIONS = RUN_OPTION_DOCS
@@ -268,16 +268,21 @@ def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
     )
 
 
-def load_scenario(path, *, allow_python: bool = False) -> Scenario:
-    """Read a scenario TOML file; every error names the file. A `python` excitation (it imports and
-    runs its target) is refused unless ``allow_python``."""
+def read_scenario_toml(path) -> dict:
+    """The tables of a scenario file, read by the bounded reader; an error names the file."""
     path = os.fspath(path)
     text = read_text(path, "scenario file", MAX_SCENARIO_BYTES)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
     except RecursionError:  # tomllib recurses once per nested array or inline table
         raise InputError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
-    return scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path, path=path,
-                              allow_python=allow_python)
+
+
+def load_scenario(path, *, allow_python: bool = False) -> Scenario:
+    """Read a scenario TOML file; every error names the file. A `python` excitation (it imports and
+    runs its target) is refused unless ``allow_python``."""
+    path = os.fspath(path)
+    return scenario_from_dict(read_scenario_toml(path), base_dir=os.path.dirname(os.path.abspath(path)), where=path,
+                              path=path, allow_python=allow_python)

@@ -40,14 +40,19 @@ class _Store:
     def path(self, spec: ChainSpec) -> str:
         return os.path.join(self.dir, f"chain-{spec.key}.json")
 
+    @staticmethod
+    def _read(path: str):
+        """The JSON value kept at ``path``, or None (no file, or not JSON)."""
+        try:
+            with open(path) as fh:
+                return json.load(fh)
+        except (OSError, ValueError):
+            return None
+
     def load(self, spec: ChainSpec) -> dict | None:
         if self.dir is None:
             return None
-        try:
-            with open(self.path(spec)) as fh:
-                data = json.load(fh)
-        except (OSError, ValueError):
-            return None
+        data = self._read(self.path(spec))
         return data if _whole_chain(data, spec) else None
 
     def _theory_path(self, plan: SweepPlan) -> str:
@@ -59,11 +64,7 @@ class _Store:
     def load_theory(self, plan: SweepPlan) -> dict | None:
         if self.dir is None:
             return None
-        try:
-            with open(self._theory_path(plan)) as fh:
-                data = json.load(fh)
-        except (OSError, ValueError):
-            return None
+        data = self._read(self._theory_path(plan))
         # a kept continuation is a table of branches; anything else in its place is computed again
         ok = isinstance(data, dict) and isinstance(data.get("branches"), list) and all(
             isinstance(b, dict) for b in data["branches"]) and isinstance(data.get("folds", []), list)

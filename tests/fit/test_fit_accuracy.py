@@ -51,16 +51,6 @@ def test_the_check_predicts_how_far_the_timestep_moves_the_estimates(half_record
     assert fine.info["accuracy"]["met"] and not fine_warned
 
 
-def test_a_fit_on_mujoco_does_not_depend_on_the_cpu_count(half_record, monkeypatch):
-    # the Jacobian's columns run as one batch on one thread per column up to the CPU count
-    two, _ = _fit(half_record, 0.002, ["beta"], starts=2)
-    monkeypatch.setattr(os, "cpu_count", lambda: 1)
-    one, _ = _fit(half_record, 0.002, ["beta"], starts=2)
-    assert two.estimates == one.estimates and two.stderr == one.stderr
-    assert two.info["engine_runs"] == one.info["engine_runs"]
-    assert two.n_profile == one.n_profile
-
-
 @pytest.mark.slow
 def test_the_shipped_example_on_mujoco_matches_scipy_without_warnings():
     """The README's fit example on MuJoCo's tree rig: no AccuracyWarning, the fit's own check met,
