@@ -8,7 +8,18 @@ SOURCES := pyproject.toml $(wildcard setup.py) $(wildcard native/*.c native/*.h)
 
 .PHONY: validate validate-all test test-slow bench lint install clean docs-numbers
 
+# Clawpack (the liquid engine) is built from source: its Fortran kernels need gfortran. As root (a fresh CI
+# machine) the install adds Debian's package; otherwise it stops and says what to install.
+FORTRAN_SUDO := $(shell [ "$$(id -u)" = 0 ] && echo yes)
 $(STAMP): $(SOURCES)
+	@command -v gfortran >/dev/null 2>&1 || { \
+	  if [ -n "$(FORTRAN_SUDO)" ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "sloshval install: adding Debian's gfortran (Clawpack's Fortran kernels need it)"; \
+	    apt-get update -qq && apt-get install -y -qq gfortran >/dev/null; \
+	  else \
+	    echo "sloshval install: gfortran is missing: install a Fortran compiler (Debian/Ubuntu: apt-get install gfortran), then run make again" >&2; \
+	    exit 1; \
+	  fi; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	touch $(STAMP)

@@ -22,7 +22,7 @@ __all__ = ["ENGINE_NAMES", "check_engine_name", "check_rtol", "MAX_RTOL", "RunOp
            "MUJOCO_INTEGRATORS", "check_integrator", "RUN_OPTION_DOCS"]
 
 #: every engine ``sloshval.simulate`` runs (the registry is ``sloshval.engines.registry.ENGINES``)
-ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "pinocchio", "pinocchio-tree", "sttt")
+ENGINE_NAMES = ("scipy", "scipy-eq14", "mujoco", "mujoco-tree", "pinocchio", "pinocchio-tree", "sttt", "shallow-water")
 #: the ``solve_ivp`` methods of the scipy engines (Radau, BDF and LSODA get the analytic Jacobian)
 SCIPY_METHODS = ("DOP853", "Radau", "RK45", "LSODA", "BDF")
 #: MuJoCo's integrators the MuJoCo engines run (``mjtIntegrator``: mjINT_RK4, mjINT_EULER, ...). Euler is

@@ -9,6 +9,7 @@
 | `pinocchio`   | the same MJCF parallelogram, Pinocchio's constrained dynamics | engines.pinocchio.simulate_pinocchio |
 | `pinocchio-tree` | the same MJCF tree rig, Pinocchio's ABA              | engines.pinocchio.simulate_pinocchio  |
 | `sttt`        | the paper's saw-tooth time transformation series        | engines.sttt.sttt_trajectory          |
+| `shallow-water` | the liquid itself, no pendulum: shallow water (PyClaw), rods or shake table | engines.liquid.engine |
 
 ::
 
@@ -72,6 +73,8 @@ class _Call:
     scale: Scale
     orbit: OrbitSpec | None
     options: RunOptions
+    tank: dict | None = None  #: the scenario's [tank] and [rig] (tables and model), for the liquid engine
+    liquid: object | None = None  #: the scenario's [liquid] settings (LiquidSettings) or None
 
 
 def _scipy_params(call: _Call, engine: str):
@@ -120,6 +123,12 @@ def _sttt(call: _Call) -> Trajectory:
     return eng.sttt_trajectory(call.dim, call.orbit, call.t_end, call.dt_out, excitation=call.excitation)
 
 
+def _shallow_water(call: _Call) -> Trajectory:
+    eng = _import("sloshval.engines.liquid.engine", "shallow-water")
+    return eng.simulate_shallow_water(call.physical, call.dim, call.tank, call.liquid, call.x0, call.v0, call.t_end,
+                                      dt_out=call.dt_out, excitation=call.excitation)
+
+
 #: the engines that integrate in Python (solve_ivp's DOP853 or Radau calling a Python right-hand side): their
 #: step budget is ``MAX_PYTHON_STEPS``
 PYTHON_ENGINES = ("scipy", "scipy-eq14", "pinocchio", "pinocchio-tree")
@@ -130,7 +139,7 @@ def check_cost(engine: str, dim: DimensionlessParams, physical: PhysicalParams, 
     """Refuse a run of ``engine`` whose integration cannot finish (``check_run_cost`` with the engine's step
     budget; ``excitation`` bound or None); returns the estimated steps (None for the series, which is
     evaluated, not integrated)."""
-    if engine == "sttt":
+    if engine in ("sttt", "shallow-water"):  # the series is evaluated; the liquid engine checks its own budget
         return None
     return check_run_cost(dim, x0, t_end, excitation, time_scale=physical.time_scale,
                           timestep=mujoco_timestep if engine.startswith("mujoco") else None,
@@ -156,13 +165,16 @@ ENGINES: dict[str, Engine] = {
                         _pinocchio("parallelogram")),
     "pinocchio-tree": Engine("pinocchio-tree", "the MJCF tree rig read by Pinocchio, ABA, DOP853", _pinocchio("tree")),
     "sttt": Engine("sttt", "the STTT series (section 3)", _sttt, needs_orbit=True),
+    "shallow-water": Engine("shallow-water", "no pendulum: nonlinear shallow water in the tank (PyClaw), on the rods "
+                            "or a shake table", _shallow_water),
 }
 assert tuple(ENGINES) == ENGINE_NAMES
 assert set(PYTHON_ENGINES) <= set(ENGINES)
 
 
 def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=None, dt_out: float = 0.05,
-             scale: Scale = DEFAULT_SCALE, orbit: OrbitSpec | dict | None = None, **options) -> Trajectory:
+             scale: Scale = DEFAULT_SCALE, orbit: OrbitSpec | dict | None = None, tank: dict | None = None,
+             liquid=None, **options) -> Trajectory:
     """Run ``engine`` from (x0, v0) over [0, t_end] and return its `Trajectory`, sampled at k dt_out.
 
     params: DimensionlessParams (on ``scale``) or PhysicalParams (SI; its J_rod, J_bob count).
@@ -172,6 +184,8 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     the other engines then start on its state (``sloshval.engines.sttt.orbit_initial_state``).
     ``excitation``: an Excitation, a one-line spec (``"harmonic(axis=x, amplitude=0.1, omega=1.5)"``)
     or None. ``options``: the fields of ``RunOptions`` (``scipy_rtol``, ``mujoco_timestep``, ...).
+    ``tank`` (a scenario's ``tank``: its [tank] and [rig] tables and their model) and ``liquid`` (its
+    ``LiquidSettings``) are what the ``shallow-water`` engine solves; the pendulum engines ignore them.
     The trajectory's meta gets ``engine`` and ``wall_s`` (seconds). Raises ValueError on bad
     input, ``EngineError`` when the engine fails (never a partial or NaN trajectory).
     """
@@ -209,7 +223,7 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     check_samples(t_end, dt_out)
     check_cost(engine, dim, physical, x0, t_end, bound, opts.mujoco_timestep)
     call = _Call(dim=dim, physical=physical, given=params, x0=x0, v0=v0, t_end=t_end, dt_out=dt_out,
-                 excitation=bound, scale=scale, orbit=orbit, options=opts)
+                 excitation=bound, scale=scale, orbit=orbit, options=opts, tank=tank, liquid=liquid)
     start = time.perf_counter()
     traj = entry.run(call)
     wall = time.perf_counter() - start
@@ -239,8 +253,8 @@ def run_engine(name: str, scenario: Scenario) -> Trajectory:
             f"scenario {scenario.name!r} starts from an arbitrary state x={list(scenario.x0)}, v={list(scenario.v0)}; "
             f"give [initial] orbit = {{ branch = \"in\" or \"out\", detuning = ... or amplitude = ... }}")
     return simulate(scenario.params, x0, v0, scenario.t_end, engine=name, excitation=scenario.excitation,
-                    dt_out=scenario.dt_out, scale=scenario.scale, orbit=scenario.orbit,
-                    **scenario.options.as_dict())
+                    dt_out=scenario.dt_out, scale=scenario.scale, orbit=scenario.orbit, tank=scenario.tank,
+                    liquid=scenario.liquid, **scenario.options.as_dict())
 
 
 def run_engines(names, scenario: Scenario, progress: Callable[[int, int, str], None] | None = None

@@ -48,6 +48,7 @@ from sloshval.inputs.excitation.base import Excitation, NoExcitation
 from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import check_no_python, excitation_from_spec, parse_excitation
 from sloshval.inputs.limits import check_samples
+from sloshval.inputs.liquid import LiquidSettings, liquid_settings
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
 from sloshval.tank.geometry import tank_tables  # [tank] + [rig]: the pendulum from a tank's geometry (docs/tank.md)
@@ -60,7 +61,8 @@ RUN_OPTIONS = RUN_OPTION_DOCS
 #: a scenario is a few short tables (the shipped ones are under 2 KiB); a bigger file is a mistake
 MAX_SCENARIO_BYTES = MiB
 
-_TOP_KEYS = ("name", "description", "params", "physical", "scale", "tank", "rig", "initial", "excitation", "run")
+_TOP_KEYS = ("name", "description", "params", "physical", "scale", "tank", "rig", "liquid", "initial", "excitation",
+             "run")
 _PARAM_KEYS = tuple(f.name for f in dataclasses.fields(DimensionlessParams))
 _PHYSICAL_KEYS = tuple(f.name for f in dataclasses.fields(PhysicalParams) if f.name not in ("J_rod", "J_bob"))
 _SCALE_KEYS = ("M", "L", "g")
@@ -98,6 +100,7 @@ class Scenario:
     description: str = ""
     path: str | None = None
     tank: dict | None = None  #: [tank] and [rig] as given and the model they give (sloshval.tank.geometry), or None
+    liquid: LiquidSettings | None = None  #: the [liquid] table (the shallow-water engine's settings), or None
 
     def __post_init__(self):
         s = object.__setattr__
@@ -131,6 +134,12 @@ class Scenario:
             raise InputError(f"[run] engines lists a name twice: {list(engines)!r}")
         s(self, "engines", tuple(engines))
         s(self, "options", RunOptions.from_mapping(self.options, "[run]"))
+        if self.liquid is not None:
+            if not isinstance(self.liquid, LiquidSettings):
+                s(self, "liquid", liquid_settings(self.liquid))
+            if self.tank is None:
+                raise InputError("[liquid] goes with [tank]: the shallow-water engine solves the liquid of a tank")
+            self.liquid.check_tank(self.tank["tables"]["tank"].get("length", float("inf")))
         exc = as_excitation(self.excitation).bind(self.physical)
         lo, hi = exc.span()
         if lo > 1e-12 or hi < self.t_end - 1e-9 * max(1.0, self.t_end):
@@ -173,6 +182,7 @@ class Scenario:
             "t_end": self.t_end, "dt_out": self.dt_out, "engines": list(self.engines),
             "options": self.options.as_dict(),
             **({"tank": self.tank} if self.tank is not None else {}),
+            **({"liquid": self.liquid.as_dict()} if self.liquid is not None else {}),
         }
 
 
@@ -265,6 +275,7 @@ def _from_dict(data: dict, base_dir, path, allow_python: bool) -> Scenario:
         name=name, params=params, scale=scale, x0=x0, v0=v0, orbit=orbit, excitation=excitation,
         t_end=run["t_end"], dt_out=run.get("dt_out", 0.05), engines=run.get("engines", ["scipy"]),
         options=options, description=description, path=path, tank=None if tank is None else tank.summary(),
+        liquid=None if "liquid" not in data else liquid_settings(data["liquid"]),
     )
 
 

@@ -34,6 +34,7 @@ from sloshval.core.errors import InputError
 from sloshval.core.textfile import shorten
 from sloshval.inputs.excitation.base import MISSING, NUMBER_RE, Excitation, Sum
 from sloshval.inputs.excitation.kinds import KINDS
+from sloshval.inputs.excitation.physical import UNITS, Physical, units_of
 
 __all__ = ["FieldInfo", "kind_fields", "excitation_from_spec", "parse_excitation", "PYTHON_OPT_IN", "refuse_python",
            "check_no_python"]
@@ -116,12 +117,23 @@ def excitation_from_spec(spec, base_dir=None, *, allow_python: bool = False) -> 
         if not spec:
             raise InputError("an excitation list must have at least one entry")
         terms = [excitation_from_spec(s, base_dir, allow_python=allow_python) for s in spec]
-        return terms[0] if len(terms) == 1 else Sum(tuple(terms))
+        out = terms[0] if len(terms) == 1 else Sum(tuple(terms))
+        units_of(out)  # one unit system for every term: a sum of SI and dimensionless terms is refused
+        return out
     if not isinstance(spec, dict):
         raise InputError(f"an excitation must be a table with a `kind`, got {spec!r} ({type(spec).__name__})")
     if "kind" not in spec:
         raise InputError(f"an excitation table needs a `kind` (one of {', '.join(KINDS)}), got keys {sorted(spec)}")
     kind = spec["kind"]
+    if kind != "table" and "units" in spec:  # any kind in SI units (sloshval.inputs.excitation.physical)
+        units = spec["units"]
+        if units not in UNITS:
+            raise InputError(f"`{kind}` field `units` must be one of {', '.join(map(repr, UNITS))}, got {units!r}")
+        inner = excitation_from_spec({k: v for k, v in spec.items() if k != "units"}, base_dir,
+                                     allow_python=allow_python)
+        if units == "dimensionless" or inner.kind == "none":
+            return inner
+        return Physical(inner)
     fields = kind_fields(kind)
     allowed = {f.name for f in fields}
     given = {k: v for k, v in spec.items() if k != "kind"}
