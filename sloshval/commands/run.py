@@ -73,6 +73,28 @@ class _Progress:
         sys.stderr.flush()
 
 
+def output_names(engine: str) -> list[str]:
+    """The files ``run --out`` writes for ``engine``: its trajectory, and for the liquid engine its SI record and
+    its free-surface profile (Parquet, one row per output time and cell)."""
+    if engine == "shallow-water":
+        return [f"{engine}.csv", f"{engine}.liquid.csv", f"{engine}.surface.parquet"]
+    return [f"{engine}.csv"]
+
+
+def _liquid_summary(tr) -> dict:
+    """The liquid engine's own numbers (SI): what a reader of the run checks first."""
+    rec = tr.meta["liquid"]
+    c = rec.columns
+    mass = c["mass"]
+    return {
+        "mounting": rec.info["mounting"], "cells": rec.info["settings"]["cells"], "steps": rec.info["steps"],
+        "max_courant": rec.info["max_cfl"], "max_abs_force_N": float(np.max(np.abs(c["force_peak"]))),
+        "max_abs_X_m": float(np.max(np.abs(c["X"]))),
+        "max_eta_left_m": float(np.max(np.abs(c["eta_left"]))), "max_eta_right_m": float(np.max(np.abs(c["eta_right"]))),
+        "mass_drift": float(np.max(np.abs(mass - mass[0])) / mass[0]),
+    }
+
+
 def _summary(trajs: dict) -> dict:
     engines = {}
     for name, tr in trajs.items():
@@ -82,6 +104,8 @@ def _summary(trajs: dict) -> dict:
             "max_abs_x2": float(np.max(np.abs(tr.x[:, 1]))),
             "wall_s": float(tr.meta.get("wall_s", math.nan)),
         }
+        if "liquid" in tr.meta:
+            engines[name]["liquid"] = _liquid_summary(tr)
     pairs = {}
     for a, b in itertools.combinations(trajs, 2):
         # positions x1, x2 on the common output grid
@@ -138,7 +162,7 @@ def handle(args) -> int:
     if len(set(names)) != len(names):
         raise CommandError(f"--engine lists a name twice: {names!r}")
     if args.out:
-        atomic.check_folder("--out", args.out, [f"{name}.csv" for name in names])
+        atomic.check_folder("--out", args.out, [name for e in names for name in output_names(e)])
     if args.rrd:
         try:  # fail before the long computation, not after it
             from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
@@ -172,10 +196,14 @@ def handle(args) -> int:
 
     written = []
     if args.out:
-        owned = [f"{e}.csv" for e in ENGINE_NAMES]
+        owned = [name for e in ENGINE_NAMES for name in output_names(e)]
         with atomic.OutputFolder(args.out, owned=owned) as out:
             for name, tr in trajs.items():
                 written.append(out.write_text(f"{name}.csv", tr.to_csv()))
+                record = tr.meta.get("liquid")
+                if record is not None:
+                    written.append(out.write_text(f"{name}.liquid.csv", record.to_csv()))
+                    written.append(out.write_bytes(f"{name}.surface.parquet", record.surface_parquet()))
     if args.rrd:
         record_run(args.rrd, scenario, trajs)
 
@@ -190,6 +218,13 @@ def handle(args) -> int:
     for name, row in result["engines"].items():
         lines.append(f"{name:<{w}} {row['samples']:>8d} {row['max_abs_x1']:>12.6g} {row['max_abs_x2']:>12.6g} "
                      f"{row['wall_s']:>9.3f}")
+    for name, row in result["engines"].items():
+        if "liquid" in row:
+            q = row["liquid"]
+            lines.append(f"{name}: {q['mounting']}, {q['cells']} cells, {q['steps']} steps (Courant <= "
+                         f"{q['max_courant']:.3f}); max |force| on the tank {q['max_abs_force_N']:.4g} N, max |X| "
+                         f"{q['max_abs_X_m']:.4g} m, max |eta| at the walls {q['max_eta_left_m']:.4g} / "
+                         f"{q['max_eta_right_m']:.4g} m, mass drift {q['mass_drift']:.1e}")
     for pair, row in result["pairs"].items():
         lines.append(f"{pair:<26} max |dx| {row['max_abs']:.3e}   rms {row['rms']:.3e}")
     for path in written:

@@ -9,7 +9,7 @@
 | `pinocchio`   | the same MJCF parallelogram, Pinocchio's constrained dynamics | engines.pinocchio.simulate_pinocchio |
 | `pinocchio-tree` | the same MJCF tree rig, Pinocchio's ABA              | engines.pinocchio.simulate_pinocchio  |
 | `sttt`        | the paper's saw-tooth time transformation series        | engines.sttt.sttt_trajectory          |
-| `shallow-water` | the liquid itself, no pendulum: shallow water (PyClaw), rods or shake table | engines.liquid.engine |
+| `shallow-water` | the liquid itself, no pendulum: shallow water (PyClaw) | engines.liquid.engine |
 
 ::
 

@@ -156,7 +156,7 @@ def _run(quick: bool) -> Measurement:
 register(Case(
     id="cross.engine-matrix", figure="cross-check",
     title="six engines on one scenario set: MuJoCo and Pinocchio on both MJCF rigs, scipy with each rig's inertias",
-    engines=tuple(ENGINES),
+    engines=tuple(e for e in ENGINES if e != "shallow-water"),
     quantity=f"max |state difference| (paper coordinates) over {T_END:g} t_bar, max over four scenarios (free "
              f"impacting, lateral harmonic, vertical parametric, damped), for every engine pair",
     tolerance=tolerances(),
