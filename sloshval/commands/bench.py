@@ -17,7 +17,9 @@ alone, per round, and where its time goes
 (sloshval/bench/continuation.py). ``bench engines``: µs per simulated t_bar of MuJoCo (at
 ``--integrator``, ``--timestep``), Pinocchio and scipy on both rigs (sloshval/bench/engines.py).
 ``bench fit``: the README's fit example on the scipy engine and on MuJoCo's tree rig, wall time,
-AccuracyWarnings and estimates (sloshval/bench/fit.py).
+AccuracyWarnings and estimates (sloshval/bench/fit.py). ``bench liquid``: the liquid engine's cells x steps
+per second against PyClaw's bare kernel on the same grid, and the wall time of 60 s at 400 cells
+(sloshval/bench/liquid.py).
 
 Variants are run interleaved (A B C A B C ...), each ``--repeats`` times, and reported by
 their minimum and median: timings drift on a shared machine, and interleaving spreads the
@@ -55,13 +57,14 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("bench", help="speed and accuracy of the MuJoCo engine", description=__doc__,
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     p.add_argument("what", nargs="?", choices=("step", "sweep", "timestep", "continuation", "engines", "stability",
-                                                  "fit"),
+                                                  "fit", "liquid"),
                    default="step",
                    help="step: us per step by passive path; sweep: efficiency of a batched map; "
                         "timestep: accuracy of the default timestep; continuation: the demo's exact-orbit "
                         "continuation; engines: us per t_bar of every rig engine; stability: the largest stable "
                         "step of the wall for Euler and implicitfast against the linear bound; fit: the README's "
-                        "fit example on scipy and on MuJoCo's tree rig (default step)")
+                        "fit example on scipy and on MuJoCo's tree rig; liquid: the liquid engine against PyClaw's "
+                        "bare kernel (default step)")
     add_model_options(p)
     p.add_argument("--rig", choices=("parallelogram", "tree"), default=None,
                    help="rig (default parallelogram for step, tree for sweep; timestep does both)")
@@ -311,6 +314,12 @@ def run(args) -> int:
         res = bench_fit(repeats=3 if args.repeats is None else args.repeats,
                         log=lambda text: print(text, file=sys.stderr, flush=True))
         emit(args, res, fit_text(res))
+    elif args.what == "liquid":
+        from sloshval.bench.liquid import bench_liquid, liquid_text  # noqa: PLC0415  (defers Clawpack)
+
+        res = bench_liquid(repeats=5 if args.repeats is None else args.repeats,
+                           log=lambda text: print(text, file=sys.stderr, flush=True))
+        emit(args, res, liquid_text(res))
     elif args.what == "engines":
         res = bench_engines(params, repeats=5 if args.repeats is None else args.repeats, integrator=args.integrator,
                             timestep=args.timestep)

@@ -90,7 +90,8 @@ def _liquid_summary(tr) -> dict:
         "mounting": rec.info["mounting"], "cells": rec.info["settings"]["cells"], "steps": rec.info["steps"],
         "max_courant": rec.info["max_cfl"], "max_abs_force_N": float(np.max(np.abs(c["force_peak"]))),
         "max_abs_X_m": float(np.max(np.abs(c["X"]))),
-        "max_eta_left_m": float(np.max(np.abs(c["eta_left"]))), "max_eta_right_m": float(np.max(np.abs(c["eta_right"]))),
+        "max_eta_left_m": float(np.max(np.abs(c["eta_left"]))),
+        "max_eta_right_m": float(np.max(np.abs(c["eta_right"]))),
         "mass_drift": float(np.max(np.abs(mass - mass[0])) / mass[0]),
     }
 

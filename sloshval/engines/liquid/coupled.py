@@ -129,6 +129,7 @@ class LiquidTank:
         self.rhoW = density * width
         self.m_liquid = density * width * depth * length
         self.g = g
+        self.dry_depth = 1e-3 * depth  #: a column this shallow counts as a dry bed
 
     @property
     def q(self) -> np.ndarray:
@@ -145,10 +146,9 @@ class LiquidTank:
         solver = self.solver
         solver.dt = dt
         solver.cfl.set_global_max(0.0)
-        q = self.state.q
-        before = float(np.sum(q[1]))
+        before = float(self.state.q[1].sum())
         solver.step_hyperbolic(self.solution)
-        after = float(np.sum(self.state.q[1]))
+        after = float(self.state.q[1].sum())
         return -self.rhoW * self.dx * (after - before), solver.cfl.get_cached_max()
 
     def shift(self, du: float) -> None:
@@ -202,21 +202,24 @@ class Samples:
     max_cfl: float
 
 
-def _refuse_state(tank: LiquidTank, t: float, height: float) -> None:
+def _check_state(tank: LiquidTank, t: float, height: float) -> None:
+    """Refuse a roof impact, a dry bed or a non-finite state (two reductions per step; the diagnosis only on
+    failure)."""
     h = tank.state.q[0]
+    lo, hi = h.min(), h.max()
+    if lo > tank.dry_depth and hi < height:
+        return
     if not np.all(np.isfinite(tank.state.q)):
         raise EngineError(f"shallow-water: the liquid's state is not finite at t = {t:.6g} s: the run diverged")
-    top = int(np.argmax(h))
-    if h[top] >= height:
+    if hi >= height:
+        top = int(np.argmax(h))
         raise EngineError(f"shallow-water: the liquid reaches the tank's roof at t = {t:.6g} s, "
-                          f"x = {tank.x[top]:.4g} m "
-                          f"from the left wall (depth {h[top]:.4g} m >= height {height:g} m): a roof impact is outside "
-                          "shallow-water theory")
+                          f"x = {tank.x[top]:.4g} m from the left wall (depth {hi:.4g} m >= height {height:g} m): a "
+                          "roof impact is outside shallow-water theory")
     low = int(np.argmin(h))
-    if h[low] <= 1e-3 * tank.depth:
-        raise EngineError(f"shallow-water: the bed runs dry at t = {t:.6g} s, x = {tank.x[low]:.4g} m from the left "
-                          f"wall (depth {h[low]:.3g} m, still depth {tank.depth:g} m): the Riemann solvers used here "
-                          "are not run on dry states")
+    raise EngineError(f"shallow-water: the bed runs dry at t = {t:.6g} s, x = {tank.x[low]:.4g} m from the left "
+                      f"wall (depth {lo:.3g} m, still depth {tank.depth:g} m): the Riemann solvers used here "
+                      "are not run on dry states")
 
 
 def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.0, phi_dot0: float = 0.0,
@@ -224,12 +227,16 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
               max_steps: int | None = None) -> Samples:
     """Advance tank and liquid from t = 0 and record at the times ``t_out`` [s] (t_out[0] = 0).
 
-    ``mounting`` is ``Rods`` or ``ShakeTable``. Each step's dt = cfl dx / max(|u| + sqrt(g_e h)), shortened
-    to land on the next output time. Raises EngineError on a roof impact, a dry bed, a non-finite state
-    or when ``max_steps`` would be exceeded."""
+    ``mounting`` is ``Rods`` or ``ShakeTable``. A step's dt is the last one's scaled to the Courant number
+    ``cfl`` (the first from max(|u| + sqrt(g_e h))), shortened to land on the next output time; a step whose
+    Courant number exceeds 1 is taken again shorter. The velocity shifts of S and K commute with each other, so
+    they are gathered and applied once, before the next H. Raises EngineError on a roof impact, a dry bed, a
+    non-finite state or when ``max_steps`` would be exceeded."""
     rods = isinstance(mounting, Rods)
     if not rods and not isinstance(mounting, ShakeTable):
         raise InputError(f"`mounting` must be Rods or ShakeTable, got {type(mounting).__name__}")
+    if coupling not in ("strang", "godunov"):
+        raise InputError(f"`coupling` must be 'strang' or 'godunov', got {coupling!r}")
     m_liq = tank.m_liquid
     probes = np.asarray(probes, dtype=float)
     n = t_out.size
@@ -237,167 +244,170 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
     surface = np.empty((n, tank.cells))
     velocity = np.empty((n, tank.cells))
     probe_out = np.empty((n, probes.size))
+    state = tank.state  # PyClaw rebinds state.q to the new interior after each step: read it there each time
+    strang = coupling == "strang"
+    g = tank.g
 
     if rods:
-        M_e, L, k, c, g = mounting.M_empty, mounting.L, mounting.k, mounting.c, mounting.g
+        M_e, L, k, c = mounting.M_empty, mounting.L, mounting.k, mounting.c
         M = M_e + m_liq
         field = mounting.field
+        keep_energy = field is not None or c != 0.0
 
         def F(t):
             return (0.0, 0.0) if field is None else field(t)
 
-        def accel(t, phi, w):
-            fx, fy = F(t)
-            s, co = math.sin(phi), math.cos(phi)
-            rhs = (-c * w - k * phi + M * g * L * s + M_e * L * fx * co - M * L * fy * s
-                   - m_liq * L * L * w * w * s * co)
-            return rhs / ((M_e + m_liq * s * s) * L * L)
+        def accel(phi, w, fx, fy):
+            s_, co = math.sin(phi), math.cos(phi)
+            rhs = (-c * w - k * phi + M * g * L * s_ + M_e * L * fx * co - M * L * fy * s_
+                   - m_liq * L * L * w * w * s_ * co)
+            return rhs / ((M_e + m_liq * s_ * s_) * L * L)
 
         def g_eff(t, phi, w):
-            a = accel(t, phi, w)
-            ay = -L * (a * math.sin(phi) + w * w * math.cos(phi))
-            return g - F(t)[1] + ay
+            fx, fy = F(t)
+            a = accel(phi, w, fx, fy)
+            return g - fy - L * (a * math.sin(phi) + w * w * math.cos(phi))
     else:
         X = mounting.position
+        keep_energy = False
 
-    state = {"t": 0.0, "phi": float(phi0), "w": float(phi_dot0), "work": 0.0, "diss": 0.0}
+    # t, phi, phi', the velocity shift still to apply, input work, rod dissipation
+    st = [0.0, float(phi0), float(phi_dot0), 0.0, 0.0, 0.0]
 
     def tank_velocity() -> float:
-        if rods:
-            return mounting.L * math.cos(state["phi"]) * state["w"]
-        return mounting.velocity(state["t"])
+        return L * math.cos(st[1]) * st[2] if rods else mounting.velocity(st[0])
 
     def source(tau: float) -> None:
-        """S(tau): the tank's ODE over tau and the liquid's velocity shift."""
-        t0 = state["t"]
+        """S(tau): the tank's ODE over tau (explicit midpoint, second order as the splitting) and the liquid's
+        velocity shift."""
+        t0 = st[0]
         if rods:
-            phi, w = state["phi"], state["w"]
+            phi, w = st[1], st[2]
             v0 = L * math.cos(phi) * w
             h2 = 0.5 * tau
-            k1p, k1w = w, accel(t0, phi, w)
-            k2p, k2w = w + h2 * k1w, accel(t0 + h2, phi + h2 * k1p, w + h2 * k1w)
-            k3p, k3w = w + h2 * k2w, accel(t0 + h2, phi + h2 * k2p, w + h2 * k2w)
-            k4p, k4w = w + tau * k3w, accel(t0 + tau, phi + tau * k3p, w + tau * k3w)
-            phi1 = phi + tau / 6.0 * (k1p + 2 * k2p + 2 * k3p + k4p)
-            w1 = w + tau / 6.0 * (k1w + 2 * k2w + 2 * k3w + k4w)
-            v1 = L * math.cos(phi1) * w1
             fx0, fy0 = F(t0)
             fxm, fym = F(t0 + h2)
-            fx1, fy1 = F(t0 + tau)
-            impulse_x = tau / 6.0 * (fx0 + 4 * fxm + fx1)  # Simpson, on the RK4 stage times
-            # energy bookkeeping (trapezoid): rod damping and the field's power on tank and liquid
-            p0 = tank.momentum() / m_liq  # the liquid's mean relative velocity
-            vy0, vy1 = -L * math.sin(phi) * w, -L * math.sin(phi1) * w1
-            state["diss"] += 0.5 * tau * c * (w * w + w1 * w1)
-            state["work"] += 0.5 * tau * (M * (fx0 * v0 + fy0 * vy0 + fx1 * v1 + fy1 * vy1) + m_liq * p0 * (fx0 + fx1))
-            state["phi"], state["w"] = phi1, w1
-            tank.shift(impulse_x - (v1 - v0))
+            a0 = accel(phi, w, fx0, fy0)
+            pm, wm = phi + h2 * w, w + h2 * a0
+            am = accel(pm, wm, fxm, fym)
+            phi1, w1 = phi + tau * wm, w + tau * am
+            v1 = L * math.cos(phi1) * w1
+            if keep_energy:  # the rods' damping loss and the field's power on tank and liquid (midpoint rule)
+                vm, vym = L * math.cos(pm) * wm, -L * math.sin(pm) * wm
+                p_liq = float(state.q[1].sum()) * tank.rhoW * tank.dx / m_liq + st[3]
+                st[5] += tau * c * wm * wm
+                st[4] += tau * (M * (fxm * vm + fym * vym) + m_liq * p_liq * fxm)
+            st[1], st[2] = phi1, w1
+            st[3] += tau * fxm - (v1 - v0)
         else:
-            v0 = mounting.velocity(t0)
-            v1 = mounting.velocity(t0 + tau)
-            tank.shift(-(v1 - v0))
-        state["t"] = t0 + tau
+            st[3] -= mounting.velocity(t0 + tau) - mounting.velocity(t0)
+        st[0] = t0 + tau
 
     def kick(J: float) -> None:
         if rods and J != 0.0:
-            phi = state["phi"]
-            s, co = math.sin(phi), math.cos(phi)
-            dw = L * co * J / ((M_e + m_liq * s * s) * L * L)
-            state["w"] += dw
-            tank.shift(-L * co * dw)
+            phi = st[1]
+            s_, co = math.sin(phi), math.cos(phi)
+            dw = L * co * J / ((M_e + m_liq * s_ * s_) * L * L)
+            st[2] += dw
+            st[3] -= L * co * dw
 
-    def current_g() -> float:
-        if rods:
-            return g_eff(state["t"], state["phi"], state["w"])
-        return tank_g
+    def flush() -> None:
+        if st[3] != 0.0:
+            q = state.q
+            q[1] += q[0] * st[3]
+            st[3] = 0.0
 
-    tank_g = tank.g  # the shake table moves horizontally only: the liquid feels g alone
-    peak = 0.0
-    last_force = 0.0
+    rdx = tank.rhoW * tank.dx
+    pot0 = 0.5 * g * tank.depth**2 * tank.cells
 
-    def record(i: int) -> None:
-        t = state["t"]
+    def record(i: int, force: float, peak: float) -> None:
+        flush()
+        t = st[0]
+        h, hu = state.q[0], state.q[1]
+        u = hu / h
+        sum_h = float(h.sum())
+        p = rdx * float(hu.sum())
+        pot_liq = rdx * (0.5 * g * float(np.dot(h, h)) - pot0)
         cols["t"][i] = t
         if rods:
-            cols["phi"][i], cols["phi_dot"][i] = state["phi"], state["w"]
-            cols["X"][i] = mounting.L * math.sin(state["phi"])
-            cols["X_dot"][i] = tank_velocity()
-        else:
-            cols["phi"][i] = cols["phi_dot"][i] = 0.0
-            cols["X"][i], cols["X_dot"][i] = X(t), tank_velocity()
-        ge = current_g()
-        cols["g_eff"][i] = ge
-        cols["force"][i] = last_force
-        cols["force_peak"][i] = peak
-        cols["eta_left"][i], cols["eta_right"][i] = tank.wall_elevations()
-        cols["x_cm"][i] = tank.centre()
-        cols["mass"][i] = tank.mass()
-        p = tank.momentum()
-        cols["momentum"][i] = p
-        cols["v_cm"][i] = p / m_liq
-        if rods:
-            phi, w = state["phi"], state["w"]
+            phi, w = st[1], st[2]
             vx, vy = L * math.cos(phi) * w, -L * math.sin(phi) * w
-            h, hu = tank.state.q[0], tank.state.q[1]
-            kin_liq = 0.5 * tank.rhoW * tank.dx * float(np.sum((hu + h * vx) ** 2 / h)) + 0.5 * m_liq * vy * vy
-            pot_liq = tank.rhoW * tank.dx * float(np.sum(0.5 * g * (h * h - tank.depth**2)))
+            cols["phi"][i], cols["phi_dot"][i] = phi, w
+            cols["X"][i], cols["X_dot"][i] = L * math.sin(phi), vx
+            cols["g_eff"][i] = g_eff(t, phi, w)
+            # the liquid's kinetic energy in the inertial frame: sum h (u + vx)^2 / 2, plus its rigid vertical motion
+            kin_liq = 0.5 * rdx * (float(np.dot(hu, u)) + 2.0 * vx * float(hu.sum()) + vx * vx * sum_h) \
+                + 0.5 * m_liq * vy * vy
             cols["energy"][i] = (0.5 * M_e * L * L * w * w + kin_liq + 0.5 * k * phi * phi
                                  + M * g * L * (math.cos(phi) - 1.0) + pot_liq)
         else:
-            cols["energy"][i] = tank.energy_relative(tank_g)
-        cols["input_work"][i] = state["work"]
-        cols["rod_dissipation"][i] = state["diss"]
-        surface[i] = tank.state.q[0]
-        velocity[i] = tank.state.q[1] / tank.state.q[0]
+            cols["phi"][i] = cols["phi_dot"][i] = 0.0
+            cols["X"][i], cols["X_dot"][i] = X(t), tank_velocity()
+            cols["g_eff"][i] = g
+            cols["energy"][i] = 0.5 * rdx * float(np.dot(hu, u)) + pot_liq
+        cols["force"][i] = force
+        cols["force_peak"][i] = peak
+        cols["eta_left"][i] = 1.5 * h[0] - 0.5 * h[1] - tank.depth
+        cols["eta_right"][i] = 1.5 * h[-1] - 0.5 * h[-2] - tank.depth
+        cols["x_cm"][i] = float(np.dot(h, tank.xi)) / sum_h
+        cols["mass"][i] = rdx * sum_h
+        cols["momentum"][i] = p
+        cols["v_cm"][i] = p / m_liq
+        cols["input_work"][i] = st[4]
+        cols["rod_dissipation"][i] = st[5]
+        surface[i] = h
+        velocity[i] = u
         if probes.size:
-            probe_out[i] = tank.elevation_at(probes)
+            probe_out[i] = np.interp(probes, tank.x, h) - tank.depth
 
-    record(0)
+    record(0, 0.0, 0.0)
     steps = 0
     max_cfl = 0.0
-    strang = coupling == "strang"
+    last_force = 0.0
+    ge0 = g_eff(0.0, st[1], st[2]) if rods else g
+    dt_next = cfl * tank.dx / tank.max_speed(ge0)
+    budget = math.inf if max_steps is None else max_steps
     for i in range(1, n):
         target = float(t_out[i])
         peak = 0.0
-        while state["t"] < target - 1e-12 * max(1.0, target):
-            ge = current_g()
-            if not ge > 0:
-                raise EngineError(f"shallow-water: the effective gravity g - F_y + a_y is {ge:.4g} m/s^2 <= 0 at "
-                                  f"t = {state['t']:.6g} s: the liquid leaves the bottom")
-            dt = cfl * tank.dx / tank.max_speed(ge)
-            dt = min(dt, target - state["t"])
-            if max_steps is not None and steps >= max_steps:
+        while st[0] < target - 1e-12 * max(1.0, target):
+            if steps >= budget:
                 raise EngineError(f"shallow-water: the step budget of {max_steps} steps is spent at t = "
-                                  f"{state['t']:.6g} s of {float(t_out[-1]):.6g} s")
-            backup = (tank.state.q.copy(), dict(state))
+                                  f"{st[0]:.6g} s of {float(t_out[-1]):.6g} s")
+            dt = min(dt_next, target - st[0])
+            saved = (state.q.copy(), list(st))
             for _attempt in range(4):
                 if strang:
                     source(0.5 * dt)
-                    t_mid = state["t"]
+                    t_mid = st[0]
                 else:
-                    t_mid = state["t"] + 0.5 * dt
-                if rods:
-                    ge_mid = g_eff(t_mid, state["phi"], state["w"])
-                else:
-                    ge_mid = tank_g
-                J_pred = 0.5 * last_force * dt  # half the impulse the walls will give, from the last step's force
+                    t_mid = st[0] + 0.5 * dt
+                ge = g_eff(t_mid, st[1], st[2]) if rods else g
+                if not ge > 0:
+                    raise EngineError(f"shallow-water: the effective gravity g - F_y + a_y is {ge:.4g} m/s^2 <= 0 "
+                                      f"at t = {t_mid:.6g} s: the liquid leaves the bottom")
+                J_pred = 0.5 * last_force * dt  # half the walls' impulse, predicted from the last step's force
                 kick(J_pred)
-                J, courant = tank.hyperbolic(dt, ge_mid)
+                flush()
+                J, courant = tank.hyperbolic(dt, ge)
                 if courant <= 1.0:
                     break
-                tank.state.q[:] = backup[0]  # the wave speeds outran the estimate: redo the step shorter
-                state.clear()
-                state.update(backup[1])
-                dt *= 0.8 / courant
+                # the waves outran the step: take it again, shorter, from the step's start
+                state.q[:] = saved[0]
+                st[:] = saved[1]
+                dt *= 0.9 / courant
             else:
-                raise EngineError(f"shallow-water: no step meets the Courant limit at t = {state['t']:.6g} s")
+                raise EngineError(f"shallow-water: no step meets the Courant limit at t = {st[0]:.6g} s")
             kick(J - J_pred)
             source(0.5 * dt if strang else dt)
             steps += 1
-            max_cfl = max(max_cfl, courant)
+            if courant > max_cfl:
+                max_cfl = courant
             last_force = J / dt
-            peak = last_force if abs(last_force) > abs(peak) else peak
-            _refuse_state(tank, state["t"], height)
-        state["t"] = target  # land exactly on the sample (the loop stopped within 1e-12 of it)
-        record(i)
+            if abs(last_force) > abs(peak):
+                peak = last_force
+            dt_next = dt * cfl / courant if courant > 0 else dt
+            _check_state(tank, st[0], height)
+        st[0] = target  # land exactly on the sample (the loop stopped within 1e-12 of it)
+        record(i, last_force, peak)
     return Samples(columns=cols, surface=surface, velocity=velocity, probes=probe_out, steps=steps, max_cfl=max_cfl)

@@ -55,6 +55,7 @@ CASE_MODULES = (
     "sloshval.validation.cases.sweep_cases",
     "sloshval.validation.cases.tank_cases",
     "sloshval.validation.cases.integrator_cases",
+    "sloshval.validation.cases.liquid_cases",
 )
 
 
