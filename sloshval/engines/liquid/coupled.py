@@ -186,7 +186,7 @@ class LiquidTank:
 
 
 #: the samples every run records at each output time (SI); ``probes`` adds one column per probe
-SAMPLE_FIELDS = ("t", "phi", "phi_dot", "X", "X_dot", "force", "force_peak", "eta_left", "eta_right", "x_cm",
+SAMPLE_FIELDS = ("t", "phi", "phi_dot", "X", "X_dot", "force", "force_peak", "force_mean", "eta_left", "eta_right", "x_cm",
                  "v_cm", "mass", "momentum", "energy", "input_work", "rod_dissipation", "g_eff")
 
 
@@ -320,7 +320,7 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
     rdx = tank.rhoW * tank.dx
     pot0 = 0.5 * g * tank.depth**2 * tank.cells
 
-    def record(i: int, force: float, peak: float) -> None:
+    def record(i: int, force: float, peak: float, mean: float) -> None:
         flush()
         t = st[0]
         h, hu = state.q[0], state.q[1]
@@ -347,6 +347,7 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
             cols["energy"][i] = 0.5 * rdx * float(np.dot(hu, u)) + pot_liq
         cols["force"][i] = force
         cols["force_peak"][i] = peak
+        cols["force_mean"][i] = mean
         cols["eta_left"][i] = 1.5 * h[0] - 0.5 * h[1] - tank.depth
         cols["eta_right"][i] = 1.5 * h[-1] - 0.5 * h[-2] - tank.depth
         cols["x_cm"][i] = float(np.dot(h, tank.xi)) / sum_h
@@ -360,7 +361,7 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
         if probes.size:
             probe_out[i] = np.interp(probes, tank.x, h) - tank.depth
 
-    record(0, 0.0, 0.0)
+    record(0, 0.0, 0.0, 0.0)
     steps = 0
     max_cfl = 0.0
     last_force = 0.0
@@ -370,6 +371,8 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
     for i in range(1, n):
         target = float(t_out[i])
         peak = 0.0
+        impulse = 0.0
+        t_prev = st[0]
         while st[0] < target - 1e-12 * max(1.0, target):
             if steps >= budget:
                 raise EngineError(f"shallow-water: the step budget of {max_steps} steps is spent at t = "
@@ -404,10 +407,11 @@ def integrate(tank: LiquidTank, mounting, t_out: np.ndarray, *, phi0: float = 0.
             if courant > max_cfl:
                 max_cfl = courant
             last_force = J / dt
+            impulse += J
             if abs(last_force) > abs(peak):
                 peak = last_force
             dt_next = dt * cfl / courant if courant > 0 else dt
             _check_state(tank, st[0], height)
         st[0] = target  # land exactly on the sample (the loop stopped within 1e-12 of it)
-        record(i, last_force, peak)
+        record(i, last_force, peak, impulse / (target - t_prev))
     return Samples(columns=cols, surface=surface, velocity=velocity, probes=probe_out, steps=steps, max_cfl=max_cfl)

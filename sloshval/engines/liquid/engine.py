@@ -55,7 +55,8 @@ class LiquidTankSpec:
         ratio = self.depth / self.length
         if ratio > DEPTH_LIMIT:
             raise InputError(f"engine `shallow-water`: fill depth over tank length h/a = {ratio:.4g} is above its "
-                             f"limit {DEPTH_LIMIT:g}: shallow water has no dispersion, and there its first sloshing period "
+                             f"limit {DEPTH_LIMIT:g}: shallow water has no dispersion, and there its first sloshing "
+                             f"period "
                              f"errs by more than 3.5 % against linear potential theory (docs/liquid.md)")
 
 

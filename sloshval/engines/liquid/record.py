@@ -10,6 +10,7 @@ own quantities at the same output times:
 | phi, phi_dot | rad, rad/s | the rods' angle and rate (0 on a shake table) |
 | force | N | the liquid's horizontal force on the tank: the walls' momentum flux of the last step |
 | force_peak | N | the largest |force| of any step since the previous sample (signed) |
+| force_mean | N | the walls' impulse since the previous sample over that interval (a force averaged over dt_out) |
 | eta_left, eta_right | m | free-surface elevation above the still level at x = 0 and x = a |
 | probe_<x> | m | elevation at each probe (x in m from the left wall) |
 | x_cm, v_cm | m, m/s | the liquid's centre of mass from the tank's centre, and its rate (relative) |

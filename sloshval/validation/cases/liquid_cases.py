@@ -208,6 +208,51 @@ register(Case(
 ))
 
 
+# ------------------------------------------------------------------------------------------ coupling order
+ORDER_CFL = (0.8, 0.4, 0.2, 0.1)  #: Courant numbers of the time-step ladder (100 cells, dt halving)
+ORDER_FIELD = (0.005, 1.75)  #: F_x = 0.005 m/s^2 cos(1.75 t): a smooth forced response (eta/h about 5 %)
+
+
+def coupling_ladder(coupling: str, cfls=ORDER_CFL, cells: int = 100, span: float = 10.0) -> np.ndarray:
+    """max |X| differences between successive halvings of the time step on one grid (unlimited scheme)."""
+    amp, w = ORDER_FIELD
+    runs = []
+    for cfl in cfls:
+        s = integrate(_tank(cells, "none"), Rods(M_EMPTY, L_ROD, K_ROD, 2.0, G,
+                                                 field=lambda t: (amp * math.cos(w * t), 0.0)),
+                      np.arange(0.0, span + 1e-9, 0.05), cfl=cfl, coupling=coupling, height=HEIGHT)
+        runs.append(s.columns["X"])
+    return np.array([np.max(np.abs(a - b)) for a, b in zip(runs[:-1], runs[1:])])
+
+
+def _coupling_order(quick: bool) -> Measurement:
+    out = {}
+    for coupling in ("strang", "godunov"):
+        d = coupling_ladder(coupling)
+        out[coupling] = {"differences_m": d.tolist(), "orders": np.log2(d[:-1] / d[1:]).tolist()}
+    order = out["strang"]["orders"][-1]
+    checks = (Check("godunov splitting, observed order (finest pair)", out["godunov"]["orders"][-1], 0.8,
+                    "first order at least; measured 2.0 as well: S is a uniform velocity shift, which commutes with "
+                    "the shallow-water flow except through the walls", relation=">="),)
+    return Measurement(measured=order, expected=2.0, error=abs(order - 2.0), checks=checks,
+                       details={**out, "cfl": list(ORDER_CFL), "cells": 100, "limiter": "none",
+                                "field": {"amplitude_m_s2": ORDER_FIELD[0], "omega_rad_s": ORDER_FIELD[1]}})
+
+
+register(Case(
+    id="liquid.rods.coupling-order", figure="liquid: coupling",
+    title="the coupling of liquid and rods (S H K S, predicted kick): its observed order in the time step",
+    engines=("shallow-water",),
+    quantity="log2 of successive max |X| differences over 10 s as the Courant number halves 0.8, 0.4, 0.2, 0.1 "
+             "(100 cells, unlimited Lax-Wendroff, c = 2 N m s/rad, F_x = 0.005 m/s^2 cos(1.75 t)); the finest pair",
+    tolerance=0.3,
+    reason="Strang splitting of second-order parts is second order; at fixed dx the unlimited scheme's own "
+           "dt-dependent error is (a dx nu)^2/6 = O(dt^2) too, so the whole converges at 2 (measured 1.85, 1.99); "
+           "a limiter would mix in its own nu-dependence, so the ladder runs without one",
+    run=_coupling_order, quick=True, seconds=5,
+))
+
+
 # ------------------------------------------------------------------------------------------- bore on the rods
 BORE_CELLS = (200, 400, 800)
 BORE_FIELD = (0.05, 1.75)  #: F_x = 0.05 m/s^2 cos(1.75 t): just above the first coupled frequency, 1.719 rad/s
@@ -222,7 +267,7 @@ def bore_run(cells: int):
                   height=HEIGHT)
     c = s.columns
     late = c["t"] >= BORE_FROM
-    return float(np.max(np.abs(c["force_peak"][late]))), float(np.max(np.abs(c["X"][late]))), \
+    return float(np.max(np.abs(c["force_mean"][late]))), float(np.max(np.abs(c["X"][late]))), \
         float(np.max(np.abs(c["eta_left"][late]))), s
 
 
@@ -235,7 +280,7 @@ def _bore(quick: bool) -> Measurement:
     for name, q in (("wall force peak", force), ("tank amplitude", amp)):
         d1, d2 = abs(q[1] - q[0]), abs(q[2] - q[1])
         order = math.log2(d1 / d2) if d2 > 0 else math.inf
-        est = d2 / (2.0 ** max(order, 0.5) - 1.0) / abs(q[2])  # Richardson: the 800-cell value's own error
+        est = float(d2 / (2.0 ** max(order, 0.5) - 1.0) / abs(q[2]))  # Richardson: the 800-cell value's own error
         out[name] = {"values": q.tolist(), "order": order, "error_estimate": est}
         checks.append(Check(f"{name}: observed order over {BORE_CELLS}", order, 0.5, "a bore is captured over two or "
                             "three cells, so its strength and the force it gives converge at first order; below 0.5 "
@@ -256,7 +301,9 @@ register(Case(
     id="liquid.rods.bore-convergence", figure="liquid: grid convergence",
     title="a bore on the rods: the wall force peak and the tank's steady amplitude at 200, 400 and 800 cells",
     engines=("shallow-water",),
-    quantity=f"Richardson's estimate of the relative error at 800 cells of the peak wall force and of max |X| over "
+    quantity=f"Richardson's estimate of the relative error at 800 cells of the peak wall force (averaged over each "
+             f"0.02 s output interval: a single step's force is an average over a step that halves with the cell, "
+             f"so its maximum samples the reflection's start-up transient ever more finely) and of max |X| over "
              f"{BORE_FROM:g}-{BORE_SPAN:g} s, the rods forced by F_x = {BORE_FIELD[0]:g} m/s^2 "
              f"cos({BORE_FIELD[1]:g} t) "
              "(eta at the wall about 0.7 h: a bore runs wall to wall); the observed orders",
