@@ -186,8 +186,8 @@ class LiquidTank:
 
 
 #: the samples every run records at each output time (SI); ``probes`` adds one column per probe
-SAMPLE_FIELDS = ("t", "phi", "phi_dot", "X", "X_dot", "force", "force_peak", "force_mean", "eta_left", "eta_right", "x_cm",
-                 "v_cm", "mass", "momentum", "energy", "input_work", "rod_dissipation", "g_eff")
+SAMPLE_FIELDS = ("t", "phi", "phi_dot", "X", "X_dot", "force", "force_peak", "force_mean", "eta_left", "eta_right",
+                 "x_cm", "v_cm", "mass", "momentum", "energy", "input_work", "rod_dissipation", "g_eff")
 
 
 @dataclass
