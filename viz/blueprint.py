@@ -85,13 +85,14 @@ def _axis(ranges, key):
 
 
 def run_layout(prefix: str = "", name: str | None = None, rig_eye=None, plane_bounds=None,
-               series_ranges: dict | None = None, extra: list | None = None) -> rrb.Container:
+               series_ranges: dict | None = None, extra: list | None = None, liquid: bool = False) -> rrb.Container:
     """The run layout of one subtree (see the module docstring).
 
     rig_eye: (position, look_target) of the 3-D camera; plane_bounds: ((x_min, x_max),
     (y_min, y_max)) of the configuration plane; series_ranges: series name ("x1", "x2",
     "theta_deg", "phi_deg", "diff_x1", "diff_x2") -> (min, max) of its y axis, so that a plot
-    opens showing all of its data; extra: more views for the right column.
+    opens showing all of its data; extra: more views for the right column; liquid: the run has a liquid
+    engine (its wall force and free-surface elevations get tabs of their own).
     """
     p = paths(prefix)
     r = series_ranges
@@ -110,6 +111,9 @@ def run_layout(prefix: str = "", name: str | None = None, rig_eye=None, plane_bo
             rrb.TimeSeriesView(origin=f"{p.diff}/x2", name="x2 difference", axis_y=_axis(r, "diff_x2")),
             rrb.TimeSeriesView(origin=f"{p.series}/theta_deg", name="theta [deg]", axis_y=_axis(r, "theta_deg")),
             rrb.TimeSeriesView(origin=f"{p.series}/phi_deg", name="phi [deg]", axis_y=_axis(r, "phi_deg")),
+            *([rrb.TimeSeriesView(origin=f"{p.series}/liquid/force", name="liquid: force on the tank [N]"),
+               rrb.TimeSeriesView(origin=f"{p.series}/liquid/elevation", name="liquid: walls and probes [m]")]
+              if liquid else []),
         ),
     )
     right_parts = [
@@ -131,9 +135,10 @@ def _panels(collapse: bool) -> list:
             rrb.TimePanel(timeline=TIMELINE, state="expanded")]
 
 
-def run_blueprint(rig_eye=None, plane_bounds=None, series_ranges=None) -> rrb.Blueprint:
+def run_blueprint(rig_eye=None, plane_bounds=None, series_ranges=None, liquid: bool = False) -> rrb.Blueprint:
     """The default blueprint of ``record_run``."""
-    return rrb.Blueprint(run_layout("", rig_eye=rig_eye, plane_bounds=plane_bounds, series_ranges=series_ranges),
+    return rrb.Blueprint(run_layout("", rig_eye=rig_eye, plane_bounds=plane_bounds, series_ranges=series_ranges,
+                                    liquid=liquid),
                          *_panels(True),
                          auto_layout=False, auto_views=False)
 
@@ -159,7 +164,7 @@ def validation_blueprint(cases: list[dict], summary_path: str = "/summary") -> r
             extra = [verdict] + ([curves] if curves is not None else [])
             tabs.append(run_layout(p.prefix, name=c["id"], rig_eye=c.get("rig_eye"),
                                    plane_bounds=c.get("plane_bounds"), series_ranges=c.get("series_ranges"),
-                                   extra=extra))
+                                   extra=extra, liquid=bool(c.get("liquid"))))
             if active is None:
                 active = len(tabs) - 1
         else:

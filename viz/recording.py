@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
+import math
 import os
 import platform
 import uuid
@@ -47,6 +48,7 @@ ENGINE_COLOURS = {
     "sttt": (44, 160, 44),
     "exact": (148, 103, 189),
     "analytic": (140, 86, 75),
+    "shallow-water": (0, 128, 160),
 }
 _FALLBACK_COLOURS = ((227, 119, 194), (188, 189, 34), (127, 127, 127), (255, 187, 120), (152, 223, 138))
 
@@ -276,6 +278,46 @@ def _log_rig(rec: rr.RecordingStream, root: str, name: str, tr: Trajectory, layo
             static=True)
 
 
+#: at most this many points of the free surface are drawn per frame (the record keeps every cell)
+SURFACE_POINTS = 120
+
+
+def _log_liquid(rec: rr.RecordingStream, root: str, series: str, name: str, tr: Trajectory, layout: _Layout,
+                colour) -> bool:
+    """The liquid engine's free surface inside its drawn tank (moving with it), and its wall force, wall
+    elevations and probes as time series. False when ``tr`` carries no liquid record."""
+    record = tr.meta.get("liquid")
+    if record is None:
+        return False
+    g = layout.geometry
+    P = f"{root}/{rr.escape_entity_path_part(name)}/tank/liquid"
+    part = rr.escape_entity_path_part(name)
+    info = record.info
+    step = max(1, int(math.ceil(record.x.size / SURFACE_POINTS)))
+    idx = np.unique(np.r_[np.arange(0, record.x.size, step), record.x.size - 1])
+    # the real tank (length a, height H_t) drawn into the rig's tank box: x across its inner width, depth up
+    xs = -g.tank_half_width + 2.0 * g.tank_half_width * np.r_[0.0, record.x[idx] / info["length"], 1.0]
+    z_scale = (g.tank_top - g.tank_bottom) / info["height"]
+    h = record.surface[:, idx]
+    depth = np.column_stack([h[:, 0], h, h[:, -1]])  # drawn out to both walls
+    strips = [np.column_stack([xs, np.zeros_like(xs), g.tank_bottom + z_scale * row]) for row in depth]
+    rec.log(P, rr.LineStrips3D.from_fields(colors=[list(colour)], radii=[rr.Radius.ui_points(2.0)]), static=True)
+    rec.send_columns(P, indexes=_time(tr.t),
+                     columns=rr.LineStrips3D.columns(strips=strips).partition(np.ones(len(strips), dtype=int)))
+    still = g.tank_bottom + z_scale * record.depth
+    rec.log(f"{P}/still", rr.LineStrips3D([[[-g.tank_half_width, 0.0, still], [g.tank_half_width, 0.0, still]]],
+                                          colors=[_GREY], radii=[rr.Radius.ui_points(0.5)], labels=["still level"]),
+            static=True)
+    c = record.columns
+    _log_series(rec, f"{series}/liquid/force/{part}", tr.t, c["force"], colour, f"{name}: force on the tank [N]")
+    for key, label in (("eta_left", "left wall"), ("eta_right", "right wall")):
+        _log_series(rec, f"{series}/liquid/elevation/{part}/{key}", tr.t, c[key], colour, f"{name}: {label} [m]")
+    for j, x in enumerate(record.probes):
+        _log_series(rec, f"{series}/liquid/elevation/{part}/probe_{j}", tr.t, record.probe_elevation[:, j], colour,
+                    f"{name}: probe at {x:g} m [m]")
+    return True
+
+
 def _log_series(rec, path: str, t, y, colour, label: str) -> None:
     rec.log(path, rr.SeriesLines(colors=[list(colour)], names=[label], widths=[1.5]), static=True)
     rec.send_columns(path, indexes=_time(t), columns=rr.Scalars.columns(scalars=np.asarray(y, dtype=float)))
@@ -311,8 +353,10 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
     colours = _distinct_colours(trajectories)
     layout = _Layout(trajectories)
     rec.log(p.rig, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    liquid = False
     for e, tr in trajectories.items():
         _log_rig(rec, p.rig, e, tr, layout, colours[e])
+        liquid = _log_liquid(rec, p.rig, p.series, e, tr, layout, colours[e]) or liquid
     notes = []
     ranges: dict[str, list] = {}
     names = list(trajectories)
@@ -349,7 +393,7 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
     rec.log(p.info, rr.TextDocument(run_text(name, trajectories, extra_text, notes), media_type=rr.MediaType.MARKDOWN),
             static=True)
     return {"rig_eye": layout.eye, "plane_bounds": (xr, yr),
-            "series_ranges": {key: _span(values, margin=0.05) for key, values in ranges.items()}}
+            "series_ranges": {key: _span(values, margin=0.05) for key, values in ranges.items()}, "liquid": liquid}
 
 
 # ------------------------------------------------------------------ files

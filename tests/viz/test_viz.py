@@ -447,3 +447,30 @@ def test_view_web_serves_on_loopback_and_stops_on_ctrl_c(run_file):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+# ------------------------------------------------------------------ the liquid engine in a recording
+def test_liquid_run_draws_the_free_surface_and_its_series(tmp_path):
+    import sloshval as sv
+    from sloshval.inputs.scenario import scenario_from_dict
+
+    sc = scenario_from_dict({
+        "name": "liquid", "tank": {"shape": "rectangular", "length": 1.0, "width": 1.0, "height": 0.2,
+                                   "fill_depth": 0.05},
+        "rig": {"M_empty": 50.0, "L": 1.0, "k": 1465.1}, "liquid": {"cells": 40, "probes": [0.3]},
+        "initial": {"x": [0.3, 0.0], "v": [0.0, 0.0]}, "run": {"t_end": 1.0}})
+    trajs = {"shallow-water": sv.run_engine("shallow-water", sc), "scipy": sv.run_engine("scipy", sc)}
+    path = tmp_path / "liquid.rrd"
+    record_run(path, sc, trajs)
+    ch = chunks(path)
+    rec = trajs["shallow-water"].meta["liquid"]
+    times, strips = column(ch["/rig/shallow-water/tank/liquid"], "LineStrips3D:strips")
+    assert len(times) == len(trajs["shallow-water"])  # one free-surface line per output time
+    first = np.array(strips[0][0])
+    # drawn from wall to wall, its height following the depth (the first mode tilts it: right side up)
+    assert first[0, 0] < 0 < first[-1, 0] and first[-1, 2] > first[0, 2]
+    assert first.shape[0] == rec.x.size + 2
+    for series in ("force", "elevation"):
+        assert any(p.startswith(f"/series/liquid/{series}/shallow-water") for p in ch), series
+    assert "/series/liquid/elevation/shallow-water/probe_0" in ch
+    assert "/series/liquid/force" in blueprint_views(path)
