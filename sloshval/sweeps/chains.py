@@ -17,6 +17,7 @@ from sloshval.sweeps.points import (
     chain_step,
     point_job,
     point_metrics,
+    run_liquid_point,
     run_mujoco_points,
     run_scipy_point,
 )
@@ -34,6 +35,7 @@ class _Chain:
         self.orbits: list[list] = []
         self.states: list[list] = []  #: each point's final state (x1, x2, v1, v2): where the next one starts
         self.state = None
+        self.liquid_state = None  #: the liquid engine: the last point's whole liquid and rods (LiquidState)
         self.meta: dict = {}
         self.timestep = None  #: --tol: the timestep chosen on the first point
         self.step = None  #: (timestep [s], steps per sample) every later point keeps (--tol, --timestep)
@@ -53,6 +55,8 @@ class _Chain:
         else:
             (x0, v0), start = initial_state(self.spec.scenario), "scenario"
         self.job = point_job(self.spec, i, x0, v0, start, self.step)
+        if start == "previous":
+            self.job.liquid_state = self.liquid_state
         return self.job
 
     def finish(self, x, final, error: str | None = None, meta: dict | None = None) -> None:
@@ -64,6 +68,7 @@ class _Chain:
         self.points.append(point)
         if m["diverged"]:
             self.state = None
+            self.liquid_state = None
             self.orbits.append([])
             self.states.append([])
         else:
@@ -120,6 +125,13 @@ def run_chain(spec: ChainSpec, progress: Callable[[int], None] | None = None) ->
     while not chain.done:
         if spec.engine.startswith("mujoco"):
             _advance_mujoco([chain], 1)
+        elif spec.engine == "shallow-water":
+            job = chain.next_job()
+            try:
+                x, final, chain.liquid_state = run_liquid_point(spec, job)
+                chain.finish(x, final)
+            except EngineError as exc:
+                chain.finish(None, None, error=str(exc))
         else:
             job = chain.next_job()
             try:

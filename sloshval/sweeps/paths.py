@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from sloshval.core.checks import did_you_mean
 from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.base import NoExcitation, Sum
+from sloshval.inputs.excitation.physical import Physical
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.tank.geometry import tank_defined_param, tank_path_keys, with_tank_value
@@ -29,6 +30,8 @@ def _terms(scenario: Scenario):
 
 
 def _numeric_fields(term) -> list[tuple[str, str]]:
+    if isinstance(term, Physical):  # a profile in SI units: its own fields, read in SI
+        term = term.profile
     out = []
     for f in dataclasses.fields(term):
         check = f.metadata.get("check")
@@ -101,7 +104,10 @@ def set_value(scenario: Scenario, path: str, value) -> Scenario:
         terms = list(_terms(scenario))
         live = [i for i, t in enumerate(terms) if not isinstance(t, NoExcitation)]
         k = live[idx]
-        terms[k] = dataclasses.replace(terms[k], **{name: value})
+        if isinstance(terms[k], Physical):
+            terms[k] = dataclasses.replace(terms[k], profile=dataclasses.replace(terms[k].profile, **{name: value}))
+        else:
+            terms[k] = dataclasses.replace(terms[k], **{name: value})
         return scenario.replace(excitation=terms[0] if len(terms) == 1 else Sum(tuple(terms)))
     except ValueError as exc:
         raise InputError(f"--vary {path}={value!r}: {exc}") from None

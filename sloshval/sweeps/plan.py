@@ -29,7 +29,7 @@ from sloshval.sweeps.paths import MAX_POINTS, Vary, as_vary, canonical_path, set
 __all__ = ["SweepPlan", "ChainSpec", "plan_sweep", "input_digests", "check_count", "product", "SWEEP_ENGINES",
            "DIRECTIONS", "STARTS", "DEFAULT_BOUND", "DEFAULT_SETTLE", "DEFAULT_MEASURE"]
 
-SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14", "pinocchio-tree", "pinocchio")
+SWEEP_ENGINES = ("mujoco-tree", "mujoco", "scipy", "scipy-eq14", "pinocchio-tree", "pinocchio", "shallow-water")
 DIRECTIONS = ("up", "down", "both")
 STARTS = ("previous", "scenario")
 DEFAULT_BOUND = 100.0  #: |x| (x1 in wall angles, x2 in theta0) beyond which a point has diverged

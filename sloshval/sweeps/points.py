@@ -17,7 +17,7 @@ from sloshval.sweeps.plan import ChainSpec
 from sloshval.sweeps.rules import PERIOD_DISTINCT, PERIOD_FLOOR, PERIOD_MAX, PERIOD_TOL
 
 __all__ = ["PointJob", "point_job", "point_metrics", "section_period", "run_scipy_point", "run_mujoco_points",
-           "chain_step"]
+           "chain_step", "run_liquid_point"]
 
 
 @dataclass
@@ -31,6 +31,8 @@ class PointJob:
     n_measure: int
     per_period: int | None  #: samples per forcing period (None: not periodic)
     timestep: float | None = None  #: MuJoCo: the step [s] this point runs on (None: the chain's default)
+    #: the liquid engine: the previous point's final liquid and rods (``LiquidState``), where this one starts
+    liquid_state: object | None = None
 
     @property
     def t_end(self) -> float:
@@ -139,6 +141,20 @@ def run_scipy_point(spec: ChainSpec, job: PointJob):
                     method=sc.option("scipy_method"), rtol=sc.option("scipy_rtol"), atol=sc.option("scipy_atol"),
                     t_eval=idx * job.dt)
     return traj.x, (tuple(traj.x[-1]), tuple(traj.v[-1]))
+
+
+def run_liquid_point(spec: ChainSpec, job: PointJob):
+    """(measured window x, final (x, v), the final ``LiquidState``) of the liquid engine: a point that starts from
+    the previous one starts from its whole liquid (depths and velocities of every cell) and rods, not from the
+    paper's coordinates alone."""
+    from sloshval.engines.liquid.engine import simulate_shallow_water  # noqa: PLC0415  (defers Clawpack)
+
+    sc = job.scenario
+    idx = np.arange(job.n_settle, job.n_settle + job.n_measure + 1)
+    traj = simulate_shallow_water(sc.physical, sc.params, sc.tank, sc.liquid, job.x0, job.v0, job.t_end,
+                                  dt_out=job.dt, excitation=None if sc.excitation.is_zero else sc.excitation,
+                                  initial_liquid=job.liquid_state)
+    return traj.x[idx], (tuple(traj.x[-1]), tuple(traj.v[-1])), traj.meta["final_state"]
 
 
 def engine_rig(engine: str) -> str:

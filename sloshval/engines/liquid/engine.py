@@ -17,6 +17,7 @@ x/a) and u ~ sin(pi x/a), scaled to that centre of mass and momentum.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,10 +29,22 @@ from sloshval.inputs.excitation.physical import Physical, units_of
 from sloshval.inputs.liquid import DEPTH_LIMIT, LiquidSettings
 from sloshval.model.trajectory import Trajectory, output_grid
 
-__all__ = ["simulate_shallow_water", "liquid_tank_of", "estimate_steps", "MAX_LIQUID_STEPS", "LiquidTankSpec"]
+__all__ = ["simulate_shallow_water", "liquid_tank_of", "estimate_steps", "MAX_LIQUID_STEPS", "LiquidTankSpec",
+           "LiquidState"]
 
 #: the step budget of one run: at about 150 us per step at 400 cells (docs/liquid.md) some 8 minutes
 MAX_LIQUID_STEPS = 3_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class LiquidState:
+    """Where a run ended: every cell's depth h and discharge h u (relative to the tank), and the rods' angle
+    and rate: a later run on the same tank and grid may start from it (a stepped-sine sweep's next point)."""
+
+    h: np.ndarray
+    hu: np.ndarray
+    phi: float
+    phi_dot: float
 
 
 class LiquidTankSpec:
@@ -107,12 +120,15 @@ def _initial_mode(tank: LiquidTank, target_x_cm: float, target_v_cm: float) -> N
 
 
 def simulate_shallow_water(physical, dim, tank_summary: dict | None, settings: LiquidSettings | None, x0, v0,
-                           t_end: float, dt_out: float = 0.05, excitation=None) -> Trajectory:
+                           t_end: float, dt_out: float = 0.05, excitation=None,
+                           initial_liquid: LiquidState | None = None) -> Trajectory:
     """Run the liquid engine. ``physical``/``dim``: the scenario's PhysicalParams and DimensionlessParams (the
     rig's M, L, k, c, g; the tank's pendulum only for the output's coordinates); ``tank_summary`` the scenario's
     ``tank`` (tables and model); ``settings`` the [liquid] table (None: defaults); x0, v0 in the paper's
-    coordinates; ``excitation`` bound to the rig, or None. Returns a `Trajectory` with ``meta["liquid"]``, a
-    `LiquidRecord`."""
+    coordinates; ``excitation`` bound to the rig, or None. ``initial_liquid``: start from a `LiquidState` of an
+    earlier run instead of x0, v0 (used when it has this run's cells and liquid mass; otherwise x0, v0 are used and
+    ``meta["start"]`` says so). Returns a `Trajectory` with ``meta["liquid"]``, a `LiquidRecord`, and
+    ``meta["final_state"]``, the `LiquidState` it ended in."""
     settings = LiquidSettings() if settings is None else settings
     spec = LiquidTankSpec(tank_summary)
     settings.check_tank(spec.length)
@@ -138,14 +154,24 @@ def simulate_shallow_water(physical, dim, tank_summary: dict | None, settings: L
         mounting = Rods(M_empty=physical.M - m_liq, L=L, k=physical.k, c=physical.c, g=g, field=field)
         phi0, phi_dot0 = x0[1] * theta0, v0[1] * theta0 * ts
     else:
-        if x0[1] != 0.0 or v0[1] != 0.0:
+        resumed = initial_liquid is not None and initial_liquid.h.shape == (settings.cells,)
+        if not resumed and (x0[1] != 0.0 or v0[1] != 0.0):
             raise InputError(f"the shake table prescribes the tank's motion: [initial] x2 and v2 must be 0, got "
-                             f"x2 = {x0[1]!r}, v2 = {v0[1]!r}")
+                             f"x2 = {float(x0[1])!r}, v2 = {float(v0[1])!r}")
         mounting = ShakeTable(_shake_position(excitation, physical))
         phi0 = phi_dot0 = 0.0
-    # the pendulum's initial angle and rate as the liquid's first mode (output coordinates, inverted)
-    s1 = math.sin(x0[0] * theta0)
-    _initial_mode(tank, m * l * s1 / m_liq, m * l * math.cos(x0[0] * theta0) * v0[0] * theta0 * ts / m_liq)
+    start = "paper coordinates"
+    if initial_liquid is not None and initial_liquid.h.shape == (settings.cells,) and \
+            abs(float(np.sum(initial_liquid.h)) * tank.dx * tank.rhoW - m_liq) <= 1e-9 * m_liq:
+        tank.state.q[0] = initial_liquid.h
+        tank.state.q[1] = initial_liquid.hu
+        if settings.mounting == "rods":
+            phi0, phi_dot0 = initial_liquid.phi, initial_liquid.phi_dot
+        start = "liquid state"
+    else:
+        # the pendulum's initial angle and rate as the liquid's first mode (output coordinates, inverted)
+        s1 = math.sin(x0[0] * theta0)
+        _initial_mode(tank, m * l * s1 / m_liq, m * l * math.cos(x0[0] * theta0) * v0[0] * theta0 * ts / m_liq)
     samples = integrate(tank, mounting, t_s, phi0=phi0, phi_dot0=phi_dot0, cfl=settings.cfl,
                         coupling=settings.coupling, height=spec.height, probes=settings.probes,
                         max_steps=4 * max(steps, 1000))
@@ -179,7 +205,9 @@ def simulate_shallow_water(physical, dim, tank_summary: dict | None, settings: L
               "max_cfl": samples.max_cfl, "solver": "clawpack.pyclaw.ClawSolver1D"})
     meta = {"liquid": record, "steps": samples.steps, "cells": settings.cells, "riemann": settings.riemann,
             "limiter": settings.limiter, "coupling": settings.coupling, "cfl": settings.cfl,
-            "max_cfl": samples.max_cfl, "mounting": settings.mounting}
+            "max_cfl": samples.max_cfl, "mounting": settings.mounting, "start": start,
+            "final_state": LiquidState(h=tank.state.q[0].copy(), hu=tank.state.q[1].copy(),
+                                       phi=float(c["phi"][-1]), phi_dot=float(c["phi_dot"][-1]))}
     return Trajectory(t=t_bar, x=x, v=v, source="shallow-water", params=dim, physical=physical,
                       excitation=excitation, message=f"{samples.steps} steps, max Courant {samples.max_cfl:.3f}",
                       meta=meta)

@@ -244,6 +244,12 @@ def excitation_period(excitation) -> float | None:
             continue  # a constant force: any period
         elif isinstance(term, Sawtooth):
             periods.append(4.0 * term.a)
+        elif term.kind == "physical" and term.is_bound:  # a profile in SI: its period in s, in t_bar
+            inner = excitation_period(term.profile)
+            if inner is None:
+                return None
+            l, g, _theta0 = term.bound_to
+            periods.append(inner * math.sqrt(g / l))
         else:
             return None
     if not periods:
