@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SOURCES := pyproject.toml $(wildcard setup.py) $(wildcard native/*.c native/*.h)
 
-.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers
+.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers docs-liquid
 
 # Clawpack (the liquid engine) is built from source: its Fortran kernels need gfortran. As root (a fresh CI
 # machine) the install adds Debian's package; otherwise it stops and says what to install.
@@ -51,6 +51,10 @@ bench: $(STAMP)
 # the README's timings: its shell commands run as written, with the machine, the load and the date
 docs-numbers: $(STAMP)
 	$(PY) -m sloshval.bench.readme
+
+# the pictures of docs/liquid.md, from real runs of the liquid engine
+docs-liquid: $(STAMP)
+	$(PY) -m sloshval.viz.liquid_figures docs
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
