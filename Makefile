@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SOURCES := pyproject.toml $(wildcard setup.py) $(wildcard native/*.c native/*.h)
 
-.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers
+.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers wheel-check
 
 $(STAMP): $(SOURCES)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,10 +29,19 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
 
-# ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml)
+# ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml), checked
+# on the package as it installs: sloshval/ with viz/ as sloshval/viz (pyproject's package-dir), staged in build/lint
+LINT_TREE := build/lint
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/lint-imports
+	rm -rf $(LINT_TREE) && mkdir -p $(LINT_TREE)
+	cp -R sloshval $(LINT_TREE)/sloshval && cp -R viz $(LINT_TREE)/sloshval/viz
+	cd $(LINT_TREE) && PYTHONPATH=. $(CURDIR)/$(VENV)/bin/lint-imports --no-cache $(CURDIR)/pyproject.toml
+
+# the package as a user installs it: a wheel built from the project's files, installed in a fresh venv
+# (the dependencies lent by .venv), runs `sloshval validate --quick` outside the repository (tests/test_wheel.py)
+wheel-check: $(STAMP)
+	$(PY) -m pytest -q -m slow -p no:xdist tests/test_wheel.py
 
 bench: $(STAMP)
 	$(VENV)/bin/sloshval bench

@@ -1,6 +1,7 @@
 """The layers of docs/design.md are a contract that import-linter checks (pyproject.toml,
 ``[tool.importlinter]``): the project keeps it, and the contract is not vacuous (a copy of the
-package with one forbidden import added is refused, naming the broken contract)."""
+package with one forbidden import added is refused, naming the broken contract). The linter reads
+the package as it installs, viz/ inside it as sloshval/viz (``make lint`` stages it the same way)."""
 
 import os
 import shutil
@@ -13,16 +14,31 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LINT = os.path.join(os.path.dirname(sys.executable), "lint-imports")
 
 
+def _stage(dest) -> None:
+    """The package as it installs: sloshval/, with viz/ as sloshval/viz (pyproject's package-dir)."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.so")
+    shutil.copytree(os.path.join(ROOT, "sloshval"), dest / "sloshval", ignore=ignore)
+    shutil.copytree(os.path.join(ROOT, "viz"), dest / "sloshval" / "viz", ignore=ignore)
+
+
 def _lint(cwd):
-    # the linter imports the root packages from the folder it runs in (the copy, not the installed tree)
-    env = dict(os.environ, PYTHONPATH=cwd)
-    return subprocess.run([LINT, "--no-cache"], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    # the linter imports the root package from the folder it runs in (the staged copy, not the installed tree)
+    env = dict(os.environ, PYTHONPATH=str(cwd))
+    return subprocess.run([LINT, "--no-cache", os.path.join(ROOT, "pyproject.toml")], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=120)
 
 
-def test_the_project_keeps_its_layer_contracts():
-    out = _lint(ROOT)
+def test_the_project_keeps_its_layer_contracts(tmp_path):
+    _stage(tmp_path)
+    out = _lint(tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     assert ", 0 broken." in out.stdout, out.stdout
+
+
+def test_the_bare_repository_is_refused_not_passed_without_viz():
+    # without the staging, sloshval.viz is not in the graph: the linter must stop, not report every contract kept
+    out = _lint(ROOT)
+    assert out.returncode != 0 and "sloshval.viz does not exist" in out.stdout + out.stderr, out.stdout
 
 
 @pytest.mark.parametrize("module, line, contract", [
@@ -34,11 +50,13 @@ def test_the_project_keeps_its_layer_contracts():
     ("sloshval/engines/pinocchio.py", "import sloshval.model.equations", "never the equations of motion"),
     # rerun outside viz
     ("sloshval/model/params.py", "import rerun", "nothing but viz imports rerun"),
+    # a numerics module importing viz (viz sits above every layer but the command line)
+    ("sloshval/model/params.py", "from sloshval.viz.recording import record_run", "layers"),
+    # viz importing the command line it serves
+    ("sloshval/viz/recording.py", "import sloshval.commands.run", "layers"),
 ])
 def test_a_forbidden_import_breaks_the_contract(tmp_path, module, line, contract):
-    for name in ("sloshval", "viz"):
-        shutil.copytree(os.path.join(ROOT, name), tmp_path / name, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
-    shutil.copy(os.path.join(ROOT, "pyproject.toml"), tmp_path / "pyproject.toml")
+    _stage(tmp_path)
     path = tmp_path / module
     path.write_text(path.read_text() + f"\n{line}  # the forbidden edge under test\n")
     out = _lint(str(tmp_path))

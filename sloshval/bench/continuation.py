@@ -18,12 +18,12 @@ import contextlib
 import os
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.core.errors import InputError
+from sloshval.core.resources import model_file
 from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import plan_sweep
@@ -32,7 +32,7 @@ from sloshval.theory.orbits import continuation, forced_periodic, variational
 
 __all__ = ["DEMO_SCENARIO", "DEMO_VARY", "bench_continuation", "continuation_text"]
 
-DEMO_SCENARIO = Path(__file__).resolve().parents[2] / "models" / "scenarios" / "sweep-lateral-harmonic.toml"
+DEMO_SCENARIO = model_file("scenarios", "sweep-lateral-harmonic.toml")
 DEMO_VARY = "excitation.omega=1.8:2.5:0.02"
 
 

@@ -12,20 +12,19 @@ after each, the engine runs, the AccuracyWarnings raised, the fit's own accuracy
 from __future__ import annotations
 
 import math
-import os
 import statistics
 import warnings
 
 from sloshval.bench.timing import load
 from sloshval.core.errors import AccuracyWarning, InputError
+from sloshval.core.resources import model_file
 from sloshval.fit import fit
 
 __all__ = ["EXAMPLE", "FIT_ENGINES", "bench_fit", "fit_text"]
 
-_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 #: the README's fit example
-EXAMPLE = {"scenario": os.path.join(_ROOT, "models", "scenarios", "fit-free-decay.toml"),
-           "data": os.path.join(_ROOT, "models", "data", "fit-free-decay.csv"),
+EXAMPLE = {"scenario": model_file("scenarios", "fit-free-decay.toml"),
+           "data": model_file("data", "fit-free-decay.csv"),
            "fit": ["beta", "delta1", "delta2", "n"], "n_range": (5, 7), "starts": 2}
 FIT_ENGINES = ("scipy", "mujoco-tree")
 

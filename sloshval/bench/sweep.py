@@ -51,6 +51,7 @@ from sloshval.bench.dask_local import LocalDaskCluster
 from sloshval.bench.timing import load, sized_nstep
 from sloshval.core.errors import InputError
 from sloshval.core.options import check_integrator
+from sloshval.core.resources import model_file
 from sloshval.engines.mujoco.native import native_status
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.sweeps.plan import plan_sweep
@@ -58,7 +59,7 @@ from sloshval.sweeps.sweep import sweep
 
 __all__ = ["bench_sweep", "sweep_text", "mujoco_map_setup", "MAP", "PEER_RTOLS", "REFERENCE_RTOL", "DEFAULT_TOL"]
 
-SCENARIO = os.path.join(os.path.dirname(__file__), "..", "..", "models", "scenarios", "sweep-lateral-harmonic.toml")
+SCENARIO = model_file("scenarios", "sweep-lateral-harmonic.toml")
 MAP = ("excitation.omega=2.0,2.1,2.2,2.3", "excitation.amplitude=0.3,0.4,0.5,0.6")
 #: The reference's rtol: four decades below the loosest peer setting that meets 1e-3.
 REFERENCE_RTOL = 1e-10

@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from sloshval.core.resources import models_dir
 from sloshval.engines.mujoco.engine import rig_physical_params
 from sloshval.engines.mujoco.model import (
-    MODELS_DIR,
     RIGS,
     build_model,
     model_path,
@@ -23,7 +23,7 @@ from sloshval.engines.mujoco.passive import python_passive
 from sloshval.engines.mujoco.steps import DEFAULT_TIMESTEP
 from sloshval.model.params import DimensionlessParams
 
-FILES = sorted(glob.glob(os.path.join(MODELS_DIR, "*.xml")))
+FILES = sorted(glob.glob(os.path.join(models_dir(), "*.xml")))
 
 
 def test_model_files_exist():

@@ -18,6 +18,7 @@ import pytest
 
 pin = pytest.importorskip("pinocchio", reason="the Pinocchio engines need `pin` (make install)")
 
+import sloshval.core.resources as resources  # noqa: E402
 import sloshval.engines.mujoco.engine as mj_engine  # noqa: E402
 import sloshval.engines.mujoco.jobs as mj_jobs  # noqa: E402
 import sloshval.engines.mujoco.model as mj_model  # noqa: E402
@@ -44,9 +45,9 @@ def _clear_caches():
 def models_copy(tmp_path, monkeypatch):
     """A copy of models/ that the engines read instead (MuJoCo's model_path, hence Pinocchio's too)."""
     folder = tmp_path / "models"
-    shutil.copytree(mj_model.MODELS_DIR, folder)
+    shutil.copytree(resources.models_dir(), folder)
     _clear_caches()
-    monkeypatch.setattr(mj_model, "MODELS_DIR", str(folder))
+    monkeypatch.setattr(resources, "models_dir", lambda: str(folder))
     yield folder
     _clear_caches()
 
@@ -267,7 +268,7 @@ def test_dynamics_that_overflow_at_the_initial_state_end_as_an_engine_error(monk
 
 
 def test_sloshval_run_at_a_loose_pinocchio_rtol_finishes(tmp_path, capsys):
-    scenario = os.path.join(mj_model.MODELS_DIR, "scenarios", "precision-free-impact.toml")
+    scenario = resources.model_file("scenarios", "precision-free-impact.toml")
     text = open(scenario, encoding="utf-8").read().replace("scipy_rtol = 1e-12", "scipy_rtol = 1e-12\npinocchio_rtol = 1e-3")
     path = tmp_path / "loose.toml"
     path.write_text(text)

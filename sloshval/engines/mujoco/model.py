@@ -1,6 +1,7 @@
 """The MJCF rigs and their parameters, applied through ``mujoco.MjSpec``.
 
-Two rigs live in ``models/`` (world frame: x lateral, z up; the rig moves in the x-z plane):
+Two rigs live in ``models/`` (the package data ``sloshval.models``; world frame: x lateral, z up; the rig
+moves in the x-z plane):
 
 * ``parallelogram`` (``rig.xml``): the Fig. 2 rig as built. Two rods on hinges with torsional
   springs (k/2 each) carry the tank; a ``connect`` equality closes the loop so the tank stays
@@ -31,18 +32,16 @@ import mujoco
 import numpy as np
 
 from sloshval.core.errors import InputError
+from sloshval.core.resources import model_file
 from sloshval.model.params import N_MAX, P_MAX, PhysicalParams
 
 __all__ = [
-    "MODELS_DIR", "RIGS", "RIG_FILES", "SOURCES", "DEFAULT_ROD_INERTIA", "DEFAULT_BOB_INERTIA",
+    "RIGS", "RIG_FILES", "SOURCES", "DEFAULT_ROD_INERTIA", "DEFAULT_BOB_INERTIA",
     "ROD_MASS", "WallDecl", "model_path", "check_rig", "build_spec", "build_model",
     "wall_declaration", "rig_physical_from_model", "set_state", "read_state", "tank_tilt",
     "CONNECT_SOLIMP", "MAX_WALL_JOINTS", "parse_number",
 ]
 
-# the repository's models/ folder, three levels above this package (sloshval/engines/mujoco/)
-MODELS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, os.pardir, "models")
-MODELS_DIR = os.path.normpath(MODELS_DIR)
 RIGS = ("parallelogram", "tree")
 RIG_FILES = {"parallelogram": "rig.xml", "tree": "rig_tree.xml"}
 SOURCES = {"parallelogram": "mujoco", "tree": "mujoco-tree"}
@@ -73,7 +72,7 @@ def check_rig(rig) -> str:
 
 
 def model_path(rig: str) -> str:
-    return os.path.join(MODELS_DIR, RIG_FILES[check_rig(rig)])
+    return model_file(RIG_FILES[check_rig(rig)])
 
 
 # ---------------------------------------------------------------- the wall declaration
@@ -210,7 +209,7 @@ def build_spec(physical: PhysicalParams, rig: str = "parallelogram", timestep: f
     P = physical
     if scene and rig != "parallelogram":
         raise InputError(f"`scene` includes the parallelogram rig only, got rig={rig!r}")
-    spec = mujoco.MjSpec.from_file(os.path.join(MODELS_DIR, "scene.xml")) if scene else _rig_spec(rig).copy()
+    spec = mujoco.MjSpec.from_file(model_file("scene.xml")) if scene else _rig_spec(rig).copy()
     j_rod = P.J_rod if P.J_rod > 0 else DEFAULT_ROD_INERTIA[rig]
     j_bob = P.J_bob if P.J_bob > 0 else DEFAULT_BOB_INERTIA
     L, l = P.L, P.l

@@ -7,12 +7,12 @@ steps and nothing but the integrator's own error is measured."""
 
 from __future__ import annotations
 
-import os
 import warnings
 
 import numpy as np
 
 from sloshval.core.errors import AccuracyWarning
+from sloshval.core.resources import model_file
 from sloshval.engines.registry import initial_state
 from sloshval.inputs.scenario import load_scenario
 from sloshval.model.equations import energy
@@ -98,10 +98,9 @@ DEFAULT_K = 6
 
 def _run_default_euler(quick: bool) -> Measurement:
     from sloshval.engines.mujoco.engine import rig_physical_params  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.engine loads it)
-    from sloshval.engines.mujoco.model import MODELS_DIR  # noqa: PLC0415  (defers mujoco: sloshval.engines.mujoco.model loads it)
     from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy: sloshval.engines.scipy loads it)
 
-    sc = load_scenario(os.path.join(MODELS_DIR, "scenarios", "fig09b-out-of-phase.toml"))
+    sc = load_scenario(model_file("scenarios", "fig09b-out-of-phase.toml"))
     p = sc.params
     x0, v0 = initial_state(sc)  # the STTT series' state of the out-of-phase orbit at t_bar = 0
     ref = simulate_scipy(rig_physical_params(p, rig="tree"), x0, v0, DEFAULT_SPAN, dt_out=DT_OUT, rtol=1e-11,

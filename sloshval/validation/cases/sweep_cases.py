@@ -46,7 +46,7 @@ import os
 
 import numpy as np
 
-from sloshval.engines.mujoco.model import MODELS_DIR
+from sloshval.core.resources import model_file
 from sloshval.inputs.excitation.analytic import Sawtooth, excitation_period
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
@@ -55,7 +55,7 @@ from sloshval.sweeps.sweep import sweep
 from sloshval.validation.cases import CLAIM_RULE, Case, Check, Measurement, claim_tolerance, register
 from sloshval.validation.cases.forced_cases import FIG12_CLAIM
 
-SCENARIO = os.path.join(MODELS_DIR, "scenarios", "sweep-lateral-harmonic.toml")
+SCENARIO = model_file("scenarios", "sweep-lateral-harmonic.toml")
 GRID = "excitation.omega=1.8:2.5:0.02"
 #: No quick variant: measured, a coarser grid (1.94:2.42:0.08) leaves the down sweep's low-branch points unsettled
 #: after 150 periods (1 of 7 period 1, the lower fold's jump not found) and fails (b) and (c); ``quick`` runs GRID.
