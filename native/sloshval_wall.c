@@ -1,8 +1,8 @@
 // The sloshing-impact wall force as a MuJoCo engine plugin with the passive capability.
 //
-// It restates, in C, the law that sloshval/wall.py writes once (paper eqs. 2-3), and the
-// excitation field of sloshval/mujoco_passive.py; tests hold the two to the last bit, force by
-// force and trajectory by trajectory.
+// It restates, in C, the law that sloshval/model/wall.py writes once (paper eqs. 2-3), and the
+// excitation field of sloshval/engines/mujoco/passive.py; tests hold the two to the last bit,
+// force by force and trajectory by trajectory.
 //
 // The wall law and the wall angle come from the model's own <custom> section, as for the
 // Python callback: numeric `sloshval_wall` = (b, n, theta0, d, p) and text `sloshval_theta`
@@ -12,22 +12,23 @@
 //     qfrc_passive += M_total * J_subtreecom(world)^T * (F_x, 0, F_y)    (x lateral, z up),
 // with F_x = fx_scale f_x(t_bar), F_y = fy_scale f_y(t_bar), t_bar = tscale * d->time (each RK4
 // stage's time). The scales are the plugin's config; (f_x, f_y) is the program in the custom
-// numeric `sloshval_excitation` (written by sloshval.mujoco_passive.native_config):
+// numeric `sloshval_excitation` (written by sloshval.engines.mujoco.passive.native_config):
 //     [is_sum, nterm, then per term: kind, axis, npar, par_1 .. par_npar]
 // kind 0 none, 1 harmonic (amp, omega, phase), 2 sawtooth (amp, a), 3 chirp (amp, omega_start,
 // omega_end, duration, t_start, phase), 4 pulse (amp, duration, t_start, lane_change, gap),
 // 5 random (amp per cosine, count, omegas[count], phases[count]), 6 table (count, t[count],
 // fx[count], fy[count]); axis 0 x, 1 y (a table carries both). Each formula is the one of the
-// excitation's scalar `force` in sloshval/excitation.py, operation for operation (the build
+// excitation's scalar `force` in sloshval/inputs/excitation/, operation for operation (the build
 // turns floating-point contraction off), and a sum adds its terms from 0.0 in order, as `Sum`.
 //
 // Numbers in text (the wall-angle weights, the config) are read by one strict grammar, that of
-// sloshval.mujoco_model.parse_number: [+-]? (digits [. digits?] | . digits) ([eE] [+-]? digits)?,
-// finite. n and p must be integers within [1, 2^30] and [0, 2^30]: 2n - 1 and 2p are then exact
+// sloshval.engines.mujoco.model.parse_number:
+//     [+-]? (digits [. digits?] | . digits) ([eE] [+-]? digits)?, finite.
+// n and p must be integers within [1, 2^30] and [0, 2^30]: 2n - 1 and 2p are then exact
 // in mjtNum and in a 32-bit int. Anything else is refused with a warning (the model does not load).
 //
-// Built by setup.py as the extension module sloshval._native; importing it (after mujoco)
-// runs the registration below.
+// Built by setup.py as the extension module sloshval.engines.mujoco._native; importing it
+// (after mujoco) runs the registration below.
 
 #include <math.h>
 #include <stdint.h>
@@ -305,7 +306,8 @@ static void sv_copy(mjData* dest, const mjModel* m, const mjData* src, int insta
 static void sv_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {
 }
 
-// the paper's saw-tooth sine: period 4, tau(s) = s on [-1, 1] (as sloshval.excitation.Sawtooth)
+// the paper's saw-tooth sine: period 4, tau(s) = s on [-1, 1]
+// (as sloshval.inputs.excitation.analytic.Sawtooth)
 static mjtNum sv_tau(mjtNum xi) {
   mjtNum r = xi - 4.0 * nearbyint(xi / 4.0);  // round half to even, as Python's round()
   return r > 1.0 ? 2.0 - r : (r < -1.0 ? -2.0 - r : r);
@@ -488,8 +490,8 @@ mjPLUGIN_LIB_INIT(sloshval_wall) {
   mjp_registerPlugin(&plugin);
 }
 
-// ---- a trivial Python extension module: importing sloshval._native loads this library,
-// and loading it runs the registration above.
+// ---- a trivial Python extension module: importing sloshval.engines.mujoco._native loads this
+// library, and loading it runs the registration above.
 #include <Python.h>
 
 static struct PyModuleDef sv_module = {

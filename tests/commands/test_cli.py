@@ -2,12 +2,15 @@
 follows its JSON schema and exit status."""
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
 
 from sloshval.cli import build_parser, main
+
+SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "models", "scenarios")
 
 
 def _commands():
@@ -29,7 +32,7 @@ MINIMAL_ARGS = {
     "modes": [],
     "nnm": ["--branch", "out", "--detuning", "0.02"],
     "forced": ["--kind", "lateral", "--p0", "0.07", "--omega0", "1.5"],
-    "run": ["models/scenarios/free-out-of-phase.toml"],
+    "run": [os.path.join(SCENARIOS, "fig09a-out-of-phase.toml")],
     "bench": [],
 }
 
