@@ -26,104 +26,67 @@ import importlib
 
 __version__ = "0.1.0"
 
-#: The public API: name -> (module under sloshval, attribute). Every name is served on first use
-#: (PEP 562), so that `import sloshval` (and `sloshval --help`) loads no numerics at all.
-_API = {
+#: The public API, the one table of it: name -> the module under sloshval that defines it, or
+#: "module:attribute" where the module spells it otherwise. Every name is served on first use
+#: (PEP 562), so that `import sloshval` (and `sloshval --help`) loads no numerics at all; ``__all__``
+#: is this table's keys.
+_EXPORTS = {
     # parameters and the model
-    "DEFAULT_SCALE": ("model.params", "DEFAULT_SCALE"),
-    "DimensionlessParams": ("model.params", "DimensionlessParams"),
-    "PhysicalParams": ("model.params", "PhysicalParams"), "Scale": ("model.params", "Scale"),
-    "WallLaw": ("model.wall", "WallLaw"), "unit_wall_period": ("model.wall", "unit_wall_period"),
-    "wall_only_period": ("model.wall", "wall_only_period"),
-    "Eq14": ("model.equations", "Eq14"), "FullModel": ("model.equations", "FullModel"),
-    "matrix_B": ("model.equations", "matrix_B"), "matrix_K": ("model.equations", "matrix_K"),
+    "DimensionlessParams": "model.params", "PhysicalParams": "model.params", "Scale": "model.params",
+    "DEFAULT_SCALE": "model.params",
+    "WallLaw": "model.wall", "unit_wall_period": "model.wall", "wall_only_period": "model.wall",
+    "Eq14": "model.equations", "FullModel": "model.equations", "matrix_B": "model.equations",
+    "matrix_K": "model.equations",
     # excitations and scenarios
-    "Chirp": ("inputs.excitation.analytic", "Chirp"), "Harmonic": ("inputs.excitation.analytic", "Harmonic"),
-    "Pulse": ("inputs.excitation.analytic", "Pulse"), "Random": ("inputs.excitation.analytic", "Random"),
-    "Sawtooth": ("inputs.excitation.analytic", "Sawtooth"),
-    "Excitation": ("inputs.excitation.base", "Excitation"),
-    "NoExcitation": ("inputs.excitation.base", "NoExcitation"), "Sum": ("inputs.excitation.base", "Sum"),
-    "physical_force": ("inputs.excitation.base", "physical_force"),
-    "Python": ("inputs.excitation.python", "Python"),
-    "Table": ("inputs.excitation.table", "Table"),
-    "excitation_from_spec": ("inputs.excitation.spec", "excitation_from_spec"),
-    "parse_excitation": ("inputs.excitation.spec", "parse_excitation"),
-    "sawtooth_e": ("model.sawtooth", "e"),
-    "sawtooth_tau": ("model.sawtooth", "tau"),
-    "OrbitSpec": ("inputs.orbit", "OrbitSpec"),
-    "RunOptions": ("core.options", "RunOptions"),
-    "Scenario": ("inputs.scenario", "Scenario"), "load_scenario": ("inputs.scenario", "load_scenario"),
+    "Excitation": "inputs.excitation.base", "NoExcitation": "inputs.excitation.base",
+    "Harmonic": "inputs.excitation.analytic", "Sawtooth": "inputs.excitation.analytic",
+    "Chirp": "inputs.excitation.analytic", "Pulse": "inputs.excitation.analytic",
+    "Random": "inputs.excitation.analytic", "Table": "inputs.excitation.table", "Python": "inputs.excitation.python",
+    "Sum": "inputs.excitation.base", "excitation_from_spec": "inputs.excitation.spec",
+    "parse_excitation": "inputs.excitation.spec", "physical_force": "inputs.excitation.base",
+    "sawtooth_tau": "model.sawtooth:tau", "sawtooth_e": "model.sawtooth:e",
+    "OrbitSpec": "inputs.orbit", "RunOptions": "core.options", "Scenario": "inputs.scenario",
+    "load_scenario": "inputs.scenario",
     # one entry point for every engine
-    "ENGINE_NAMES": ("engines.registry", "ENGINE_NAMES"), "ENGINES": ("engines.registry", "ENGINES"),
-    "run_engine": ("engines.registry", "run_engine"), "run_engines": ("engines.registry", "run_engines"),
-    "simulate": ("engines.registry", "simulate"),
-    "EngineUnavailable": ("core.errors", "EngineUnavailable"),
-    # response maps (the module loads pandas and Dask only when a sweep runs)
-    "SweepResult": ("sweeps.result", "SweepResult"),
-    "sweep": ("sweeps.sweep", "sweep"),
-    # results
-    "Trajectory": ("model.trajectory", "Trajectory"),
-    "EngineError": ("core.errors", "EngineError"),
-}
-
-#: Names served on first use (PEP 562), so that `import sloshval` (and `sloshval --help`) loads
-#: neither scipy nor MuJoCo: name -> module.
-_LAZY = {
-    # analysis: modes, STTT, exact orbits, stability (scipy)
-    "LinearModes": "model.modes", "linear_modes": "model.modes",
-    "FreeSTTT": "theory.sttt.free", "free_sttt": "theory.sttt.free", "sttt_trajectory": "engines.sttt",
-    "ForcedSTTT": "theory.sttt.forced", "lateral_sttt": "theory.sttt.forced",
-    "parametric_sttt": "theory.sttt.forced",
-    "FreeOrbit": "theory.orbits.periodic", "free_orbit": "theory.orbits.periodic", "backbone": "theory.orbits.periodic",
-    "ForcedOrbit": "theory.orbits.forced", "forced_orbit": "theory.orbits.forced",
-    "forced_response_curve": "theory.orbits.forced",
-    "FloquetResult": "theory.orbits.floquet", "floquet": "theory.orbits.floquet",
-    # identification from a record
-    "fit": "fit", "FitResult": "fit", "read_record": "fit",
-    # work-precision studies (``sloshval.precision.study``; the package itself is ``sloshval.precision``)
-    "precision_study": "precision", "PrecisionResult": "precision",
+    "simulate": "engines.registry", "ENGINES": "engines.registry", "ENGINE_NAMES": "engines.registry",
+    "run_engine": "engines.registry", "run_engines": "engines.registry",
     # the MuJoCo engine's own functions
     "simulate_mujoco": "engines.mujoco.engine", "simulate_mujoco_batch": "engines.mujoco.engine",
     "simulate_wall_only": "engines.mujoco.engine", "rig_physical_params": "engines.mujoco.engine",
     "native_available": "engines.mujoco.native",
+    # analysis: modes, STTT, exact orbits, stability (scipy)
+    "LinearModes": "model.modes", "linear_modes": "model.modes",
+    "FreeSTTT": "theory.sttt.free", "free_sttt": "theory.sttt.free", "sttt_trajectory": "engines.sttt",
+    "FreeOrbit": "theory.orbits.periodic", "free_orbit": "theory.orbits.periodic", "backbone": "theory.orbits.periodic",
+    "ForcedSTTT": "theory.sttt.forced", "lateral_sttt": "theory.sttt.forced", "parametric_sttt": "theory.sttt.forced",
+    "ForcedOrbit": "theory.orbits.forced", "forced_orbit": "theory.orbits.forced",
+    "forced_response_curve": "theory.orbits.forced",
+    "FloquetResult": "theory.orbits.stability", "floquet": "theory.orbits.stability",
+    # identification from a record
+    "fit": "fitting.core", "FitResult": "fitting.core", "read_record": "fitting.data",
+    # work-precision studies
+    "precision_study": "precision.core:study", "PrecisionResult": "precision.core",
+    # response maps (the module loads pandas and Dask only when a sweep runs)
+    "sweep": "sweeps.core", "SweepResult": "sweeps.result",
+    # results
+    "Trajectory": "model.trajectory",
+    # the error family (sloshval.core.errors) and its warning
+    "SloshvalError": "core.errors", "InputError": "core.errors", "OutputError": "core.errors",
+    "EngineError": "core.errors", "EngineUnavailable": "core.errors", "AccuracyWarning": "core.errors",
 }
-_MUJOCO_NAMES = tuple(k for k, v in _LAZY.items() if v.startswith("engines.mujoco."))
+
+__all__ = ["__version__", *_EXPORTS]
 
 
 def __getattr__(name):
-    module, attr = _API.get(name) or (_LAZY.get(name), name)
-    if module is None:
+    where = _EXPORTS.get(name)
+    if where is None:
         raise AttributeError(f"module 'sloshval' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), attr)
+    module, _, attr = where.partition(":")
+    value = getattr(importlib.import_module(f".{module}", __name__), attr or name)
     globals()[name] = value
     return value
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_API) | set(_LAZY))
-
-
-__all__ = [
-    "__version__",
-    # parameters and the model
-    "DimensionlessParams", "PhysicalParams", "Scale", "DEFAULT_SCALE",
-    "WallLaw", "unit_wall_period", "wall_only_period", "Eq14", "FullModel", "matrix_B", "matrix_K",
-    # excitations and scenarios
-    "Excitation", "NoExcitation", "Harmonic", "Sawtooth", "Chirp", "Pulse", "Random", "Table", "Python", "Sum",
-    "excitation_from_spec", "parse_excitation", "physical_force", "sawtooth_tau", "sawtooth_e",
-    "OrbitSpec", "RunOptions", "Scenario", "load_scenario",
-    # one entry point for every engine; the engines' own functions
-    "simulate", "ENGINES", "ENGINE_NAMES", "run_engine", "run_engines", "EngineUnavailable", *_MUJOCO_NAMES,
-    # analysis: modes, STTT, exact orbits, stability
-    "LinearModes", "linear_modes", "FreeSTTT", "free_sttt", "sttt_trajectory", "FreeOrbit", "free_orbit",
-    "backbone", "ForcedSTTT", "lateral_sttt", "parametric_sttt", "ForcedOrbit", "forced_orbit",
-    "forced_response_curve", "FloquetResult", "floquet",
-    # identification from a record
-    "fit", "FitResult", "read_record",
-    # work-precision studies
-    "precision_study", "PrecisionResult",
-    # response maps
-    "sweep", "SweepResult",
-    # results
-    "Trajectory", "EngineError",
-]
+    return sorted(set(globals()) | set(_EXPORTS))

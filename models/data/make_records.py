@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import os
 
-from sloshval.fit.data import write_record
-from sloshval.fit.spec import load_fit_scenario
-from sloshval.fit.synth import synthetic_record
+from sloshval.fitting.data import write_record
+from sloshval.fitting.spec import load_fit_scenario
+from sloshval.fitting.synth import synthetic_record
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENARIOS = os.path.join(HERE, "..", "scenarios")

@@ -5,7 +5,7 @@ fitting beta, delta1, delta2 and n over 5..7 from 2 starts) is fitted by each en
 interleaved (scipy, mujoco-tree, scipy, ...), ``repeats`` rounds, in this process. Reported per
 engine: the wall time of ``sloshval.fit`` (min and median) with the machine's 1-minute load
 after each, the engine runs, the AccuracyWarnings raised, the fit's own accuracy check
-(``sloshval.fit.accuracy``) and the estimates; and whether the two engines' estimates agree to
+(``sloshval.fitting.accuracy``) and the estimates; and whether the two engines' estimates agree to
 4 significant digits.
 """
 
@@ -18,7 +18,7 @@ import warnings
 from sloshval.bench.timing import load
 from sloshval.core.errors import AccuracyWarning, InputError
 from sloshval.core.resources import model_file
-from sloshval.fit import fit
+from sloshval.fitting import fit
 
 __all__ = ["EXAMPLE", "FIT_ENGINES", "bench_fit", "fit_text"]
 

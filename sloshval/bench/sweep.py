@@ -54,8 +54,8 @@ from sloshval.core.options import check_integrator
 from sloshval.core.resources import model_file
 from sloshval.engines.mujoco.native import native_status
 from sloshval.inputs.scenario import Scenario, load_scenario
+from sloshval.sweeps.core import sweep
 from sloshval.sweeps.plan import plan_sweep
-from sloshval.sweeps.sweep import sweep
 
 __all__ = ["bench_sweep", "sweep_text", "mujoco_map_setup", "MAP", "PEER_RTOLS", "REFERENCE_RTOL", "DEFAULT_TOL"]
 

@@ -13,10 +13,10 @@ from sloshval.commands._common import (
     run_option_changes,
 )
 from sloshval.core.errors import EngineError, EngineUnavailable
-from sloshval.fit import fit
-from sloshval.fit.data import SIGNALS
-from sloshval.fit.report import format_table, write_report
-from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
+from sloshval.fitting import fit
+from sloshval.fitting.data import SIGNALS
+from sloshval.fitting.report import format_table, write_report
+from sloshval.fitting.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
 
 
 def register(subparsers) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from sloshval.commands import _common
 from sloshval.core.errors import EngineError
-from sloshval.inputs.excitation.forcing import forcing_omega, forcing_period
+from sloshval.inputs.excitation.paper import forcing_omega, forcing_period
 
 
 def register(sub) -> None:

@@ -736,7 +736,7 @@ def test_reader_every_user_file_is_bounded_and_regular(tmp_path, cli, name, data
 
 
 def test_reader_record_size_is_bounded(tmp_path, cli, monkeypatch):
-    monkeypatch.setattr("sloshval.fit.data.MAX_RECORD_BYTES", 1000)
+    monkeypatch.setattr("sloshval.fitting.data.MAX_RECORD_BYTES", 1000)
     code, out, err = cli(["fit", _fit_scenario(tmp_path), "--data", _record_with(tmp_path, "0.5"),
                                       "--fit", "delta1"])
     assert_clean_error(code, out, err, "fit", r"cell.csv: the data file is \d+ bytes, more than the 1000 bytes")
@@ -892,8 +892,8 @@ FIT_TRUTH = {"beta": 1.0, "delta1": 0.05, "delta2": 0.02}
 @pytest.fixture(scope="module")
 def fit_record(tmp_path_factory):
     """A noisy free-decay record that reaches the walls (x1 from 1.3), and its scenario written at the truth."""
-    from sloshval.fit.data import write_record
-    from sloshval.fit.synth import synthetic_record
+    from sloshval.fitting.data import write_record
+    from sloshval.fitting.synth import synthetic_record
     from sloshval.inputs.scenario import scenario_from_dict
 
     folder = tmp_path_factory.mktemp("fit")

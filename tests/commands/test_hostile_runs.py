@@ -456,7 +456,7 @@ def test_wrong_a_corrupt_chain_file_is_computed_again(sweep_file, tmp_path, cli,
 
 @pytest.mark.parametrize("content", ["[]"])
 def test_wrong_a_corrupt_continuation_file_is_computed_again(sweep_file, tmp_path, monkeypatch, content):
-    from sloshval.sweeps.sweep import sweep
+    from sloshval.sweeps.core import sweep
 
     done = {"available": True, "model": "eq14", "folds": [], "notes": [], "branches": [
         {"available": True, "values": [1.9, 2.0], "x1_max": [0.1, 0.1], "x2_max": [0.1, 0.1],

@@ -182,7 +182,7 @@ def test_masses_applied_beyond_those_declared_are_flagged_engine_against_engine(
 
 
 def test_a_sweep_on_pinocchio_tree_follows_scipy_with_the_tree_inertias(tmp_path):
-    from sloshval.sweeps.sweep import sweep
+    from sloshval.sweeps.core import sweep
 
     path = tmp_path / "lateral.toml"
     path.write_text(textwrap.dedent("""

@@ -8,10 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from sloshval.fit import fit, load_fit_scenario, read_record
-from sloshval.fit import model as fit_model
-from sloshval.fit.data import Record, noise_level, write_record
-from sloshval.fit.synth import synthetic_record
+from sloshval.fitting import fit, load_fit_scenario, read_record
+from sloshval.fitting import model as fit_model
+from sloshval.fitting.data import Record, noise_level, write_record
+from sloshval.fitting.synth import synthetic_record
 from sloshval.inputs.scenario import scenario_from_dict
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))

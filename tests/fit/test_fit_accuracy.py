@@ -1,4 +1,4 @@
-"""The fit's own accuracy check (sloshval.fit.accuracy) and fits on MuJoCo."""
+"""The fit's own accuracy check (sloshval.fitting.accuracy) and fits on MuJoCo."""
 
 import os
 import warnings
@@ -6,7 +6,7 @@ import warnings
 import pytest
 
 import sloshval as sv
-import sloshval.fit.accuracy as accuracy
+import sloshval.fitting.accuracy as accuracy
 from sloshval.core.errors import AccuracyWarning
 from tests.conftest import ROOT, SCENARIOS
 

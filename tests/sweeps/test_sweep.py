@@ -18,12 +18,12 @@ from sloshval.inputs.scenario import load_scenario
 from sloshval.sweeps import rules as sweep_rules
 from sloshval.sweeps import run as sweep_run
 from sloshval.sweeps.chains import run_chain
+from sloshval.sweeps.core import sweep
 from sloshval.sweeps.jumps import find_jumps
 from sloshval.sweeps.paths import parse_vary, set_value, valid_paths
 from sloshval.sweeps.plan import ChainSpec, plan_sweep
 from sloshval.sweeps.points import PointJob, point_job, point_metrics, run_scipy_point, section_period
 from sloshval.sweeps.rules import PERIOD_MAX
-from sloshval.sweeps.sweep import sweep
 
 SCENARIO = """
     name = "sweep-small"

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from sloshval.bench.dask_local import LocalDaskCluster
-from sloshval.sweeps.sweep import sweep
+from sloshval.sweeps.core import sweep
 
 SCENARIO = """
     name = "sweep-dask"

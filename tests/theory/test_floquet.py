@@ -7,7 +7,7 @@ import pytest
 from scipy.linalg import expm
 from scipy.special import gamma, mathieu_a, mathieu_b
 
-from sloshval.theory.orbits.floquet import decide_stability, floquet, monodromy, multipliers, remove_trivial_pair
+from sloshval.theory.orbits.stability import decide_stability, floquet, monodromy, multipliers, remove_trivial_pair
 
 EPS = 0.1  # Mathieu forcing depth: x'' + (delta + EPS cos t) x = 0, period 2 pi
 

@@ -9,7 +9,7 @@ from scipy.integrate import quad
 from scipy.linalg import eigh
 
 from sloshval import cli
-from sloshval.inputs.excitation.forcing import forcing, forcing_omega, forcing_period, parametric_p, quarter_period
+from sloshval.inputs.excitation.paper import forcing, forcing_omega, forcing_period, parametric_p, quarter_period
 from sloshval.model.equations import matrix_B, matrix_K, vector_N
 from sloshval.model.modes import frequency_squares
 from sloshval.model.params import DimensionlessParams

@@ -8,7 +8,7 @@ import pytest
 
 from sloshval.inputs.excitation.analytic import Harmonic, Random, Sawtooth
 from sloshval.inputs.excitation.base import Sum
-from sloshval.inputs.excitation.forcing import forcing
+from sloshval.inputs.excitation.paper import forcing
 from sloshval.model.equations import matrix_B, matrix_K
 from sloshval.model.params import DimensionlessParams
 from sloshval.theory.orbits.forced import forced_orbit, forced_response_curve, scale_frequency

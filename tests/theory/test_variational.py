@@ -10,9 +10,9 @@ from scipy.integrate import solve_ivp
 from sloshval.core.errors import EngineError
 from sloshval.inputs.excitation.analytic import Harmonic
 from sloshval.model.params import DimensionlessParams
-from sloshval.theory.orbits.floquet import monodromy
 from sloshval.theory.orbits.forced_periodic import orbit_equations
 from sloshval.theory.orbits.shooting import damped_newton
+from sloshval.theory.orbits.stability import monodromy
 from sloshval.theory.orbits.variational import augmented_rhs, plain_rhs, variational_period
 
 P = DimensionlessParams(beta=1.0, lam=0.5, mu=0.5, nu=1.0, n=6, delta1=0.01, delta2=0.01, theta0=0.1)

@@ -1,6 +1,6 @@
 """Exact forced periodic orbits by shooting, with Floquet stability and continuation.
 
-Forcing convention: ``sloshval.inputs.excitation.forcing``; the first-order series that gives the starting
+Forcing convention: ``sloshval.inputs.excitation.paper``; the first-order series that gives the starting
 guesses: ``sloshval.theory.sttt.forced``.
 
 Exact orbits. The undamped forced systems are odd in x with odd (lateral) or even
@@ -35,7 +35,7 @@ from scipy.integrate import solve_ivp
 from sloshval.core.errors import EngineError, InputError
 from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth, excitation_period
 from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum
-from sloshval.inputs.excitation.forcing import (
+from sloshval.inputs.excitation.paper import (
     check_kind,
     check_omega0,
     check_p0,
@@ -47,8 +47,8 @@ from sloshval.model.equations import Eq14
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.theory.orbits.continuation import continue_branch
-from sloshval.theory.orbits.floquet import SHOOT_RTOL, FloquetResult, floquet, monodromy
 from sloshval.theory.orbits.shooting import damped_newton
+from sloshval.theory.orbits.stability import SHOOT_RTOL, FloquetResult, floquet, monodromy
 from sloshval.theory.sttt.forced import ForcedRoot, forced_sttt
 
 __all__ = ["ForcedOrbit", "forced_orbit", "ForcedCurve", "forced_response_curve", "scale_frequency", "SHOOT_RTOL"]

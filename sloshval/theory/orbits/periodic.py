@@ -14,7 +14,7 @@ variational equations of Eq14's own right-hand side and Jacobian (scipy DOP853).
 The branch is recognised by the sign of x2/x1 at T/4: positive in-phase, negative
 out-of-phase (docs/errata.md item 8).
 
-Floquet multipliers come from ``sloshval.theory.orbits.floquet`` over the full period, with the trivial
+Floquet multipliers come from ``sloshval.theory.orbits.stability`` over the full period, with the trivial
 pair of an autonomous conservative system removed; the verdict carries a margin and is
 repeated at looser tolerances (``robust``).
 """
@@ -33,7 +33,7 @@ from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.theory.orbits.continuation import continue_branch
-from sloshval.theory.orbits.floquet import SHOOT_RTOL, floquet, monodromy
+from sloshval.theory.orbits.stability import SHOOT_RTOL, floquet, monodromy
 from sloshval.theory.sttt.free import free_sttt
 
 __all__ = ["FreeOrbit", "free_orbit", "backbone", "Backbone", "quarter_shoot", "amplitude_fold", "SHOOT_RTOL"]
@@ -118,7 +118,7 @@ class FreeOrbit:
 
     period = 4a; x0 = (0, 0) and v0 the state at t_bar = 0; amplitude = x(T/4) = [x1, x2];
     floquet: all four multipliers; nontrivial: the pair left after removing the trivial pair;
-    stable/margin/robust: the verdict of ``sloshval.theory.orbits.floquet`` (robust: same verdict at looser
+    stable/margin/robust: the verdict of ``sloshval.theory.orbits.stability`` (robust: same verdict at looser
     integration tolerances); residual: max |x'(T/4)| (and |x1(T/4) - A|) at convergence.
     """
 

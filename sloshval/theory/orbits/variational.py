@@ -131,7 +131,7 @@ def variational_period(eq, y0, T: float, rtol: float, atol: float, *, eq_minus=N
     """Integrate the orbit of ``eq`` from ``y0`` over [0, T] with its monodromy (and, with ``column``, the
     parameter column, given the models or the excitations at s -+ h: see ``augmented_rhs``). Returns
     (y(T), Phi, q or None). Raises RuntimeError when the integration fails (as
-    ``sloshval.theory.orbits.floquet.monodromy``)."""
+    ``sloshval.theory.orbits.stability.monodromy``)."""
     y0 = np.asarray(y0, dtype=float).reshape(4)
     if column and h is None:
         raise InputError("variational_period: the parameter column needs the step h")

@@ -1,6 +1,6 @@
 """The forced STTT series under parametric and lateral loading (paper sections 3.4-3.5).
 
-Forcing convention: ``sloshval.inputs.excitation.forcing`` (Omega0 fixes the quarter period a = sqrt(2)/Omega0).
+Forcing convention: ``sloshval.inputs.excitation.paper`` (Omega0 fixes the quarter period a = sqrt(2)/Omega0).
 
 STTT, first order (X = X0 + X1, X0 = A0 tau, a^2 = h0 known), with q = (lam, 1/mu) and
 P^ = diag(-lam, 1/mu):
@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from sloshval.core.errors import InputError
-from sloshval.inputs.excitation.forcing import (
+from sloshval.inputs.excitation.paper import (
     check_kind,
     check_omega0,
     check_p0,

@@ -27,9 +27,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from sloshval.fit import fit
-from sloshval.fit.synth import synthetic_records
-from sloshval.fit.verdict import BIC_STRONG, NULL_RATIO, VERDICTS, WEAK_FRACTION
+from sloshval.fitting import fit
+from sloshval.fitting.synth import synthetic_records
+from sloshval.fitting.verdict import BIC_STRONG, NULL_RATIO, VERDICTS, WEAK_FRACTION
 from sloshval.inputs.scenario import scenario_from_dict
 from sloshval.validation.cases import Case, Check, Measurement, register
 

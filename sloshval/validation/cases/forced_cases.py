@@ -33,7 +33,7 @@ import numpy as np
 from sloshval.core.errors import EngineError
 from sloshval.engines.scipy import simulate_scipy
 from sloshval.inputs.excitation.analytic import Harmonic
-from sloshval.inputs.excitation.forcing import parametric_p
+from sloshval.inputs.excitation.paper import parametric_p
 from sloshval.model.equations import Eq14, matrix_B, matrix_K
 from sloshval.model.modes import linear_modes
 from sloshval.model.params import DimensionlessParams
@@ -260,7 +260,7 @@ def _quasi_static_exponent(params: DimensionlessParams, p0: float, n: int = 4000
 
 
 def _fig10_linear_stability(quick: bool) -> Measurement:
-    from sloshval.theory.orbits.floquet import floquet  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
+    from sloshval.theory.orbits.stability import floquet  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.stability loads it)
 
     modes = linear_modes(FIG10)
     w1, w2 = modes.omega1, modes.omega2

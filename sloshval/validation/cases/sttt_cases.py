@@ -424,7 +424,7 @@ def _growth(a, b, T, periods):
 
 
 def _stability(quick: bool) -> Measurement:
-    from sloshval.theory.orbits.floquet import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
+    from sloshval.theory.orbits.stability import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.stability loads it)
 
     p = FIG7
     rows, claim_vals = {}, {}

@@ -3,7 +3,7 @@
 ``sweep.harmonic-hysteresis``: the shipped scenario ``sweep-lateral-harmonic`` (damped rig,
 delta1 = delta2 = 0.01, lateral harmonic force of amplitude 0.5 near the out-of-phase resonance
 omega2 = 1.848, where the impacting response bends over to higher frequencies), swept up and
-down in the forcing frequency with the MuJoCo tree rig (``sloshval.sweeps.sweep``), and the exact
+down in the forcing frequency with the MuJoCo tree rig (``sloshval.sweeps.core``), and the exact
 period-T orbit of the full equations (8)-(9) continued over the same range with Floquet
 stability and folds (``sloshval.theory.orbits.forced_periodic``). Checked:
 
@@ -50,8 +50,8 @@ from sloshval.core.resources import model_file
 from sloshval.inputs.excitation.analytic import Sawtooth, excitation_period
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
+from sloshval.sweeps.core import sweep
 from sloshval.sweeps.paths import set_value
-from sloshval.sweeps.sweep import sweep
 from sloshval.validation.cases import CLAIM_RULE, Case, Check, Measurement, claim_tolerance, register
 from sloshval.validation.cases.forced_cases import FIG12_CLAIM
 
@@ -86,8 +86,8 @@ def _run(quick: bool) -> Measurement:
         from sloshval.engines.mujoco.engine import simulate_mujoco_batch  # noqa: F401, PLC0415  (defers mujoco: the engine the sweep runs on)
     except ImportError as exc:
         return Measurement(skipped=f"MuJoCo engine not importable: {type(exc).__name__}: {exc}")
-    from sloshval.theory.orbits.floquet import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
     from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
+    from sloshval.theory.orbits.stability import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.stability loads it)
 
     cache = os.environ.get("SLOSHVAL_CASE_CACHE")
     out = os.path.join(cache, "sweep.harmonic-hysteresis") if cache else None
@@ -233,8 +233,8 @@ def _fig12_sweep(quick: bool) -> Measurement:
     from scipy.integrate import solve_ivp  # noqa: PLC0415  (defers scipy)
 
     from sloshval.model.modes import linear_modes  # noqa: PLC0415  (defers scipy: sloshval.model.modes loads it)
-    from sloshval.theory.orbits.floquet import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.floquet loads it)
     from sloshval.theory.orbits.forced_periodic import STABILITY_MARGIN, orbit_system, periodic_orbit, phase_grid  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.forced_periodic loads it)
+    from sloshval.theory.orbits.stability import monodromy  # noqa: PLC0415  (defers scipy: sloshval.theory.orbits.stability loads it)
 
     params = _fig12_params()
     w2 = linear_modes(params).omega2

@@ -9,7 +9,7 @@ import numpy as np
 
 from sloshval.core.errors import InputError
 from sloshval.engines.registry import initial_state
-from sloshval.fit.spec import DIMENSIONLESS_NAMES, INITIAL_NAMES, PHYSICAL_NAMES
+from sloshval.fitting.spec import DIMENSIONLESS_NAMES, INITIAL_NAMES, PHYSICAL_NAMES
 from sloshval.inputs.scenario import Scenario
 
 __all__ = ["Space", "make_space"]

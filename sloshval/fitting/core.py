@@ -27,7 +27,7 @@ one call, which a MuJoCo engine runs as one ``simulate_mujoco_batch`` on threads
   previous estimate, up to the whole record. A long record is then never fitted from a start
   whose phase has drifted by more than a fraction of a period.
 
-What is reported (the statistics and verdicts: ``sloshval.fit.verdict``)
+What is reported (the statistics and verdicts: ``sloshval.fitting.verdict``)
 ------------------------------------------------------------------------
 Estimates, 95 % intervals, correlations and singular values from the Jacobian at the optimum,
 and per parameter (and n) whether the data determine it, with the reason.
@@ -45,11 +45,11 @@ import numpy as np
 from sloshval.core.errors import InputError
 from sloshval.core.options import RunOptions
 from sloshval.engines.registry import simulate
-from sloshval.fit.accuracy import engine_accuracy
-from sloshval.fit.data import UNITS, Record, noise_level, read_record
-from sloshval.fit.model import Model, Residuals
-from sloshval.fit.space import Space, make_space
-from sloshval.fit.spec import (
+from sloshval.fitting.accuracy import engine_accuracy
+from sloshval.fitting.data import UNITS, Record, noise_level, read_record
+from sloshval.fitting.model import Model, Residuals
+from sloshval.fitting.space import Space, make_space
+from sloshval.fitting.spec import (
     FIT_ENGINES,
     FitSpec,
     check_fit_values,
@@ -58,7 +58,7 @@ from sloshval.fit.spec import (
     parse_bounds,
     parse_n_range,
 )
-from sloshval.fit.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
+from sloshval.fitting.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory

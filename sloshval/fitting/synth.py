@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from sloshval.engines.registry import initial_state, run_engine
-from sloshval.fit.data import Record, model_signals
+from sloshval.fitting.data import Record, model_signals
 from sloshval.inputs.scenario import Scenario
 
 __all__ = ["synthetic_record", "synthetic_records"]

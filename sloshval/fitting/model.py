@@ -8,8 +8,8 @@ import math
 import numpy as np
 
 from sloshval.core.errors import EngineError
-from sloshval.fit.data import Record, model_signals
-from sloshval.fit.space import Space
+from sloshval.fitting.data import Record, model_signals
+from sloshval.fitting.space import Space
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.trajectory import Trajectory
 
@@ -30,7 +30,7 @@ class Model:
         self.units = record.units
         self.runs = 0
         #: the MuJoCo trajectories of the last ``evaluate`` (on the scenario's output grid):
-        #: ``sloshval.fit.core`` reads the optimum's
+        #: ``sloshval.fitting.core`` reads the optimum's
         self.last = []
 
     def _scenario(self, params, x0, v0, t_end) -> Scenario:
@@ -98,7 +98,7 @@ class Model:
         for params, x0, v0 in built:
             sc = self._scenario(params, x0, v0, span)
             # tol=None: no step doubling in every run; the fit checks its own accuracy once, at the
-            # optimum, by what the timestep does to the estimates (``sloshval.fit.accuracy``)
+            # optimum, by what the timestep does to the estimates (``sloshval.fitting.accuracy``)
             jobs.append(Job(params=params, x0=x0, v0=v0, t_end=span, dt_out=dt,
                             excitation=None if sc.excitation.is_zero else sc.excitation, scale=sc.scale,
                             rig="parallelogram" if self.engine == "mujoco" else "tree",
