@@ -85,8 +85,21 @@ def _forces(excitation, t_bar: float) -> tuple[float, float]:
     return float(fx), float(fy)
 
 
+class _FirstOrder:
+    """The state-space Jacobian of a second-order model, y = (q1, q2, q1', q2'), from its own
+    ``accel_jacobian`` (the acceleration rows): d(q', q'')/dy has the identity in its velocity block."""
+
+    def jac(self, t: float, y) -> np.ndarray:
+        _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
+        J = np.zeros((4, 4))
+        J[0, 2] = J[1, 3] = 1.0
+        J[2] = row2
+        J[3] = row3
+        return J
+
+
 # ---------------------------------------------------------------- eq. (14)
-class Eq14:
+class Eq14(_FirstOrder):
     """Right-hand side, Jacobian and energy of the linearised dimensionless eq. (14)."""
 
     def __init__(self, params: DimensionlessParams, excitation=None):
@@ -160,14 +173,6 @@ class Eq14:
         return (b00 * self._q0 + b01 * self._q1, b00 * gy1 + b01 * gy2,
                 b10 * self._q0 + b11 * self._q1, b10 * gy1 + b11 * gy2)
 
-    def jac(self, t: float, y) -> np.ndarray:
-        _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
-        J = np.zeros((4, 4))
-        J[0, 2] = J[1, 3] = 1.0
-        J[2] = row2
-        J[3] = row3
-        return J
-
     def energy(self, y) -> np.ndarray:
         """x'^T B x'/2 + x^T K x/2 + beta x1^(2n)/(2n) (undamped, unforced; per L m g theta0^2)."""
         y = np.asarray(y, dtype=float)
@@ -179,7 +184,7 @@ class Eq14:
 
 
 # ---------------------------------------------------------------- eqs. (8)-(9)
-class FullModel:
+class FullModel(_FirstOrder):
     """Right-hand side, Jacobian and energy of the full geometric eqs. (8)-(9), physical units.
 
     State y = (theta, phi, dtheta/dt, dphi/dt) [rad, rad/s], time t [s]. The excitation is
@@ -271,14 +276,6 @@ class FullModel:
         m12 = self.C * math.cos(th + ph)
         det = self.I1 * self.I2 - m12 * m12
         return self._gain(m12, det, math.sin(th), math.cos(th), math.sin(ph), math.cos(ph))
-
-    def jac(self, t: float, y) -> np.ndarray:
-        _, _, row2, row3 = self.accel_jacobian(t, *(float(v) for v in y))
-        J = np.zeros((4, 4))
-        J[0, 2] = J[1, 3] = 1.0
-        J[2] = row2
-        J[3] = row3
-        return J
 
     def energy(self, y) -> np.ndarray:
         """Kinetic + springs + gravity + wall potential [J], zero at the equilibrium."""

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sloshval.core.errors import AccuracyWarning, EngineError, EngineUnavailable, InputError
+from sloshval.engines.mujoco.steps import INTEGRATOR_ORDER
 from sloshval.engines.registry import ENGINES, initial_state, simulate
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.model.params import resolve_params
@@ -45,7 +46,6 @@ from sloshval.precision.plan import (
     DEFAULT_RTOLS,
     DEFAULT_TOL,
     FORCE_CALLS,
-    INTEGRATOR_ORDER,
     MAX_RUN_STEPS,
     MUJOCO_INTEGRATORS,
     RADAU_TIGHTEST,

@@ -19,15 +19,13 @@ from sloshval.core.checks import show
 from sloshval.core.errors import InputError
 from sloshval.core.options import MAX_RTOL, MUJOCO_INTEGRATORS
 
-__all__ = ["MUJOCO_INTEGRATORS", "SCIPY_COLUMNS", "INTEGRATOR_ORDER", "FORCE_CALLS", "MAX_RUNGS", "COARSEST_STEP",
+__all__ = ["MUJOCO_INTEGRATORS", "SCIPY_COLUMNS", "FORCE_CALLS", "MAX_RUNGS", "COARSEST_STEP",
            "MAX_RUN_STEPS", "DEFAULT_RTOLS", "RADAU_TIGHTEST", "DEFAULT_TOL", "REFERENCE_RTOL", "Plan",
            "check_integrators", "check_methods", "check_timesteps", "check_rtols", "check_tol", "check_repeats",
            "default_ladder"]
 
 #: the scipy columns (``solve_ivp`` methods)
 SCIPY_COLUMNS = ("RK45", "DOP853", "Radau", "LSODA")
-#: the nominal global order of each MuJoCo integrator (what the fit is compared with)
-INTEGRATOR_ORDER = {"RK4": 4, "Euler": 1, "implicitfast": 1, "implicit": 1}
 #: passive-force evaluations per step: RK4 runs the passive stage at each of its 4 stages, the others once
 FORCE_CALLS = {"RK4": 4, "Euler": 1, "implicitfast": 1, "implicit": 1}
 #: at most this many rungs in one ladder (a longer one is refused: it would not finish in minutes)

@@ -304,17 +304,24 @@ def _run_processes(plan, todo, workers, done, progress):
                 progress(len(plan.chains[i].values))
         return
 
+    with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
+                                initargs=(os.getpid(),)) as pool:
+        futures = {pool.submit(chain_with_warnings, plan.chains[i]): i for i in todo}
+        _collect(futures, cf.as_completed, plan, done, progress)
+
+
+def _collect(futures: dict, as_completed, plan, done, progress) -> None:
+    """Each chain's result as its future finishes (``futures``: future -> chain index, ``as_completed``: the
+    pool's or Dask's): kept (``done``), counted (``progress``); the workers' warnings raised again at the
+    end, in the plan's order, whether or not a chain failed (``reemit``)."""
     caught: dict[int, list] = {}
     try:
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
-                                    initargs=(os.getpid(),)) as pool:
-            futures = {pool.submit(chain_with_warnings, plan.chains[i]): i for i in todo}
-            for fut in cf.as_completed(futures):
-                i = futures[fut]
-                result, caught[i] = fut.result()
-                done(i, result)
-                if progress is not None:
-                    progress(len(plan.chains[i].values))
+        for fut in as_completed(list(futures)):
+            i = futures[fut]
+            result, caught[i] = fut.result()
+            done(i, result)
+            if progress is not None:
+                progress(len(plan.chains[i].values))
     finally:
         reemit(caught)
 
@@ -367,13 +374,4 @@ def _run_dask(client, plan, todo, done, progress):
     with client.as_current():
         futures = {client.submit(chain_with_warnings, plan.chains[i], key=f"sloshval-chain-{plan.chains[i].key}",
                                  pure=False, retries=2): i for i in todo}
-        caught: dict[int, list] = {}
-        try:
-            for fut in as_completed(list(futures)):
-                i = futures[fut]
-                result, caught[i] = fut.result()
-                done(i, result)
-                if progress is not None:
-                    progress(len(plan.chains[i].values))
-        finally:
-            reemit(caught)
+        _collect(futures, as_completed, plan, done, progress)
