@@ -18,17 +18,17 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from sloshval.core import atomic  # noqa: E402
-from sloshval.engines.registry import run_engine, simulate  # noqa: E402
-from sloshval.inputs.scenario import load_scenario, scenario_from_dict  # noqa: E402
-from sloshval.theory import shallow_water as sw  # noqa: E402
+from sloshval.core import atomic
+from sloshval.core.resources import model_file
+from sloshval.engines.registry import run_engine, simulate
+from sloshval.inputs.scenario import load_scenario, scenario_from_dict
+from sloshval.theory import shallow_water as sw
 
 __all__ = ["shake_table_figure", "pendulum_limit_figure", "hardening_figure", "main"]
 
-_SCENARIOS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models", "scenarios")
 
 
 def _save(fig, path: str) -> str:
@@ -39,7 +39,7 @@ def _save(fig, path: str) -> str:
 
 
 def shake_table_figure(path: str, scenario_path: str | None = None) -> str:
-    sc = load_scenario(scenario_path or os.path.join(_SCENARIOS, "shallow-tank-shake-table.toml"))
+    sc = load_scenario(scenario_path or model_file("scenarios", "shallow-tank-shake-table.toml"))
     tr = run_engine("shallow-water", sc)
     rec = tr.meta["liquid"]
     c, t = rec.columns, rec.t
