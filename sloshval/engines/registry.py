@@ -191,6 +191,10 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     """
     check_engine_name(engine)
     entry = ENGINES[engine]
+    if engine != "shallow-water" and getattr(liquid, "mounting", "rods") == "shake-table":
+        raise InputError(f"engine `{engine}` has no shake-table mounting: on this scenario the excitation is the "
+                         "table's displacement X(t) [m], which only the liquid engine `shallow-water` reads as such; "
+                         "run it alone, or give [liquid] mounting = \"rods\"")
     opts = RunOptions.from_mapping(options, "simulate")
     dim, physical = resolve_params(params, scale)
     t_end = positive("`t_end`", t_end, " (t_bar)")
