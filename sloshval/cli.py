@@ -41,6 +41,7 @@ SUMMARY = {
     "sweep": "stepped-sine sweeps up/down and 2-D response maps over any scenario value",
     "tank": "the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
     "precision": "work-precision study: every MuJoCo integrator and scipy method, error against cost",
+    "validity": "where the pendulum model stands in for the liquid: a map over fill, amplitude and frequency",
 }
 
 

@@ -59,9 +59,11 @@ class _Chain:
             self.job.liquid_state = self.liquid_state
         return self.job
 
-    def finish(self, x, final, error: str | None = None, meta: dict | None = None) -> None:
+    def finish(self, x, final, error: str | None = None, meta: dict | None = None, extra: dict | None = None) -> None:
         job, spec = self.job, self.spec
         m = point_metrics(spec, job, x, error)
+        if extra:
+            m.update(extra)
         i = len(self.points)
         point = {"direction": spec.direction, "index": i, **{p: v for p, v in spec.outer},
                  spec.swept: spec.values[i], **m, "start": job.start}
@@ -128,8 +130,8 @@ def run_chain(spec: ChainSpec, progress: Callable[[int], None] | None = None) ->
         elif spec.engine == "shallow-water":
             job = chain.next_job()
             try:
-                x, final, chain.liquid_state = run_liquid_point(spec, job)
-                chain.finish(x, final)
+                x, final, chain.liquid_state, extra = run_liquid_point(spec, job)
+                chain.finish(x, final, extra=extra)
             except EngineError as exc:
                 chain.finish(None, None, error=str(exc))
         else:

@@ -17,7 +17,7 @@ from sloshval.sweeps.plan import ChainSpec
 from sloshval.sweeps.rules import PERIOD_DISTINCT, PERIOD_FLOOR, PERIOD_MAX, PERIOD_TOL
 
 __all__ = ["PointJob", "point_job", "point_metrics", "section_period", "run_scipy_point", "run_mujoco_points",
-           "chain_step", "run_liquid_point"]
+           "chain_step", "run_liquid_point", "liquid_force"]
 
 
 @dataclass
@@ -73,10 +73,36 @@ def point_job(spec: ChainSpec, index: int, x0, v0, start: str, step: tuple | Non
     return job
 
 
+def liquid_force(job: PointJob, x: np.ndarray) -> np.ndarray | None:
+    """The horizontal force [N] the liquid exerts on the tank over the measured window, from positions alone, the
+    same for every engine of a [tank] scenario (None without a [tank]):
+
+        F = m_liq F_x - m_liq d^2/dt^2 (x_c + x_cm),   x_c = L sin(theta0 x2),   m_liq x_cm = m l sin(theta0 x1)
+
+    the momentum balance of the liquid (its centre of mass at x_c + x_cm; for the pendulum model m_liq x_cm is the
+    pendulum's m l sin(theta), for the liquid engine the definition of its equivalent angle). Second differences
+    of the samples (interior points, O(dt^2))."""
+    sc = job.scenario
+    if sc.tank is None or x.shape[0] < 3:
+        return None
+    p = sc.physical
+    m_liq = float(sc.tank["model"]["m_liquid"])
+    ts = p.time_scale
+    dt = job.dt / ts  # s
+    centre = p.L * np.sin(p.theta0 * x[:, 1]) + p.m * p.l / m_liq * np.sin(p.theta0 * x[:, 0])
+    acc = (centre[2:] - 2.0 * centre[1:-1] + centre[:-2]) / dt**2
+    t_bar = (job.n_settle + np.arange(1, x.shape[0] - 1)) * job.dt
+    fx = 0.0 if sc.excitation.is_zero else sc.excitation.force_array(t_bar)[:, 0] * p.g * p.theta0
+    return m_liq * (fx - acc)
+
+
 def point_metrics(spec: ChainSpec, job: PointJob, x: np.ndarray | None, error: str | None) -> dict:
-    """Point metrics over the measured window x (n_measure + 1 samples, (x1, x2))."""
+    """Point metrics over the measured window x (n_measure + 1 samples, (x1, x2)); ``x2_phase`` [rad] and
+    ``x2_first_harmonic`` the phase (of cos) and amplitude of x2's component at the forcing frequency relative to
+    the forcing's own phase (periodic points); ``force_max`` [N] the largest |liquid_force| ([tank] scenarios)."""
     out = {"x1_max": math.nan, "x2_max": math.nan, "x1_rms": math.nan, "x2_rms": math.nan, "impacts": 0,
-           "poincare": [], "period": None, "diverged": True, "error": error or ""}
+           "poincare": [], "period": None, "diverged": True, "error": error or "", "x2_phase": math.nan,
+           "x2_first_harmonic": math.nan, "force_max": math.nan}
     if x is None:
         return out
     if not np.all(np.isfinite(x)):
@@ -94,6 +120,14 @@ def point_metrics(spec: ChainSpec, job: PointJob, x: np.ndarray | None, error: s
         section = x[::job.per_period, 0]
         out["poincare"] = [float(s) for s in section]
         out["period"] = section_period(section, float(peak[0]))
+        # the window starts on a whole number of forcing periods: its first Fourier coefficient at the forcing
+        K = job.per_period
+        n = ((x.shape[0] - 1) // K) * K
+        c = np.sum(x[:n, 1] * np.exp(-2j * np.pi * np.arange(n) / K)) * 2.0 / n
+        out["x2_phase"], out["x2_first_harmonic"] = float(np.angle(c)), float(np.abs(c))
+    force = liquid_force(job, x)
+    if force is not None:
+        out["force_max"] = float(np.max(np.abs(force)))
     return out
 
 
@@ -144,7 +178,8 @@ def run_scipy_point(spec: ChainSpec, job: PointJob):
 
 
 def run_liquid_point(spec: ChainSpec, job: PointJob):
-    """(measured window x, final (x, v), the final ``LiquidState``) of the liquid engine: a point that starts from
+    """(measured window x, final (x, v), the final ``LiquidState``, the liquid's own metrics: ``eta_max_over_h``
+    and ``bore``) of the liquid engine: a point that starts from
     the previous one starts from its whole liquid (depths and velocities of every cell) and rods, not from the
     paper's coordinates alone."""
     from sloshval.engines.liquid.engine import simulate_shallow_water  # noqa: PLC0415  (defers Clawpack)
@@ -154,7 +189,13 @@ def run_liquid_point(spec: ChainSpec, job: PointJob):
     traj = simulate_shallow_water(sc.physical, sc.params, sc.tank, sc.liquid, job.x0, job.v0, job.t_end,
                                   dt_out=job.dt, excitation=None if sc.excitation.is_zero else sc.excitation,
                                   initial_liquid=job.liquid_state)
-    return traj.x[idx], (tuple(traj.x[-1]), tuple(traj.v[-1])), traj.meta["final_state"]
+    rec = traj.meta["liquid"]
+    h = rec.surface[idx]
+    extra = {"eta_max_over_h": float(np.max(np.abs(h - rec.depth)) / rec.depth),
+             # a jump of 5 % of the depth between two neighbouring cells: a captured bore (a smooth wave's slope
+             # over one cell is some 1e-3 of the depth at the engine's grids)
+             "bore": bool(np.max(np.abs(np.diff(h, axis=1))) > 0.05 * rec.depth)}
+    return traj.x[idx], (tuple(traj.x[-1]), tuple(traj.v[-1])), traj.meta["final_state"], extra
 
 
 def engine_rig(engine: str) -> str:

@@ -1,0 +1,94 @@
+"""`sloshval validity SCENARIO`: the validity map of the pendulum-impact model against the liquid (docs/validity.md).
+
+Every input is checked before anything runs. With --out DIR the sweeps' chain files go to DIR/fill-<h>/liquid/
+and DIR/fill-<h>/model/ as each chain finishes, so running the same command again reuses them (an interrupted
+map resumes), and the map's own files (validity.parquet, validity.json, map-fill-<h>.png, curves-fill-<h>.png) are
+written last, each whole.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from sloshval.commands._common import CommandError, add_json_option, emit, positive_int
+from sloshval.sweeps.output import prepare_dir
+from sloshval.sweeps.run import check_scheduler
+from sloshval.validity.core import MODEL_ENGINES, validity_map
+from sloshval.validity.output import write_validity
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "validity", help="where the pendulum model stands in for the liquid: a map over fill, amplitude and frequency",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="scenario with a rectangular [tank], [rig], [liquid] and a harmonic excitation (e.g. "
+                        "models/scenarios/validity-shallow-tank.toml)")
+    p.add_argument("--fill-depths", required=True, metavar="H1,H2,...",
+                   help="the fill depths [m] (values, or START:STOP:STEP); each at most 0.15 of the tank's length")
+    p.add_argument("--amplitudes", required=True, metavar="A1,A2,...",
+                   help="the excitation's amplitude (in the excitation's own units)")
+    p.add_argument("--omega", required=True, metavar="START:STOP:STEP",
+                   help="the excitation's frequency (rad/s for an excitation in physical units), swept up and down")
+    p.add_argument("--engine", default="scipy", help=f"the model's engine: {', '.join(MODEL_ENGINES)} (default scipy)")
+    p.add_argument("--identification", metavar="FILE",
+                   help="the model per fill (theta0, beta, n, delta1) from a JSON file; default: the tank's pendulum")
+    p.add_argument("--settle", default="10", help="forcing periods settled at each point (default 10)")
+    p.add_argument("--measure", default="4", help="forcing periods measured at each point (default 4)")
+    p.add_argument("--workers", default=None, help="local worker processes (default: one per CPU)")
+    p.add_argument("--scheduler", default="local", help="'local' or a Dask scheduler address (tcp://HOST:PORT)")
+    p.add_argument("--out", metavar="DIR", help="write the sweeps' chains and the map's files (resumable)")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_json_option(p)
+    p.set_defaults(func=handle)
+
+
+def _count(name: str, text, lo: int) -> int:
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        raise CommandError(f"--{name} must be a whole number >= {lo}, got {text!r}") from None
+    if v < lo:
+        raise CommandError(f"--{name} must be a whole number >= {lo}, got {text!r}")
+    return v
+
+
+def handle(args) -> int:
+    settle, measure = _count("settle", args.settle, 0), _count("measure", args.measure, 1)
+    try:
+        workers = None if args.workers is None else positive_int("--workers")(args.workers)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(str(exc), field="--workers", value=args.workers) from None
+    scheduler = check_scheduler(args.scheduler)
+    if args.out is not None:
+        if not args.out.strip():
+            raise CommandError("--out is empty: give a folder", field="--out", value=args.out)
+        prepare_dir(args.out)
+    result = validity_map(args.scenario, args.fill_depths, args.amplitudes, args.omega, engine=args.engine,
+                          settle=settle, measure=measure, identification=args.identification, scheduler=scheduler,
+                          workers=workers, out=args.out, progress=not args.quiet and not args.json)
+    files = write_validity(result, args.out) if args.out else []
+    summary = dict(result.summary, files=files)
+    emit(args, summary, _text(summary))
+    return 0
+
+
+def _pct(v) -> str:
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.0f} %"
+
+
+def _text(s: dict) -> str:
+    lines = [f"validity of the pendulum model ({s['model_engine']}) against the liquid, scenario {s['scenario']}: "
+             f"{s['points']} points, settle {s['settle_periods']} and measure {s['measure_periods']} periods; wall "
+             f"time liquid {s['wall_s']['liquid']:.1f} s, model {s['wall_s']['model']:.1f} s"]
+    lines.append(f"{'fill h [m]':>10} {'h/a':>6} {'compared':>8} {'within 10 %':>11} {'within 25 %':>11} "
+                 f"{'median err':>10} {'max err':>8}  regimes")
+    for f in s["fills"]:
+        regimes = ", ".join(f"{k} {v}" for k, v in sorted(f["regimes"].items()))
+        lines.append(f"{f['fill_depth']:>10g} {f['h_over_a']:>6.3f} {f['compared']:>8d} "
+                     f"{_pct(f['fraction_holds_10']):>11} {_pct(f['fraction_holds_25']):>11} "
+                     f"{_pct(f['median_amplitude_error']):>10} {_pct(f['max_amplitude_error']):>8}  {regimes}")
+    for path in s.get("files", []):
+        lines.append(f"wrote {path}")
+    return "\n".join(lines)

@@ -1,0 +1,259 @@
+"""The validity map of the pendulum-impact model against the liquid: fill x amplitude x frequency.
+
+For every fill depth the scenario's tank is rebuilt at that depth and two stepped-sine sweeps run over the
+same (frequency, amplitude) grid, up and down, with the sweep machinery (``sloshval.sweeps``: its chains,
+its --out files and reuse, its process pool or Dask scheduler):
+
+* the liquid: the engine ``shallow-water`` (the liquid, the tank and the rods, nothing of the pendulum);
+* the model: a pendulum engine (``scipy`` by default) with the tank's pendulum at that fill (m, l and theta0
+  of the tank table, the wall law and damping of [rig]) or with an identification from a file (theta0, beta,
+  n, delta1 per fill: ``IDENTIFICATION_FORMAT``).
+
+Each point of each sweep reports, over its measured window (whole forcing periods, after the settling ones):
+the tank's largest |x2| (in SI: X = L sin(theta0 x2), each side with its own theta0), the phase of x2's first
+harmonic against the forcing, and the largest force of the liquid on the tank (``liquid_force``: the same
+formula, from positions, for both sides); the liquid's side also its largest elevation over the depth and
+whether a bore ran (a jump of 5 % of the depth between neighbouring cells). Per point:
+
+    amplitude_error = |X_model - X_liquid| / X_liquid,   force_error likewise,   phase_error = |wrap(dphi)| [rad]
+
+and the regime of the liquid: ``linear`` (max |eta| < 0.1 h), ``nonlinear``, ``bore``, or ``roof`` (the liquid
+reached the roof: refused by the engine, the point reported, not compared). The model holds at a point within
+10 % (25 %) when both relative errors are within it.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sloshval.core.errors import InputError
+from sloshval.inputs.liquid import DEPTH_LIMIT
+from sloshval.inputs.scenario import Scenario, load_scenario
+from sloshval.sweeps.core import sweep
+from sloshval.sweeps.paths import Vary, canonical_path, parse_vary
+from sloshval.tank.geometry import tank_tables
+
+__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "IDENTIFICATION_FORMAT", "load_identification",
+           "point_errors", "LEVELS"]
+
+#: the pendulum engines a map may hold against the liquid
+MODEL_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "pinocchio-tree")
+#: the two error levels of the map
+LEVELS = (0.10, 0.25)
+#: the liquid's regime is "linear" below this largest elevation over the depth
+LINEAR_ETA = 0.1
+IDENTIFICATION_FORMAT = """{"tank": {"shape": "rectangular", "length": ..., "width": ..., "height": ...,
+ "density": ...}, "fills": [{"fill_depth": 0.05, "theta0": ..., "beta": ..., "n": ..., "delta1": ...}, ...]}"""
+
+
+@dataclass
+class ValidityResult:
+    """One map: its points (a pandas DataFrame), its summary, and what each fill ran."""
+
+    points: object
+    summary: dict
+    fills: list = field(default_factory=list)
+
+
+def _values(name: str, text_or_values) -> tuple:
+    if isinstance(text_or_values, str):
+        if not text_or_values.strip():
+            raise InputError(f"{name} is empty: give values 'v1,v2,...' or a range 'START:STOP:STEP'")
+        return parse_vary(f"axis={text_or_values}").values
+    values = tuple(float(v) for v in text_or_values)
+    if not values:
+        raise InputError(f"{name} is empty: give at least one value")
+    return values
+
+
+def load_identification(path, scenario: Scenario) -> dict:
+    """fill depth -> {theta0, beta, n, delta1} from an identification file (``IDENTIFICATION_FORMAT``), refused when
+    it describes another tank than ``scenario``'s."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except OSError as exc:
+        raise InputError(f"--identification {os.fspath(path)!r}: cannot read it: {exc.strerror or exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"--identification {os.fspath(path)!r}: not valid JSON: {exc}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("tank"), dict) or not isinstance(data.get("fills"), list):
+        raise InputError(f"--identification {os.fspath(path)!r}: expected {IDENTIFICATION_FORMAT}")
+    ours = scenario.tank["tables"]["tank"]
+    for key in ("shape", "length", "width", "height", "density"):
+        mine, theirs = ours.get(key, 1000.0 if key == "density" else None), data["tank"].get(key)
+        same = mine == theirs if isinstance(mine, str) else (
+            isinstance(theirs, (int, float)) and mine is not None and math.isclose(float(mine), float(theirs),
+                                                                                   rel_tol=1e-9))
+        if not same:
+            raise InputError(f"--identification {os.fspath(path)!r} is for another tank: its [tank] {key} is "
+                             f"{theirs!r}, the scenario's {mine!r}")
+    out = {}
+    for row in data["fills"]:
+        if not isinstance(row, dict) or "fill_depth" not in row:
+            raise InputError(f"--identification {os.fspath(path)!r}: every fill needs `fill_depth`, got {row!r}")
+        unknown = sorted(set(row) - {"fill_depth", "theta0", "beta", "n", "delta1", "note"})
+        if unknown:
+            raise InputError(f"--identification {os.fspath(path)!r}: unknown key {unknown[0]!r} (allowed: fill_depth, "
+                             "theta0, beta, n, delta1, note)")
+        out[float(row["fill_depth"])] = {k: v for k, v in row.items() if k in ("theta0", "beta", "n", "delta1")}
+    return out
+
+
+def _at_fill(scenario: Scenario, depth: float, overrides: dict | None = None) -> Scenario:
+    """``scenario`` with its tank filled to ``depth`` [m] and the model's values ``overrides`` (theta0 in [tank];
+    beta, n, delta1 in [rig])."""
+    tables = copy.deepcopy(scenario.tank["tables"])
+    tables["tank"].pop("fill_ratio", None)
+    tables["tank"]["fill_depth"] = depth
+    for key, value in (overrides or {}).items():
+        if key == "theta0":
+            tables["tank"]["theta0"] = value
+        else:
+            tables["rig"].pop({"beta": "b", "delta1": "d"}.get(key, ""), None)
+            tables["rig"][key] = value
+    try:
+        t = tank_tables(tables)
+    except ValueError as exc:
+        raise InputError(f"fill depth {depth!r} m: {exc}") from None
+    return scenario.replace(params=t.params, scale=t.scale, tank=t.summary())
+
+
+def _check_fill(scenario: Scenario, depth: float) -> None:
+    length = float(scenario.tank["tables"]["tank"]["length"])
+    if not (isinstance(depth, float) and math.isfinite(depth) and depth > 0):
+        raise InputError(f"--fill-depths: {depth!r} is not a depth > 0 m")
+    if depth / length > DEPTH_LIMIT:
+        raise InputError(f"--fill-depths: {depth:g} m is h/a = {depth / length:.4g} of the tank's length, beyond the "
+                         f"liquid engine's limit {DEPTH_LIMIT:g} (shallow water without dispersion; docs/liquid.md)")
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def point_errors(liquid, model, L: float, theta0_liquid: float, theta0_model: float):
+    """The per-point comparison of two joined point tables (pandas): amplitudes in SI, the errors and the regime."""
+    X_l = L * np.sin(theta0_liquid * liquid["x2_max"].to_numpy(float))
+    X_m = L * np.sin(theta0_model * model["x2_max"].to_numpy(float))
+    F_l, F_m = liquid["force_max"].to_numpy(float), model["force_max"].to_numpy(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        amp = np.abs(X_m - X_l) / X_l
+        force = np.abs(F_m - F_l) / F_l
+    phase = np.abs(_wrap(model["x2_phase"].to_numpy(float) - liquid["x2_phase"].to_numpy(float)))
+    regime = []
+    for _, row in liquid.iterrows():
+        if row.get("diverged", False):
+            regime.append("roof" if "roof" in str(row.get("error", "")) else "failed")
+        elif bool(row.get("bore", False)):
+            regime.append("bore")
+        elif float(row.get("eta_max_over_h", math.nan)) < LINEAR_ETA:
+            regime.append("linear")
+        else:
+            regime.append("nonlinear")
+    return X_l, X_m, F_l, F_m, amp, force, phase, regime
+
+
+def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "scipy", settle: int = 10,
+             measure: int = 4, identification=None, scheduler: str = "local", workers: int | None = None,
+             out: str | None = None, progress: bool = False) -> ValidityResult:
+    """The map (module docstring). ``scenario``: a scenario file or Scenario with [tank] (rectangular), [rig] and a
+    harmonic excitation; ``fill_depths`` [m], ``amplitudes`` (the excitation's amplitude, in its own units) and
+    ``omegas`` (its omega) as lists or 'v1,v2' / 'START:STOP:STEP' text. ``out``: the sweeps' chain files go to
+    OUT/fill-<depth>/<side>/ (a rerun reuses every finished chain) and the map's files to OUT."""
+    import pandas as pd  # noqa: PLC0415  (defers pandas: the map's tables)
+
+    if isinstance(scenario, (str, os.PathLike)):
+        scenario = load_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise InputError(f"`scenario` must be a Scenario or a scenario file, got {type(scenario).__name__}")
+    if scenario.tank is None or scenario.tank["tables"]["tank"]["shape"] != "rectangular":
+        raise InputError("validity needs a scenario with a rectangular [tank] and its [rig] (the liquid engine's tank)")
+    if getattr(scenario.liquid, "mounting", "rods") != "rods":
+        raise InputError("validity maps the tank on the rods: give [liquid] mounting = \"rods\" (the tank's steady "
+                         "amplitude is what it compares)")
+    if engine not in MODEL_ENGINES:
+        raise InputError(f"--engine must be one of {', '.join(MODEL_ENGINES)} (the model's engine), got {engine!r}")
+    fills = _values("--fill-depths", fill_depths)
+    amps = _values("--amplitudes", amplitudes)
+    oms = _values("--omega", omegas)
+    for d in fills:
+        _check_fill(scenario, d)
+    ident = load_identification(identification, scenario) if identification is not None else None
+    if ident is not None:
+        missing = [d for d in fills if not any(math.isclose(d, k, rel_tol=1e-9) for k in ident)]
+        if missing:
+            raise InputError(f"--identification {os.fspath(identification)!r} has no fill depth {missing[0]!r} m "
+                             f"(it has {sorted(ident)})")
+    omega_path = canonical_path(scenario, "excitation.omega")
+    amp_path = canonical_path(scenario, "excitation.amplitude")
+    vary = [Vary(omega_path, oms), Vary(amp_path, amps)]
+    rows, fill_info = [], []
+    L = scenario.physical.L
+    for depth in fills:
+        overrides = None if ident is None else next(v for k, v in ident.items() if math.isclose(depth, k, rel_tol=1e-9))
+        sc_liquid = _at_fill(scenario, depth)
+        sc_model = _at_fill(scenario, depth, overrides)
+        walls, tables = {}, {}
+        for side, sc, eng in (("liquid", sc_liquid, "shallow-water"), ("model", sc_model, engine)):
+            sub = None if out is None else os.path.join(out, f"fill-{depth:g}", side)
+            start = time.perf_counter()
+            res = sweep(sc, vary, engine=eng, settle=settle, measure=measure, scheduler=scheduler, workers=workers,
+                        out=sub, progress=progress, continuation=False)
+            walls[side] = time.perf_counter() - start
+            tables[side] = res.points
+        key = ["direction", omega_path, amp_path]
+        liq = tables["liquid"].set_index(key).sort_index()
+        mod = tables["model"].set_index(key).reindex(liq.index)
+        X_l, X_m, F_l, F_m, amp, force, phase, regime = point_errors(
+            liq.reset_index(), mod.reset_index(), L, sc_liquid.params.theta0, sc_model.params.theta0)
+        length = float(scenario.tank["tables"]["tank"]["length"])
+        omega1 = math.pi * math.sqrt(scenario.physical.g * depth) / length
+        idx = liq.index.to_frame(index=False)
+        for i in range(len(idx)):
+            rows.append({
+                "fill_depth": depth, "h_over_a": depth / length, "direction": idx["direction"][i],
+                "omega": float(idx[omega_path][i]), "amplitude": float(idx[amp_path][i]),
+                "omega_over_omega_slosh": float(idx[omega_path][i]) / omega1 if scenario.excitation.terms()[0].kind
+                == "physical" else math.nan,
+                "X_liquid_m": float(X_l[i]), "X_model_m": float(X_m[i]), "force_liquid_N": float(F_l[i]),
+                "force_model_N": float(F_m[i]), "phase_liquid": float(liq["x2_phase"].iloc[i]),
+                "phase_model": float(mod["x2_phase"].iloc[i]), "amplitude_error": float(amp[i]),
+                "force_error": float(force[i]), "phase_error_rad": float(phase[i]), "regime": regime[i],
+                "eta_max_over_h": float(liq["eta_max_over_h"].iloc[i]),
+                **{f"holds_{int(round(lev * 100))}": bool(max(amp[i], force[i]) <= lev) for lev in LEVELS},
+            })
+        fill_info.append({"fill_depth": depth, "h_over_a": depth / length,
+                          "model": {k: getattr(sc_model.params, k) for k in ("theta0", "beta", "n", "delta1", "lam",
+                                                                             "mu", "nu")},
+                          "model_source": "identification file" if overrides is not None else "the tank's pendulum",
+                          "wall_s": walls, "points": len(idx)})
+    df = pd.DataFrame(rows)
+    summary = _summary(df, fill_info, scenario, engine, settle, measure)
+    return ValidityResult(points=df, summary=summary, fills=fill_info)
+
+
+def _summary(df, fills, scenario, engine, settle, measure) -> dict:
+    per_fill = []
+    for f in fills:
+        sub = df[(df["fill_depth"] == f["fill_depth"]) & df["regime"].isin(["linear", "nonlinear", "bore"])]
+        row = dict(f)
+        row["compared"] = int(len(sub))
+        for lev in LEVELS:
+            k = f"holds_{int(round(lev * 100))}"
+            row[f"fraction_{k}"] = float(sub[k].mean()) if len(sub) else math.nan
+        counts = df[df["fill_depth"] == f["fill_depth"]]["regime"].value_counts()
+        row["regimes"] = {r: int(n) for r, n in counts.items()}
+        row["max_amplitude_error"] = float(sub["amplitude_error"].max()) if len(sub) else math.nan
+        row["median_amplitude_error"] = float(sub["amplitude_error"].median()) if len(sub) else math.nan
+        per_fill.append(row)
+    return {"scenario": scenario.name, "model_engine": engine, "settle_periods": settle, "measure_periods": measure,
+            "points": int(len(df)), "levels": list(LEVELS), "fills": per_fill,
+            "wall_s": {"liquid": sum(f["wall_s"]["liquid"] for f in fills),
+                       "model": sum(f["wall_s"]["model"] for f in fills)}}
