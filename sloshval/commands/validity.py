@@ -32,6 +32,9 @@ def register(subparsers) -> None:
     p.add_argument("--omega", required=True, metavar="START:STOP:STEP",
                    help="the excitation's frequency (rad/s for an excitation in physical units), swept up and down")
     p.add_argument("--engine", default="scipy", help=f"the model's engine: {', '.join(MODEL_ENGINES)} (default scipy)")
+    p.add_argument("--reference", default="shallow-water",
+                   help="the side the model is held to (default the liquid, shallow-water); a pendulum engine there "
+                        "maps the model against itself, a check of the map")
     p.add_argument("--identification", metavar="FILE",
                    help="the model per fill (theta0, beta, n, delta1) from a JSON file; default: the tank's pendulum")
     p.add_argument("--settle", default="10", help="forcing periods settled at each point (default 10)")
@@ -67,7 +70,8 @@ def handle(args) -> int:
         prepare_dir(args.out)
     result = validity_map(args.scenario, args.fill_depths, args.amplitudes, args.omega, engine=args.engine,
                           settle=settle, measure=measure, identification=args.identification, scheduler=scheduler,
-                          workers=workers, out=args.out, progress=not args.quiet and not args.json)
+                          workers=workers, out=args.out, progress=not args.quiet and not args.json,
+                          reference=args.reference)
     files = write_validity(result, args.out) if args.out else []
     summary = dict(result.summary, files=files)
     emit(args, summary, _text(summary))

@@ -87,7 +87,8 @@ def load_identification(path, scenario: Scenario) -> dict:
         raise InputError(f"--identification {os.fspath(path)!r}: expected {IDENTIFICATION_FORMAT}")
     ours = scenario.tank["tables"]["tank"]
     for key in ("shape", "length", "width", "height", "density"):
-        mine, theirs = ours.get(key, 1000.0 if key == "density" else None), data["tank"].get(key)
+        default = 1000.0 if key == "density" else None  # water, as the [tank] table's own default
+        mine, theirs = ours.get(key, default), data["tank"].get(key, default)
         same = mine == theirs if isinstance(mine, str) else (
             isinstance(theirs, (int, float)) and mine is not None and math.isclose(float(mine), float(theirs),
                                                                                    rel_tol=1e-9))
@@ -149,7 +150,9 @@ def point_errors(liquid, model, L: float, theta0_liquid: float, theta0_model: fl
     phase = np.abs(_wrap(model["x2_phase"].to_numpy(float) - liquid["x2_phase"].to_numpy(float)))
     regime = []
     for _, row in liquid.iterrows():
-        if row.get("diverged", False):
+        if "eta_max_over_h" not in row:  # a pendulum engine as the reference: no liquid, no regime of its own
+            regime.append("pendulum")
+        elif row.get("diverged", False):
             regime.append("roof" if "roof" in str(row.get("error", "")) else "failed")
         elif bool(row.get("bore", False)):
             regime.append("bore")
@@ -161,12 +164,14 @@ def point_errors(liquid, model, L: float, theta0_liquid: float, theta0_model: fl
 
 
 def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "scipy", settle: int = 10,
-             measure: int = 4, identification=None, scheduler: str = "local", workers: int | None = None,
-             out: str | None = None, progress: bool = False) -> ValidityResult:
+                 measure: int = 4, identification=None, scheduler: str = "local", workers: int | None = None,
+                 out: str | None = None, progress: bool = False, reference: str = "shallow-water") -> ValidityResult:
     """The map (module docstring). ``scenario``: a scenario file or Scenario with [tank] (rectangular), [rig] and a
     harmonic excitation; ``fill_depths`` [m], ``amplitudes`` (the excitation's amplitude, in its own units) and
     ``omegas`` (its omega) as lists or 'v1,v2' / 'START:STOP:STEP' text. ``out``: the sweeps' chain files go to
-    OUT/fill-<depth>/<side>/ (a rerun reuses every finished chain) and the map's files to OUT."""
+    OUT/fill-<depth>/<side>/ (a rerun reuses every finished chain) and the map's files to OUT. ``reference``: the
+    side the model is held to, the liquid engine; a pendulum engine there maps the model against itself (the
+    engines' accuracy: a check of the map, not of the model)."""
     import pandas as pd  # noqa: PLC0415  (defers pandas: the map's tables)
 
     if isinstance(scenario, (str, os.PathLike)):
@@ -180,6 +185,8 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
                          "amplitude is what it compares)")
     if engine not in MODEL_ENGINES:
         raise InputError(f"--engine must be one of {', '.join(MODEL_ENGINES)} (the model's engine), got {engine!r}")
+    if reference not in ("shallow-water", *MODEL_ENGINES):
+        raise InputError(f"--reference must be shallow-water or one of {', '.join(MODEL_ENGINES)}, got {reference!r}")
     fills = _values("--fill-depths", fill_depths)
     amps = _values("--amplitudes", amplitudes)
     oms = _values("--omega", omegas)
@@ -200,14 +207,15 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
         overrides = None if ident is None else next(v for k, v in ident.items() if math.isclose(depth, k, rel_tol=1e-9))
         sc_liquid = _at_fill(scenario, depth)
         sc_model = _at_fill(scenario, depth, overrides)
-        walls, tables = {}, {}
-        for side, sc, eng in (("liquid", sc_liquid, "shallow-water"), ("model", sc_model, engine)):
+        walls, tables, reused = {}, {}, {}
+        for side, sc, eng in (("liquid", sc_liquid, reference), ("model", sc_model, engine)):
             sub = None if out is None else os.path.join(out, f"fill-{depth:g}", side)
             start = time.perf_counter()
             res = sweep(sc, vary, engine=eng, settle=settle, measure=measure, scheduler=scheduler, workers=workers,
                         out=sub, progress=progress, continuation=False)
             walls[side] = time.perf_counter() - start
             tables[side] = res.points
+            reused[side] = {"reused": res.summary.get("reused_chains"), "computed": res.summary.get("computed_chains")}
         key = ["direction", omega_path, amp_path]
         liq = tables["liquid"].set_index(key).sort_index()
         mod = tables["model"].set_index(key).reindex(liq.index)
@@ -226,23 +234,24 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
                 "force_model_N": float(F_m[i]), "phase_liquid": float(liq["x2_phase"].iloc[i]),
                 "phase_model": float(mod["x2_phase"].iloc[i]), "amplitude_error": float(amp[i]),
                 "force_error": float(force[i]), "phase_error_rad": float(phase[i]), "regime": regime[i],
-                "eta_max_over_h": float(liq["eta_max_over_h"].iloc[i]),
+                "eta_max_over_h": float(liq["eta_max_over_h"].iloc[i]) if "eta_max_over_h" in liq else math.nan,
                 **{f"holds_{int(round(lev * 100))}": bool(max(amp[i], force[i]) <= lev) for lev in LEVELS},
             })
         fill_info.append({"fill_depth": depth, "h_over_a": depth / length,
                           "model": {k: getattr(sc_model.params, k) for k in ("theta0", "beta", "n", "delta1", "lam",
                                                                              "mu", "nu")},
                           "model_source": "identification file" if overrides is not None else "the tank's pendulum",
-                          "wall_s": walls, "points": len(idx)})
+                          "wall_s": walls, "chains": reused, "points": len(idx)})
     df = pd.DataFrame(rows)
-    summary = _summary(df, fill_info, scenario, engine, settle, measure)
+    summary = _summary(df, fill_info, scenario, engine, reference, settle, measure)
     return ValidityResult(points=df, summary=summary, fills=fill_info)
 
 
-def _summary(df, fills, scenario, engine, settle, measure) -> dict:
+def _summary(df, fills, scenario, engine, reference, settle, measure) -> dict:
     per_fill = []
     for f in fills:
-        sub = df[(df["fill_depth"] == f["fill_depth"]) & df["regime"].isin(["linear", "nonlinear", "bore"])]
+        sub = df[(df["fill_depth"] == f["fill_depth"]) & df["regime"].isin(["linear", "nonlinear", "bore",
+                                                                              "pendulum"])]
         row = dict(f)
         row["compared"] = int(len(sub))
         for lev in LEVELS:
@@ -252,8 +261,11 @@ def _summary(df, fills, scenario, engine, settle, measure) -> dict:
         row["regimes"] = {r: int(n) for r, n in counts.items()}
         row["max_amplitude_error"] = float(sub["amplitude_error"].max()) if len(sub) else math.nan
         row["median_amplitude_error"] = float(sub["amplitude_error"].median()) if len(sub) else math.nan
+        row["max_force_error"] = float(sub["force_error"].max()) if len(sub) else math.nan
+        row["max_phase_error_rad"] = float(sub["phase_error_rad"].max()) if len(sub) else math.nan
         per_fill.append(row)
-    return {"scenario": scenario.name, "model_engine": engine, "settle_periods": settle, "measure_periods": measure,
+    return {"scenario": scenario.name, "model_engine": engine, "reference_engine": reference,
+            "settle_periods": settle, "measure_periods": measure,
             "points": int(len(df)), "levels": list(LEVELS), "fills": per_fill,
             "wall_s": {"liquid": sum(f["wall_s"]["liquid"] for f in fills),
                        "model": sum(f["wall_s"]["model"] for f in fills)}}

@@ -450,3 +450,35 @@ register(Case(
            "up by a step or more): hardening must show as a shift the sweep resolves",
     run=_hardening, quick=False, seconds=10,
 ))
+
+
+# ------------------------------------------------------------------------------------ the map against itself
+def _map_against_itself(quick: bool) -> Measurement:
+    from sloshval.core.resources import model_file  # noqa: PLC0415  (kept beside its one use)
+    from sloshval.validity.core import validity_map  # noqa: PLC0415  (the map loads the sweep machinery)
+
+    res = validity_map(model_file("scenarios", "validity-shallow-tank.toml"), [H], [0.03], [1.4, 1.7, 2.0],
+                       engine="scipy", reference="mujoco-tree", settle=4, measure=2, workers=1)
+    df = res.points
+    worst = {k: float(df[k].max()) for k in ("amplitude_error", "force_error", "phase_error_rad")}
+    checks = (Check("max force error", worst["force_error"], 1e-5, "the force comes from second differences of the "
+                    "positions, which divide the engines' 1e-9 disagreement by the squared sample interval"),
+              Check("max phase error [rad]", worst["phase_error_rad"], 1e-6, "the phase of a first harmonic carries "
+                    "the engines' disagreement unamplified"))
+    return Measurement(measured=worst["amplitude_error"], expected=0.0, error=worst["amplitude_error"], checks=checks,
+                       details={**worst, "points": int(len(df))})
+
+
+register(Case(
+    id="validity.model-against-itself", figure="validity: the map's own check",
+    title="the validity map of the pendulum model against itself (MuJoCo's tree rig as the reference, scipy as the "
+          "model) is zero to the engines' accuracy",
+    engines=("mujoco-tree", "scipy"),
+    quantity="the largest relative amplitude error of sloshval validity's map, h = 0.05 m, amplitude 0.03 m/s^2, "
+             "omega 1.4, 1.7, 2.0 rad/s up and down (4 settling, 2 measured periods)",
+    tolerance=1e-6,
+    reason="the two engines solve the same equations (RK4 at the rig's default step, DOP853 at the scenario's rtol): "
+           "they agree to some 1e-9 in x, measured 2e-10 in the amplitudes; anything near 1e-6 would be the map's "
+           "own bookkeeping (a point joined to the wrong one, a scale applied twice)",
+    run=_map_against_itself, quick=False, slow=True, seconds=40,
+))

@@ -1,0 +1,92 @@
+"""`sloshval validity`: the map's files, its resumption, and its refusals."""
+
+import json
+import os
+
+import pandas as pd
+import pytest
+
+from sloshval.core.errors import InputError
+from sloshval.validity.core import load_identification, validity_map
+from tests.conftest import SCENARIOS
+
+SCENARIO = os.path.join(SCENARIOS, "validity-shallow-tank.toml")
+
+
+@pytest.fixture
+def small(tmp_path):
+    """The shipped map scenario on 40 cells (a test's grid: the map's bookkeeping, not the liquid's accuracy)."""
+    text = open(SCENARIO).read().replace("cells = 100", "cells = 40")
+    path = tmp_path / "small.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_map_writes_its_files_and_resumes(cli, small, tmp_path):
+    out = tmp_path / "map"
+    args = ["validity", small, "--fill-depths", "0.05", "--amplitudes", "0.02", "--omega", "1.5,1.9", "--settle", "2",
+            "--measure", "2", "--workers", "1", "--out", str(out), "--json", "--quiet"]
+    code, stdout, stderr = cli(args)
+    assert code == 0, stderr
+    first = json.loads(stdout)
+    names = sorted(os.listdir(out))
+    for name in ("validity.parquet", "validity.json", "map-fill-0.05.png", "curves-fill-0.05.png", "fill-0.05"):
+        assert name in names
+    df = pd.read_parquet(out / "validity.parquet")
+    assert len(df) == 4 and set(df["direction"]) == {"up", "down"}  # 2 frequencies, up and down
+    assert df["X_liquid_m"].gt(0).all() and df["force_liquid_N"].gt(0).all()
+    assert set(df["regime"]) <= {"linear", "nonlinear", "bore"}
+    assert {"amplitude_error", "force_error", "phase_error_rad", "holds_10", "holds_25"} <= set(df.columns)
+    assert first["fills"][0]["chains"]["liquid"]["computed"] == 2
+    # the same command again reuses every chain (resumable in --out) and gives the same map
+    code, stdout, _ = cli(args)
+    again = json.loads(stdout)
+    assert again["fills"][0]["chains"]["liquid"] == {"reused": 2, "computed": 0}
+    assert again["fills"][0]["chains"]["model"] == {"reused": 2, "computed": 0}
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "validity.parquet"), df)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"fill_depths": [0.2]}, r"--fill-depths: 0\.2 m is h/a = 0\.2 of the tank's length, beyond the liquid engine's "
+                             r"limit 0\.15"),
+    ({"amplitudes": ""}, r"--amplitudes is empty"),
+    ({"amplitudes": []}, r"--amplitudes is empty"),
+    ({"omegas": "  "}, r"--omega is empty"),
+    ({"engine": "shallow-water"}, r"--engine must be one of scipy"),
+    ({"fill_depths": [-0.01]}, r"--fill-depths: -0\.01 is not a depth > 0 m"),
+])
+def test_bad_map_input_is_one_line(kwargs, match):
+    args = {"scenario": SCENARIO, "fill_depths": [0.05], "amplitudes": [0.02], "omegas": [1.5]}
+    args.update(kwargs)
+    with pytest.raises(InputError, match=match) as info:
+        validity_map(args.pop("scenario"), args.pop("fill_depths"), args.pop("amplitudes"), args.pop("omegas"), **args)
+    assert "\n" not in str(info.value)
+
+
+def test_identification_for_another_tank_is_refused(tmp_path):
+    from sloshval.inputs.scenario import load_scenario
+
+    path = tmp_path / "id.json"
+    path.write_text(json.dumps({"tank": {"shape": "rectangular", "length": 2.0, "width": 1.0, "height": 0.2,
+                                         "density": 1000.0},
+                                "fills": [{"fill_depth": 0.05, "theta0": 0.3}]}))
+    with pytest.raises(InputError, match=r"is for another tank: its \[tank\] length is 2\.0, the scenario's 1\.0"):
+        load_identification(path, load_scenario(SCENARIO))
+
+
+def test_identification_is_applied_per_fill(tmp_path):
+    from sloshval.inputs.scenario import load_scenario
+    from sloshval.validity.core import _at_fill
+
+    sc = load_scenario(SCENARIO)
+    path = tmp_path / "id.json"
+    path.write_text(json.dumps({"tank": {"shape": "rectangular", "length": 1.0, "width": 1.0, "height": 0.2},
+                                "fills": [{"fill_depth": 0.05, "theta0": 0.3, "beta": 2.0, "n": 4, "delta1": 0.1}]}))
+    ident = load_identification(path, sc)
+    model = _at_fill(sc, 0.05, ident[0.05])
+    p = model.params
+    assert (p.theta0, p.beta, p.n, p.delta1) == (0.3, 2.0, 4, 0.1)
+    # the tank's pendulum (m, l) is unchanged by the identification of the wall law
+    assert p.lam == pytest.approx(_at_fill(sc, 0.05).params.lam)
+    with pytest.raises(InputError, match="has no fill depth 0.06"):
+        validity_map(sc, [0.06], [0.02], [1.5], identification=path)
