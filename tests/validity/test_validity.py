@@ -85,7 +85,8 @@ def test_identification_is_applied_per_fill(tmp_path):
     ident = load_identification(path, sc)
     model = _at_fill(sc, 0.05, ident[0.05])
     p = model.params
-    assert (p.theta0, p.beta, p.n, p.delta1) == (0.3, 2.0, 4, 0.1)
+    # delta1 goes through d = 2 delta1 L m g/omega_l and back: rounding
+    assert (p.theta0, p.beta, p.n) == (0.3, 2.0, 4) and p.delta1 == pytest.approx(0.1, rel=1e-14)
     # the tank's pendulum (m, l) is unchanged by the identification of the wall law
     assert p.lam == pytest.approx(_at_fill(sc, 0.05).params.lam)
     with pytest.raises(InputError, match="has no fill depth 0.06"):
