@@ -7,7 +7,9 @@ its --out files and reuse, its process pool or Dask scheduler):
 * the liquid: the engine ``shallow-water`` (the liquid, the tank and the rods, nothing of the pendulum);
 * the model: a pendulum engine (``scipy`` by default) with the tank's pendulum at that fill (m, l and theta0
   of the tank table, the wall law and damping of [rig]) or with an identification from a file (theta0, beta,
-  n, delta1 per fill: ``IDENTIFICATION_FORMAT``).
+  n, delta1 per fill: ``IDENTIFICATION_FORMAT``);
+* the linear equivalent model: the same pendulum without its walls (beta = 0), a third sweep, so that what the
+  wall term adds is measured, not assumed.
 
 Each point of each sweep reports, over its measured window (whole forcing periods, after the settling ones):
 the tank's largest |x2| (in SI: X = L sin(theta0 x2), each side with its own theta0), the phase of x2's first
@@ -165,13 +167,15 @@ def point_errors(liquid, model, L: float, theta0_liquid: float, theta0_model: fl
 
 def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "scipy", settle: int = 10,
                  measure: int = 4, identification=None, scheduler: str = "local", workers: int | None = None,
-                 out: str | None = None, progress: bool = False, reference: str = "shallow-water") -> ValidityResult:
+                 out: str | None = None, progress: bool = False, reference: str = "shallow-water",
+                 linear: bool = True) -> ValidityResult:
     """The map (module docstring). ``scenario``: a scenario file or Scenario with [tank] (rectangular), [rig] and a
     harmonic excitation; ``fill_depths`` [m], ``amplitudes`` (the excitation's amplitude, in its own units) and
     ``omegas`` (its omega) as lists or 'v1,v2' / 'START:STOP:STEP' text. ``out``: the sweeps' chain files go to
     OUT/fill-<depth>/<side>/ (a rerun reuses every finished chain) and the map's files to OUT. ``reference``: the
     side the model is held to, the liquid engine; a pendulum engine there maps the model against itself (the
-    engines' accuracy: a check of the map, not of the model)."""
+    engines' accuracy: a check of the map, not of the model). ``linear``: also hold the linear equivalent model (the
+    same pendulum without walls, beta = 0) to the reference, so the value of the wall term shows."""
     import pandas as pd  # noqa: PLC0415  (defers pandas: the map's tables)
 
     if isinstance(scenario, (str, os.PathLike)):
@@ -207,8 +211,13 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
         overrides = None if ident is None else next(v for k, v in ident.items() if math.isclose(depth, k, rel_tol=1e-9))
         sc_liquid = _at_fill(scenario, depth)
         sc_model = _at_fill(scenario, depth, overrides)
+        # the linear equivalent model: the same pendulum (m, l, damping) without walls, beta = 0
+        sc_linear = _at_fill(scenario, depth, {**(overrides or {}), "beta": 0.0})
         walls, tables, reused = {}, {}, {}
-        for side, sc, eng in (("liquid", sc_liquid, reference), ("model", sc_model, engine)):
+        sides = [("liquid", sc_liquid, reference), ("model", sc_model, engine)]
+        if linear:
+            sides.append(("linear", sc_linear, engine))
+        for side, sc, eng in sides:
             sub = None if out is None else os.path.join(out, f"fill-{depth:g}", side)
             start = time.perf_counter()
             res = sweep(sc, vary, engine=eng, settle=settle, measure=measure, scheduler=scheduler, workers=workers,
@@ -221,6 +230,10 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
         mod = tables["model"].set_index(key).reindex(liq.index)
         X_l, X_m, F_l, F_m, amp, force, phase, regime = point_errors(
             liq.reset_index(), mod.reset_index(), L, sc_liquid.params.theta0, sc_model.params.theta0)
+        if linear:
+            lin = tables["linear"].set_index(key).reindex(liq.index)
+            _, X_n, _, F_n, amp_n, force_n, phase_n, _ = point_errors(
+                liq.reset_index(), lin.reset_index(), L, sc_liquid.params.theta0, sc_linear.params.theta0)
         length = float(scenario.tank["tables"]["tank"]["length"])
         omega1 = math.pi * math.sqrt(scenario.physical.g * depth) / length
         idx = liq.index.to_frame(index=False)
@@ -236,6 +249,11 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
                 "force_error": float(force[i]), "phase_error_rad": float(phase[i]), "regime": regime[i],
                 "eta_max_over_h": float(liq["eta_max_over_h"].iloc[i]) if "eta_max_over_h" in liq else math.nan,
                 **{f"holds_{int(round(lev * 100))}": bool(max(amp[i], force[i]) <= lev) for lev in LEVELS},
+                **({"X_linear_m": float(X_n[i]), "force_linear_N": float(F_n[i]),
+                    "amplitude_error_linear": float(amp_n[i]), "force_error_linear": float(force_n[i]),
+                    "phase_error_linear_rad": float(phase_n[i]),
+                    **{f"linear_holds_{int(round(lev * 100))}": bool(max(amp_n[i], force_n[i]) <= lev)
+                       for lev in LEVELS}} if linear else {}),
             })
         fill_info.append({"fill_depth": depth, "h_over_a": depth / length,
                           "model": {k: getattr(sc_model.params, k) for k in ("theta0", "beta", "n", "delta1", "lam",
@@ -255,17 +273,21 @@ def _summary(df, fills, scenario, engine, reference, settle, measure) -> dict:
         row = dict(f)
         row["compared"] = int(len(sub))
         for lev in LEVELS:
-            k = f"holds_{int(round(lev * 100))}"
-            row[f"fraction_{k}"] = float(sub[k].mean()) if len(sub) else math.nan
+            for prefix in ("", "linear_"):
+                k = f"{prefix}holds_{int(round(lev * 100))}"
+                if k in sub:
+                    row[f"fraction_{k}"] = float(sub[k].mean()) if len(sub) else math.nan
         counts = df[df["fill_depth"] == f["fill_depth"]]["regime"].value_counts()
         row["regimes"] = {r: int(n) for r, n in counts.items()}
         row["max_amplitude_error"] = float(sub["amplitude_error"].max()) if len(sub) else math.nan
         row["median_amplitude_error"] = float(sub["amplitude_error"].median()) if len(sub) else math.nan
         row["max_force_error"] = float(sub["force_error"].max()) if len(sub) else math.nan
         row["max_phase_error_rad"] = float(sub["phase_error_rad"].max()) if len(sub) else math.nan
+        if "amplitude_error_linear" in sub:
+            row["median_amplitude_error_linear"] = float(sub["amplitude_error_linear"].median()) if len(sub) \
+                else math.nan
         per_fill.append(row)
     return {"scenario": scenario.name, "model_engine": engine, "reference_engine": reference,
             "settle_periods": settle, "measure_periods": measure,
             "points": int(len(df)), "levels": list(LEVELS), "fills": per_fill,
-            "wall_s": {"liquid": sum(f["wall_s"]["liquid"] for f in fills),
-                       "model": sum(f["wall_s"]["model"] for f in fills)}}
+            "wall_s": {side: sum(f["wall_s"].get(side, 0.0) for f in fills) for side in ("liquid", "model", "linear")}}

@@ -74,8 +74,8 @@ def map_figure(df, depth: float) -> bytes:
 
 
 def curves_figure(df, depth: float) -> bytes:
-    """The tank's steady amplitude against frequency, liquid (solid) and model (dashed), per amplitude and
-    direction (up: circles, down: triangles)."""
+    """The tank's steady amplitude against frequency, liquid (solid), model (dashed) and the linear equivalent model
+    (dotted), per amplitude and direction (up: circles, down: triangles)."""
     import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
@@ -94,9 +94,13 @@ def curves_figure(df, depth: float) -> bytes:
                     label=f"liquid, amplitude {amp:g}" if d == "up" else None)
             ax.plot(s["omega"], s["X_model_m"] * 1e3, "--" + marker, color=c, ms=3, mfc="none",
                     label=f"model, amplitude {amp:g}" if d == "up" else None)
+            if "X_linear_m" in s:
+                ax.plot(s["omega"], s["X_linear_m"] * 1e3, ":", color=c, lw=1.0,
+                        label=f"linear model, amplitude {amp:g}" if d == "up" else None)
     ax.set_xlabel("excitation omega [rad/s]")
     ax.set_ylabel("tank's steady amplitude max |X| [mm]")
-    ax.set_title(f"h = {depth:g} m: liquid (solid) and pendulum model (dashed); sweep up o, down v")
+    ax.set_title(f"h = {depth:g} m: liquid (solid), pendulum model (dashed), without walls (dotted); up o, down v",
+                 fontsize=9)
     ax.legend(fontsize=7, ncol=2)
     return _png(fig)
 
