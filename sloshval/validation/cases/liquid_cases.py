@@ -170,6 +170,21 @@ def _conservation(quick: bool) -> Measurement:
     p_scale = float(np.max(np.abs(c["momentum"])))
     momentum = float(np.max(np.abs(p_total - p_total[0])) / p_scale)
     mass = float(np.max(np.abs(c["mass"] - c["mass"][0])) / c["mass"][0])
+    # (1b) the same free tank on a spring and a damper (K_x = k/L^2 = 484 N/m, C_x = 10 N s/m), the field
+    # F_x = 0.02 m/s^2 cos(1.6 t) on tank and liquid: the momentum changes by their impulses alone
+    from scipy.integrate import cumulative_simpson  # noqa: PLC0415  (defers scipy: this check alone uses it)
+
+    tank = _tank(200)
+    tank.state.q[0] = H + 0.01 * np.cos(math.pi * tank.x / A)
+    kx, cx = 484.0, 10.0
+    s2 = integrate(tank, Rods(M_EMPTY, FREE_ROD, kx * FREE_ROD**2, cx * FREE_ROD**2, G,
+                              field=lambda t: (0.02 * math.cos(1.6 * t), 0.0)),
+                   np.arange(0.0, 10.0 + 1e-9, 0.005), height=HEIGHT)
+    c2 = s2.columns
+    p2 = (M_EMPTY + M_LIQ) * c2["X_dot"] + c2["momentum"]
+    push = -kx * c2["X"] - cx * c2["X_dot"] + (M_EMPTY + M_LIQ) * 0.02 * np.cos(1.6 * c2["t"])
+    balance = float(np.max(np.abs(p2 - p2[0] - cumulative_simpson(push, x=c2["t"], initial=0.0)))
+                    / np.max(np.abs(p2)))
     # (2) the energy of tank and liquid on the rods without damping or excitation: no rise, the loss measured
     rises, losses = {}, {}
     for cells in (200, 400):
@@ -184,6 +199,9 @@ def _conservation(quick: bool) -> Measurement:
         Check("free tank: change of tank + liquid momentum / max liquid momentum", momentum, 1e-9,
               "the wall impulse the tank takes is the solver's own wall flux, so over a step tank and liquid exchange "
               "equal and opposite impulses; rounding and the 1e12 m rods' restoring force (1e-11) remain"),
+        Check("spring, damper and field: momentum change minus their impulses / max momentum", balance, 2e-5,
+              "the impulses are integrated by Simpson's rule over the 5 ms samples (the force is smooth: error "
+              "O(dt^4)) and the splitting's O(dt^2) remains: measured 4.6e-6"),
         Check("energy rise above its running minimum / E(0), 400 cells", rise, 3e-5, "no input and no damping: the "
               "exact energy can only fall; the energy of the cell averages is not an invariant of the scheme and "
               "swings by O(dx^2) as energy moves between modes (measured 4.4e-5 at 200 cells, 1.2e-5 at 400)"),
@@ -191,7 +209,8 @@ def _conservation(quick: bool) -> Measurement:
               "grid at second order (ratio 4); a real energy gain would not", relation=">="),
     )
     return Measurement(measured=[mass, momentum, rise], expected=0.0, error=max(mass, momentum), checks=checks,
-                       details={"mass_drift": mass, "momentum_drift": momentum, "energy_rise": rises,
+                       details={"mass_drift": mass, "momentum_drift": momentum, "momentum_balance": balance,
+                                "energy_rise": rises,
                                 "energy_loss_40s": losses, "numerical_dissipation_per_s": loss / 40.0})
 
 
