@@ -45,7 +45,8 @@ def map_figure(df, depth: float) -> bytes:
 
     sub = df[df["fill_depth"] == depth]
     dirs = [d for d in ("up", "down") if d in set(sub["direction"])] or sorted(set(sub["direction"]))
-    fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(dirs), figsize=(5.5 * len(dirs), 4.8), squeeze=False,
+                             constrained_layout=True)
     cmap = ListedColormap(["#1a9850", "#91cf60", "#fee08b", "#fc8d59", "#d73027"])
     norm = BoundaryNorm([0, 0.05, 0.10, 0.25, 0.5, 1e9], cmap.N)
     oms = np.sort(sub["omega"].unique())
