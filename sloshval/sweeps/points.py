@@ -83,7 +83,7 @@ def liquid_force(job: PointJob, x: np.ndarray) -> np.ndarray | None:
     pendulum's m l sin(theta), for the liquid engine the definition of its equivalent angle). Second differences
     of the samples (interior points, O(dt^2))."""
     sc = job.scenario
-    if sc.tank is None or x.shape[0] < 3:
+    if getattr(sc, "tank", None) is None or x.shape[0] < 3:
         return None
     p = sc.physical
     m_liq = float(sc.tank["model"]["m_liquid"])
