@@ -14,6 +14,7 @@ Only the command asked for is imported: ``sloshval --help`` lists the commands f
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
@@ -110,14 +111,99 @@ def warning_line(command: str, message: warnings.WarningMessage) -> str:
 
 
 def _print_warnings(command: str, caught: list) -> None:
+    say = _common().say
     lines = list(dict.fromkeys(warning_line(command, w) for w in caught))
     for line in lines[:MAX_WARNING_LINES]:
-        print(line, file=sys.stderr)
+        say(line)
     if len(lines) > MAX_WARNING_LINES:
-        print(f"sloshval {command}: warning: {len(lines) - MAX_WARNING_LINES} more different warnings", file=sys.stderr)
+        say(f"sloshval {command}: warning: {len(lines) - MAX_WARNING_LINES} more different warnings")
+
+
+def _standard_streams() -> bool:
+    """Before anything is opened: a closed stdin, stdout or stderr (``>&-``) gets /dev/null on its file
+    descriptor, so that no file the command opens takes its number (an error line written into an output
+    file); a closed stderr then swallows the messages, the exit status still tells. Returns whether
+    stdout was closed. Both streams escape what their encoding cannot show (``PYTHONIOENCODING=ascii``)."""
+    closed = set()
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            closed.add(fd)
+            os.open(os.devnull, os.O_RDWR)  # the lowest free number: this one
+    if sys.stderr is None or 2 in closed:
+        sys.stderr = open(os.devnull, "w")
+    if sys.stdout is None or 1 in closed:
+        sys.stdout = open(os.devnull, "w")
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):
+            pass
+    return 1 in closed
+
+
+def _quiet_stdout() -> None:
+    """After stdout failed (a reader gone, a full device): /dev/null on it, so that Python's own flush at
+    exit neither fails nor prints."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        sys.stdout = open(os.devnull, "w")
+
+
+@contextlib.contextmanager
+def _stdout_for_json():
+    """With --json, stdout holds exactly one JSON document: while the command runs, sys.stdout and the
+    process's fd 1 (which worker processes and C libraries inherit) point at stderr, and the result is
+    written to the real stdout through ``_common.result_stream``. A user's python excitation that prints,
+    a library's message, a worker's output: on stderr."""
+    common = _common()
+    real = sys.stdout
+    try:
+        fd, err_fd = real.fileno(), sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = err_fd = None
+    saved = None
+    result = real
+    try:
+        if fd is not None and err_fd is not None and fd != err_fd:
+            real.flush()
+            saved = os.dup(fd)
+            result = open(saved, "w", encoding=real.encoding or "utf-8", errors="backslashreplace",
+                          closefd=False)
+            os.dup2(err_fd, fd)
+    except OSError:
+        saved, result = None, real
+    common.set_result_stream(result)
+    sys.stdout = sys.stderr
+    try:
+        yield
+    finally:
+        sys.stdout = real
+        common.set_result_stream(None)
+        if saved is not None:
+            with contextlib.suppress(Exception):
+                result.close()  # flushed after each write already; a failed one is not tried again
+            os.dup2(saved, fd)
+            os.close(saved)
+
+
+_MUJOCO_GL = ("", "enable", "enabled", "on", "true", "1", "glfw", "glx", "egl", "osmesa", "disable", "disabled",
+              "off", "false", "0")
+
+
+def _check_environment() -> None:
+    """The environment MuJoCo reads at import: a value it refuses is one line now, not a traceback later."""
+    value = os.environ.get("MUJOCO_GL")
+    if value is not None and value.lower().strip() not in _MUJOCO_GL and sys.platform.startswith("linux"):
+        raise _common().CommandError(
+            f"the environment variable MUJOCO_GL={value!r} is not one MuJoCo accepts (egl, osmesa, glfw, glx, "
+            f"disable, or unset): MuJoCo would not import", field="MUJOCO_GL", value=value)
 
 
 def main(argv=None) -> int:
+    stdout_closed = _standard_streams()
     argv = sys.argv[1:] if argv is None else list(argv)
     chosen = _command_name(argv)
     parser = build_parser(chosen if chosen in command_names() else "")
@@ -130,21 +216,34 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return 2
     json_errors = bool(getattr(args, "json", False))
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            code = int(args.func(args) or 0)
-        _print_warnings(args.command, caught)
-        return code
-    except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as a Unix filter does
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
-    except (ValueError, OSError, ArithmeticError, MemoryError, _common().CommandError) as exc:
-        return _common().report_error(args.command, exc, json_errors)
-    except KeyboardInterrupt as exc:
-        signum = getattr(exc, "signum", signal.SIGINT)
-        print(f"sloshval {args.command}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
-        return 128 + int(signum)
+    if stdout_closed:
+        return _common().report_error(args.command, _common().CommandError(
+            "stdout is closed (>&-): the result would be lost; send it to a file or to /dev/null"), False)
+    common = _common()
+    with _stdout_for_json() if json_errors else contextlib.nullcontext():
+        try:
+            _check_environment()
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                code = int(args.func(args) or 0)
+            _print_warnings(args.command, caught)
+            return code
+        except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as a Unix filter does
+            _quiet_stdout()
+            return 141
+        except common.StdoutError as exc:
+            code = common.report_error(args.command, exc, json_errors)
+            _quiet_stdout()
+            return code
+        except (ValueError, OSError, ArithmeticError, MemoryError, common.CommandError) as exc:
+            return common.report_error(args.command, exc, json_errors)
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", signal.SIGINT)
+            text = f"interrupted ({signal.Signals(signum).name})"
+            if json_errors:
+                return common.report_error(args.command, common.CommandError(text), True, status=128 + int(signum))
+            common.say(f"sloshval {args.command}: {text}")
+            return 128 + int(signum)
 
 
 if __name__ == "__main__":

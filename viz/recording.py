@@ -354,10 +354,15 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
 
 # ------------------------------------------------------------------ files
 class AtomicRecording:
-    """A recording stream saved to a temporary file beside ``path`` (sloshval.core.atomic); renamed into place
-    on success, removed on any error or signal."""
+    """A recording stream kept in memory (rerun's memory sink) and written by sloshval.core.atomic once
+    complete: a temporary file beside ``path``, renamed into place only after every byte was written
+    and synced; on any error or signal nothing is left. rerun's own file sink writes from a thread of its
+    own whose errors (a full disk) never reach the caller: it is not used.
 
-    def __init__(self, path, blueprint_factory):
+    ``option`` names the target in errors (``--rrd``): a write that fails is one ``OutputError`` line;
+    ``force=False`` refuses an existing ``path`` instead of replacing it."""
+
+    def __init__(self, path, blueprint_factory, option: str | None = None, force: bool = True):
         self.path = Path(os.fspath(path))
         if self.path.suffix != ".rrd":
             raise InputError(f"`path` must name a .rrd file, got {os.fspath(path)!r}")
@@ -365,26 +370,33 @@ class AtomicRecording:
             raise FileNotFoundError(f"`path`: the folder {str(self.path.parent)!r} does not exist "
                                     f"(for {os.fspath(path)!r})")
         self.blueprint_factory = blueprint_factory
+        self.option = option
+        self.force = force
         self.rec = None
+        self.memory = None
 
     def __enter__(self) -> rr.RecordingStream:
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
+        self.memory = self.rec.memory_recording()
         return self.rec
 
     def __exit__(self, exc_type, exc, tb):
         try:
             if exc_type is None:
-                with atomic.temp_path(self.path) as tmp:
-                    self.rec.save(tmp, default_blueprint=self.blueprint_factory())
-                    self.rec.flush()
-                    self.rec.disconnect()
+                blueprint = self.blueprint_factory()
+                if blueprint is not None:
+                    self.rec.send_blueprint(blueprint, make_active=False, make_default=True)
+                self.rec.flush()
+                data = self.memory.drain_as_bytes()
+                atomic.write_bytes(self.path, data, option=self.option, force=self.force)
         finally:
-            if exc_type is not None:
-                self.rec.disconnect()
+            self.rec.disconnect()
+            self.memory = None
         return False
 
 
-def record_run(path, scenario, trajectories, extra_text: str | None = None) -> None:
+def record_run(path, scenario, trajectories, extra_text: str | None = None, option: str | None = None,
+               force: bool = True) -> None:
     """Write one .rrd file of a run: every engine's rig, series, differences, planes, text.
 
     ``scenario``: any object (or None); its ``name`` titles the recording. ``trajectories``:
@@ -396,7 +408,7 @@ def record_run(path, scenario, trajectories, extra_text: str | None = None) -> N
         raise InputError("`trajectories` is empty: a recording needs at least one engine's trajectory")
     name = str(getattr(scenario, "name", None) or "run")
     hints = {}
-    holder = AtomicRecording(path, lambda: bp.run_blueprint(**hints))
+    holder = AtomicRecording(path, lambda: bp.run_blueprint(**hints), option=option, force=force)
     with holder as rec:
         rec.send_recording_name(name)
         hints.update(log_run(rec, "", name, trajs, extra_text))
@@ -462,7 +474,8 @@ def _check_curve(case_id: str, name: str, curve) -> tuple[np.ndarray, np.ndarray
     return x, y
 
 
-def record_validation(path, report: dict, trajectories_by_case: dict, curves_by_case: dict) -> None:
+def record_validation(path, report: dict, trajectories_by_case: dict, curves_by_case: dict,
+                      option: str | None = None, force: bool = True) -> None:
     """Write one .rrd file of a validation report: a subtree /cases/<id>/ per case.
 
     Each case gets its verdict as a text document (``/cases/<id>/verdict``), its trajectories
@@ -493,7 +506,7 @@ def record_validation(path, report: dict, trajectories_by_case: dict, curves_by_
               for cid in ids}
 
     layout_cases = []
-    holder = AtomicRecording(path, lambda: bp.validation_blueprint(layout_cases))
+    holder = AtomicRecording(path, lambda: bp.validation_blueprint(layout_cases), option=option, force=force)
     with holder as rec:
         rec.send_recording_name("validation")
         rec.log("/summary", rr.TextDocument(_summary_text(report, cases), media_type=rr.MediaType.MARKDOWN),

@@ -20,10 +20,11 @@ def _name(chain) -> str:
     return chain["direction"] + (f"/{outer}" if outer else "")
 
 
-def record_sweep(path, result) -> None:
-    """Write ``result`` (a SweepResult) to the .rrd file ``path`` (renamed into place when complete)."""
+def record_sweep(path, result, option: str | None = None, force: bool = True) -> None:
+    """Write ``result`` (a SweepResult) to the .rrd file ``path`` (renamed into place when complete;
+    ``option``, ``force``: as for ``AtomicRecording``)."""
     swept = result.plan.vary[0].path
-    with AtomicRecording(path, lambda: None) as rec:
+    with AtomicRecording(path, lambda: None, option=option, force=force) as rec:
         rec.send_recording_name(f"sweep {result.plan.scenario.name}")
         for chain in result.chains:
             name = _name(chain)

@@ -16,7 +16,8 @@ from sloshval.model.params import DimensionlessParams
 
 __all__ = ["add_model_options", "params_from_args", "add_json_option", "emit", "to_jsonable", "CommandError",
            "UsageError", "report_error", "error_object", "positive_int", "add_allow_python_option",
-           "add_integrator_options", "with_run_options"]
+           "add_integrator_options", "with_run_options", "add_force_option", "check_rrd", "printable", "say",
+           "write_result", "result_stream", "set_result_stream", "StdoutError"]
 
 MODEL_OPTIONS = (
     ("beta", float, 1.0, "wall-force coefficient beta = b/(L m g theta0)"),
@@ -119,22 +120,85 @@ def error_object(exc: BaseException) -> dict:
     return {"error": {"message": message, "field": field, "value": value}}
 
 
+#: where the result goes: the real stdout. With --json the command line points sys.stdout (and the process's
+#: fd 1) at stderr while a command runs, so that nothing but the one JSON document reaches stdout (a python
+#: excitation's print, a library's message, a worker process's output); ``set_result_stream`` keeps the real one
+_RESULT = None
+
+
+def set_result_stream(stream) -> None:
+    global _RESULT
+    _RESULT = stream
+
+
+def result_stream():
+    """The stream a command's result is written to (stdout, also while --json points sys.stdout at stderr)."""
+    return _RESULT if _RESULT is not None else sys.stdout
+
+
+def printable(text: str) -> str:
+    """``text`` with every control or format character (ESC, BEL, CR, bidi overrides) written as its escape
+    (``\\x1b``), line breaks kept: text from a data file (a scenario's name) never drives the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() or c in "\n\t" else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
+
+
+def say(line: str) -> None:
+    """One line on stderr; a closed or full stderr is no error of the command (its exit status says it)."""
+    try:
+        print(printable(line), file=sys.stderr, flush=True)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+class StdoutError(SloshvalError):
+    """The result could not be written to stdout (closed, full)."""
+
+
+def write_result(text: str) -> None:
+    """Write ``text`` (the command's result) to the result stream; a failed write is a ``StdoutError`` (a
+    ``BrokenPipeError``, the reader gone, passes through: the command line ends quietly on it)."""
+    stream = result_stream()
+    try:
+        stream.write(text)
+        stream.flush()
+    except BrokenPipeError:
+        raise
+    except (OSError, ValueError, AttributeError) as exc:
+        why = getattr(exc, "strerror", None) or ("it is closed" if not isinstance(exc, OSError) else str(exc))
+        raise StdoutError(f"stdout: cannot write the result: {why}") from None
+
+
 def report_error(command: str, exc: BaseException, as_json: bool, status: int = 2) -> int:
     """Print one error line on stderr (and with --json one JSON object on stdout); returns ``status``."""
     obj = error_object(exc)
+    obj["error"]["message"] = printable(obj["error"]["message"])
     prefix = f"sloshval {command}: error: " if command else "sloshval: error: "
-    print(prefix + obj["error"]["message"], file=sys.stderr)
-    if as_json:
-        sys.stdout.write(json.dumps(obj) + "\n")
-        sys.stdout.flush()
+    say(prefix + obj["error"]["message"])
+    if as_json and not isinstance(exc, StdoutError):
+        try:
+            write_result(json.dumps(obj) + "\n")
+        except (StdoutError, BrokenPipeError):
+            pass
     return status
 
 
-def check_rrd(option: str, path) -> str:
+def check_rrd(option: str, path, force: bool = False) -> str:
     """The one rule for a recording's name (``run --rrd``, ``validate --rrd``; ``view`` reads one): a file
-    name ending in .rrd in a folder that exists and is writable; checked before anything is computed."""
+    name ending in .rrd in a folder that exists and is writable, not already there unless ``--force``;
+    checked before anything is computed."""
 
-    return atomic.check_file(option, path, suffix=".rrd")
+    return atomic.check_file(option, path, suffix=".rrd", force=force)
+
+
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    """``--force``: the one consent to replace files that are already there (the policy of docs/design.md)."""
+    parser.add_argument("--force", action="store_true",
+                        help="replace the files of the names this command writes that are already there (the "
+                             "user's or an earlier run's; each replaced file is said); without it such a target is "
+                             "refused before anything runs. Other files are never touched")
 
 
 def add_model_options(parser: argparse.ArgumentParser, defaults: dict | None = None) -> None:
@@ -161,13 +225,13 @@ def add_json_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
-def emit(args, obj: dict, text: str | None = None) -> None:
-    """Print ``obj`` as one JSON object with --json, else ``text`` (or indented JSON)."""
+def emit(args, obj, text: str | None = None) -> None:
+    """Print ``obj`` as one JSON document with --json, else ``text`` (or indented JSON); text has its control
+    characters escaped (``printable``)."""
     if getattr(args, "json", False) or text is None:
-        json.dump(to_jsonable(obj), sys.stdout, indent=None if getattr(args, "json", False) else 2)
-        sys.stdout.write("\n")
+        write_result(json.dumps(to_jsonable(obj), indent=None if getattr(args, "json", False) else 2) + "\n")
     else:
-        sys.stdout.write(text.rstrip("\n") + "\n")
+        write_result(printable(text.rstrip("\n")) + "\n")
 
 
 def add_integrator_options(parser: argparse.ArgumentParser, timestep: bool = True) -> None:

@@ -7,15 +7,17 @@ import sys
 from sloshval.commands._common import (
     CommandError,
     add_allow_python_option,
+    add_force_option,
     add_integrator_options,
     add_json_option,
     emit,
     run_option_changes,
 )
+from sloshval.core import atomic
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.fit import fit
 from sloshval.fit.data import SIGNALS
-from sloshval.fit.report import format_table, write_report
+from sloshval.fit.report import REPORT_FILES, format_table, write_report
 from sloshval.fit.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
 
 
@@ -47,7 +49,9 @@ def register(subparsers) -> None:
     p.add_argument("--n-range", metavar="LO:HI", default=None, help="exponents n profiled when n is fitted "
                    "(default: the scenario's n +- 2)")
     add_integrator_options(p)
-    p.add_argument("--report", metavar="DIR", help="write DIR/fit.json, fit.md and figures")
+    p.add_argument("--report", metavar="DIR", help="write DIR/fit.json, fit.md and figures (other files of DIR are "
+                                                   "left alone)")
+    add_force_option(p)
     add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
@@ -61,6 +65,8 @@ def handle(args) -> int:
             sys.stderr.write(line + "\n")
             sys.stderr.flush()
 
+    if args.report is not None:  # checked before the fit, not after it
+        atomic.check_folder("--report", args.report, list(REPORT_FILES), force=args.force)
     try:
         result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
@@ -70,12 +76,8 @@ def handle(args) -> int:
         raise CommandError(f"--engine {args.engine}: {exc}") from None
     except EngineError as exc:
         raise CommandError(f"the engine failed at the start values: {exc}") from None
-    if args.report:
-
-        try:
-            write_report(result, args.report)
-        except OSError as exc:
-            raise CommandError(f"--report {args.report!r}: cannot write: {exc.strerror or exc}") from None
+    if args.report is not None:
+        write_report(result, args.report, force=args.force, option="--report")
 
     d = result.to_dict()
     lines = [f"fit of {d['scenario']} to {d['data']} ({result.engine}, {d['samples']} samples, "
@@ -89,7 +91,7 @@ def handle(args) -> int:
     lines.append("")
     lines.append("residual RMS / noise estimate: " + ", ".join(
         f"{s} {v:.3g}/{result.noise[s]:.3g}" for s, v in result.residual_rms.items()))
-    if args.report:
+    if args.report is not None:
         lines.append(f"report: {args.report}/fit.md")
     emit(args, d, "\n".join(lines))
     return 0

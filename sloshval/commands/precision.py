@@ -50,6 +50,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", metavar="DIR", help="write precision.parquet, precision.json and the two diagrams")
     p.add_argument("--rrd", metavar="FILE", help="a rerun recording of the reference and each column at its tol "
                                                  "step, side by side")
+    _common.add_force_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -62,14 +63,14 @@ def _names(text):
 
 def handle(args) -> int:
     # every output target is checked before anything is computed
-    if args.rrd:
-        _common.check_rrd("--rrd", args.rrd)
+    if args.rrd is not None:
+        _common.check_rrd("--rrd", args.rrd, force=args.force)
         try:
             from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun: the recording loads it)
         except ImportError as exc:
             raise CommandError(f"--rrd needs the viz package (rerun): {exc}") from None
-    if args.out:
-        check_out(args.out)
+    if args.out is not None:
+        check_out(args.out, force=args.force)
     quiet = args.json or not sys.stderr.isatty()
 
     def progress(line: str) -> None:
@@ -86,10 +87,11 @@ def handle(args) -> int:
                    pinocchio=not args.no_pinocchio, t_end=args.t_end,
                    progress=progress)
     files = {}
-    if args.out:
-        files = write_outputs(result, args.out)
-    if args.rrd:
-        record_run(args.rrd, type("S", (), {"name": f"{result.scenario} (precision)"})(), result.trajectories)
+    if args.out is not None:
+        files = write_outputs(result, args.out, force=args.force)
+    if args.rrd is not None:
+        record_run(args.rrd, type("S", (), {"name": f"{result.scenario} (precision)"})(), result.trajectories,
+                   option="--rrd", force=args.force)
     summary = {**result.summary(), "files": files, "rrd": args.rrd}
     emit(args, summary, format_text(result, files, args.rrd))
     return 0

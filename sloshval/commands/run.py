@@ -42,7 +42,7 @@ def register(subparsers) -> None:
                    help="replace the scenario's excitation, e.g. 'harmonic(axis=x, amplitude=0.07, omega=1.3) "
                         "+ sawtooth(axis=x, p0=0.07, a=2.5)' (see `sloshval excitations`)")
     add_integrator_options(p)
-    p.add_argument("--out", metavar="DIR", help="write DIR/<engine>.csv")
+    p.add_argument("--out", metavar="DIR", help="write DIR/<engine>.csv (other files of DIR are left alone)")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of all engines side by side (FILE must end "
                                                  "in .rrd, its folder must exist)")
     p.add_argument("--tolerance", type=_tolerance, default=DEFAULT_TOLERANCE, metavar="DX",
@@ -50,6 +50,7 @@ def register(subparsers) -> None:
                         f"DX in x1 or x2 (default {DEFAULT_TOLERANCE:g}, a thousandth of the wall distance)")
     p.add_argument("--strict", action="store_true",
                    help="treat such a disagreement as an error: exit status 1, nothing written")
+    _common.add_force_option(p)
     add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
@@ -124,8 +125,8 @@ def disagreements(pairs: dict, tolerance: float) -> list[dict]:
 
 def handle(args) -> int:
     # every output target is checked before anything is computed
-    if args.rrd:
-        _common.check_rrd("--rrd", args.rrd)
+    if args.rrd is not None:
+        _common.check_rrd("--rrd", args.rrd, force=args.force)
     scenario = with_run_options(load_scenario(args.scenario, allow_python=args.allow_python), args)
     if args.excitation is not None:
         try:
@@ -137,9 +138,9 @@ def handle(args) -> int:
         check_engine_name(name)
     if len(set(names)) != len(names):
         raise CommandError(f"--engine lists a name twice: {names!r}")
-    if args.out:
-        atomic.check_folder("--out", args.out, [f"{name}.csv" for name in names])
-    if args.rrd:
+    if args.out is not None:
+        atomic.check_folder("--out", args.out, [f"{name}.csv" for name in names], force=args.force)
+    if args.rrd is not None:
         try:  # fail before the long computation, not after it
             from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
         except ImportError as exc:
@@ -171,13 +172,12 @@ def handle(args) -> int:
             args.json, status=1)
 
     written = []
-    if args.out:
-        owned = [f"{e}.csv" for e in ENGINE_NAMES]
-        with atomic.OutputFolder(args.out, owned=owned) as out:
+    if args.out is not None:
+        with atomic.OutputFolder(args.out, option="--out", force=args.force) as out:
             for name, tr in trajs.items():
                 written.append(out.write_text(f"{name}.csv", tr.to_csv()))
-    if args.rrd:
-        record_run(args.rrd, scenario, trajs)
+    if args.rrd is not None:
+        record_run(args.rrd, scenario, trajs, option="--rrd", force=args.force)
 
     result = {"scenario": scenario.name, "excitation": scenario.excitation.describe(),
               "t_end": scenario.t_end, "dt_out": scenario.dt_out, **summary,

@@ -14,6 +14,7 @@ import math
 from sloshval.commands._common import (
     CommandError,
     add_allow_python_option,
+    add_force_option,
     add_integrator_options,
     add_json_option,
     check_rrd,
@@ -21,8 +22,9 @@ from sloshval.commands._common import (
     positive_int,
     with_run_options,
 )
+from sloshval.core import atomic
 from sloshval.inputs.scenario import load_scenario
-from sloshval.sweeps.output import lock_dir, prepare_dir, write_outputs
+from sloshval.sweeps.output import SUMMARY_FILES, lock_dir, prepare_dir, write_outputs
 from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES, plan_sweep
 from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
@@ -62,12 +64,15 @@ def register(subparsers) -> None:
                    help="threads (MuJoCo) or processes (scipy) on this machine (default: the CPU count)")
     p.add_argument("--scheduler", default="local",
                    help="'local' (default) or the address of a running Dask scheduler, tcp://HOST:PORT")
-    p.add_argument("--out", metavar="DIR", help="write chain files, points.parquet, sweep.json and sweep.png")
+    p.add_argument("--out", metavar="DIR", help="write chain files, points.parquet, sweep.json and sweep.png (the "
+                                                "chains of an earlier sweep there are reused; its summary files are "
+                                                "replaced only with --force)")
     p.add_argument("--rrd", metavar="FILE",
                    help="write a rerun recording: response curves and each point's steady orbit (x1, x2)")
     p.add_argument("--no-continuation", action="store_true",
                    help="skip the exact periodic orbits continued over the swept range (drawn under the points)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_force_option(p)
     add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
@@ -105,23 +110,25 @@ def handle(args) -> int:
         raise CommandError(str(exc), field="--workers", value=args.workers) from None
     scheduler = check_scheduler(args.scheduler)
     if args.rrd is not None:
-        check_rrd("--rrd", args.rrd)
+        check_rrd("--rrd", args.rrd, force=args.force)
+    if args.out is not None:
+        atomic.check_folder("--out", args.out, list(SUMMARY_FILES), force=args.force)
     client = connect(scheduler) if scheduler != "local" else None
     try:
-        if args.out:
+        if args.out is not None:
             prepare_dir(args.out)
-        with lock_dir(args.out) if args.out else contextlib.nullcontext():
+        with lock_dir(args.out) if args.out is not None else contextlib.nullcontext():
             bar = Progress(plan.npoints, enabled=not args.quiet)
             result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar,
                              client=client, continuation=not args.no_continuation)
-            paths = write_outputs(result, args.out) if args.out else {}
+            paths = write_outputs(result, args.out, force=args.force) if args.out is not None else {}
     finally:
         if client is not None:
             client.close()
     if args.rrd is not None:
         from sloshval.viz.sweep_recording import record_sweep  # noqa: PLC0415  (defers rerun, pyarrow: rerun only when a recording is asked for)
 
-        record_sweep(args.rrd, result)
+        record_sweep(args.rrd, result, option="--rrd", force=args.force)
         paths["recording"] = args.rrd
     summary = dict(result.summary, outputs=paths)
     obj = dict(summary, points=result.points.to_dict(orient="records"))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import fnmatch
-import json
 import os
 import platform
 import sys
@@ -19,7 +18,6 @@ from sloshval.core import atomic
 from sloshval.core.errors import InputError
 from sloshval.validation import report as report_mod
 from sloshval.validation.cases import all_cases, run_case
-from sloshval.validation.report import REPORT_ENTRIES
 
 STATUS_ORDER = ("pass", "discrepancy", "skipped", "fail")
 
@@ -35,12 +33,13 @@ def register(sub) -> None:
     p.add_argument("--case", metavar="PATTERN", action="append",
                    help="run only the cases whose id matches this glob (repeatable)")
     p.add_argument("--list", action="store_true", help="list the cases and exit")
-    p.add_argument("--report", metavar="DIR", help="write report.json, report.md and figures into DIR (written "
-                                                   "beside it, then moved in as a whole)")
+    p.add_argument("--report", metavar="DIR", help="write report.json, report.md and figures/ into DIR (written "
+                                                   "beside it, then moved in; other files of DIR are left alone)")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of the cases (FILE must end in .rrd, its "
                                                  "folder must exist)")
     p.add_argument("--jobs", type=_common.positive_int("--jobs"), default=None,
                    help="worker processes, >= 1 (default: the CPU count)")
+    _common.add_force_option(p)
     _common.add_json_option(p)
     p.set_defaults(func=run)
 
@@ -218,39 +217,34 @@ def notes(rows, width: int = TABLE_WIDTH) -> list[str]:
 def run(args) -> int:
     cases = select_cases(args.case, args.quick, args.extended)
     if args.list:
+        listed, lines = [], []
         for c in cases:
-            flags = ",".join(f for f, on in (("quick", c.quick), ("slow", c.slow), ("extended", c.extended)) if on)
-            print("\n".join(textwrap.wrap(f"{c.id:<42} {c.figure:<14} {flags:<10} {c.title}", TABLE_WIDTH,
-                                           subsequent_indent=" " * 69, break_on_hyphens=False)))
+            flags = [f for f, on in (("quick", c.quick), ("slow", c.slow), ("extended", c.extended)) if on]
+            listed.append({"id": c.id, "figure": c.figure, "flags": flags, "title": c.title})
+            lines += textwrap.wrap(f"{c.id:<42} {c.figure:<14} {','.join(flags):<10} {c.title}", TABLE_WIDTH,
+                                   subsequent_indent=" " * 69, break_on_hyphens=False)
+        _common.emit(args, {"cases": listed}, "\n".join(lines))
         return 0
-    if args.report:  # every output target is checked before the cases run
-
-        atomic.check_folder("--report", args.report, REPORT_ENTRIES)
-    if args.rrd:
-        _common.check_rrd("--rrd", args.rrd)
-    keep = bool(args.report or args.rrd)
+    if args.report is not None:  # every output target is checked before the cases run
+        atomic.check_folder("--report", args.report, report_mod.report_files(c.id for c in cases), force=args.force)
+    if args.rrd is not None:
+        _common.check_rrd("--rrd", args.rrd, force=args.force)
+    keep = args.report is not None or args.rrd is not None
     start = time.perf_counter()
     rows, data = run_cases(cases, args.quick, args.jobs, keep, progress=sys.stderr.isatty())
     wall = time.perf_counter() - start
     report = {"versions": versions(), "cases": rows, "summary": summarize(rows), "wall_s": wall,
               "quick": bool(args.quick)}
-    if args.report:
-
-        report_mod.write_report(args.report, report, data)
-    if args.rrd:
+    if args.report is not None:
+        report_mod.write_report(args.report, report, data, force=args.force, option="--report")
+    if args.rrd is not None:
         from sloshval.viz.recording import record_validation  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
 
         record_validation(args.rrd, report,
                           {cid: d["trajectories"] for cid, d in data.items()},
-                          {cid: d["curves"] for cid, d in data.items()})
-    if args.json:
-        json.dump(_common.to_jsonable(report), sys.stdout)
-        sys.stdout.write("\n")
-    else:
-        print(table(rows))
-        s = report["summary"]
-        print(f"\n{s['total']} cases in {wall:.1f} s: {s['pass']} pass, {s['discrepancy']} discrepancy, "
-              f"{s['skipped']} skipped, {s['fail']} fail")
-        for line in notes(rows):
-            print(line)
+                          {cid: d["curves"] for cid, d in data.items()}, option="--rrd", force=args.force)
+    s = report["summary"]
+    text = [table(rows), "", f"{s['total']} cases in {wall:.1f} s: {s['pass']} pass, {s['discrepancy']} discrepancy, "
+                             f"{s['skipped']} skipped, {s['fail']} fail", *notes(rows)]
+    _common.emit(args, report, "\n".join(text))
     return 1 if report["summary"]["fail"] else 0

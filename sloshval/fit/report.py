@@ -3,21 +3,20 @@
 Figures: ``fit.png`` data and fitted model overlaid per signal, with the residuals below;
 ``n_profile.png`` BIC against n (when n was profiled); ``correlation.png`` the correlation
 matrix. Everything is written to a temporary folder first and moved into place: on an error
-no half-written report is left.
+no half-written report is left, and other files of the folder are never touched.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 
 import numpy as np
 
+from sloshval.core import atomic
 from sloshval.core.jsonable import to_jsonable
 
-__all__ = ["write_report", "plot_fit", "markdown", "format_table"]
+__all__ = ["write_report", "plot_fit", "markdown", "format_table", "REPORT_FILES"]
 
 
 def plot_fit(result, path: str) -> None:
@@ -157,30 +156,23 @@ def markdown(result, figures: dict) -> str:
     return "\n".join(out)
 
 
-def write_report(result, out_dir: str) -> list[str]:
-    """Write fit.json, fit.md and the figures into ``out_dir`` (created); all files or none."""
+#: the files a fit report may hold (the profile and correlation figures when they apply)
+REPORT_FILES = ("fit.json", "fit.md", "fit.png", "n_profile.png", "correlation.png")
+
+
+def write_report(result, out_dir: str, force: bool = True, option: str | None = None) -> list[str]:
+    """Write fit.json, fit.md and the figures into ``out_dir`` (created): all files or none, committed as
+    a set (sloshval.core.atomic.OutputFolder); a file already there is replaced only with ``force``."""
     out_dir = os.fspath(out_dir)
-    parent = os.path.dirname(os.path.abspath(out_dir)) or "."
-    os.makedirs(parent, exist_ok=True)
-    tmp = tempfile.mkdtemp(prefix=".fit-report-", dir=parent)
-    try:
+    with atomic.OutputFolder(out_dir, option=option, force=force) as out:
         figures = {}
-        plot_fit(result, os.path.join(tmp, "fit.png"))
+        plot_fit(result, out.path("fit.png"))
         figures["data and fit"] = "fit.png"
-        if _plot_profile(result, os.path.join(tmp, "n_profile.png")):
+        if _plot_profile(result, out.path("n_profile.png")):
             figures["n profile"] = "n_profile.png"
-        if _plot_correlation(result, os.path.join(tmp, "correlation.png")):
+        if _plot_correlation(result, out.path("correlation.png")):
             figures["correlation"] = "correlation.png"
-        with open(os.path.join(tmp, "fit.json"), "w", encoding="utf-8") as fh:
-            json.dump(to_jsonable(result.to_dict()), fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        with open(os.path.join(tmp, "fit.md"), "w", encoding="utf-8") as fh:
-            fh.write(markdown(result, figures))
-        os.makedirs(out_dir, exist_ok=True)
-        written = []
-        for name in sorted(os.listdir(tmp)):
-            os.replace(os.path.join(tmp, name), os.path.join(out_dir, name))
-            written.append(os.path.join(out_dir, name))
-        return written
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        out.write_text("fit.json", json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False) + "\n")
+        out.write_text("fit.md", markdown(result, figures))
+        names = sorted(os.listdir(out.temp))
+    return [os.path.join(out_dir, name) for name in names]

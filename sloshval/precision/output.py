@@ -23,9 +23,10 @@ _STYLE = {"mujoco RK4": ("tab:red", "o"), "mujoco Euler": ("tab:blue", "s"), "mu
           "scipy Radau": ("tab:brown", "X"), "scipy LSODA": ("tab:gray", "*"), "sttt": ("k", "h")}
 
 
-def check_out(folder: str) -> str:
-    """Refuse, before anything runs, an ``--out`` that cannot take the files."""
-    return atomic.check_folder("--out", folder, list(OUTPUT_FILES))
+def check_out(folder: str, force: bool = False) -> str:
+    """Refuse, before anything runs, an ``--out`` that cannot take the files (or holds one of them, without
+    ``force``)."""
+    return atomic.check_folder("--out", folder, list(OUTPUT_FILES), force=force)
 
 
 def _style(label: str, i: int):
@@ -104,7 +105,7 @@ def plot_error_step(result) -> bytes:
     return _png(fig)
 
 
-def write_outputs(result, out_dir: str) -> dict:
+def write_outputs(result, out_dir: str, force: bool = False) -> dict:
     """The four files of ``OUTPUT_FILES`` in ``out_dir``, committed together; returns their paths."""
     import pyarrow as pa  # noqa: PLC0415  (pyarrow only when a table is written)
     import pyarrow.parquet as pq  # noqa: PLC0415  (pyarrow)
@@ -115,7 +116,7 @@ def write_outputs(result, out_dir: str) -> dict:
              "precision.json": json.dumps(to_jsonable(result.to_dict()), indent=2).encode(),
              "work-precision.png": plot_work_precision(result),
              "error-step.png": plot_error_step(result)}
-    with atomic.OutputFolder(out_dir, owned=list(OUTPUT_FILES)) as out:
+    with atomic.OutputFolder(out_dir, option="--out", force=force) as out:
         for name, data in files.items():
             out.write_bytes(name, data)
     return {name: f"{out_dir}/{name}" for name in files}

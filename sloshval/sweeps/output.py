@@ -1,6 +1,8 @@
 """What a sweep leaves in ``--out DIR``: points.parquet (one row per point, pandas reads it),
-sweep.json (the summary: axes, jumps, folds, meta) and sweep.png (the response curves).
-Each file is written under a temporary name and renamed into place."""
+sweep.json (the summary: axes, jumps, folds, meta) and sweep.png (the response curves), beside the
+chain files (``chain-<key>.json``, ``continuation-<key>.json``: the sweep's own store, reused by key).
+Each file is written under a temporary name and renamed into place; the three summary files of an
+earlier sweep (or the user's of those names) are replaced only with ``--force``."""
 
 from __future__ import annotations
 
@@ -17,7 +19,10 @@ from sloshval.core import atomic
 from sloshval.core.errors import InputError
 from sloshval.core.jsonable import to_jsonable
 
-__all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_write", "LOCK_NAME"]
+__all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_write", "LOCK_NAME", "SUMMARY_FILES"]
+
+#: the files a sweep writes into --out besides its chain store
+SUMMARY_FILES = ("points.parquet", "sweep.json", "sweep.png")
 
 #: the lock file a sweep holds in its --out folder while it runs (an flock, with the holder's pid in it)
 LOCK_NAME = ".sloshval-sweep.lock"
@@ -75,17 +80,13 @@ def lock_dir(out_dir: str):
         os.close(fd)
 
 
-def atomic_write(path: str, data: bytes) -> None:
+def atomic_write(path: str, data: bytes, force: bool = True) -> None:
     """Write ``data`` to ``path`` whole or not at all (sloshval.core.atomic: a temporary name beside it, synced,
-    the normal mode, renamed; removed on any error or signal)."""
-    atomic.write_bytes(path, data)
+    the normal mode, renamed; removed on any error or signal); a failed write names ``--out``."""
+    atomic.write_bytes(path, data, option="--out", force=force)
 
 
-def _replace(path: str, data: bytes) -> None:
-    atomic_write(path, data)
-
-
-def write_outputs(result, out_dir: str) -> dict:
+def write_outputs(result, out_dir: str, force: bool = True) -> dict:
     """points.parquet, sweep.json and sweep.png in ``out_dir``; returns their paths."""
     import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
     import pyarrow.parquet as pq  # noqa: PLC0415  (defers pyarrow)
@@ -95,9 +96,9 @@ def write_outputs(result, out_dir: str) -> dict:
     pq.write_table(pa.Table.from_pandas(df, preserve_index=False), buf)
     paths = {"points": os.path.join(out_dir, "points.parquet"), "summary": os.path.join(out_dir, "sweep.json"),
              "plot": os.path.join(out_dir, "sweep.png")}
-    _replace(paths["points"], buf.getvalue())
-    _replace(paths["summary"], json.dumps(to_jsonable(result.summary), indent=2).encode())
-    _replace(paths["plot"], plot_sweep(result))
+    atomic_write(paths["points"], buf.getvalue(), force)
+    atomic_write(paths["summary"], json.dumps(to_jsonable(result.summary), indent=2).encode(), force)
+    atomic_write(paths["plot"], plot_sweep(result), force)
     return paths
 
 

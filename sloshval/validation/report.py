@@ -16,9 +16,10 @@ import numpy as np
 from sloshval.core import atomic
 from sloshval.core.jsonable import to_jsonable
 
-__all__ = ["write_report", "figure_for_case", "matrix_figure", "matrix_table", "REPORT_ENTRIES"]
+__all__ = ["write_report", "report_files", "figure_for_case", "matrix_figure", "matrix_table", "REPORT_ENTRIES"]
 
-#: what a report folder holds: a new report replaces all of it (other files in the folder are left alone)
+#: what a report folder holds (figures/ holds one or two figures per case: ``report_files``); other files of the
+#: folder, in figures/ too, are left alone
 REPORT_ENTRIES = ("report.json", "report.md", "figures/")
 
 STYLE = {
@@ -185,10 +186,17 @@ def markdown(report: dict, figures: dict) -> str:
     return "\n".join(lines)
 
 
-def write_report(directory: str, report: dict, data: dict) -> None:
+def report_files(case_ids) -> list[str]:
+    """Every file a report of these cases may write (checked before the cases run: ``--force``)."""
+    return ["report.json", "report.md", "figures/",
+            *(f"figures/{_safe(c)}{kind}.png" for c in case_ids for kind in ("", ".matrix"))]
+
+
+def write_report(directory: str, report: dict, data: dict, force: bool = True, option: str | None = None) -> None:
     """Write report.json, report.md and figures/ into ``directory``: the set is written beside it and
-    committed as a whole (sloshval.core.atomic.OutputFolder), each file with the normal mode."""
-    with atomic.OutputFolder(directory, owned=REPORT_ENTRIES) as out:
+    committed as a whole (sloshval.core.atomic.OutputFolder), each file with the normal mode; a file
+    of the set already there is replaced only with ``force`` (and said), other files are left alone."""
+    with atomic.OutputFolder(directory, option=option, force=force) as out:
         os.makedirs(out.path("figures"), exist_ok=True)
         figures = {}
         for c in report["cases"]:
