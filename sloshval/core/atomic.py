@@ -476,7 +476,8 @@ class OutputFolder:
         finally:
             self._cleanup()
         if exc_type is None:
-            _say_replaced(self.option, self.shown, self.replaced)
+            if self.option is not None:
+                _say_replaced(self.option, self.shown, self.replaced)
         elif issubclass(exc_type, OSError) and not isinstance(exc, OutputError) and self.option is not None:
             raise _write_failed(self.option, self.shown, exc) from None
         return False

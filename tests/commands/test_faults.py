@@ -1,6 +1,6 @@
 """Fault injection into the writing of outputs (sloshval.core.atomic): two commands forced to interleave on
 one --out, and a signal at each stage of writing. A folder holds one command's whole set of files,
-or nothing; no temporary file is ever left behind.
+or nothing; no temporary file is ever left behind; without --force no command replaces another's file.
 
 The commands run as real processes (tests/hold_stage.py runs the command line with a hook at one
 stage of atomic's writing: ``temp`` (temporary made), ``written`` (files complete, not committed),
@@ -87,7 +87,7 @@ def test_a_command_held_before_its_commit_does_not_mix_with_another(tmp_path, tw
         out.mkdir()
         (out / "notes.txt").write_text("the user's")
     flag = tmp_path / "flagA"
-    pa = _start("written", "hold", flag, "run", a, "--out", str(out))
+    pa = _start("written", "hold", flag, "run", a, "--out", str(out), "--force")
     _wait_for(f"{flag}.reached", pa)  # A has written its whole set beside out/, not committed
     res = subprocess.run([sys.executable, "-m", "sloshval", "run", b, "--out", str(out)], capture_output=True,
                          text=True, timeout=300)
@@ -98,6 +98,24 @@ def test_a_command_held_before_its_commit_does_not_mix_with_another(tmp_path, tw
     assert pa.wait(timeout=120) == 0, pa.stderr.read()
     # A committed last: its whole set, nothing of B's (B's scipy-eq14.csv replaced); the user's file kept
     assert _contents(out) == {**ref["a"], **({"notes.txt": "the user's"} if existing else {})}
+    assert "replaced 1 file that was there (--force): scipy-eq14.csv" in pa.stderr.read()
+    assert not _stray(tmp_path)
+
+
+def test_without_force_a_file_made_meanwhile_is_refused_at_the_commit(tmp_path, two_runs):
+    a, b, ref = two_runs
+    out = tmp_path / "out"
+    flag = tmp_path / "flagA"
+    pa = _start("written", "hold", flag, "run", a, "--out", str(out))
+    _wait_for(f"{flag}.reached", pa)  # A passed its check (nothing there) and holds before its commit
+    res = subprocess.run([sys.executable, "-m", "sloshval", "run", b, "--out", str(out)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    open(f"{flag}.go", "w").close()
+    assert pa.wait(timeout=120) == 2
+    err = pa.stderr.read()
+    assert err.count("\n") == 1 and "scipy-eq14.csv' already there; sloshval replaces no file unasked" in err, err
+    assert _contents(out) == ref["b"]  # B's file kept, nothing of A's moved in
     assert not _stray(tmp_path)
 
 
@@ -107,10 +125,10 @@ def test_a_commit_in_progress_holds_the_other_command_off(tmp_path, two_runs):
     out.mkdir()
     (out / "scipy-eq14.csv").write_text("an earlier run")
     flag = tmp_path / "flagA"
-    pa = _start("moved", "hold", flag, "run", a, "--out", str(out))
+    pa = _start("moved", "hold", flag, "run", a, "--out", str(out), "--force")
     _wait_for(f"{flag}.reached", pa)  # A holds the lock, one of its two files moved in
-    pb = subprocess.Popen([sys.executable, "-m", "sloshval", "run", b, "--out", str(out)], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True)
+    pb = subprocess.Popen([sys.executable, "-m", "sloshval", "run", b, "--out", str(out), "--force"],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         time.sleep(3.0)  # B has long finished computing and waits for the lock
         assert pb.poll() is None, "B committed while A's commit was in progress"
@@ -122,7 +140,8 @@ def test_a_commit_in_progress_holds_the_other_command_off(tmp_path, two_runs):
             if p.poll() is None:
                 p.kill()
                 p.wait()
-    assert _contents(out) == ref["b"]  # B's whole set after A's: A's scipy.csv removed as B's stale entry
+    # B's whole set after A's; A's scipy.csv, which B does not write, stays (a command removes no file)
+    assert _contents(out) == {**ref["b"], "scipy.csv": ref["a"]["scipy.csv"]}
     assert not _stray(tmp_path)
 
 
@@ -147,7 +166,7 @@ def test_a_signal_at_each_stage_leaves_the_whole_set_or_nothing(tmp_path, two_ru
         out.mkdir()
         (out / "scipy.csv").write_text("an earlier run")
         before = _contents(out)
-    proc = _start(stage, sig, tmp_path / "flag", "run", a, "--out", str(out))
+    proc = _start(stage, sig, tmp_path / "flag", "run", a, "--out", str(out), "--force")
     _, err = proc.communicate(timeout=300)
     signum = getattr(signal, sig)
     assert proc.returncode == 128 + signum, err

@@ -194,7 +194,7 @@ def test_atomic_helpers_modes_and_no_temporary_on_error(tmp_path):
         atomic.write_text(tmp_path / "a.txt", "hello")
         assert stat.S_IMODE(os.stat(tmp_path / "a.txt").st_mode) == 0o640 and atomic.file_mode() == 0o640
         with pytest.raises(RuntimeError, match="boom"):
-            with atomic.OutputFolder(tmp_path / "set", owned=["*.csv"]) as out:
+            with atomic.OutputFolder(tmp_path / "set") as out:
                 out.write_text("one.csv", "1")
                 raise RuntimeError("boom")
         assert not (tmp_path / "set").exists()
@@ -203,13 +203,22 @@ def test_atomic_helpers_modes_and_no_temporary_on_error(tmp_path):
                 open(tmp, "w").write("half")
                 raise RuntimeError("boom")
         assert (tmp_path / "a.txt").read_text() == "hello"
-        # an existing folder: the set replaces the owned entries of the earlier set, others are kept
+        # an existing folder: the set's files are added, every other file is kept (whatever its name)
         (tmp_path / "set").mkdir()
         for name in ("old.csv", "keep.txt"):
             (tmp_path / "set" / name).write_text("earlier")
-        with atomic.OutputFolder(tmp_path / "set", owned=["*.csv"]) as out:
+        with atomic.OutputFolder(tmp_path / "set") as out:
             out.write_text("new.csv", "2")
-        assert sorted(os.listdir(tmp_path / "set")) == ["keep.txt", "new.csv"]
+        assert sorted(os.listdir(tmp_path / "set")) == ["keep.txt", "new.csv", "old.csv"]
+        # a file of the set that is there: refused without force (nothing moved), replaced with it
+        with pytest.raises(InputError, match=r"'.*set/old.csv' already there; .* give --force"):
+            with atomic.OutputFolder(tmp_path / "set") as out:
+                out.write_text("old.csv", "3")
+                out.write_text("other.csv", "3")
+        assert (tmp_path / "set" / "old.csv").read_text() == "earlier" and not (tmp_path / "set" / "other.csv").exists()
+        with atomic.OutputFolder(tmp_path / "set", force=True) as out:
+            out.write_text("old.csv", "3")
+        assert (tmp_path / "set" / "old.csv").read_text() == "3" and out.replaced == ["old.csv"]
     finally:
         os.umask(old)
     assert sorted(os.listdir(tmp_path)) == ["a.txt", "set"] and not stray(tmp_path)

@@ -92,8 +92,8 @@ def test_excitation_option_replaces_the_scenarios(scenario, cli):
 def test_rrd_calls_the_recording_with_all_trajectories(tmp_path, scenario, cli, monkeypatch):
     calls = []
 
-    def record_run(path, sc, trajectories):
-        calls.append((sc.name, sorted(trajectories)))
+    def record_run(path, sc, trajectories, option=None, force=True):
+        calls.append((sc.name, sorted(trajectories), option, force))
         with open(path, "w") as fh:
             fh.write("rrd")
 
@@ -102,7 +102,7 @@ def test_rrd_calls_the_recording_with_all_trajectories(tmp_path, scenario, cli, 
     monkeypatch.setitem(sys.modules, "sloshval.viz.recording", fake)
     rrd = tmp_path / "run.rrd"
     code, _, _ = cli("run", scenario, "--rrd", str(rrd), "--json")
-    assert code == 0 and calls == [("short", ["scipy", "scipy-eq14"])]
+    assert code == 0 and calls == [("short", ["scipy", "scipy-eq14"], "--rrd", False)]
     assert rrd.read_text() == "rrd" and sorted(os.listdir(tmp_path)) == ["run.rrd", "short.toml"]
 
 
