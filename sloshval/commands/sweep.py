@@ -24,7 +24,7 @@ from sloshval.commands._common import (
 )
 from sloshval.core import atomic
 from sloshval.inputs.scenario import load_scenario
-from sloshval.sweeps.output import SUMMARY_FILES, lock_dir, prepare_dir, write_outputs
+from sloshval.sweeps.output import SUMMARY_FILES, earlier_sweep, lock_dir, prepare_dir, write_outputs
 from sloshval.sweeps.plan import DEFAULT_BOUND, DEFAULT_MEASURE, DEFAULT_SETTLE, SWEEP_ENGINES, plan_sweep
 from sloshval.sweeps.run import Progress, check_scheduler, connect, execute
 
@@ -65,8 +65,8 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", default="local",
                    help="'local' (default) or the address of a running Dask scheduler, tcp://HOST:PORT")
     p.add_argument("--out", metavar="DIR", help="write chain files, points.parquet, sweep.json and sweep.png (the "
-                                                "chains of an earlier sweep there are reused; its summary files are "
-                                                "replaced only with --force)")
+                                                "chains of an earlier sweep there are reused and its summary files "
+                                                "replaced; other files of those names only with --force)")
     p.add_argument("--rrd", metavar="FILE",
                    help="write a rerun recording: response curves and each point's steady orbit (x1, x2)")
     p.add_argument("--no-continuation", action="store_true",
@@ -111,8 +111,9 @@ def handle(args) -> int:
     scheduler = check_scheduler(args.scheduler)
     if args.rrd is not None:
         check_rrd("--rrd", args.rrd, force=args.force)
+    earlier = args.out is not None and earlier_sweep(args.out)  # its summary files are the sweep's to replace
     if args.out is not None:
-        atomic.check_folder("--out", args.out, list(SUMMARY_FILES), force=args.force)
+        atomic.check_folder("--out", args.out, list(SUMMARY_FILES), force=args.force or earlier)
     client = connect(scheduler) if scheduler != "local" else None
     try:
         if args.out is not None:
@@ -121,7 +122,7 @@ def handle(args) -> int:
             bar = Progress(plan.npoints, enabled=not args.quiet)
             result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar,
                              client=client, continuation=not args.no_continuation)
-            paths = write_outputs(result, args.out, force=args.force) if args.out is not None else {}
+            paths = write_outputs(result, args.out, force=args.force, earlier=earlier) if args.out is not None else {}
     finally:
         if client is not None:
             client.close()

@@ -356,13 +356,13 @@ def _finish_file(tmp: str, target: str, force: bool) -> bool:
 
 
 @contextlib.contextmanager
-def temp_path(target, option: str | None = None, force: bool = True):
+def temp_path(target, option: str | None = None, force: bool = True, announce: bool = True):
     """A temporary path beside ``target`` for a writer that wants a file name; renamed onto ``target``
     (with the normal mode, synced) when the block ends cleanly, removed on any error or signal.
 
     ``option`` names the target in errors (``--rrd``): a failed write is one ``OutputError`` line.
-    ``force=False``: an existing ``target`` is refused, never replaced; with ``option`` given, a
-    replaced file is said in a ``ReplacedWarning``."""
+    ``force=False``: an existing ``target`` is refused, never replaced; with ``option`` given (and
+    ``announce``), a replaced file is said in a ``ReplacedWarning``."""
     target = os.fspath(target)
     tmp = _temp_name(target)
     try:
@@ -381,15 +381,16 @@ def temp_path(target, option: str | None = None, force: bool = True):
                 if option is None:
                     raise
                 raise _write_failed(option, target, exc) from None
-            if replaced and option is not None:
-                _say_replaced(option, target, [os.path.basename(target)])
+            if replaced and option is not None and announce:
+                warnings.warn(f"{option} {target!r}: replaced the file that was there (--force)", ReplacedWarning,
+                              stacklevel=3)
     finally:
         _remove(tmp)
 
 
-def write_bytes(path, data: bytes, option: str | None = None, force: bool = True) -> None:
-    """Write ``data`` to ``path`` atomically (``option``, ``force``: as for ``temp_path``)."""
-    with temp_path(path, option=option, force=force) as tmp:
+def write_bytes(path, data: bytes, option: str | None = None, force: bool = True, announce: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically (``option``, ``force``, ``announce``: as for ``temp_path``)."""
+    with temp_path(path, option=option, force=force, announce=announce) as tmp:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

@@ -1,8 +1,10 @@
 """What a sweep leaves in ``--out DIR``: points.parquet (one row per point, pandas reads it),
 sweep.json (the summary: axes, jumps, folds, meta) and sweep.png (the response curves), beside the
 chain files (``chain-<key>.json``, ``continuation-<key>.json``: the sweep's own store, reused by key).
-Each file is written under a temporary name and renamed into place; the three summary files of an
-earlier sweep (or the user's of those names) are replaced only with ``--force``."""
+Each file is written under a temporary name and renamed into place. --out is the sweep's store: running
+the sweep again reuses its chains and replaces the summary files of the earlier sweep there (known by
+its sweep.json, and said); summary files of those names that are not an earlier sweep's (the user's)
+are replaced only with ``--force``."""
 
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import io
 import json
 import math
 import os
+import warnings
 
 import numpy as np
 
@@ -19,7 +22,8 @@ from sloshval.core import atomic
 from sloshval.core.errors import InputError
 from sloshval.core.jsonable import to_jsonable
 
-__all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_write", "LOCK_NAME", "SUMMARY_FILES"]
+__all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_write", "LOCK_NAME", "SUMMARY_FILES",
+           "earlier_sweep"]
 
 #: the files a sweep writes into --out besides its chain store
 SUMMARY_FILES = ("points.parquet", "sweep.json", "sweep.png")
@@ -28,6 +32,24 @@ SUMMARY_FILES = ("points.parquet", "sweep.json", "sweep.png")
 LOCK_NAME = ".sloshval-sweep.lock"
 
 COLOURS = {"up": "tab:red", "down": "tab:blue", "none": "tab:green"}
+
+
+#: the keys by which a sweep.json is known as a sweep's summary (``earlier_sweep``)
+_SUMMARY_KEYS = ("scenario", "engine", "axes", "chains", "point_count")
+
+
+def earlier_sweep(out_dir: str) -> bool:
+    """Whether ``out_dir`` holds an earlier sweep's summary: a sweep.json (at most 64 MiB) whose content is a
+    sweep summary. Its points.parquet, sweep.json and sweep.png are then the sweep's to replace."""
+    path = os.path.join(out_dir, "sweep.json")
+    try:
+        if not os.path.isfile(path) or os.path.getsize(path) > 64 << 20:
+            return False
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and all(k in data for k in _SUMMARY_KEYS)
 
 
 def prepare_dir(out_dir: str) -> None:
@@ -80,14 +102,16 @@ def lock_dir(out_dir: str):
         os.close(fd)
 
 
-def atomic_write(path: str, data: bytes, force: bool = True) -> None:
+def atomic_write(path: str, data: bytes, force: bool = True, announce: bool = False) -> None:
     """Write ``data`` to ``path`` whole or not at all (sloshval.core.atomic: a temporary name beside it, synced,
-    the normal mode, renamed; removed on any error or signal); a failed write names ``--out``."""
-    atomic.write_bytes(path, data, option="--out", force=force)
+    the normal mode, renamed; removed on any error or signal); a failed write names ``--out``. ``announce``: a
+    replaced file is said (the summary files; a chain file of the store is replaced silently, by its key)."""
+    atomic.write_bytes(path, data, option="--out", force=force, announce=announce)
 
 
-def write_outputs(result, out_dir: str, force: bool = True) -> dict:
-    """points.parquet, sweep.json and sweep.png in ``out_dir``; returns their paths."""
+def write_outputs(result, out_dir: str, force: bool = True, earlier: bool = False) -> dict:
+    """points.parquet, sweep.json and sweep.png in ``out_dir``; returns their paths. ``force`` (or ``earlier``:
+    they are an earlier sweep's): files of those names there are replaced, and said in one warning."""
     import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
     import pyarrow.parquet as pq  # noqa: PLC0415  (defers pyarrow)
 
@@ -96,9 +120,13 @@ def write_outputs(result, out_dir: str, force: bool = True) -> dict:
     pq.write_table(pa.Table.from_pandas(df, preserve_index=False), buf)
     paths = {"points": os.path.join(out_dir, "points.parquet"), "summary": os.path.join(out_dir, "sweep.json"),
              "plot": os.path.join(out_dir, "sweep.png")}
-    atomic_write(paths["points"], buf.getvalue(), force)
-    atomic_write(paths["summary"], json.dumps(to_jsonable(result.summary), indent=2).encode(), force)
-    atomic_write(paths["plot"], plot_sweep(result), force)
+    there = [os.path.basename(p) for p in paths.values() if os.path.lexists(p)]
+    atomic_write(paths["points"], buf.getvalue(), force or earlier)
+    atomic_write(paths["summary"], json.dumps(to_jsonable(result.summary), indent=2).encode(), force or earlier)
+    atomic_write(paths["plot"], plot_sweep(result), force or earlier)
+    if there:
+        why = "of the earlier sweep there" if earlier else "that were there (--force)"
+        warnings.warn(f"--out {out_dir!r}: replaced {', '.join(there)} {why}", atomic.ReplacedWarning, stacklevel=2)
     return paths
 
 

@@ -378,7 +378,7 @@ def test_out_that_is_a_file_is_refused(scenario, tmp_path, cli):
     f = tmp_path / "file"
     f.write_text("x")
     code, text, err = cli("sweep", scenario, "--vary", "excitation.omega=1,2", "--out", str(f), "--quiet")
-    assert code == 2 and "exists and is not a folder" in err and f.read_text() == "x"
+    assert code == 2 and "is not a folder" in err and f.read_text() == "x"
 
 
 def test_rrd_holds_the_curves_and_each_points_orbit(scenario, tmp_path, cli):
