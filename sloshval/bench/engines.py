@@ -51,29 +51,36 @@ def bench_engines(params: DimensionlessParams | None = None, t_end: float = 20.0
     physical = (params or DimensionlessParams()).to_physical(DEFAULT_SCALE, J_rod=1e-6, J_bob=1e-8)
     engines = _engine_options(integrator, timestep)
 
-    def one(kw):
-        start = time.perf_counter()
-        simulate(physical, (1.2, 0.3), (0.0, 0.5), t_end, **kw)
-        return (time.perf_counter() - start) / t_end * 1e6
+    used = {}  # the MuJoCo rows' timestep as run (a --timestep is lowered to a divisor of the sampling interval)
 
-    for kw in engines.values():
-        one(kw)
+    def one(name, kw):
+        start = time.perf_counter()
+        tr = simulate(physical, (1.2, 0.3), (0.0, 0.5), t_end, **kw)
+        wall = (time.perf_counter() - start) / t_end * 1e6
+        if kw["engine"].startswith("mujoco") and tr.meta.get("timestep") is not None:
+            used[name] = float(tr.meta["timestep"])
+        return wall
+
+    for name, kw in engines.items():
+        one(name, kw)
     samples = {name: [] for name in engines}
     for _ in range(repeats):
         for name, kw in engines.items():
-            samples[name].append(one(kw))
+            samples[name].append(one(name, kw))
     rows = {name: {"min": min(v), "median": statistics.median(v)} for name, v in samples.items()}
     ref = rows["mujoco"]["median"]
     for row in rows.values():
         row["median_over_mujoco"] = row["median"] / ref
     return {"t_end": t_end, "repeats": repeats, "integrator": integrator,
-            "step_rule": "the integrator's wall rule" if timestep is None else "fixed", "timestep": timestep,
-            "us_per_t_bar": rows}
+            "step_rule": "the integrator's wall rule" if timestep is None else "fixed", "timestep_asked": timestep,
+            "timestep": used, "us_per_t_bar": rows}
 
 
 def engines_text(res: dict) -> str:
-    step = ("its wall rule" if res.get("timestep") is None else
-            f"--timestep {res['timestep']:g} s (lowered to a divisor of the sampling interval)")
+    ran = ", ".join(f"{name} {h:.4g} s" for name, h in (res.get("timestep") or {}).items()) or "-"
+    step = (f"its wall rule (ran at {ran})" if res.get("timestep_asked") is None else
+            f"--timestep {res['timestep_asked']:g} s asked, lowered to a divisor of the sampling interval: ran at "
+            f"{ran}")
     lines = [f"µs of wall time per simulated t_bar ({res['t_end']:g} t_bar, free impacting, {res['repeats']} "
              f"interleaved rounds); MuJoCo {res.get('integrator', 'RK4')} at {step}",
              f"{'engine':<24}{'min':>10}{'median':>10}{'median / mujoco':>18}"]

@@ -55,10 +55,16 @@ def register(subparsers) -> None:
     p.set_defaults(func=handle)
 
 
-def _names(text):
+def _names(option: str, text, allowed=None):
+    """The option's list as given; 'none' is the empty list; an empty text is refused (never taken as absent)."""
     if text is None:
         return None
-    return () if text.strip().lower() == "none" else text
+    if not text.replace(",", "").strip():
+        what = f"comma-separated names ({', '.join(allowed)}) or 'none' for no such column" if allowed else \
+            "comma-separated numbers"
+        raise CommandError(f"{option} {text!r} is empty: give {what}, or leave the option out for the default",
+                           field=option, value=text)
+    return () if allowed and text.strip().lower() == "none" else text
 
 
 def handle(args) -> int:
@@ -78,8 +84,10 @@ def handle(args) -> int:
             sys.stderr.write(line + "\n")
             sys.stderr.flush()
 
-    integrators = _names(args.integrators)
-    methods = _names(args.methods)
+    integrators = _names("--integrators", args.integrators, MUJOCO_INTEGRATORS)
+    methods = _names("--methods", args.methods, SCIPY_COLUMNS)
+    _names("--timesteps", args.timesteps)
+    _names("--rtols", args.rtols)
     result = study(args.scenario, rig=args.rig,
                    integrators=MUJOCO_INTEGRATORS if integrators is None else integrators,
                    methods=SCIPY_COLUMNS if methods is None else methods, timesteps=args.timesteps,
@@ -124,6 +132,9 @@ def format_text(result, files: dict, rrd) -> str:
         lines.append(f"  {label}: {o['order']:.2f} in {o['in']} over {o['stretch'][0]:.3g}..{o['stretch'][1]:.3g} "
                      f"({o['rungs']} rungs; nominal {o['nominal'] or '-'}); rung-to-rung slopes {slopes}")
     lines += ["", f"largest step meeting tol {result.tol:g} (max state error), cost relative to the cheapest:"]
+    if not result.reference.get("within_tol", True):
+        lines.append(f"  NOT ESTABLISHED: the reference's own error {result.reference['own_error_state']:.3g} is above "
+                     f"tol {result.tol:g}; the rows below are measured against it")
     for label, a in result.at_tol.items():
         key = "timestep_s" if "timestep_s" in a else ("order" if "order" in a else "rtol")
         setting = f"{a[key] * 1e3:.4g} ms" if key == "timestep_s" else f"{key} {a[key]:g}"

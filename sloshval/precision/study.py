@@ -341,6 +341,13 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
     reference["own_error_how"] = f"against the same at rtol {10 * REFERENCE_RTOL:g} (an upper bound)"
     floor = max(FIT_FLOOR, FLOOR_FACTOR * reference["own_error_x1"])
     reference["fit_floor"] = floor
+    # an error below tol measured against a reference whose own error is above it establishes nothing
+    reference["within_tol"] = bool(reference["own_error_state"] <= plan.tol)
+    if not reference["within_tol"]:
+        warnings.warn(f"the reference's own error (max state error {reference['own_error_state']:.3g}, "
+                      f"{reference['own_error_how']}) is above tol = {plan.tol:g}: no step can be shown to meet tol "
+                      f"against it; the steps reported as meeting tol are not established (a looser --tol, or a "
+                      f"shorter --t-end, where the motion stays resolvable)", AccuracyWarning, stacklevel=2)
     trajs = {"reference (scipy DOP853 1e-12)": ref}
 
     def one(col: _Column, rung) -> tuple[dict | None, Trajectory | None]:

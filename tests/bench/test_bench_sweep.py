@@ -89,8 +89,10 @@ def test_bench_engines_runs_its_mujoco_rows_at_the_integrator_asked(monkeypatch)
 
     monkeypatch.setattr(bench_engines_module, "simulate", spy)
     res = bench_engines(t_end=0.2, repeats=1, integrator="Euler", timestep=2e-5)
-    assert res["integrator"] == "Euler" and res["timestep"] == 2e-5
     mj = [s for s in seen if s[0].startswith("mujoco")]
+    # the record states the step asked and the steps the rows ran at (what the spy saw), never only the one asked
+    assert res["integrator"] == "Euler" and res["timestep_asked"] == 2e-5
+    assert set(res["timestep"]) == {"mujoco", "mujoco-tree"} and set(res["timestep"].values()) == {s[2] for s in mj}
     assert len(mj) == 4 and {s[1] for s in mj} == {"Euler"}  # 2 rows, warm-up and one round
     assert all(s[2] <= 2e-5 for s in mj)
     assert all(s[1] is None for s in seen if not s[0].startswith("mujoco"))  # the other engines: untouched
