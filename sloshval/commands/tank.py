@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import re
+
 from sloshval.commands import _common
+from sloshval.core.errors import InputError
 from sloshval.tank.geometry import SHAPES, THETA0_APPROXIMATION, Tank, tank_model
 
 
@@ -28,10 +31,26 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+_FIELDS = re.compile(r"`(length|width|height|radius|fill_ratio|fill_depth|density|g)`")
+
+
+def _as_options(exc: InputError) -> _common.CommandError:
+    """The model's error, naming the options the user wrote (``--fill-ratio``), not the fields (``fill_ratio``)."""
+    text = _FIELDS.sub(lambda m: "--" + m.group(1).replace("_", "-"), str(exc))
+    field = None if exc.field is None else "--" + exc.field.replace("_", "-")
+    return _common.CommandError(text, field=field, value=exc.value)
+
+
 def run(args) -> int:
-    tank = Tank(shape=args.shape, length=args.length, width=args.width, height=args.height, radius=args.radius,
-                fill_ratio=args.fill_ratio, fill_depth=args.fill_depth, density=args.density)
-    model = tank_model(tank, g=args.g)
+    error = None
+    try:
+        tank = Tank(shape=args.shape, length=args.length, width=args.width, height=args.height, radius=args.radius,
+                    fill_ratio=args.fill_ratio, fill_depth=args.fill_depth, density=args.density)
+        model = tank_model(tank, g=args.g)
+    except InputError as exc:
+        error = _as_options(exc)
+    if error is not None:  # raised outside the handler: the option, not the field, is what --json names
+        raise error
     obj = model.as_dict()
     lines = [
         f"{tank.shape} tank, fill ratio {tank.fill_ratio:.6g} (depth {tank.fill_depth:.6g} m), "

@@ -64,6 +64,21 @@ THETA0_APPROXIMATION = (
     "tilt at which it first reaches the tank's top (roof; crown of a horizontal cylinder)")
 
 
+#: the ranges a tank's inputs take [SI]: a micrometre to a thousand kilometres, a thousandth of water's density
+#: to a thousand times it... beyond them no tank, and every derived quantity (m_liquid ~ rho a^3, omega1^2 ~ g/a,
+#: l ~ a) stays a finite, normal float: an input of 1e308 is refused, never turned into m = inf or l = 0
+SIZE_RANGE = (1e-6, 1e6)
+DENSITY_RANGE = (1e-3, 1e6)
+G_RANGE = (1e-6, 1e6)
+
+
+def _within(name: str, value: float, bounds: tuple[float, float], unit: str, what: str, shown) -> float:
+    lo, hi = bounds
+    if not lo <= value <= hi:
+        raise InputError(f"`{name}` must lie in [{lo:g}, {hi:g}] {unit} ({what}), got {shown!r}", name, shown)
+    return value
+
+
 def _real(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
         raise InputError(f"`{name}` must be a finite number, got {value!r}")
@@ -74,7 +89,7 @@ def _size(name: str, value) -> float:
     v = _real(name, value)
     if v <= 0.0:
         raise InputError(f"`{name}` must be > 0 m (a tank size), got {value!r}")
-    return v
+    return _within(name, v, SIZE_RANGE, "m", "a tank size", value)
 
 
 @dataclass(frozen=True)
@@ -112,7 +127,7 @@ class Tank:
         d = _real("density", self.density)
         if d <= 0.0:
             raise InputError(f"`density` must be > 0 kg/m^3, got {self.density!r}")
-        s(self, "density", d)
+        s(self, "density", _within("density", d, DENSITY_RANGE, "kg/m^3", "a liquid's density", self.density))
         if (self.fill_ratio is None) == (self.fill_depth is None):
             raise InputError("give one of `fill_ratio` (depth over the tank's height or diameter) or `fill_depth` "
                              f"[m], got fill_ratio={self.fill_ratio!r}, fill_depth={self.fill_depth!r}")
@@ -245,6 +260,7 @@ def tank_model(tank: Tank, g: float = 9.81, n: int = 16) -> TankModel:
     g = _real("g", g)
     if g <= 0.0:
         raise InputError(f"`g` must be > 0 m/s^2, got {g!r}")
+    _within("g", g, G_RANGE, "m/s^2", "a gravitational acceleration", g)
     h = tank.fill_depth
     mF = tank.m_liquid
     details: dict = {}
@@ -277,8 +293,14 @@ def tank_model(tank: Tank, g: float = 9.81, n: int = 16) -> TankModel:
         raise InputError(f"the first lateral mode of this {tank.shape} tank has no sloshing mass "
                          f"(m = {m!r} kg of m_liquid = {mF!r} kg)")
     omega1 = math.sqrt(omega2)
-    return TankModel(tank=tank, m_liquid=mF, m=m, m_rigid=mF - m, omega1=omega1, l=g / omega2,
-                     theta0=_theta0(tank), g=g, method=method, details=details)
+    model = TankModel(tank=tank, m_liquid=mF, m=m, m_rigid=mF - m, omega1=omega1, l=g / omega2,
+                      theta0=_theta0(tank), g=g, method=method, details=details)
+    for name in ("m_liquid", "m", "omega1", "l", "theta0"):  # inside the ranges above these hold; never printed if not
+        value = getattr(model, name)
+        if not (math.isfinite(value) and value > 0.0) or not model.m_rigid >= 0.0:
+            raise InputError(f"this {tank.shape} tank gives {name} = {value!r}: its inputs ({tank.as_dict()}, "
+                             f"g = {g!r}) lie where the model's numbers overflow or vanish")
+    return model
 
 
 # ----------------------------------------------------------------------------------------------

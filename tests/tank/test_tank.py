@@ -345,9 +345,9 @@ def test_tank_command_json(capsys):
 
 @pytest.mark.parametrize("argv, match", [
     (["--shape", "rectangular", "--length", "2", "--width", "1", "--height", "1", "--fill-ratio", "1"],
-     "`fill_ratio` must lie in (0, 1)"),
+     "--fill-ratio must lie in (0, 1)"),  # the option the user wrote, not the field behind it
     (["--shape", "upright-cylinder", "--radius", "-1", "--height", "1", "--fill-depth", "0.5"],
-     "`radius` must be > 0 m"),
+     "--radius must be > 0 m"),
 ])
 def test_tank_command_bad_geometry(argv, match, capsys):
     assert main(["tank", *argv]) == 2
