@@ -22,6 +22,7 @@ from sloshval.core import atomic
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
 from sloshval.engines.registry import run_engine
+from sloshval.inputs.excitation.python import python_peaks
 from sloshval.inputs.scenario import load_scenario
 
 
@@ -156,6 +157,9 @@ def handle(args) -> int:
             text = " ".join(str(exc).split())
             if isinstance(exc, ArithmeticError):
                 text = _common.numeric_failure(exc)
+            if "`python.target`" not in text:  # a user's function behind a failed run is named in its message
+                text += "".join(f"; the excitation `python.target` {target!r} returned forces up to |f| = {peak:.3g}"
+                                for target, peak in python_peaks(scenario.excitation))
             raise CommandError(f"scenario {scenario.name!r}: engine `{name}`: {text}") from exc
     progress(len(names), len(names), "")
 

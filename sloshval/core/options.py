@@ -36,6 +36,10 @@ INERTIAS = ("paper", "parallelogram", "tree")
 #: the name. Measured on the paper's set, n = 6, from x1 = 1.2 over 50 t_bar, DOP853 with atol 1e-6 against
 #: rtol 1e-12: max |x error| 0.69 at rtol 1e-3, 0.051 at 1e-4, 5.2e-3 at 1e-6.
 MAX_RTOL = 1e-3
+#: the loosest absolute tolerance: the state is in paper coordinates (the wall at |x1| = 1), so an absolute
+#: error allowed above a thousandth of the wall distance lets a step cross the wall's steep rise, as a loose rtol
+#: does; a value like 1e300 is refused here, not blamed on the dynamics later
+MAX_ATOL = 1e-3
 
 RUN_OPTION_DOCS = {
     "mujoco_timestep": "MuJoCo timestep [s] (default: chosen from the wall law by the MuJoCo engine); lowered to "
@@ -45,10 +49,10 @@ RUN_OPTION_DOCS = {
                          f"the step-doubling check follow its order)",
     "scipy_method": f"solve_ivp method of the scipy engines: {', '.join(SCIPY_METHODS)}",
     "scipy_rtol": f"relative tolerance of the scipy engines, in (0, {MAX_RTOL:g}]",
-    "scipy_atol": "absolute tolerance of the scipy engines (paper coordinates), > 0",
+    "scipy_atol": f"absolute tolerance of the scipy engines (paper coordinates), in (0, {MAX_ATOL:g}]",
     "pinocchio_rtol": f"relative tolerance of the Pinocchio engines' DOP853, in (0, {MAX_RTOL:g}]",
     "pinocchio_atol": "absolute tolerance of the Pinocchio engines' DOP853 (joint angles / theta0, rates / (theta0 "
-                      "sqrt(g/l))), > 0",
+                      f"sqrt(g/l))), in (0, {MAX_ATOL:g}]",
     "scipy_inertia": '"paper" (massless rods, point bob), or "parallelogram"/"tree": the small inertias of that '
                      "MuJoCo rig, for a tight comparison",
 }
@@ -60,6 +64,15 @@ def check_rtol(name: str, value) -> float:
     if rtol > MAX_RTOL:
         raise InputError(f"{name} must lie in (0, {MAX_RTOL:g}] (looser steps do not follow the wall), got {rtol!r}")
     return rtol
+
+
+def check_atol(name: str, value) -> float:
+    """An absolute tolerance in (0, MAX_ATOL] (paper coordinates)."""
+    atol = positive(name, value)
+    if atol > MAX_ATOL:
+        raise InputError(f"{name} must lie in (0, {MAX_ATOL:g}] (paper coordinates, the wall at |x1| = 1: looser "
+                         f"steps do not follow the wall), got {atol!r}", name, value)
+    return atol
 
 
 def check_integrator(name: str, value) -> str:
@@ -99,10 +112,10 @@ class RunOptions:
         check_integrator("`mujoco_integrator`", self.mujoco_integrator)
         choice("`scipy_method`", self.scipy_method, SCIPY_METHODS)
         s(self, "scipy_rtol", check_rtol("`scipy_rtol`", self.scipy_rtol))
-        s(self, "scipy_atol", positive("`scipy_atol`", self.scipy_atol))
+        s(self, "scipy_atol", check_atol("`scipy_atol`", self.scipy_atol))
         choice("`scipy_inertia`", self.scipy_inertia, INERTIAS)
         s(self, "pinocchio_rtol", check_rtol("`pinocchio_rtol`", self.pinocchio_rtol))
-        s(self, "pinocchio_atol", positive("`pinocchio_atol`", self.pinocchio_atol))
+        s(self, "pinocchio_atol", check_atol("`pinocchio_atol`", self.pinocchio_atol))
 
     @classmethod
     def from_mapping(cls, options, where: str = "options") -> RunOptions:

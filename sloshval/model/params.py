@@ -232,20 +232,37 @@ class PhysicalParams:
         lam = self.l / self.L
         mu = self.m / self.M
         w = self.time_scale
-        return DimensionlessParams(
-            beta=self.b / (self.L * self.m * self.g * self.theta0),
-            lam=lam,
-            mu=mu,
-            nu=math.sqrt(lam * (self.k / (self.M * self.L * self.g) - 1.0)),
-            n=self.n,
-            p=self.p,
-            delta1=self.d * w / (2.0 * self.L * self.m * self.g),
-            delta2=self.c * w / (2.0 * self.L * self.m * self.g),
-            theta0=self.theta0,
-        )
+        try:
+            return DimensionlessParams(
+                beta=self.b / (self.L * self.m * self.g * self.theta0),
+                lam=lam,
+                mu=mu,
+                nu=math.sqrt(lam * (self.k / (self.M * self.L * self.g) - 1.0)),
+                n=self.n,
+                p=self.p,
+                delta1=self.d * w / (2.0 * self.L * self.m * self.g),
+                delta2=self.c * w / (2.0 * self.L * self.m * self.g),
+                theta0=self.theta0,
+            )
+        except InputError as exc:  # a derived value out of range: blamed on the SI values the user wrote
+            name = exc.field if exc.field in _DERIVED else next((k for k in _DERIVED if f"`{k}`" in str(exc)), None)
+            if name is None:
+                raise
+            fields, formula = _DERIVED[name]
+            given = ", ".join(f"{f} = {getattr(self, f)!r}" for f in fields)
+            text = str(exc).replace(f"`{name}`", f"the dimensionless {name}", 1)
+            raise InputError(f"`{fields[0]}`: {given} give {name} = {formula}, out of range: {text}", fields[0],
+                             getattr(self, fields[0])) from None
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+#: the dimensionless values that PhysicalParams.to_dimensionless derives: the SI fields they come from, the formula
+_DERIVED = {"beta": (("b", "L", "m", "g", "theta0"), "b/(L m g theta0)"), "lam": (("l", "L"), "l/L"),
+            "mu": (("m", "M"), "m/M"), "nu": (("k", "M", "L", "g", "l"), "sqrt(l/L (k/(M L g) - 1))"),
+            "delta1": (("d", "L", "m", "g", "l"), "d sqrt(g/l)/(2 L m g)"),
+            "delta2": (("c", "L", "m", "g", "l"), "c sqrt(g/l)/(2 L m g)")}
 
 
 def resolve_params(params, scale: Scale = DEFAULT_SCALE) -> tuple[DimensionlessParams, PhysicalParams]:

@@ -39,6 +39,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import re
 from dataclasses import dataclass
 
 from sloshval.core.checks import refuse_unknown, show
@@ -85,11 +86,11 @@ def _real(name: str, value) -> float:
     return float(value)
 
 
-def _size(name: str, value) -> float:
+def _size(name: str, value, what: str = "a tank size") -> float:
     v = _real(name, value)
     if v <= 0.0:
-        raise InputError(f"`{name}` must be > 0 m (a tank size), got {value!r}")
-    return _within(name, v, SIZE_RANGE, "m", "a tank size", value)
+        raise InputError(f"`{name}` must be > 0 m ({what}), got {value!r}")
+    return _within(name, v, SIZE_RANGE, "m", what, value)
 
 
 @dataclass(frozen=True)
@@ -392,7 +393,7 @@ def tank_tables(data: dict) -> TankTables | None:
     d, delta1 = _pick(rig_t, "d", "delta1")
     c, delta2 = _pick(rig_t, "c", "delta2")
     try:
-        L = _size("L", L)
+        L = _size("L", L, "the rod length")
         w = math.sqrt(model.g / l)
         if b is None:
             b = _real("beta", 1.0 if beta is None else beta) * L * m * model.g * theta0
@@ -405,7 +406,10 @@ def tank_tables(data: dict) -> TankTables | None:
                                   J_rod=rig_t.get("J_rod", 0.0), J_bob=rig_t.get("J_bob", 0.0))
         params = physical.to_dimensionless()
     except ValueError as exc:
-        raise InputError(f"[rig]: {exc}") from None
+        derived = re.search(r"`(m|M|l)`|\b(m|M|l) = ", str(exc))
+        note = (" (m and l are the pendulum of the [tank], M is [rig] M_empty plus the liquid's mass)" if derived
+                else "")
+        raise InputError(f"[rig]: {exc}{note}") from None
     return TankTables(model=model, params=params, scale=physical.scale, physical=physical,
                       tables={"tank": dict(tank_t), "rig": dict(rig_t)})
 

@@ -56,6 +56,13 @@ def _failure(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[:200]}" if text else type(exc).__name__
 
 
+def python_peaks(excitation) -> list[tuple[str, float]]:
+    """(target, largest |force| it returned so far) of each python term of ``excitation``: named in the error of
+    a run that overflowed, so that the user's function is not left out of it."""
+    terms = excitation.terms() if excitation is not None and hasattr(excitation, "terms") else ()
+    return [(t.target, t.__dict__.get("peak", 0.0)) for t in terms if isinstance(t, Python)]
+
+
 def _two_numbers(target: str, t, value) -> tuple[float, float]:
     try:
         fx, fy = value
@@ -108,7 +115,11 @@ class Python(Excitation):
         except (Exception, SystemExit) as exc:  # sys.exit() in the user's function is the user's error too
             raise InputError(f"`python.target` {self.target!r} failed at t_bar={float(t)!r}: "
                              f"{_failure(exc)}") from None
-        return _two_numbers(self.target, t, value)
+        fx, fy = _two_numbers(self.target, t, value)
+        peak = max(abs(fx), abs(fy))
+        if peak > self.__dict__.get("peak", 0.0):  # kept for the message of a run that fails (``python_peaks``)
+            object.__setattr__(self, "peak", peak)
+        return fx, fy
 
     def force(self, t: float) -> tuple[float, float]:
         return self._call(t)
