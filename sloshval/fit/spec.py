@@ -148,6 +148,10 @@ def check_names(names, fit_initial: bool) -> tuple[tuple, bool]:
         names += [k for k in INITIAL_NAMES if k not in names]
     if not names and not profile_n:
         raise InputError("--fit needs at least one parameter name")
+    if not names:  # the profile fits the others at each n: with none there is no fit, no interval, no verdict
+        raise InputError("--fit n alone: n is profiled, each n of --n-range fitted with the continuous parameters "
+                         "named beside it, and none is; name at least one more (as in --fit beta,n or --fit "
+                         "delta1,n)", "--fit", "n")
     return tuple(names), profile_n
 
 def parse_bounds(bounds) -> dict:

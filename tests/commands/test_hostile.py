@@ -963,3 +963,263 @@ def test_fit_records_and_options_that_cannot_give_a_fit_are_refused(fit_record, 
     scenario = _decay_scenario(tmp_path, 1.0, "".join(extra))
     code, out, err = cli(["fit", scenario, "--data", data, "--fit", "delta1", "--engine", "scipy-eq14"])
     assert_clean_error(code, out, err, "fit", match)
+
+
+# ================================================================== trust in outputs and streams
+# Classes and their rules (each row below asserts its class's rule):
+#   KEPT      a command adds the files it writes and removes none: a user's file in an output folder, of
+#             another name or inside figures/, stays; one of a name it writes is refused before anything
+#             runs (one line naming the option, the file and --force), replaced (and said) only with --force
+#   FULL      a write that fails (a full disk, a read-only folder) is one line naming the option, the path
+#             and why; exit 2; nothing of it is left (no partial file, no temporary); the recording too
+#   STREAMS   --json: exactly one JSON document on stdout, whatever prints; a closed or full stdout or
+#             stderr: a status and (where stderr is open) one line, never a traceback; text from a data
+#             file has its control characters escaped; an encoding that cannot show a name escapes it
+#   EMPTY     '' for a path or a list, overflow to inf in a derived value: refused naming the option or
+#             the field the user wrote (never a derived one), never taken as absent or printed as inf
+SLOSHVAL = os.path.join(VENV_BIN, "sloshval")
+#: a sweep of a scenario without a periodic excitation starts every point from the scenario
+SWEEP_START = ["--start", "scenario", "--settle-time", "0.5", "--measure-time", "0.5", "--engine", "scipy-eq14"]
+
+
+def _plain(tmp_path, name="s.toml", text=None) -> str:
+    path = tmp_path / name
+    path.write_text(text or scenario_text())
+    return str(path)
+
+
+def _fake_cases(monkeypatch):
+    """validate's cases replaced by one passing row: the report is written, in seconds."""
+    row = {"id": "energy.scipy", "status": "pass", "measured": 1.0, "expected": 1.0, "error": 0.0, "tolerance": 1.0,
+           "checks": [], "note": "", "title": "t", "figure": "-", "engines": [], "quantity": "q", "reason": "r"}
+    monkeypatch.setattr("sloshval.commands.validate.run_cases", lambda *a, **k: ([row], {}))
+    monkeypatch.setattr("sloshval.commands.validate.versions", lambda: {"sloshval": "x"})
+
+
+KEPT = [
+    # (id, argv (S: a scenario of scipy-eq14; OUT, REP: folders under tmp_path), files there before,
+    #  exit status, message or None, files after: name -> content (None: written by the command))
+    ("run-other-engine", ["run", "S", "--engine", "scipy-eq14", "--out", "OUT"], {"OUT/scipy.csv": "mine"}, 0, None,
+     {"OUT/scipy.csv": "mine", "OUT/scipy-eq14.csv": None}),
+    ("run-out-dot", ["run", "S", "--engine", "scipy-eq14", "--out", "."], {"mujoco.csv": "mine"}, 0, None,
+     {"mujoco.csv": "mine", "scipy-eq14.csv": None}),
+    ("run-same-name", ["run", "S", "--out", "OUT"], {"OUT/scipy-eq14.csv": "mine"}, 2,
+     r"--out 'OUT': 'OUT/scipy-eq14.csv' already there; sloshval replaces no file unasked: give --force",
+     {"OUT/scipy-eq14.csv": "mine"}),
+    ("run-same-name-force", ["run", "S", "--out", "OUT", "--force"], {"OUT/scipy-eq14.csv": "mine"}, 0,
+     r"^sloshval run: warning: --out 'OUT': replaced 1 file that was there \(--force\): scipy-eq14.csv$",
+     {"OUT/scipy-eq14.csv": None}),
+    ("run-rrd-there", ["run", "S", "--rrd", "r.rrd"], {"r.rrd": "mine"}, 2,
+     r"--rrd 'r.rrd' is already there; sloshval replaces no file unasked: give --force", {"r.rrd": "mine"}),
+    ("run-rrd-no-name", ["run", "S", "--rrd", "OUT/.rrd"], {"OUT/keep": "x"}, 2,
+     r"--rrd 'OUT/.rrd': give a name before .rrd", {"OUT/keep": "x"}),
+    ("validate-holiday", ["validate", "--case", "energy.scipy", "--report", "REP"], {"REP/figures/holiday.png": "sun"},
+     0, None, {"REP/figures/holiday.png": "sun", "REP/report.md": None, "REP/report.json": None}),
+    ("validate-report-md", ["validate", "--case", "energy.scipy", "--report", "REP"], {"REP/report.md": "my notes"},
+     2, r"--report 'REP': 'REP/report.md' already there; .* give --force", {"REP/report.md": "my notes"}),
+    ("validate-report-md-force", ["validate", "--case", "energy.scipy", "--report", "REP", "--force"],
+     {"REP/report.md": "my notes", "REP/mine.txt": "kept"}, 0,
+     r"warning: --report 'REP': replaced 1 file that was there \(--force\): report.md",
+     {"REP/report.md": None, "REP/mine.txt": "kept"}),
+    ("fit-report-there", ["fit", "F", "--data", "D", "--fit", "delta1", "--report", "REP"], {"REP/fit.md": "mine"}, 2,
+     r"--report 'REP': 'REP/fit.md' already there; .* give --force", {"REP/fit.md": "mine"}),
+    ("precision-out-there", ["precision", "S", "--out", "OUT"], {"OUT/precision.json": "mine"}, 2,
+     r"--out 'OUT': 'OUT/precision.json' already there", {"OUT/precision.json": "mine"}),
+    ("sweep-user-png", ["sweep", "S", "--vary", "params.delta1=0.01,0.02", *SWEEP_START, "--out", "OUT"], {"OUT/sweep.png": "mine"},
+     2, r"--out 'OUT': 'OUT/sweep.png' already there; .* give --force", {"OUT/sweep.png": "mine"}),
+]
+
+
+@pytest.mark.parametrize("name,argv,before,status,match,after", KEPT, ids=[k[0] for k in KEPT])
+def test_kept_a_users_files_are_neither_deleted_nor_replaced_unasked(tmp_path, capsys, monkeypatch, name, argv,
+                                                                    before, status, match, after):
+    monkeypatch.chdir(tmp_path)
+    for rel, text in before.items():
+        os.makedirs(os.path.dirname(rel) or ".", exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    _fake_cases(monkeypatch)
+    for target in ("sloshval.commands.fit.fit", "sloshval.commands.precision.study"):  # never reached
+        monkeypatch.setattr(target, lambda *a, **k: pytest.fail("the computation ran before the refusal"))
+    sc = _plain(tmp_path, "sc.toml")
+    argv = [{"S": sc, "F": sc, "D": str(tmp_path / "rec.csv")}.get(a, a) for a in argv]
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert code == status, err
+    assert "Traceback" not in err
+    if status:
+        assert err.count("\n") == 1 and re.search(match, err), err
+    elif match:
+        assert re.search(match, err, flags=re.M), err
+    for rel, text in after.items():
+        assert (tmp_path / rel).is_file(), rel
+        if text is not None:
+            assert (tmp_path / rel).read_text() == text, rel
+        else:
+            assert (tmp_path / rel).read_text() not in before.values(), rel
+    assert not stray(tmp_path)
+
+
+@pytest.fixture
+def nearly_full(tmp_path):
+    """A 300 KiB tmpfs with about 40 KiB left (root only: skipped where it cannot be mounted)."""
+    where = tmp_path / "small"
+    where.mkdir()
+    if not hasattr(os, "geteuid") or os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    res = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(where)], capture_output=True,
+                         text=True)
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {res.stderr.strip()}")
+    try:
+        (where / "filler").write_bytes(b"\0" * (260 << 10))
+        yield where
+    finally:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+FULL = [
+    # (id, argv after the scenario (DIR: the nearly full tmpfs), message)
+    ("out-no-space", ["--engine", "scipy", "--engine", "scipy-eq14", "--out", "DIR/o"],
+     r"--out '.*small/o': cannot write: No space left on device \(nothing was written there\)"),
+    ("rrd-no-space", ["--engine", "scipy", "--engine", "scipy-eq14", "--rrd", "DIR/a.rrd"],
+     r"--rrd '.*small/a.rrd': cannot write: No space left on device \(nothing was written there\)"),
+    ("out-read-only", ["--out", "DIR/o"], r"--out '.*small/o': cannot write into the folder '.*small': Read-only"),
+    ("rrd-read-only", ["--rrd", "DIR/a.rrd"], r"--rrd '.*small/a.rrd': cannot write into the folder .*Read-only"),
+]
+
+
+@pytest.mark.parametrize("name,extra,match", FULL, ids=[f[0] for f in FULL])
+def test_full_a_failed_write_names_the_option_and_leaves_nothing(nearly_full, tmp_path, cli, name, extra, match):
+    if "read-only" in name:
+        subprocess.run(["mount", "-o", "remount,ro", str(nearly_full)], check=True)
+    sc = _plain(tmp_path, "long.toml", scenario_text().replace("t_end = 2.0", "t_end = 60.0")
+                .replace("dt_out = 0.1", "dt_out = 0.01"))
+    code, out, err = cli(["run", sc, *[a.replace("DIR", str(nearly_full)) for a in extra]])
+    assert_one_line_error(code, out, err, match)
+    assert sorted(os.listdir(nearly_full)) == ["filler"]  # no partial file, no temporary
+
+
+def _sh(command: str, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run(["sh", "-c", command], capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, **(env or {})))
+
+
+STREAMS = [
+    # (id, shell command (SV: the command line, S: a scenario, P: one whose python excitation prints), exit status,
+    #  what stdout is: "" nothing, "json" one JSON document, "error-json" one JSON error object, "text" the result;
+    #  stderr: a pattern, or "" for nothing)
+    ("stdout-closed", "SV run S >&-", 2, "", r"^sloshval run: error: stdout is closed \(>&-\)"),
+    ("stdout-full", "SV run S > /dev/full", 2, "", r"^sloshval run: error: stdout: cannot write the result: No space "
+                                                   r"left on device\n$"),
+    ("stdout-full-json", "SV run S --json > /dev/full", 2, "", r"^sloshval run: error: stdout: cannot write"),
+    ("stderr-closed", "SV run S --rrd x.txt 2>&-", 2, "", None),
+    ("stderr-closed-json", "SV run S --rrd x.txt --json 2>&-", 2, "error-json", None),
+    ("stderr-full", "SV run S 2> /dev/full", 0, "text", None),
+    ("mujoco-gl-bogus", "MUJOCO_GL=bogus SV run S --json", 2, "error-json",
+     r"MUJOCO_GL='bogus' is not one MuJoCo accepts"),
+    ("list-json", "SV validate --list --json", 0, "json", r"^$"),
+    ("python-prints-json", "SV run P --allow-python --json", 0, "json", r"import-time\nhello 0.0"),
+    ("ascii-name", "PYTHONIOENCODING=ascii SV run N", 0, "text", r"^$"),
+]
+
+
+@pytest.mark.parametrize("name,command,status,stdout,stderr", STREAMS, ids=[s[0] for s in STREAMS])
+def test_streams_stdout_holds_the_result_alone_and_a_bad_stream_is_a_status(tmp_path, name, command, status, stdout,
+                                                                           stderr):
+    (tmp_path / "p.py").write_text('print("import-time")\n\n\ndef f(t):\n    print("hello", t)\n    return 0.0, 0.0\n')
+    scripts = {"SV": SLOSHVAL, "S": _plain(tmp_path),
+               "P": _plain(tmp_path, "p.toml", scenario_text(excitation=_exc('kind = "python"\ntarget = "p.py:f"'))),
+               "N": _plain(tmp_path, "n.toml", scenario_text().replace('name = "case"', 'name = "caf\u00e9"'))}
+    command = re.sub(r"\b(SV|S|P|N)\b", lambda m: scripts[m.group(1)], command)
+    res = _sh(f"cd {tmp_path} && {command}")
+    assert res.returncode == status, res.stderr
+    assert "Traceback" not in res.stderr and "Exception ignored" not in res.stderr, res.stderr
+    if stdout == "":
+        assert res.stdout == ""
+    elif stdout in ("json", "error-json"):
+        doc = json.loads(res.stdout)  # one document: json.loads refuses anything after it
+        assert (set(doc) == {"error"}) == (stdout == "error-json"), doc
+    else:
+        assert res.stdout.startswith("scenario "), res.stdout
+    if name == "ascii-name":
+        assert "scenario caf\\xe9: t_end=2" in res.stdout
+    if stderr is not None:
+        assert re.search(stderr, res.stderr), res.stderr
+
+
+def test_streams_control_bytes_from_a_data_file_are_escaped(tmp_path, cli):
+    sc = _plain(tmp_path, "e.toml", scenario_text().replace('name = "case"', 'name = "evil\\u001b[2J\\u0007\\u202e"'))
+    code, out, err = cli(["run", sc])
+    assert code == 0 and err == ""
+    assert "scenario evil\\x1b[2J\\x07\\u202e: t_end=2" in out
+    assert all(c.isprintable() or c == "\n" for c in out)
+    code, out, err = cli(["run", sc, "--json"])
+    assert code == 0 and json.loads(out)["scenario"] == "evil\x1b[2J\x07\u202e"  # the data whole in the JSON
+
+
+EMPTY = [
+    # (id, argv (S: a plain scenario, PH: a [physical] one whose m/M is out of range, A: one with pinocchio_atol =
+    #  1e300, BIG: a python excitation returning 1e300), command, message)
+    ("out-empty", ["run", "S", "--out", ""], "run", r"--out '': expected a folder name"),
+    ("rrd-empty", ["run", "S", "--rrd", ""], "run", r"--rrd '': expected a file name ending in .rrd"),
+    ("report-empty", ["validate", "--case", "energy.scipy", "--report", ""], "validate",
+     r"--report '': expected a folder name"),
+    ("fit-report-empty", ["fit", "S", "--data", "rec.csv", "--fit", "delta1", "--report", ""], "fit",
+     r"--report '': expected a folder name"),
+    ("sweep-out-empty", ["sweep", "S", "--vary", "params.delta1=0.01,0.02", *SWEEP_START, "--out", ""], "sweep",
+     r"--out '': expected a folder name"),
+    ("integrators-empty", ["precision", "S", "--integrators", ""], "precision",
+     r"--integrators '' is empty: give comma-separated names \(RK4, .*\) or 'none'"),
+    ("methods-empty", ["precision", "S", "--methods", " , "], "precision", r"--methods ' , ' is empty"),
+    ("tank-density-1e308", ["tank", "--shape", "rectangular", "--length", "1", "--width", "1", "--height", "1",
+                            "--fill-ratio", "0.5", "--density", "1e308"], "tank",
+     r"--density must lie in \[0.001, 1e\+06\] kg/m\^3 \(a liquid's density\), got 1e\+308"),
+    ("tank-g-1e308", ["tank", "--shape", "rectangular", "--length", "1", "--width", "1", "--height", "1",
+                      "--fill-ratio", "0.5", "--g", "1e308"], "tank", r"--g must lie in \[1e-06, 1e\+06\] m/s\^2"),
+    ("tank-length-1e308", ["tank", "--shape", "rectangular", "--length", "1e308", "--width", "1", "--height", "1",
+                           "--fill-ratio", "0.5"], "tank", r"--length must lie in \[1e-06, 1e\+06\] m"),
+    ("tank-radius-1e308", ["tank", "--shape", "horizontal-cylinder", "--radius", "1e308", "--length", "1",
+                           "--fill-ratio", "0.5"], "tank", r"--radius must lie in \[1e-06, 1e\+06\] m"),
+    ("physical-mu-derived", ["run", "PH"], "run", r"ph.toml: `m`: m = 1e-12, M = 1.0 give mu = m/M, out of range"),
+    ("pinocchio-atol-1e300", ["run", "A"], "run", r"`pinocchio_atol` must lie in \(0, 0.001\] .* got 1e\+300"),
+    ("python-returns-1e300", ["run", "BIG", "--allow-python"], "run",
+     r"the excitation `python.target` '.*funcs.py:big' returned forces up to \|f\| = 1e\+300"),
+    ("fit-n-alone", ["fit", "FIT", "--data", "FITDATA", "--fit", "n", "--starts", "1"], "fit",
+     r"--fit n alone: n is profiled, .* name at least one more \(as in --fit beta,n"),
+]
+
+
+@pytest.mark.parametrize("name,argv,command,match", EMPTY, ids=[e[0] for e in EMPTY])
+def test_empty_and_degenerate_inputs_are_refused_naming_what_was_written(tmp_path, capsys, monkeypatch, name, argv,
+                                                                        command, match):
+    monkeypatch.chdir(tmp_path)
+    _fake_cases(monkeypatch)
+    (tmp_path / "funcs.py").write_text("def big(t):\n    return 1e300, 0.0\n")
+    (tmp_path / "rec.csv").write_text("t,x1\n" + "".join(f"{0.1 * k:.1f},{math.cos(k):.4f}\n" for k in range(50)))
+    files = {"S": _plain(tmp_path),
+             "PH": _plain(tmp_path, "ph.toml", 'name = "p"\n[physical]\nM = 1.0\nm = 1e-12\nL = 1.0\nl = 0.5\n'
+                                              'k = 100.0\nb = 1.0\n[initial]\nx = [0.1, 0.0]\nv = [0.0, 0.0]\n'
+                                              '[run]\nt_end = 1.0\ndt_out = 0.1\nengines = ["scipy-eq14"]\n'),
+             "A": _plain(tmp_path, "a.toml", scenario_text(run_extra="pinocchio_atol = 1e300")
+                         .replace('"scipy-eq14"', '"pinocchio-tree"')),
+             "BIG": _plain(tmp_path, "big.toml", scenario_text(excitation=_exc('kind = "python"\n'
+                                                                               'target = "funcs.py:big"'))),
+             "FIT": os.path.join(ROOT, "models", "scenarios", "fit-free-decay.toml"),
+             "FITDATA": os.path.join(ROOT, "models", "data", "fit-free-decay.csv")}
+    before = sorted(os.listdir(tmp_path))
+    code = main([files.get(a, a) for a in argv])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err, match, command=command)
+    assert sorted(os.listdir(tmp_path)) == before and not stray(tmp_path)
+
+
+def test_empty_a_precision_reference_above_tol_claims_nothing(tmp_path, capsys):
+    code = main(["precision", os.path.join(ROOT, "models", "scenarios", "precision-free-impact.toml"), "--integrators",
+                 "none", "--methods", "RK45", "--rtols", "1e-3", "--no-sttt", "--no-pinocchio", "--t-end", "2",
+                 "--repeats", "1", "--tol", "1e-15"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    # the reference (DOP853 at rtol 1e-12) errs by about 1e-10 against itself at 1e-11: far above tol = 1e-15
+    assert re.search(r"NOT ESTABLISHED: the reference's own error \S+ is above tol 1e-15", out), out
+    assert re.search(r"^sloshval precision: warning: the reference's own error \(max state error \S+, .*\) is above "
+                     r"tol = 1e-15: no step can be shown to meet tol", err, flags=re.M), err
