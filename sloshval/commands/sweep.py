@@ -122,7 +122,8 @@ def handle(args) -> int:
             bar = Progress(plan.npoints, enabled=not args.quiet)
             result = execute(plan, out_dir=args.out, scheduler=scheduler, workers=workers, progress=bar,
                              client=client, continuation=not args.no_continuation)
-            paths = write_outputs(result, args.out, force=args.force, earlier=earlier) if args.out is not None else {}
+            paths = {} if args.out is None else write_outputs(result, args.out, force=args.force, earlier=earlier,
+                                                              announce=True)
     finally:
         if client is not None:
             client.close()

@@ -109,9 +109,10 @@ def atomic_write(path: str, data: bytes, force: bool = True, announce: bool = Fa
     atomic.write_bytes(path, data, option="--out", force=force, announce=announce)
 
 
-def write_outputs(result, out_dir: str, force: bool = True, earlier: bool = False) -> dict:
+def write_outputs(result, out_dir: str, force: bool = True, earlier: bool = False, announce: bool = False) -> dict:
     """points.parquet, sweep.json and sweep.png in ``out_dir``; returns their paths. ``force`` (or ``earlier``:
-    they are an earlier sweep's): files of those names there are replaced, and said in one warning."""
+    they are an earlier sweep's): files of those names there are replaced, and (``announce``: the command
+    line) said in one warning."""
     import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
     import pyarrow.parquet as pq  # noqa: PLC0415  (defers pyarrow)
 
@@ -124,7 +125,7 @@ def write_outputs(result, out_dir: str, force: bool = True, earlier: bool = Fals
     atomic_write(paths["points"], buf.getvalue(), force or earlier)
     atomic_write(paths["summary"], json.dumps(to_jsonable(result.summary), indent=2).encode(), force or earlier)
     atomic_write(paths["plot"], plot_sweep(result), force or earlier)
-    if there:
+    if there and announce:
         why = "of the earlier sweep there" if earlier else "that were there (--force)"
         warnings.warn(f"--out {out_dir!r}: replaced {', '.join(there)} {why}", atomic.ReplacedWarning, stacklevel=2)
     return paths

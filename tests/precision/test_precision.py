@@ -95,8 +95,8 @@ def test_bad_input_is_refused_before_any_run(kwargs, message):
 @pytest.mark.parametrize("argv, message", [
     (["--integrators", "Verlet"], "unknown MuJoCo integrator 'Verlet'"),
     (["--timesteps", "0.001"], "does not divide the output interval"),
-    (["--rtols", ""], "`rtols` is empty"),
-    (["--timesteps", ""], "`timesteps` is empty"),
+    (["--rtols", ""], "--rtols '' is empty"),  # the option as written, never taken as absent
+    (["--timesteps", ""], "--timesteps '' is empty"),
     (["--timesteps", ",".join(f"{1e-4 * (k + 1):g}" for k in range(MAX_RUNGS + 1))],
      f"`timesteps` has {MAX_RUNGS + 1} rungs: at most"),
     (["--rtols", ",".join(f"{10.0 ** -(4 + k / 4):.3g}" for k in range(40))], "`rtols` has 40 rungs"),
