@@ -42,6 +42,24 @@ MU_MIN = 1e-9
 NU_RANGE = (1e-4, 1e4)
 
 
+#: the SI ranges of a rig's masses, lengths and gravity: a milligram to a million tonnes, a micrometre to a
+#: thousand kilometres; beyond them no rig, and the derived values (k ~ M L g, the engines' inertias ~ M L^2)
+#: leave the range of a double or of its rounding (a scale of 1e-308 kg made the integration crawl for ever)
+MASS_RANGE = (1e-6, 1e12)
+LENGTH_RANGE = (1e-6, 1e6)
+G_RANGE = (1e-6, 1e6)
+_SI_RANGES = {"M": (MASS_RANGE, "kg"), "L": (LENGTH_RANGE, "m"), "l": (LENGTH_RANGE, "m"), "g": (G_RANGE, "m/s^2")}
+
+
+def _si(name: str, value) -> float:
+    """A positive SI value of ``_SI_RANGES``, within its range."""
+    v = _positive(name, value)
+    (lo, hi), unit = _SI_RANGES[name]
+    if not lo <= v <= hi:
+        raise InputError(f"`{name}` must lie in [{lo:g}, {hi:g}] {unit}, got {value!r}", name, value)
+    return v
+
+
 def _finite(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(f"`{name}` must be a finite real number, got {value!r} ({type(value).__name__})")
@@ -95,7 +113,7 @@ class Scale:
 
     def __post_init__(self):
         for name in ("M", "L", "g"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, _si(name, getattr(self, name)))
 
 
 DEFAULT_SCALE = Scale()
@@ -166,8 +184,18 @@ class DimensionlessParams:
         w = math.sqrt(g / l)
         d = 2.0 * self.delta1 * L * m * g / w
         c = 2.0 * self.delta2 * L * m * g / w
-        return PhysicalParams(M=M, m=m, L=L, l=l, k=k, b=b, c=c, d=d, theta0=self.theta0, g=g,
-                              n=self.n, p=self.p, J_rod=J_rod, J_bob=J_bob)
+        try:
+            return PhysicalParams(M=M, m=m, L=L, l=l, k=k, b=b, c=c, d=d, theta0=self.theta0, g=g,
+                                  n=self.n, p=self.p, J_rod=J_rod, J_bob=J_bob)
+        except InputError as exc:  # a derived SI value out of range: blamed on what the user gave
+            name = exc.field if exc.field in _SI_FROM else next((k for k in _SI_FROM if f"`{k}`" in str(exc)), None)
+            if name is None:
+                raise
+            fields, formula = _SI_FROM[name]
+            given = ", ".join(f"{f} = {getattr(scale if f in ('M', 'L', 'g') else self, f)!r}" for f in fields)
+            text = str(exc).replace(f"`{name}`", f"the SI {name}", 1)
+            raise InputError(f"`{fields[0]}`: {given} give {name} = {formula}, out of range: {text}", fields[0],
+                             getattr(self, fields[0], None)) from None
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -199,8 +227,10 @@ class PhysicalParams:
 
     def __post_init__(self):
         s = object.__setattr__
-        for name in ("M", "m", "L", "l", "k", "g"):
+        for name in ("m", "k"):
             s(self, name, _positive(name, getattr(self, name)))
+        for name in ("M", "L", "l", "g"):
+            s(self, name, _si(name, getattr(self, name)))
         for name in ("b", "c", "d", "J_rod", "J_bob"):
             s(self, name, _nonnegative(name, getattr(self, name)))
         s(self, "theta0", _theta0(self.theta0))
@@ -263,6 +293,14 @@ _DERIVED = {"beta": (("b", "L", "m", "g", "theta0"), "b/(L m g theta0)"), "lam":
             "mu": (("m", "M"), "m/M"), "nu": (("k", "M", "L", "g", "l"), "sqrt(l/L (k/(M L g) - 1))"),
             "delta1": (("d", "L", "m", "g", "l"), "d sqrt(g/l)/(2 L m g)"),
             "delta2": (("c", "L", "m", "g", "l"), "c sqrt(g/l)/(2 L m g)")}
+
+
+#: the SI values that DimensionlessParams.to_physical derives on a scale: what they come from, the formula
+_SI_FROM = {"m": (("mu", "M"), "mu M"), "l": (("lam", "L"), "lam L"),
+            "k": (("nu", "lam", "M", "L", "g"), "M L g (1 + nu^2/lam)"),
+            "b": (("beta", "L", "g", "theta0"), "beta L m g theta0"),
+            "d": (("delta1", "L", "g"), "2 delta1 L m g sqrt(l/g)"),
+            "c": (("delta2", "L", "g"), "2 delta2 L m g sqrt(l/g)")}
 
 
 def resolve_params(params, scale: Scale = DEFAULT_SCALE) -> tuple[DimensionlessParams, PhysicalParams]:

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 from sloshval.core.checks import refuse_unknown, show
 from sloshval.core.errors import InputError
-from sloshval.model.params import PhysicalParams
+from sloshval.model.params import G_RANGE, LENGTH_RANGE, PhysicalParams
 
 __all__ = ["Tank", "TankModel", "tank_model", "SHAPES", "XI_11", "TANK_KEYS", "RIG_KEYS", "TankTables",
            "tank_tables", "set_tank_value", "with_tank_value", "THETA0_APPROXIMATION"]
@@ -65,12 +65,11 @@ THETA0_APPROXIMATION = (
     "tilt at which it first reaches the tank's top (roof; crown of a horizontal cylinder)")
 
 
-#: the ranges a tank's inputs take [SI]: a micrometre to a thousand kilometres, a thousandth of water's density
-#: to a thousand times it... beyond them no tank, and every derived quantity (m_liquid ~ rho a^3, omega1^2 ~ g/a,
-#: l ~ a) stays a finite, normal float: an input of 1e308 is refused, never turned into m = inf or l = 0
-SIZE_RANGE = (1e-6, 1e6)
+#: the ranges a tank's inputs take [SI]: lengths and g as the rig's (sloshval.model.params), a density from a
+#: thousandth of water's to a thousand times it; beyond them no tank, and every derived quantity (m_liquid ~
+#: rho a^3, omega1^2 ~ g/a, l ~ a) stays a finite, normal float: 1e308 is refused, never turned into m = inf
+SIZE_RANGE = LENGTH_RANGE
 DENSITY_RANGE = (1e-3, 1e6)
-G_RANGE = (1e-6, 1e6)
 
 
 def _within(name: str, value: float, bounds: tuple[float, float], unit: str, what: str, shown) -> float:

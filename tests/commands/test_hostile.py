@@ -1181,6 +1181,13 @@ EMPTY = [
     ("tank-radius-1e308", ["tank", "--shape", "horizontal-cylinder", "--radius", "1e308", "--length", "1",
                            "--fill-ratio", "0.5"], "tank", r"--radius must lie in \[1e-06, 1e\+06\] m"),
     ("physical-mu-derived", ["run", "PH"], "run", r"ph.toml: `m`: m = 1e-12, M = 1.0 give mu = m/M, out of range"),
+    ("scale-k-derived", ["run", "SC:M = 1e308"], "run", r"sc.toml: \[scale\]: `M` must lie in \[1e-06, 1e\+12\] kg"),
+    ("scale-tiny-hung", ["run", "SC:M = 1e-308"], "run", r"sc.toml: \[scale\]: `M` must lie in .* got 1e-308"),
+    ("lam-l-derived", ["run", "SC:", "--engine", "scipy"], "run",
+     r"sc.toml: `lam`: lam = 1e-300, L = 1.0 give l = lam L, out of range: the SI l must lie in \[1e-06"),
+    ("tank-rig-k-derived", ["run", "TANKER:k = 1e300"], "run",
+     r"\[rig\]: `k`: k = 1e\+300, M = [\d.]+, .* give nu = .*\(m and l are the pendulum of the \[tank\], M is "
+     r"\[rig\] M_empty plus the liquid's mass\)"),
     ("pinocchio-atol-1e300", ["run", "A"], "run", r"`pinocchio_atol` must lie in \(0, 0.001\] .* got 1e\+300"),
     ("python-returns-1e300", ["run", "BIG", "--allow-python"], "run",
      r"the excitation `python.target` '.*funcs.py:big' returned forces up to \|f\| = 1e\+300"),
@@ -1206,6 +1213,17 @@ def test_empty_and_degenerate_inputs_are_refused_naming_what_was_written(tmp_pat
                                                                                'target = "funcs.py:big"'))),
              "FIT": os.path.join(ROOT, "models", "scenarios", "fit-free-decay.toml"),
              "FITDATA": os.path.join(ROOT, "models", "data", "fit-free-decay.csv")}
+    for k, a in enumerate(argv):
+        if a.startswith("SC:"):  # [params] lam = 1e-300 (with no [scale] line) or a [scale] line
+            extra = "lam = 1e-300\n" if a == "SC:" else ""
+            scale = f"[scale]\n{a[3:]}\n" if a != "SC:" else ""
+            argv[k] = _plain(tmp_path, "sc.toml", f'name = "s"\n[params]\n{extra}{scale}[initial]\nx = [0.1, 0.0]\n'
+                                                  f'v = [0.0, 0.0]\n[run]\nt_end = 1.0\ndt_out = 0.1\n'
+                                                  f'engines = ["scipy-eq14"]\n')
+        elif a.startswith("TANKER:"):
+            with open(os.path.join(ROOT, "models", "scenarios", "road-tanker.toml")) as fh:
+                text = re.sub(r"^k = .*$", a[7:], fh.read(), flags=re.M)
+            argv[k] = _plain(tmp_path, "t.toml", text)
     before = sorted(os.listdir(tmp_path))
     code = main([files.get(a, a) for a in argv])
     out, err = capsys.readouterr()
@@ -1223,3 +1241,14 @@ def test_empty_a_precision_reference_above_tol_claims_nothing(tmp_path, capsys):
     assert re.search(r"NOT ESTABLISHED: the reference's own error \S+ is above tol 1e-15", out), out
     assert re.search(r"^sloshval precision: warning: the reference's own error \(max state error \S+, .*\) is above "
                      r"tol = 1e-15: no step can be shown to meet tol", err, flags=re.M), err
+
+
+def test_streams_an_interrupted_json_command_prints_its_error_object(tmp_path):
+    # a SIGTERM while the files are written (tests/hold_stage.py sends it at the stage named): one JSON error object
+    res = subprocess.run([sys.executable, os.path.join(ROOT, "tests", "hold_stage.py"), "written", "SIGTERM",
+                          str(tmp_path / "flag"), "--", "run", _plain(tmp_path), "--out", str(tmp_path / "o"), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 128 + signal.SIGTERM, res.stderr
+    assert json.loads(res.stdout)["error"]["message"] == "interrupted (SIGTERM)"
+    assert res.stderr == "sloshval run: error: interrupted (SIGTERM)\n"
+    assert not (tmp_path / "o").exists() and not stray(tmp_path)
