@@ -7,6 +7,11 @@ once), never as Python shows them (file, line number, source line). When the com
 one error line is all that is printed. A numpy ``RuntimeWarning`` (overflow, invalid value) is
 no message for a user: it is shown as what it means, with where it arose.
 
+Streams: with --json stdout holds exactly one JSON document (the result, or the error object), whatever
+else prints while the command runs (``_stdout_for_json``); a closed stdout is refused before anything
+runs, a full one ends in one error line (exit 2), a closed or full stderr leaves the exit status to tell;
+text is written with control characters escaped and what the stream's encoding cannot show escaped too.
+
 Only the command asked for is imported: ``sloshval --help`` lists the commands from ``SUMMARY``
 (held equal to each module's own help line by a test) and loads no numerics, and ``sloshval run
 ...`` imports ``commands/run.py`` alone."""
