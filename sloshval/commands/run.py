@@ -22,6 +22,7 @@ from sloshval.core import atomic
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
 from sloshval.engines.registry import run_engine
+from sloshval.inputs.excitation.python import python_peaks
 from sloshval.inputs.scenario import load_scenario
 
 
@@ -42,7 +43,7 @@ def register(subparsers) -> None:
                    help="replace the scenario's excitation, e.g. 'harmonic(axis=x, amplitude=0.07, omega=1.3) "
                         "+ sawtooth(axis=x, p0=0.07, a=2.5)' (see `sloshval excitations`)")
     add_integrator_options(p)
-    p.add_argument("--out", metavar="DIR", help="write DIR/<engine>.csv")
+    p.add_argument("--out", metavar="DIR", help="write DIR/<engine>.csv (other files of DIR are left alone)")
     p.add_argument("--rrd", metavar="FILE", help="write a rerun recording of all engines side by side (FILE must end "
                                                  "in .rrd, its folder must exist)")
     p.add_argument("--tolerance", type=_tolerance, default=DEFAULT_TOLERANCE, metavar="DX",
@@ -50,6 +51,7 @@ def register(subparsers) -> None:
                         f"DX in x1 or x2 (default {DEFAULT_TOLERANCE:g}, a thousandth of the wall distance)")
     p.add_argument("--strict", action="store_true",
                    help="treat such a disagreement as an error: exit status 1, nothing written")
+    _common.add_force_option(p)
     add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
@@ -149,8 +151,8 @@ def disagreements(pairs: dict, tolerance: float) -> list[dict]:
 
 def handle(args) -> int:
     # every output target is checked before anything is computed
-    if args.rrd:
-        _common.check_rrd("--rrd", args.rrd)
+    if args.rrd is not None:
+        _common.check_rrd("--rrd", args.rrd, force=args.force)
     scenario = with_run_options(load_scenario(args.scenario, allow_python=args.allow_python), args)
     if args.excitation is not None:
         try:
@@ -162,9 +164,9 @@ def handle(args) -> int:
         check_engine_name(name)
     if len(set(names)) != len(names):
         raise CommandError(f"--engine lists a name twice: {names!r}")
-    if args.out:
-        atomic.check_folder("--out", args.out, [name for e in names for name in output_names(e)])
-    if args.rrd:
+    if args.out is not None:
+        atomic.check_folder("--out", args.out, [name for e in names for name in output_names(e)], force=args.force)
+    if args.rrd is not None:
         try:  # fail before the long computation, not after it
             from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
         except ImportError as exc:
@@ -180,6 +182,9 @@ def handle(args) -> int:
             text = " ".join(str(exc).split())
             if isinstance(exc, ArithmeticError):
                 text = _common.numeric_failure(exc)
+            if "`python.target`" not in text:  # a user's function behind a failed run is named in its message
+                text += "".join(f"; the excitation `python.target` {target!r} returned forces up to |f| = {peak:.3g}"
+                                for target, peak in python_peaks(scenario.excitation))
             raise CommandError(f"scenario {scenario.name!r}: engine `{name}`: {text}") from exc
     progress(len(names), len(names), "")
 
@@ -196,17 +201,16 @@ def handle(args) -> int:
             args.json, status=1)
 
     written = []
-    if args.out:
-        owned = [name for e in ENGINE_NAMES for name in output_names(e)]
-        with atomic.OutputFolder(args.out, owned=owned) as out:
+    if args.out is not None:
+        with atomic.OutputFolder(args.out, option="--out", force=args.force) as out:
             for name, tr in trajs.items():
                 written.append(out.write_text(f"{name}.csv", tr.to_csv()))
                 record = tr.meta.get("liquid")
                 if record is not None:
                     written.append(out.write_text(f"{name}.liquid.csv", record.to_csv()))
                     written.append(out.write_bytes(f"{name}.surface.parquet", record.surface_parquet()))
-    if args.rrd:
-        record_run(args.rrd, scenario, trajs)
+    if args.rrd is not None:
+        record_run(args.rrd, scenario, trajs, option="--rrd", force=args.force)
 
     result = {"scenario": scenario.name, "excitation": scenario.excitation.describe(),
               "t_end": scenario.t_end, "dt_out": scenario.dt_out, **summary,
