@@ -1,9 +1,10 @@
 """`sloshval validity SCENARIO`: the validity map of the pendulum-impact model against the liquid (docs/validity.md).
 
-Every input is checked before anything runs. With --out DIR the sweeps' chain files go to DIR/fill-<h>/liquid/
-and DIR/fill-<h>/model/ as each chain finishes, so running the same command again reuses them (an interrupted
-map resumes), and the map's own files (validity.parquet, validity.json, map-fill-<h>.png, curves-fill-<h>.png) are
-written last, each whole.
+Every input is checked before anything runs. With --out DIR the sweeps' chain files go to DIR/fill-<h>/liquid/,
+DIR/fill-<h>/model/ and DIR/fill-<h>/linear/ as each chain finishes, so running the same command again reuses them
+(an interrupted map resumes), and the map's own files (validity.parquet, validity.json, map-fill-<h>.png,
+curves-fill-<h>.png) are written last, each whole. An earlier map's files there are replaced (and said); files of
+those names that are not an earlier map's are refused unless --force.
 """
 
 from __future__ import annotations
@@ -11,11 +12,12 @@ from __future__ import annotations
 import argparse
 import math
 
-from sloshval.commands._common import CommandError, add_json_option, emit, positive_int
+from sloshval.commands._common import CommandError, add_force_option, add_json_option, emit, positive_int
+from sloshval.core import atomic
 from sloshval.sweeps.output import prepare_dir
 from sloshval.sweeps.run import check_scheduler
-from sloshval.validity.core import MODEL_ENGINES, validity_map
-from sloshval.validity.output import write_validity
+from sloshval.validity.core import MODEL_ENGINES, fill_values, validity_map
+from sloshval.validity.output import earlier_map, validity_files, write_validity
 
 
 def register(subparsers) -> None:
@@ -45,6 +47,7 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", default="local", help="'local' or a Dask scheduler address (tcp://HOST:PORT)")
     p.add_argument("--out", metavar="DIR", help="write the sweeps' chains and the map's files (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_force_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
 
@@ -66,15 +69,20 @@ def handle(args) -> int:
     except argparse.ArgumentTypeError as exc:
         raise CommandError(str(exc), field="--workers", value=args.workers) from None
     scheduler = check_scheduler(args.scheduler)
+    earlier = False
     if args.out is not None:
         if not args.out.strip():
             raise CommandError("--out is empty: give a folder", field="--out", value=args.out)
+        # the folder is the map's store: an earlier map's files are its own to replace; others only with --force
+        earlier = earlier_map(args.out)
+        atomic.check_folder("--out", args.out, validity_files(fill_values(args.fill_depths)),
+                            force=args.force or earlier)
         prepare_dir(args.out)
     result = validity_map(args.scenario, args.fill_depths, args.amplitudes, args.omega, engine=args.engine,
                           settle=settle, measure=measure, identification=args.identification, scheduler=scheduler,
                           workers=workers, out=args.out, progress=not args.quiet and not args.json,
                           reference=args.reference, linear=not args.no_linear)
-    files = write_validity(result, args.out) if args.out else []
+    files = write_validity(result, args.out, force=args.force, announce=True) if args.out else []
     summary = dict(result.summary, files=files)
     emit(args, summary, _text(summary))
     return 0

@@ -42,7 +42,8 @@ from sloshval.sweeps.core import sweep
 from sloshval.sweeps.paths import Vary, canonical_path, parse_vary
 from sloshval.tank.geometry import tank_tables
 
-__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "IDENTIFICATION_FORMAT", "load_identification",
+__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "fill_values", "IDENTIFICATION_FORMAT",
+           "load_identification",
            "point_errors", "LEVELS"]
 
 #: the pendulum engines a map may hold against the liquid
@@ -73,6 +74,11 @@ def _values(name: str, text_or_values) -> tuple:
     if not values:
         raise InputError(f"{name} is empty: give at least one value")
     return values
+
+
+def fill_values(fill_depths) -> tuple:
+    """The fill depths of ``--fill-depths`` (text or values), unchecked beyond being numbers."""
+    return _values("--fill-depths", fill_depths)
 
 
 def load_identification(path, scenario: Scenario) -> dict:
@@ -191,7 +197,7 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
         raise InputError(f"--engine must be one of {', '.join(MODEL_ENGINES)} (the model's engine), got {engine!r}")
     if reference not in ("shallow-water", *MODEL_ENGINES):
         raise InputError(f"--reference must be shallow-water or one of {', '.join(MODEL_ENGINES)}, got {reference!r}")
-    fills = _values("--fill-depths", fill_depths)
+    fills = fill_values(fill_depths)
     amps = _values("--amplitudes", amplitudes)
     oms = _values("--omega", omegas)
     for d in fills:

@@ -14,7 +14,7 @@ import numpy as np
 
 from sloshval.core import atomic
 
-__all__ = ["write_validity", "map_figure", "curves_figure", "validity_files"]
+__all__ = ["write_validity", "map_figure", "curves_figure", "validity_files", "earlier_map"]
 
 _MARKERS = {"linear": "", "nonlinear": "n", "bore": "b", "roof": "R", "failed": "x"}
 
@@ -120,8 +120,18 @@ def _clean(obj):
     return obj
 
 
-def write_validity(result, out_dir: str) -> list[str]:
-    """Write the map's files into ``out_dir`` (beside the sweeps' folders); returns their paths."""
+def earlier_map(out_dir: str) -> bool:
+    """True when ``out_dir`` holds an earlier map (its validity.json): its files are the map's to replace."""
+    return os.path.isfile(os.path.join(out_dir, "validity.json"))
+
+
+def write_validity(result, out_dir: str, force: bool = True, announce: bool = False) -> list[str]:
+    """Write the map's files into ``out_dir`` (beside the sweeps' folders); returns their paths. ``force`` (or an
+    earlier map there): files of those names are replaced, and (``announce``) said in one warning; otherwise one
+    that is there is refused."""
+    import warnings  # noqa: PLC0415  (only for the one replacement notice)
+
+    replace = force or earlier_map(out_dir)
     df = result.points
     buf = io.BytesIO()
     df.to_parquet(buf, index=False)
@@ -132,8 +142,12 @@ def write_validity(result, out_dir: str) -> list[str]:
         d = f["fill_depth"]
         files[f"map-fill-{d:g}.png"] = map_figure(df, d)
         files[f"curves-fill-{d:g}.png"] = curves_figure(df, d)
+    there = [name for name in files if os.path.lexists(os.path.join(out_dir, name))]
     for name, data in files.items():
         path = os.path.join(out_dir, name)
-        atomic.write_bytes(path, data)
+        atomic.write_bytes(path, data, option="--out", force=replace, announce=False)
         written.append(path)
+    if there and announce:
+        why = "of the earlier map there" if earlier_map(out_dir) and not force else "that were there (--force)"
+        warnings.warn(f"--out {out_dir!r}: replaced {', '.join(there)} {why}", atomic.ReplacedWarning, stacklevel=2)
     return written

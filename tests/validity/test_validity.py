@@ -91,3 +91,19 @@ def test_identification_is_applied_per_fill(tmp_path):
     assert p.lam == pytest.approx(_at_fill(sc, 0.05).params.lam)
     with pytest.raises(InputError, match="has no fill depth 0.06"):
         validity_map(sc, [0.06], [0.02], [1.5], identification=path)
+
+
+def test_a_users_file_of_a_map_name_is_kept_unless_force(cli, small, tmp_path):
+    out = tmp_path / "map"
+    out.mkdir()
+    (out / "validity.parquet").write_bytes(b"the user's own")
+    (out / "notes.txt").write_text("mine")
+    args = ["validity", small, "--fill-depths", "0.05", "--amplitudes", "0.02", "--omega", "1.5", "--settle", "1",
+            "--measure", "1", "--workers", "1", "--out", str(out), "--quiet"]
+    code, _, err = cli(args)
+    assert code != 0 and "validity.parquet" in err and "--force" in err
+    assert (out / "validity.parquet").read_bytes() == b"the user's own" and sorted(os.listdir(out)) == [
+        "notes.txt", "validity.parquet"]  # refused before anything ran: nothing written
+    code, _, err = cli([*args, "--force"])
+    assert code == 0 and "replaced validity.parquet" in err
+    assert (out / "notes.txt").read_text() == "mine"  # a file the map does not write stays
