@@ -1,19 +1,27 @@
-# Quick start: `make validate` (the validation suite) and `make test` (the tests).
-# Both create or refresh .venv from the project's files on first use.
+# Quick start: `make install` (creates .venv), then `make validate` (the validation suite) and `make test`.
+# Every target creates or refreshes .venv from the project's files on first use.
+# `make sloshval ARGS='run models/scenarios/road-tanker.toml'` runs the command without activating .venv.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SOURCES := pyproject.toml $(wildcard setup.py) $(wildcard native/*.c native/*.h)
 
-.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers
+.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers sloshval
 
+# pip prints each package as it goes: the first install downloads about 100 packages (1.9 GB in .venv)
 $(STAMP): $(SOURCES)
+	@echo "installing sloshval and its dependencies into $(VENV) (first time: 2 to 5 minutes, 1.9 GB; later: seconds)"
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	$(PY) -m pip install --disable-pip-version-check -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# the command line through .venv: make sloshval ARGS='validate --quick'
+ARGS ?= --help
+sloshval: $(STAMP)
+	$(VENV)/bin/sloshval $(ARGS)
 
 validate: $(STAMP)
 	$(VENV)/bin/sloshval validate

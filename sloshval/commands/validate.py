@@ -157,12 +157,49 @@ def format_value(v) -> str:
 
 
 TABLE_WIDTH = 120  #: columns of the terminal table; the report and the JSON keep every value whole
-#: widest a column may be (id, measured, expected, error, tolerance, checks, verdict); longer values end in "~"
-_MAX = (34, 18, 18, 10, 10, 6, 11)
+#: widest the value columns may be (measured, expected, error, tolerance); the id column is as wide as the longest id
+_MAX = (16, 16, 9, 9)
+#: the legend of a starred error and tolerance: the case holds each engine pair to a tolerance of its own
+STAR = "* the engine pair closest to its own tolerance (every pair: --json, or --report's report.md)"
 
 
-def _cut(text: str, width: int) -> str:
-    return text if len(text) <= width else text[:width - 1] + "~"
+def _short(v, digits: int) -> str:
+    """A value in few characters: numbers to ``digits`` significant digits, lists and dicts element-wise."""
+    if isinstance(v, bool) or v is None:
+        return format_value(v)
+    if isinstance(v, (int, float)):
+        return f"{v:.{digits}g}"
+    if isinstance(v, dict):
+        return " ".join(f"{k}={_short(x, digits)}" for k, x in v.items())
+    if isinstance(v, list):
+        return "[" + ", ".join(_short(x, digits) for x in v) + "]"
+    return str(v)
+
+
+def _list_cell(v: list, width: int) -> str | None:
+    """A list as its leading elements that fit ``width`` ("[0.4682, 1.51, ...]"), or None."""
+    for digits in (6, 4):
+        for k in range(len(v), 0, -1):
+            text = "[" + ", ".join(_short(x, digits) for x in v[:k]) + (", ...]" if k < len(v) else "]")
+            if len(text) <= width:
+                return text
+    return None
+
+
+def _worst_pair(r):
+    """(error, tolerance) of the pair closest to its tolerance when both are per-pair dicts, else None."""
+    err, tol = r.get("error"), r.get("tolerance")
+    if isinstance(err, dict) and isinstance(tol, (int, float)) and not isinstance(tol, bool):
+        tol = dict.fromkeys(err, tol)
+    if not (isinstance(err, dict) and isinstance(tol, dict) and err and set(err) <= set(tol)):
+        return None
+    def ratio(k):
+        e, t = err[k], tol[k]
+        if not isinstance(e, (int, float)) or not isinstance(t, (int, float)):
+            return -1.0
+        return e / t if t > 0 else (0.0 if e == 0 else float("inf"))
+    k = max(err, key=ratio)
+    return err[k], tol[k]
 
 
 def _checks_cell(r) -> str:
@@ -173,33 +210,68 @@ def _checks_cell(r) -> str:
 
 
 def table(rows, width: int = TABLE_WIDTH) -> str:
-    """The verdicts as a fixed-width table of at most ``width`` columns. A value too long for its
-    column is not cut: its cell shows a reference ``[k]`` and the whole value follows the table on
-    the lines ``[k] <case> <column>: <value>`` (wrapped, never shortened). Only the case id, when it
-    is too long, ends in "~" (the id is whole in the lines below and in the JSON)."""
+    """The verdicts as a fixed-width table of at most ``width`` columns, each case id whole.
+
+    Values stand in their cells: numbers to 6 significant digits (errors and tolerances to 3), a
+    list as its leading elements that fit. A case that holds each engine pair to a tolerance of its
+    own shows the pair closest to its tolerance, starred (``STAR``). A value that fits in no cell
+    (a dict of many entries) shows ``[k]`` and follows the table whole on the line
+    ``[k] <case> <column>: <value>`` (wrapped, never shortened). When the ids leave too little room,
+    each id stands on a line of its own above its row."""
     head = ("id", "measured", "expected", "error", "tolerance", "checks", "verdict")
-    body = [[r["id"], *(format_value(r[k]) for k in ("measured", "expected", "error", "tolerance")), _checks_cell(r),
-             r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]]
-            for r in rows]
-    widths = [min(cap, max([len(h)] + [len(b[i]) for b in body])) for i, (h, cap) in enumerate(zip(head, _MAX))]
     gap = 2
-    over = sum(widths) + gap * (len(widths) - 1) - width
-    for i in (0, 1, 2):  # the id and the measured/expected values give way first
-        if over <= 0:
-            break
-        take = min(over, widths[i] - len(head[i]))
-        widths[i] -= take
-        over -= take
-    below = []
+    idw = max([len(head[0])] + [len(r["id"]) for r in rows])
+    tail_w = len("DISCREPANCY") + len("checks") + 2 * gap
+    room = width - idw - gap - tail_w - 3 * gap
+    own_line = room < 40  # measured and expected would get fewer than 12 columns each
+    if own_line:
+        idw = 0
+        room = width - tail_w - 3 * gap - 2
+    caps = list(_MAX)
+    spare = room - sum(caps)
+    if spare > 0:  # measured and expected share what the ids leave
+        caps[0] += spare - spare // 2
+        caps[1] += spare // 2
+    while sum(caps) > room and any(c > len(h) for c, h in zip(caps, head[1:5])):
+        i = max(range(4), key=lambda j: caps[j] - len(head[1 + j]))
+        caps[i] -= 1
+    body, below, starred = [], [], False
+    for r in rows:
+        cells = []
+        worst = _worst_pair(r)
+        for j, key in enumerate(("measured", "expected", "error", "tolerance")):
+            v, digits = r[key], (6 if j < 2 else 3)
+            if worst is not None and key in ("error", "tolerance"):
+                text = _short(worst[j - 2], 3) + "*"
+                starred = True
+            else:
+                text = _short(v, digits)
+                if len(text) > caps[j] and isinstance(v, list):
+                    text = _list_cell(v, caps[j]) or text
+                if len(text) > caps[j] and isinstance(v, dict):
+                    text = _short(v, 4)
+            if len(text) > caps[j]:
+                below.append(f"[{len(below) + 1}] {r['id']} {key}: {format_value(v)}")
+                text = f"[{len(below)}]"
+            cells.append(text)
+        status = r["status"].upper() if r["status"] in ("fail", "discrepancy") else r["status"]
+        body.append([r["id"], *cells, _checks_cell(r), status])
+    widths = [idw] + [max([len(head[1 + j])] + [len(b[1 + j]) for b in body]) for j in range(4)] + \
+        [len("checks"), max([len("verdict")] + [len(b[6]) for b in body])]
+    sep = " " * gap
+
+    def line(cells):
+        if own_line:
+            return "  " + sep.join(c.ljust(w) for c, w in zip(cells[1:], widths[1:])).rstrip()
+        return sep.join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
+
+    lines = [line(list(head)), line(["-" * w for w in widths])]
     for b in body:
-        for i in range(1, 5):  # measured, expected, error, tolerance: referenced, never cut
-            if len(b[i]) > widths[i]:
-                below.append(f"[{len(below) + 1}] {b[0]} {head[i]}: {b[i]}")
-                b[i] = f"[{len(below)}]"
-    lines = [(" " * gap).join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
-    lines.append((" " * gap).join("-" * w for w in widths))
-    for b in body:
-        lines.append((" " * gap).join(_cut(c, w).ljust(w) for c, w in zip(b, widths)).rstrip())
+        if own_line:
+            lines.append(b[0])
+        lines.append(line(b))
+    if starred:
+        lines.append(STAR)
     for text in below:
         lines += textwrap.wrap(text, width, subsequent_indent="    ", break_on_hyphens=False)
     return "\n".join(lines)

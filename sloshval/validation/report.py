@@ -172,8 +172,8 @@ def markdown(report: dict, figures: dict) -> str:
             lines.append(f"- not measured: {pair}: {why}")
         if "claim" in c:
             cl = c["claim"]
-            lines.append(f"- paper's claim: {cl['text']} -> interval {cl['interval']} ({cl['wording']}); "
-                         f"measured {cl['values']}")
+            lines.append(f"- {cl.get('source', 'paper' + chr(39) + 's claim')}: {cl['text']} -> "
+                         f"{cl.get('stated') or cl['interval']} ({cl['wording']}); measured {cl['values']}")
         matrix = (c.get("details") or {}).get("matrix")
         if matrix:
             lines += ["", *matrix_table(matrix)]

@@ -219,7 +219,7 @@ def _long_rows():
 
 
 def test_validate_table_fits_120_columns():
-    from sloshval.commands.validate import format_value, notes, table
+    from sloshval.commands.validate import STAR, format_value, notes, table
 
     rows = _long_rows()
     text = table(rows)
@@ -229,12 +229,42 @@ def test_validate_table_fits_120_columns():
     flat_notes = " ".join(line.strip() for line in notes(rows))
     for r in rows:
         assert f"{r['id']}: {r['note']}" in flat_notes
-    # no value is hidden: a value too long for its column is referenced and written whole below
-    flat = " ".join(line.strip() for line in text.splitlines())
+    # every id whole, on a line of its own when the ids leave the values too little room
+    assert "~" not in text
     for r in rows:
-        for key in ("measured", "expected", "error"):
-            value = format_value(r[key])
-            assert value in flat, (key, value)
+        assert any(line == r["id"] or line.startswith(r["id"] + " ") for line in text.splitlines()), r["id"]
+    # no value is hidden: a list shows its leading elements in its cell, a dict that fits no cell is
+    # referenced and written whole below, a per-pair error shows its worst pair, starred
+    flat = " ".join(line.strip() for line in text.splitlines())
+    assert all("[0, " in line for line in text.splitlines()[2:2 + len(rows)] if line.endswith("DISCREPANCY"))
+    assert format_value(rows[0]["expected"]) in flat
+    assert "1.23e-07*" in text and STAR in text
+
+
+def test_validate_table_puts_values_in_their_cells():
+    from sloshval.commands.validate import table
+
+    rows = [{"id": c.id, "measured": 0.000538022, "expected": 2, "error": 0.000538022, "tolerance": 0.1,
+             "checks": [], "status": "pass"} for c in CASES]
+    text = table(rows)
+    assert max(len(line) for line in text.splitlines()) <= 120
+    assert "[1]" not in text and "~" not in text  # scalars fit: no reference, no cut
+    for c in CASES:
+        row = next(line for line in text.splitlines() if line.startswith(c.id + " "))
+        assert "0.000538022" in row and "0.000538" in row.replace("0.000538022", "", 1)
+
+
+def test_claims_read_as_stated():
+    fig10 = get_case("fig10.omega-p").claim
+    assert fig10.shown() == "> 0"
+    assert Claim(text="t", lo=0.1, hi=math.inf, wording="w").shown() == ">= 0.1"
+    assert CLAIM.shown() == "[0.15, 0.25]"
+    # the default integrator's case applies the paper's standard to MuJoCo: its verdict says so
+    euler = get_case("integrator-mujoco-default-impacting-orbit").claim
+    assert "applied to MuJoCo" in euler.source and not euler.source.startswith("paper's claim")
+    case = _case(claim=CLAIM)
+    status, note = decide(case, Measurement(error=1e-4, claim_values={"a": 0.30, "b": 0.3001}))
+    assert status == "discrepancy" and note == "paper's claim missed: a 0.3, b 0.3001, against [0.15, 0.25]"
 
 
 def test_validate_terminal_short_json_whole(capsys):

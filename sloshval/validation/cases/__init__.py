@@ -74,9 +74,25 @@ class Claim:
     #: one unit in the last digit of the number the wording states ("~ 0.2", "10 %", "half": 0.1),
     #: for claims decided by two engines measuring the claimed quantity (``claim_tolerance``)
     unit: float | None = None
+    #: the interval as the source states it ("> 0"), where [lo, hi] only stands in for it (lo = 1e-300 for a
+    #: strict "> 0"); empty: ``shown`` writes it from lo and hi
+    stated: str = ""
+    #: whose claim it is, as the verdict names it: the paper's own, or a standard of the paper applied by
+    #: the suite to something the paper never ran (MuJoCo's default integrator)
+    source: str = "paper's claim"
 
     def holds(self, value: float) -> bool:
         return bool(self.lo <= value <= self.hi)
+
+    def shown(self) -> str:
+        """The interval as the claim states it: ``stated``, else ">= lo", "<= hi" or "[lo, hi]"."""
+        if self.stated:
+            return self.stated
+        if math.isinf(self.hi) and self.hi > 0:
+            return f">= {self.lo:g}"
+        if math.isinf(self.lo) and self.lo < 0:
+            return f"<= {self.hi:g}"
+        return f"[{self.lo:g}, {self.hi:g}]"
 
 
 #: The one rule for the tolerance of a case that decides a claim of the paper by two engines
@@ -233,8 +249,8 @@ class Result:
         if m.not_measured:
             out["not_measured"] = dict(m.not_measured)
         if c.claim is not None:
-            out["claim"] = {"text": c.claim.text, "interval": [c.claim.lo, c.claim.hi], "wording": c.claim.wording,
-                            "values": m.claim_values}
+            out["claim"] = {"text": c.claim.text, "interval": [c.claim.lo, c.claim.hi], "stated": c.claim.shown(),
+                            "source": c.claim.source, "wording": c.claim.wording, "values": m.claim_values}
         if m.skipped:
             out["skipped"] = m.skipped
         return out
@@ -334,14 +350,15 @@ def decide(case: Case, m: Measurement) -> tuple[str, str]:
     vals = {k: float(v) for k, v in m.claim_values.items()}
     holds = {k: case.claim.holds(v) for k, v in vals.items()}
     shown = ", ".join(f"{k} {v:.4g}" for k, v in vals.items())
-    interval = f"[{case.claim.lo:g}, {case.claim.hi:g}]"
+    interval = case.claim.shown()
     if all(holds.values()):
-        return "pass", f"claim confirmed: {shown} in {interval}"
+        where = f", each {interval}" if interval[0] in "<>" else f" in {interval}"
+        return "pass", f"{case.claim.source} confirmed: {shown}{where}"
     if not any(holds.values()):
         if len(vals) < 2:
-            return "fail", f"claim missed ({shown} outside {interval}) but only one engine measured it"
-        return "discrepancy", f"paper's claim missed: {shown} outside {interval}"
-    return "fail", f"claim undecided within tolerance: {shown} against {interval}"
+            return "fail", f"{case.claim.source} missed ({shown}, against {interval}) but only one engine measured it"
+        return "discrepancy", f"{case.claim.source} missed: {shown}, against {interval}"
+    return "fail", f"{case.claim.source} undecided within tolerance: {shown} against {interval}"
 
 
 def run_case(case_id: str, quick: bool = False) -> Result:

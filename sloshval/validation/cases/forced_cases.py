@@ -77,7 +77,7 @@ register(Case(
     reason="three evaluations of the roots of one quadratic with O(1) coefficients: rounding only",
     run=_fig10_omega_p, quick=True,
     claim=Claim(text="Fig. 10: parametric resonance curves for the in-phase AND the anti-phase mode",
-                lo=1e-300, hi=math.inf,
+                lo=1e-300, hi=math.inf, stated="> 0",
                 wording="an in-phase resonance curve needs its linear resonance frequency: omega_p1^2 > 0"),
     seconds=0.1,
 ))

@@ -86,10 +86,12 @@ register(Case(
 
 
 # ---------------------------------------------------------------- MuJoCo's default on the impacting orbit
-#: the paper's standard of agreement, read as in the Fig. 8-9 time-history cases
+#: the paper's standard of agreement, read as in the Fig. 8-9 time-history cases; the paper never ran MuJoCo:
+#: the suite applies its standard to MuJoCo's default integrator, and the verdict says so
 GOOD_AGREEMENT = Claim(text="Fig. 9(b): the out-of-phase mode shows good agreement between the numerical and "
                             "analytical solutions", lo=0.0, hi=0.10, unit=0.1,
-                       wording="'good agreement': largest difference at most 10 % of the amplitude")
+                       wording="'good agreement': largest difference at most 10 % of the amplitude",
+                       source="the paper's standard of agreement (Fig. 9(b)), applied to MuJoCo's default Euler,")
 #: span [t_bar] of the run: about 40 periods of the Fig. 9(b) orbit (period about 1 t_bar)
 DEFAULT_SPAN = 40.0
 #: steps per output interval of MuJoCo's default: 6 of 0.05 t_bar is 1.88 ms, the divisor nearest 2 ms
