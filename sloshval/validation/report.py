@@ -172,8 +172,9 @@ def markdown(report: dict, figures: dict) -> str:
             lines.append(f"- not measured: {pair}: {why}")
         if "claim" in c:
             cl = c["claim"]
-            lines.append(f"- {cl.get('source', 'paper' + chr(39) + 's claim')}: {cl['text']} -> "
-                         f"{cl.get('stated') or cl['interval']} ({cl['wording']}); measured {cl['values']}")
+            source = cl.get("source") or "paper's claim"
+            lines.append(f"- {source}: {cl['text']} -> {cl.get('stated') or cl['interval']} ({cl['wording']}); "
+                         f"measured {cl['values']}")
         matrix = (c.get("details") or {}).get("matrix")
         if matrix:
             lines += ["", *matrix_table(matrix)]
