@@ -137,16 +137,24 @@ def check_rrd(option: str, path) -> str:
     return atomic.check_file(option, path, suffix=".rrd")
 
 
-def add_model_options(parser: argparse.ArgumentParser, defaults: dict | None = None) -> None:
+def add_model_options(parser: argparse.ArgumentParser, defaults: dict | None = None, unset: bool = False) -> None:
+    """The model's options (``MODEL_OPTIONS``); ``unset``: each parses to None when not given (its default then
+    comes from ``params_from_args``), so that a command can tell the options given from those left out."""
     g = parser.add_argument_group("model parameters (paper eqs. 12-13)")
     defaults = defaults or {}
     for name, typ, default, help_ in MODEL_OPTIONS:
-        g.add_argument(f"--{name}", type=typ, default=defaults.get(name, default),
+        g.add_argument(f"--{name}", type=typ, default=None if unset else defaults.get(name, default),
                        help=f"{help_} (default {defaults.get(name, default)})")
 
 
+def model_options_given(args) -> list[str]:
+    """The model options given on a command line whose options were added with ``unset=True``."""
+    return [f"--{name}" for name, *_ in MODEL_OPTIONS if getattr(args, name, None) is not None]
+
+
 def params_from_args(args) -> DimensionlessParams:
-    return DimensionlessParams(**{name: getattr(args, name) for name, *_ in MODEL_OPTIONS})
+    return DimensionlessParams(**{name: default if getattr(args, name) is None else getattr(args, name)
+                                  for name, _typ, default, _help in MODEL_OPTIONS})
 
 
 def add_allow_python_option(parser: argparse.ArgumentParser) -> None:

@@ -13,7 +13,7 @@ import numbers
 
 from sloshval.core.errors import InputError
 
-__all__ = ["finite", "positive", "pair", "integer", "choice", "show", "did_you_mean", "refuse_unknown"]
+__all__ = ["finite", "positive", "pair", "integer", "choice", "show", "did_you_mean", "refuse_unknown", "apart"]
 
 
 def show(value) -> str:
@@ -25,6 +25,17 @@ def show(value) -> str:
             pass
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def apart(value: float, bound: float, digits: int = 2) -> tuple[str, str]:
+    """``value`` and ``bound`` written with as many significant digits (at least ``digits``, at most 17) as it
+    takes for the two to read apart: an estimate of 1.04e-3 against a tolerance of 1e-3 reads "0.00104" and
+    "0.001", never "0.001" and "0.001"."""
+    for d in range(digits, 18):
+        a, b = f"{value:.{d}g}", f"{bound:.{d}g}"
+        if a != b or value == bound:
+            return a, b
+    return repr(value), repr(bound)
 
 
 def finite(name: str, value, what: str = "") -> float:

@@ -47,7 +47,7 @@ from sloshval.model.params import (
 from sloshval.model.trajectory import Trajectory
 
 __all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "initial_state", "run_engine", "run_engines", "check_cost",
-           "PYTHON_ENGINES"]
+           "PYTHON_ENGINES", "plan_run"]
 
 
 def _import(module: str, engine: str):
@@ -241,6 +241,23 @@ def run_engine(name: str, scenario: Scenario) -> Trajectory:
     return simulate(scenario.params, x0, v0, scenario.t_end, engine=name, excitation=scenario.excitation,
                     dt_out=scenario.dt_out, scale=scenario.scale, orbit=scenario.orbit,
                     **scenario.options.as_dict())
+
+
+def plan_run(name: str, scenario: Scenario) -> dict | None:
+    """What engine ``name`` will do on ``scenario``, before it runs: for the MuJoCo engines the timestep, the
+    steps and the estimated wall time, and the timesteps that would meet the run's tolerance
+    (``sloshval.engines.mujoco.steps.run_plan``); None for the other engines (their steps are adaptive)."""
+    check_engine_name(name)
+    if not name.startswith("mujoco"):
+        return None
+    steps = _import("sloshval.engines.mujoco.steps", name)
+    jobs = _import("sloshval.engines.mujoco.jobs", name)
+    x0, v0 = initial_state(scenario)
+    physical = jobs.as_physical(scenario.params, scenario.scale)
+    rig = "tree" if name == "mujoco-tree" else "parallelogram"
+    o = scenario.options
+    return {"engine": name, **steps.run_plan(physical, rig, scenario.dt_out, scenario.t_end, x0, v0,
+                                             o.mujoco_timestep, o.mujoco_integrator, steps.DEFAULT_TOL)}
 
 
 def run_engines(names, scenario: Scenario, progress: Callable[[int, int, str], None] | None = None

@@ -8,6 +8,7 @@ import warnings
 
 import numpy as np
 
+from sloshval.core.checks import apart
 from sloshval.core.errors import AccuracyWarning
 from sloshval.sweeps.plan import ChainSpec
 from sloshval.sweeps.points import PointJob, engine_rig, mujoco_batch, mujoco_job, point_result
@@ -77,8 +78,9 @@ def choose_timesteps(specs: list[ChainSpec], jobs: list[PointJob], nthread: int)
         h, result, est = st["best"] or st["last"]  # (a run that failed is reported as a diverged point)
         met = st["best"] is not None
         if not met:
-            warnings.warn(f"sweep --tol {spec.tol:g}: after {TOL_TRIES} timesteps down to {h:.3g} s the x1_max "
-                          f"error estimate is still {est:.2g} on the first point of the {spec.direction} chain"
+            shown, tol = apart(est, spec.tol)
+            warnings.warn(f"sweep --tol {tol}: after {TOL_TRIES} timesteps down to {h:.3g} s the x1_max "
+                          f"error estimate is still {shown} on the first point of the {spec.direction} chain"
                           f"{''.join(f' {p}={v:g}' for p, v in spec.outer)}", AccuracyWarning, stacklevel=3)
         choice = {"tol": spec.tol, "timestep": h, "error_estimate": est, "met": met, "order": order,
                   "tries": st["tries"], "steps": st["steps"]}

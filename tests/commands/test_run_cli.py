@@ -48,7 +48,7 @@ def scenario(tmp_path):
 def test_run_writes_every_engine_and_a_json_summary(tmp_path, scenario, cli):
     out_dir = tmp_path / "out"
     code, out, err = cli("run", scenario, "--out", str(out_dir), "--json")
-    assert code == 0 and err == ""  # no progress bar off a terminal or with --json
+    assert code == 0 and err == ""  # no progress off a terminal for a run under PROGRESS_LOG_AFTER_S (10 s)
     summary = json.loads(out)
     assert sorted(os.listdir(out_dir)) == ["scipy-eq14.csv", "scipy.csv"]
     sc = load_scenario(scenario)
@@ -182,3 +182,86 @@ def test_excitations_lists_every_kind(cli):
     assert code == 0 and all(f"{k}:" in text for k in kinds) and "default 64" in text
     code, _, err = cli("excitations", "sawtoth")
     assert code == 2 and "did you mean 'sawtooth'" in err
+
+
+# ---------------------------------------------------------------- what a run ran, its model, its cost
+def test_run_says_what_it_ran_in_text_and_json(scenario, cli):
+    code, out, err = cli("run", scenario, "--engine", "scipy", "--engine", "mujoco-tree", "--json")
+    assert code == 0
+    ran = json.loads(out)["ran"]
+    tree = ran["mujoco-tree"]
+    assert tree["integrator"] == "RK4" and tree["timestep_rule"] == "wall" and tree["passive"] in ("native", "python")
+    # the timestep divides the output interval: steps per sample times the step is dt_out in seconds
+    sc = load_scenario(scenario)
+    dt_s = sc.dt_out / sc.params.to_physical(sc.scale).time_scale
+    assert tree["steps_per_sample"] * tree["timestep"] == pytest.approx(dt_s, rel=1e-12)  # rounding of one product
+    assert tree["wall_s"] > 0 and tree["error_estimate"] is not None
+    assert ran["scipy"]["integrator"] == "DOP853" and ran["scipy"]["evaluations"] > 0
+    code, out, err = cli("run", scenario, "--engine", "scipy", "--engine", "mujoco-tree")
+    line = next(x for x in out.splitlines() if x.startswith("mujoco-tree: "))
+    assert f"RK4 at {tree['timestep']:.3g} s (the wall rule), {tree['steps_per_sample']} steps per output sample" in line
+    assert next(x for x in out.splitlines() if x.startswith("scipy: ")).startswith("scipy: DOP853 (adaptive step)")
+
+
+def test_a_tank_scenario_shows_its_model_and_how_to_pass_it_on(cli):
+    tanker = os.path.join(ROOT, "models", "scenarios", "road-tanker.toml")
+    code, out, err = cli("run", tanker, "--engine", "scipy", "--json")
+    assert code == 0
+    model = json.loads(out)["model"]
+    sc = load_scenario(tanker)
+    # the tank's finite elements (eigsh, shift-invert) differ between two loads in the last digits: 1e-12 relative
+    assert model["tank"]["l"] == pytest.approx(sc.tank["model"]["l"], rel=1e-12)
+    assert model["tank"]["theta0"] == pytest.approx(sc.params.theta0, rel=1e-12)
+    assert model["params"]["lam"] == pytest.approx(sc.params.lam, rel=1e-12)
+    assert model["params"]["mu"] == pytest.approx(sc.params.mu, rel=1e-12)
+    # the printed command lines give the same linear modes as the scenario (6 digits passed on: 1e-5 relative)
+    code, by_file, _ = cli(*model["modes_command"].split()[1:], "--json")
+    code2, by_options, _ = cli(*model["modes_options"].split()[1:], "--json")
+    assert code == code2 == 0
+    a, b = json.loads(by_file), json.loads(by_options)
+    assert a["omega1"] == pytest.approx(b["omega1"], rel=1e-5) and a["omega2"] == pytest.approx(b["omega2"], rel=1e-5)
+    # the text shows them too, and the pendulum's swing of 0.378 rad leaves the small-angle range
+    code, out, err = cli("run", tanker, "--engine", "scipy")
+    assert "tank (horizontal-cylinder): pendulum m = 6747.58 kg, l = 0.53094 m" in out
+    assert "sloshval modes" in out and "--lam 0.53094 --mu 0.241115 --nu 2.19258" in out
+    assert "pendulum angle theta reached 0.378 rad" in err and "small-angle range" in err
+
+
+def test_modes_refuses_a_scenario_beside_model_options(cli):
+    tanker = os.path.join(ROOT, "models", "scenarios", "road-tanker.toml")
+    code, out, err = cli("modes", tanker, "--lam", "0.5")
+    assert code == 2 and "--lam: give the model options or a SCENARIO, not both" in err
+
+
+def test_angle_warnings_name_each_range():
+    from sloshval.commands.run import PHYSICAL_ANGLE, SMALL_ANGLE, angle_warnings
+
+    sc = load_scenario(os.path.join(ROOT, "models", "scenarios", "precision-free-impact.toml"))  # theta0 = 0.1
+    def traj(x1, x2):
+        return types.SimpleNamespace(x=np.array([[0.0, 0.0], [x1, x2]]))
+    th0 = sc.params.theta0
+    assert angle_warnings({"a": traj(0.99 * SMALL_ANGLE / th0, 0.0)}, sc) == []
+    small = angle_warnings({"a": traj(1.01 * SMALL_ANGLE / th0, 0.0)}, sc)
+    assert len(small) == 1 and small[0].startswith("pendulum angle theta") and "small-angle" in small[0]
+    flat = angle_warnings({"a": traj(0.0, 1.4 / th0), "b": traj(0.0, 1.01 * PHYSICAL_ANGLE / th0)}, sc)
+    assert len(flat) == 1 and flat[0].startswith("rod angle phi reached 1.59 rad") and "(91 deg, b)" in flat[0]
+    assert "physical range" in flat[0]
+
+
+def test_a_run_of_minutes_is_announced_with_the_step_for_its_tolerance():
+    """The Euler default on the impacting scenario: the wall rule's 4.7e-7 s step is announced (its cost
+    estimated from the step count, not run here), with the RK4 step that meets the tolerance."""
+    from sloshval.commands.run import COST_WARNING_S, cost_warning
+    from sloshval.core.options import RunOptions
+    from sloshval.engines.registry import plan_run
+
+    sc = load_scenario(os.path.join(ROOT, "models", "scenarios", "precision-free-impact.toml"))
+    euler = sc.replace(options=RunOptions.from_mapping({**sc.options.as_dict(), "mujoco_integrator": "Euler"}, "t"))
+    plan = plan_run("mujoco-tree", euler)
+    assert plan["steps_per_sample"] == 23879 and plan["timestep"] == pytest.approx(4.727e-7, rel=1e-3)
+    assert plan["seconds"] > COST_WARNING_S
+    text = cost_warning(plan)
+    assert text.startswith("engine `mujoco-tree` will take about") and "Euler at the wall rule's timestep 4.73e-07 s" in text
+    assert f"RK4 at {plan['for_tol']['RK4']['timestep']:.3g} s" in text and "--integrator RK4" in text
+    assert cost_warning(plan_run("mujoco-tree", sc)) is None  # RK4's default: under a second
+    assert plan_run("scipy", sc) is None

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as _rollout
 
+from sloshval.core.checks import apart
 from sloshval.core.errors import AccuracyWarning, EngineError
 from sloshval.engines.mujoco.jobs import Prepared, wall_joint
 from sloshval.engines.mujoco.model import read_state, set_state, wall_declaration
@@ -268,9 +269,10 @@ def _finish_estimate(chain: _Chain) -> None:
         job.meta["timestep_suggested"] = suggest
         if job.default_step and job.meta.get("timestep_reruns", 0) < 2:
             return  # run again at the suggested timestep (``execute``)
-        warnings.warn(f"MuJoCo ({job.rig} rig, {job.integrator}, order {order}): estimated error {est:.2g} (step "
+        shown, tol = apart(est, job.tol)
+        warnings.warn(f"MuJoCo ({job.rig} rig, {job.integrator}, order {order}): estimated error {shown} (step "
                       f"doubling {where}) exceeds the "
-                      f"tolerance {job.tol:.2g} at timestep {job.timestep:.3g} s; a timestep of {suggest:.3g} s "
+                      f"tolerance {tol} at timestep {job.timestep:.3g} s; a timestep of {suggest:.3g} s "
                       f"would meet it", AccuracyWarning, stacklevel=5)
 
 

@@ -25,7 +25,7 @@ __all__ = ["DEFAULT_TIMESTEP", "DEFAULT_TOL", "ERROR_STRETCH", "ERROR_ORDER", "S
            "MAX_STEPS", "WALL_STEP_COEF", "WALL_RULE_ERROR", "MAX_STEP_GROWTH", "wall_beta", "reach_amplitude",
            "wall_timestep", "accuracy_timestep", "step_plan", "error_order", "check_steps", "richardson",
            "suggest_timestep", "rule_error", "FIRST_ORDER_STEP_COEF", "FIRST_ORDER_RULE_ERROR",
-           "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR", "ASYMPTOTIC_MAX"]
+           "INTEGRATOR_ORDER", "WALL_RULES", "MJ_INTEGRATOR", "ASYMPTOTIC_MAX", "STEP_SECONDS", "run_plan"]
 
 #: MuJoCo's enum name of each integrator (``mujoco.mjtIntegrator``)
 MJ_INTEGRATOR = {"RK4": "mjINT_RK4", "Euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST",
@@ -241,3 +241,47 @@ def suggest_timestep(physical: PhysicalParams, rig: str, timestep: float, tol: f
                          physical.time_scale, integrator)
     rule *= min(1.0, (tol / rule_error(integrator)) ** (1.0 / order))
     return min(step, rule)
+
+
+#: Wall time [s] of one step per (rig, integrator) on the native passive path, the basis of a run's cost
+#: estimate (``run_plan``). Measured on the shared 2-core x86_64 machine (1-minute load 2) with
+#: ``simulate_mujoco`` at a fixed 2e-5 s over 20 t_bar from x = (1.2, 0.3), v = (0, 0.5), 226 000 steps each:
+#: tree RK4 19.4 us, Euler 4.8, implicitfast 7.4, implicit 8.1; parallelogram RK4 35.6, Euler 13.6,
+#: implicitfast 9.5, implicit 13.1. The Python passive callback costs several times more.
+STEP_SECONDS = {("tree", "RK4"): 19.4e-6, ("tree", "Euler"): 4.8e-6, ("tree", "implicitfast"): 7.4e-6,
+                ("tree", "implicit"): 8.1e-6, ("parallelogram", "RK4"): 35.6e-6,
+                ("parallelogram", "Euler"): 13.6e-6, ("parallelogram", "implicitfast"): 9.5e-6,
+                ("parallelogram", "implicit"): 13.1e-6}
+
+
+def _plan_at(physical: PhysicalParams, rig: str, dt_out: float, t_end: float, timestep: float | None,
+             amplitude: float, integrator: str, tol: float | None) -> dict:
+    h, nsub = step_plan(physical, dt_out, timestep, rig, amplitude, integrator)
+    samples = int(math.floor(t_end / dt_out + 1e-9))
+    steps = samples * nsub
+    if tol is not None:  # the step-doubling check: its first stretch and the late window at twice the step
+        h_bar = h * physical.time_scale
+        steps += check_steps(h_bar, t_end, steps) // 2 + int(math.ceil(LATE_WINDOW / h_bar)) // 2
+    return {"timestep": h, "steps_per_sample": nsub, "steps": steps,
+            "seconds": steps * STEP_SECONDS[(rig, integrator)]}
+
+
+def run_plan(physical: PhysicalParams, rig: str, dt_out: float, t_end: float, x0, v0, timestep: float | None = None,
+             integrator: str = "RK4", tol: float | None = DEFAULT_TOL) -> dict:
+    """What a MuJoCo run will do, before it runs: its timestep [s] (``timestep`` or the wall rule, lowered to a
+    divisor of the output interval), steps per output sample, steps in all (the step-doubling check included),
+    the estimated wall time [s] (``STEP_SECONDS``, the native path; a rerun at a smaller step, when the run's
+    own check asks for one, not counted), the error its integrator's rule was fitted to, and the timestep that would meet ``tol``
+    with this integrator and with RK4 (``accuracy_timestep``: a guess from the rule's fitted error), each with
+    its own step count and time."""
+    check_integrator("`integrator`", integrator)
+    check_rig(rig)
+    amplitude = reach_amplitude(physical, x0, v0)
+    plan = {"rig": rig, "integrator": integrator, "timestep_rule": "given" if timestep is not None else "wall",
+            "amplitude": amplitude, "tol": tol, "rule_error": rule_error(integrator),
+            **_plan_at(physical, rig, dt_out, t_end, timestep, amplitude, integrator, tol)}
+    if tol is not None:
+        for name in dict.fromkeys((integrator, "RK4")):
+            step = accuracy_timestep(physical, rig, tol, amplitude, name)
+            plan.setdefault("for_tol", {})[name] = _plan_at(physical, rig, dt_out, t_end, step, amplitude, name, tol)
+    return plan
