@@ -125,7 +125,7 @@ def cost_warning(plan: dict | None) -> str | None:
     if plan is None or not plan["seconds"] > COST_WARNING_S:
         return None
     rule = "the wall rule's" if plan["timestep_rule"] == "wall" else "the given"
-    text = (f"engine `{plan['engine']}` will take about {_duration(plan['seconds'])}: {plan['integrator']} at "
+    text = (f"engine `{plan['engine']}` will take at least {_duration(plan['seconds'])}: {plan['integrator']} at "
             f"{rule} timestep {plan['timestep']:.3g} s, {plan['steps_per_sample']} steps per output sample, "
             f"{_count(plan['steps'])} steps (about {plan['seconds'] / plan['steps'] * 1e6:.2g} us each)")
     faster = []
@@ -140,8 +140,8 @@ def cost_warning(plan: dict | None) -> str | None:
             text += ": --integrator RK4 is the fast way"
     if plan["timestep_rule"] == "wall" and plan.get("rule_error", 0.0) > (plan["tol"] or math.inf):
         text += (f"; {plan['integrator']}'s rule was fitted to an error of {plan['rule_error']:g}, above the tolerance: "
-                 f"if its own check finds the error above it, the run is run again at a smaller step (up to twice), "
-                 f"at a higher cost")
+                 f"when its own check finds the error above the tolerance, it runs again at a smaller step (up to "
+                 f"twice), each time at a higher cost than the estimate")
     return text + " (--timestep sets a step)"
 
 
@@ -154,7 +154,8 @@ def ran(name: str, traj) -> dict:
     if "integrator" in meta:
         row.update(integrator=meta["integrator"], timestep=meta["timestep"], timestep_rule=meta.get("timestep_rule"),
                    steps_per_sample=meta["steps_per_sample"], steps=meta.get("steps"), passive=meta.get("passive"),
-                   error_estimate=meta.get("error_estimate"), tol=meta.get("tol"))
+                   error_estimate=meta.get("error_estimate"), tol=meta.get("tol"),
+                   reruns=int(meta.get("timestep_reruns", 0)))
     elif "method" in meta:
         row.update(integrator=meta["method"], rtol=meta.get("rtol"), atol=meta.get("atol"),
                    evaluations=meta.get("nfev"), timestep="adaptive")
@@ -168,6 +169,9 @@ def ran_line(row: dict) -> str:
     head = f"{row['engine']}: "
     if row.get("steps_per_sample") is not None:
         rule = {"wall": "the wall rule", "given": "given"}.get(row.get("timestep_rule"), row.get("timestep_rule"))
+        if row.get("reruns"):
+            rule += (f"; run {row['reruns'] + 1} times, at the step its own error check asked for after the first"
+                     if row["reruns"] > 1 else "; run again at the step its own error check asked for")
         text = (f"{row['integrator']} at {row['timestep']:.3g} s ({rule}), {row['steps_per_sample']} steps per output "
                 f"sample, {row['steps']} steps")
         if row.get("error_estimate") is not None:

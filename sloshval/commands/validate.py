@@ -73,7 +73,7 @@ def _worker(case_id: str, quick: bool, keep_data: bool):
     result = run_case(case_id, quick)
     m = result.measurement
     trajs = dict(m.trajectories) if keep_data else {}
-    data = {"curves": m.curves if keep_data else {}, "trajectories": trajs}
+    data = {"curves": m.curves if keep_data else {}, "trajectories": trajs, "axes": m.axes}
     return case_id, _common.to_jsonable(result.as_dict()), data
 
 

@@ -21,6 +21,10 @@ OUTPUT_FILES = ("precision.parquet", "precision.json", "work-precision.png", "er
 _STYLE = {"mujoco RK4": ("tab:red", "o"), "mujoco Euler": ("tab:blue", "s"), "mujoco implicitfast": ("tab:cyan", "^"),
           "mujoco implicit": ("tab:purple", "v"), "scipy RK45": ("tab:olive", "D"), "scipy DOP853": ("tab:green", "P"),
           "scipy Radau": ("tab:brown", "X"), "scipy LSODA": ("tab:gray", "*"), "sttt": ("k", "h")}
+#: the Pinocchio columns ("pinocchio-tree DOP853", ...), by engine: colours no other column has
+_PREFIX_STYLE = (("pinocchio-tree", ("tab:pink", "d")), ("pinocchio", ("magenta", "d")), ("sttt", ("k", "h")))
+#: for any other column: colours none of the above uses
+_SPARE = ("gold", "navy", "teal", "maroon", "lime", "darkorange")
 
 
 def check_out(folder: str) -> str:
@@ -29,7 +33,13 @@ def check_out(folder: str) -> str:
 
 
 def _style(label: str, i: int):
-    return _STYLE.get(label, (f"C{i % 10}", "o"))
+    """Colour and marker of a column: each named column its own, distinct from every other's."""
+    if label in _STYLE:
+        return _STYLE[label]
+    for prefix, style in _PREFIX_STYLE:
+        if label.startswith(prefix):
+            return style
+    return (_SPARE[i % len(_SPARE)], "o")
 
 
 def _plt():

@@ -23,6 +23,15 @@ __all__ = ["prepare_dir", "lock_dir", "write_outputs", "plot_sweep", "atomic_wri
 LOCK_NAME = ".sloshval-sweep.lock"
 
 COLOURS = {"up": "tab:red", "down": "tab:blue", "none": "tab:green"}
+#: what each chain direction means, as the figure's legend says it
+DIRECTION_LABELS = {"up": "up sweep (each point starts from the one before)",
+                    "down": "down sweep (each point starts from the one before)",
+                    "none": "each point from the scenario's initial state"}
+#: markers of the points that are not period-1 motions: period k >= 2 (one entry per k) and irregular
+PERIOD_MARKERS = {2: ("o", "tab:purple"), 3: ("s", "tab:olive"), 4: ("D", "tab:cyan")}
+IRREGULAR_MARKER = ("*", "tab:orange")
+UNSTABLE_NOTE = ("dashed: the exact period-T orbit where it is unstable (Floquet): no sweep settles on it, and the "
+                 "points near it are other motions, circled by their period")
 
 
 def prepare_dir(out_dir: str) -> None:
@@ -131,7 +140,7 @@ def plot_sweep(result, path=None) -> bytes:
                             yy[k - 1] = y[k - 1]
                 label = None
                 key = ("stable" if flag else "unstable")
-                if key not in drawn:
+                if key not in drawn and np.any(st == flag):
                     label = f"exact periodic orbit, {key}"
                     drawn.add(key)
                 ax.plot(x, yy, style, color="0.35", lw=1.2, label=label, zorder=1)
@@ -140,6 +149,8 @@ def plot_sweep(result, path=None) -> bytes:
                     label="fold" if k == 0 else None)
     outer_styles = ["o", "s", "^", "v", "D", "P", "X", "*"]
     seen = {}
+    periodic = plan.measure_time is None  # a non-periodic excitation is measured over --measure-time
+    marked: dict = {}
     for c in result.chains:
         pts = c["points"]
         if not pts:
@@ -150,12 +161,27 @@ def plot_sweep(result, path=None) -> bytes:
         x = [p[swept] for p in pts]
         y = [p["x1_max"] if not p["diverged"] else math.nan for p in pts]
         outer = ", ".join(f"{p}={v:g}" for p, v in c["outer"])
-        label = c["direction"] + (f" ({outer})" if outer else "")
+        label = DIRECTION_LABELS.get(c["direction"], c["direction"]) + (f" ({outer})" if outer else "")
         ax.plot(x, y, marker=seen[key], ms=3.5, lw=0.9, color=COLOURS.get(c["direction"], "k"), label=label,
                 alpha=0.9, zorder=2)
         bad = [p[swept] for p in pts if p["diverged"]]
         if bad:
-            ax.plot(bad, [0.0] * len(bad), "kx", ms=6, zorder=3)
+            ax.plot(bad, [0.0] * len(bad), "kx", ms=6, zorder=3, label=None if "diverged" in marked else "diverged")
+            marked["diverged"] = True
+        if not periodic:
+            continue  # a non-periodic excitation has no period to judge
+        for p in pts:
+            if p["diverged"] or p.get("period") == 1:
+                continue
+            k = p.get("period")
+            what = f"period {k}" if k is not None else "irregular (no period up to 8)"
+            marker, colour = PERIOD_MARKERS.get(k, ("h", "tab:pink")) if k is not None else IRREGULAR_MARKER
+            ax.plot([p[swept]], [p["x1_max"]], ls="none", marker=marker, ms=9, mfc="none", mec=colour, mew=1.4,
+                    zorder=4, label=None if what in marked else what)
+            marked[what] = True
+    unstable = bool(cont and any(br.get("available") and not all(br["stable"]) for br in cont.get("branches", [])))
+    if unstable:
+        fig.text(0.01, 0.01, UNSTABLE_NOTE, fontsize=7, ha="left", va="bottom", wrap=True)
     ax.set_xlabel(swept)
     ax.set_ylabel("x1_max = max |theta| / theta0 (measured periods)")
     ax.set_title(f"{plan.scenario.name}: {plan.engine}, settle {plan.settle}, measure {plan.measure}"
@@ -163,7 +189,7 @@ def plot_sweep(result, path=None) -> bytes:
     ax.axhline(1.0, color="0.7", lw=0.8, ls=":", zorder=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05 if unstable else 0, 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

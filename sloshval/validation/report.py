@@ -37,8 +37,22 @@ def _safe(case_id: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", case_id)
 
 
+#: colour, line style and marker of the curves of one panel, in turn: distinct even where two curves lie on
+#: each other (a model and its reference), and markers on curves of few points (a 3-point order fit)
+CURVE_STYLES = (("tab:blue", "-", "o"), ("tab:orange", "--", "s"), ("tab:green", ":", "^"),
+                ("tab:red", "-.", "v"), ("tab:purple", "-", "D"), ("tab:brown", "--", "P"),
+                ("tab:pink", ":", "X"), ("tab:gray", "-.", "*"))
+#: a curve of at most this many points is drawn with its markers
+MARKED_POINTS = 24
+TRAJECTORY_LABELS = (r"$x_1 = \theta/\theta_0$", r"$x_2 = \varphi/\theta_0$")
+TIME_LABEL = r"$\bar t = t\,\sqrt{g/l}$"
+
+
 def figure_for_case(case: dict, data: dict, path: str) -> bool:
-    """Draw the figure of one case into ``path``; False when the case has nothing to draw."""
+    """Draw the figure of one case into ``path``; False when the case has nothing to draw.
+
+    Trajectories: x1 and x2 against t_bar, one panel each. Curves: one panel with the case's own axes
+    (``Measurement.axes``: labels with units, log-log for an error against a step)."""
     trajs = data.get("trajectories") or {}
     curves = data.get("curves") or {}
     if not trajs and not curves:
@@ -49,25 +63,39 @@ def figure_for_case(case: dict, data: dict, path: str) -> bool:
     import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
     panels = (2 if trajs else 0) + (1 if curves else 0)
-    fig, axes = plt.subplots(panels, 1, figsize=(7.0, 2.4 * panels), squeeze=False)
+    fig, axes = plt.subplots(panels, 1, figsize=(7.0, 2.6 * panels + 0.6), squeeze=False)
     axes = axes[:, 0]
     k = 0
     if trajs:
-        for comp, label in ((0, r"$x_1$"), (1, r"$x_2$")):
+        for comp, label in ((0, TRAJECTORY_LABELS[0]), (1, TRAJECTORY_LABELS[1])):
             ax = axes[k]
             for name, tr in trajs.items():
                 st = STYLE.get(name.split(":")[0], {})
                 ax.plot(tr.t, tr.x[:, comp], label=name, **st)
             ax.set_ylabel(label)
+            ax.set_xlabel(TIME_LABEL)
             ax.grid(alpha=0.3)
             k += 1
         axes[0].legend(fontsize=7, loc="upper right")
-        axes[k - 1].set_xlabel(r"$\bar t$")
     if curves:
         ax = axes[k]
-        for name, (x, y) in curves.items():
-            ax.plot(np.asarray(x), np.asarray(y), label=name, **STYLE.get(name.split(":")[0], {}))
-        ax.grid(alpha=0.3)
+        spec = tuple(data.get("axes") or ())
+        scale = spec[2] if len(spec) > 2 else ""
+        for i, (name, (x, y)) in enumerate(curves.items()):
+            x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+            if scale in ("loglog", "logy"):
+                y = np.where(y > 0, y, np.nan)  # a zero error has no place on a log axis
+            colour, ls, marker = CURVE_STYLES[i % len(CURVE_STYLES)]
+            ax.plot(x, y, label=name, color=colour, ls=ls, lw=1.3, marker=marker if x.size <= MARKED_POINTS else None,
+                    ms=4, alpha=0.9)
+        if scale == "loglog":
+            ax.set_xscale("log")
+        if scale in ("loglog", "logy"):
+            ax.set_yscale("log")
+        if spec:
+            ax.set_xlabel(spec[0])
+            ax.set_ylabel(spec[1], fontsize=8)
+        ax.grid(alpha=0.3, which="both" if scale else "major")
         ax.legend(fontsize=7)
     fig.suptitle(f"{case['id']} ({case['figure']}): {case['status']}", fontsize=9)
     fig.tight_layout()

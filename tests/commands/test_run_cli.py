@@ -261,7 +261,7 @@ def test_a_run_of_minutes_is_announced_with_the_step_for_its_tolerance():
     assert plan["steps_per_sample"] == 23879 and plan["timestep"] == pytest.approx(4.727e-7, rel=1e-3)
     assert plan["seconds"] > COST_WARNING_S
     text = cost_warning(plan)
-    assert text.startswith("engine `mujoco-tree` will take about") and "Euler at the wall rule's timestep 4.73e-07 s" in text
+    assert text.startswith("engine `mujoco-tree` will take at least") and "Euler at the wall rule's timestep 4.73e-07 s" in text
     assert f"RK4 at {plan['for_tol']['RK4']['timestep']:.3g} s" in text and "--integrator RK4" in text
     assert cost_warning(plan_run("mujoco-tree", sc)) is None  # RK4's default: under a second
     assert plan_run("scipy", sc) is None

@@ -142,3 +142,15 @@ def test_pinocchio_column_when_the_engine_is_there():
     # the same rig's equations by another library: at rtol 1e-8 its error is far below the motion (measured
     # 1e-8-ish over 1 t_bar); 1e-5 leaves room for the pre-asymptotic steps of its DOP853
     assert rows[-1]["err_state"] < 1e-5
+
+
+def test_every_column_of_a_study_has_a_colour_of_its_own():
+    """The work-precision diagram tells its columns apart by colour: the labels a study makes
+    (study.py: "mujoco <integrator>", "scipy <method>", the rig's Pinocchio engine, "sttt")."""
+    from sloshval.core.options import MUJOCO_INTEGRATORS
+    from sloshval.precision.output import _style
+
+    labels = [f"mujoco {i}" for i in MUJOCO_INTEGRATORS] + [f"scipy {m}" for m in ("RK45", "DOP853", "Radau", "LSODA")]
+    for engine in ("pinocchio-tree", "pinocchio"):
+        colours = [_style(label, i)[0] for i, label in enumerate([*labels, engine, "sttt"])]
+        assert len(set(colours)) == len(colours), colours

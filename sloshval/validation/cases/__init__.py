@@ -157,6 +157,10 @@ class Check:
                 "holds": self.holds(), "reason": self.reason}
 
 
+#: the scales of a curves panel besides linear (``Measurement.axes``)
+AXIS_SCALES = ("loglog", "logy")
+
+
 @dataclass(frozen=True)
 class Measurement:
     """What a case measured.
@@ -170,7 +174,9 @@ class Measurement:
     claim_values: engine -> value of the claimed quantity (checked against the case's claim);
     skipped: a reason when the measurement could not be made;
     details: further numbers for the report; curves: name -> (x, y) arrays for figures and
-    recordings; trajectories: engine -> Trajectory for figures and recordings.
+    recordings; trajectories: engine -> Trajectory for figures and recordings;
+    axes: (x label, y label[, scale]) of the curves' figure panel, with units; scale "loglog" for an
+    error against a step or a mesh size (an order reads as a slope), "logy", else linear. Curves need axes.
     """
 
     measured: Any = None
@@ -183,8 +189,13 @@ class Measurement:
     details: dict = field(default_factory=dict)
     curves: dict = field(default_factory=dict)
     trajectories: dict = field(default_factory=dict)
+    axes: tuple = ()
 
     def __post_init__(self):
+        if self.curves and not (isinstance(self.axes, tuple) and len(self.axes) in (2, 3)
+                                and (len(self.axes) == 2 or self.axes[2] in AXIS_SCALES)):
+            raise InputError(f"a Measurement with curves needs `axes` = (x label, y label[, one of {AXIS_SCALES}]), "
+                             f"got {self.axes!r}")
         checks = tuple(self.checks)
         for c in checks:
             if not isinstance(c, Check):

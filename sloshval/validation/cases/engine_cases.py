@@ -6,7 +6,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sloshval.engines.scipy import simulate_scipy
-from sloshval.model.equations import energy_drift
+from sloshval.model.equations import energy, energy_drift
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.wall import WallLaw, unit_wall_period
 from sloshval.validation.cases import Case, Measurement, register
@@ -27,7 +27,8 @@ def _theta0_order(quick: bool) -> Measurement:
     order = float(np.polyfit(np.log(thetas), np.log(errors), 1)[0])
     return Measurement(measured=order, expected=2.0, error=abs(order - 2.0),
                        details={"theta0": thetas.tolist(), "max_error": errors},
-                       curves={"error_vs_theta0": (thetas, np.array(errors))}, trajectories=trajs)
+                       curves={"error_vs_theta0": (thetas, np.array(errors))}, trajectories=trajs,
+                       axes=("theta0 [rad]", "max |x_full - x_eq14|", "loglog"))
 
 
 register(Case(
@@ -46,8 +47,11 @@ def _energy(model: str):
     def run(quick: bool) -> Measurement:
         tr = simulate_scipy(PAPER, [1.2, 0.0], [0.0, 0.0], 50.0, model=model, rtol=1e-12, atol=1e-13)
         drift = energy_drift(tr, model)
+        e = energy(tr, model)
         return Measurement(measured=drift, expected=0.0, error=drift,
-                           details={"x1_max": tr.amplitude(0), "t_end": 50.0}, trajectories={tr.source: tr})
+                           details={"x1_max": tr.amplitude(0), "t_end": 50.0}, trajectories={tr.source: tr},
+                           curves={f"{tr.source} (E - E(0))/E(0)": (tr.t, (e - e[0]) / abs(e[0]))},
+                           axes=("t_bar = t sqrt(g/l)", "relative energy change (E - E(0))/E(0)"))
     return run
 
 

@@ -344,7 +344,8 @@ def _fig10_linear_stability(quick: bool) -> Measurement:
     return Measurement(measured=[r["max_modulus_variational"] for r in rows.values()],
                        expected=[r["max_modulus_floquet_eq14"] for r in rows.values()], error=err, details=details,
                        checks=checks,
-                       curves={"max|m| (variational)": (grid, scan["max_modulus"])})
+                       curves={"max|m| (variational)": (grid, scan["max_modulus"])},
+                       axes=("omega_f (per unit t_bar)", "largest Floquet multiplier modulus |m|", "logy"))
 
 
 register(Case(
@@ -394,7 +395,8 @@ def _fig10_curves(quick: bool) -> Measurement:
         details[f"n={n}"] = {"omega_p_sq": [s1, s2], "orbits": rows,
                              "first_Omega0_with_root": (float(W[np.argmax(np.isfinite(A02))])
                                                         if np.any(np.isfinite(A02)) else None)}
-    return Measurement(measured=missing, expected=0, error=float(missing), details=details, curves=curves)
+    return Measurement(measured=missing, expected=0, error=float(missing), details=details, curves=curves,
+                       axes=("Omega0 (per unit t_bar)", "A02 (STTT, paper coordinates)"))
 
 
 register(Case(
@@ -499,7 +501,7 @@ def _fig12(quick: bool) -> Measurement:
               "sttt x1hat": (Ws, np.array(first_order))}
     return Measurement(measured=vs, expected=ve, error=abs(vs - ve), claim_values={"sttt": vs, "exact": ve},
                        details={"omega2": w2, "rows": rows, "variation_first_order_amplitude": var(first_order)},
-                       curves=curves)
+                       curves=curves, axes=("Omega0 (per unit t_bar)", "pendulum amplitude (x1 = theta/theta0)"))
 
 
 FIG12_CLAIM = Claim(text="n = 6 gives an almost vertical out-of-phase curve for Omega0 > omega2: the pendulum "

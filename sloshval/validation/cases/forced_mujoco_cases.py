@@ -107,7 +107,7 @@ def _run(quick: bool) -> Measurement:
                        error=err, checks=(same,),
                        details={"rows": rows, "up_down_difference": hysteresis, "p0": P0,
                                            "params": FIG12_DAMPED.as_dict(), "horizon_t_bar": HORIZON},
-                       curves=curves)
+                       curves=curves, axes=("Omega0 (per unit t_bar)", "steady peak |x1| (x1 = theta/theta0)"))
 
 
 register(Case(

@@ -70,7 +70,8 @@ def _run_orders(quick: bool) -> Measurement:
         details[integ] = {"timesteps": hs, "errors": errs, "order": slopes[integ]}
         curves[f"{integ} error-vs-timestep"] = (np.array(hs), np.array(errs))
     error = {integ: abs(slopes[integ] - ORDER_EXPECTED[integ]) for integ in slopes}
-    return Measurement(measured=slopes, expected=ORDER_EXPECTED, error=error, details=details, curves=curves)
+    return Measurement(measured=slopes, expected=ORDER_EXPECTED, error=error, details=details, curves=curves,
+                       axes=("timestep [s]", "max state error vs scipy", "loglog"))
 
 
 register(Case(

@@ -68,7 +68,8 @@ def _run_tree_order(quick: bool) -> Measurement:
     hs, errs = _sweep("tree", (1.0, 0.0), None, 20.0, (2e-3, 1e-3, 5e-4))
     q = _order(hs, errs)
     return Measurement(measured=q, expected=4.0, error=abs(q - 4.0), details={"timesteps": hs, "errors": errs},
-                       curves={"error-vs-timestep": (np.array(hs), np.array(errs))})
+                       curves={"error-vs-timestep": (np.array(hs), np.array(errs))},
+                       axes=("timestep [s]", "max state error vs scipy", "loglog"))
 
 
 register(Case(
@@ -83,7 +84,8 @@ def _run_forced_order(quick: bool) -> Measurement:
     hs, errs = _sweep("tree", (0.5, 0.0), exc, 20.0, (1e-3, 5e-4, 2.5e-4))
     q = _order(hs, errs)
     return Measurement(measured=q, expected=4.0, error=abs(q - 4.0), details={"timesteps": hs, "errors": errs},
-                       curves={"error-vs-timestep": (np.array(hs), np.array(errs))})
+                       curves={"error-vs-timestep": (np.array(hs), np.array(errs))},
+                       axes=("timestep [s]", "max state error vs scipy", "loglog"))
 
 
 register(Case(
@@ -195,7 +197,8 @@ def _run_massless(quick: bool) -> Measurement:
                         "at 2.5e-4 s (1e-9) sits far below the smallest of them, so the 3-point fit is within 0.1")
     return Measurement(measured=errs[-1], expected=0.0, error=errs[-1], checks=(first_order,),
                        details={"inertias": Js, "errors": errs, "slope": slope},
-                       curves={"error-vs-inertia": (np.array(Js), np.array(errs))})
+                       curves={"error-vs-inertia": (np.array(Js), np.array(errs))},
+                       axes=("J_rod = J_bob [kg m^2]", "max |x - x_scipy|", "loglog"))
 
 
 register(Case(

@@ -58,7 +58,8 @@ def _fig4_formula(quick: bool) -> Measurement:
                  "out-of-phase one above it", relation="<")
     return Measurement(measured=w.tolist(), expected=e.tolist(), error=err, checks=(eq22,),
                        details={"nu": NU_GRID.tolist()},
-                       curves={"omega1": (NU_GRID, w[0]), "omega2": (NU_GRID, w[1]), "nu": (NU_GRID, NU_GRID)})
+                       curves={"omega1": (NU_GRID, w[0]), "omega2": (NU_GRID, w[1]), "nu": (NU_GRID, NU_GRID)},
+                       axes=("nu = omega_L/omega_l", "linear frequency (per unit t_bar)"))
 
 
 register(Case(
@@ -136,7 +137,7 @@ def _fig6(quick: bool) -> Measurement:
                   "slope differs from h2/h1 by O(detuning) = 1e-8 relative; 1e-6 leaves margin")
     return Measurement(measured=worst, expected=0.0, error=worst, checks=(slope,),
                        details={"vector_vs_component_rel": worst, "near_linear_slope_rel_dev": lin_dev},
-                       curves=curves)
+                       curves=curves, axes=("A01 (pendulum, paper coordinates)", "A02 (rod, paper coordinates)"))
 
 
 register(Case(
@@ -187,6 +188,10 @@ register(Case(
 ))
 
 
+#: the Fig. 7 amplitude relationship
+_FIG7_AXES = ("pendulum amplitude x1hat (x1 = theta/theta0)", "tank amplitude x2hat (x2 = phi/theta0)")
+
+
 def _slope_variation(x1, x2):
     r = x2 / x1
     return float((r.max() - r.min()) / abs(r).mean())
@@ -197,7 +202,7 @@ def _fig7_straight(quick: bool) -> Measurement:
     st, ex = _amplitude_curves("out", x1)
     vals = {"sttt": _slope_variation(x1, st), "exact": _slope_variation(x1, ex)}
     return Measurement(measured=vals["sttt"], expected=vals["exact"], error=abs(vals["sttt"] - vals["exact"]),
-                       claim_values=vals, curves={"sttt": (x1, st), "exact": (x1, ex)})
+                       claim_values=vals, curves={"sttt": (x1, st), "exact": (x1, ex)}, axes=_FIG7_AXES)
 
 
 FIG7_STRAIGHT_CLAIM = Claim(text="for the out-of-phase mode the relationship is represented by an almost straight line "
@@ -221,7 +226,7 @@ def _fig7_in_phase(quick: bool) -> Measurement:
     st, ex = _amplitude_curves("in", x1)
     vals = {"sttt": _slope_variation(x1, st), "exact": _slope_variation(x1, ex)}
     return Measurement(measured=vals["sttt"], expected=vals["exact"], error=abs(vals["sttt"] - vals["exact"]),
-                       claim_values=vals, curves={"sttt": (x1, st), "exact": (x1, ex)},
+                       claim_values=vals, curves={"sttt": (x1, st), "exact": (x1, ex)}, axes=_FIG7_AXES,
                        details={"x1hat": x1.tolist(), "x2hat_sttt": st.tolist(), "x2_exact": ex.tolist()})
 
 

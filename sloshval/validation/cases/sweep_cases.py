@@ -168,6 +168,7 @@ def _run(quick: bool) -> Measurement:
         curves[f"exact x1_max (branch {k})"] = (np.asarray(br["values"]), np.asarray(br["x1_max"]))
     return Measurement(measured=[r["mujoco_x1_max"] for r in rows], expected=[r["exact_x1_max"] for r in rows],
                        error=error, curves=curves, checks=checks,
+                       axes=("excitation.omega (per unit t_bar)", "x1_max = max |theta|/theta0"),
                        details={"rows": rows, "folds": folds, "jumps": res.jumps,
                                 "up_jump": up_jump, "down_jump": down_jump,
                                 "up_periods_inside_window": up_periods if len(folds) >= 2 else None,
@@ -303,6 +304,7 @@ def _fig12_sweep(quick: bool) -> Measurement:
                                               np.asarray(branch["x1_max"]))
     return Measurement(measured=v_mujoco, expected=v_exact, error=abs(v_mujoco - v_exact),
                        claim_values={"mujoco-tree": v_mujoco, "exact": v_exact}, checks=checks, curves=curves,
+                       axes=("Omega0 (per unit t_bar)", "x1_max = max |theta|/theta0"),
                        details={"omega2": w2, "Omega0_range": [float(Ws[0]), float(Ws[-1])], "rows": rows,
                                 "p0": FIG12_SWEEP_P0, "params": params.as_dict(), "settle_periods": FIG12_SWEEP_SETTLE,
                                 "measure_periods": FIG12_SWEEP_MEASURE, "jumps": res.jumps,

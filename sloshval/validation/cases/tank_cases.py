@@ -27,6 +27,10 @@ def _segment_kappa(fill: float, n: int) -> tuple[float, int]:
     return mode.kappa, mode.nodes
 
 
+#: the finite elements' error against their mesh size
+_ORDER_AXES = ("mesh size h (h/R, or h/H for the rectangle)", "relative error of kappa", "loglog")
+
+
 def _fit_order(h, err) -> float:
     return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
@@ -40,7 +44,7 @@ def _rectangle_order(quick: bool) -> Measurement:
     return Measurement(measured=order, expected=2.0, error=abs(order - 2.0),
                        details={"h": h.tolist(), "kappa": [m.kappa for m in modes], "closed_form": _KAPPA_RECT,
                                 "rel_error": err.tolist(), "nodes": [m.nodes for m in modes]},
-                       curves={"kappa_error_vs_h": (h, err)})
+                       curves={"kappa_error_vs_h": (h, err)}, axes=_ORDER_AXES)
 
 
 register(Case(
@@ -110,7 +114,7 @@ def _half_full_order(quick: bool) -> Measurement:
     return Measurement(measured=order, expected=2.0, error=abs(order - 2.0),
                        details={"h_over_R": h.tolist(), "kappa_R": [k for k, _ in vals], "rel_error": err.tolist(),
                                 "nodes": [n for _, n in vals]},
-                       curves={"kappa_error_vs_h": (h, err)})
+                       curves={"kappa_error_vs_h": (h, err)}, axes=_ORDER_AXES)
 
 
 register(Case(
@@ -138,7 +142,8 @@ def _shallow(quick: bool) -> Measurement:
                        details={"fill_ratio": fills.tolist(), "kappa_R": kappa.tolist(),
                                 "shallow_water": shallow.tolist(),
                                 "rel_deviation": dev.tolist()},
-                       curves={"deviation_vs_fill": (fills, dev)})
+                       curves={"deviation_vs_fill": (fills, dev)},
+                       axes=("fill ratio (depth / diameter)", "|kappa R - 1/(1 - r)| / (1/(1 - r))", "loglog"))
 
 
 register(Case(
