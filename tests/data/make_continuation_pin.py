@@ -14,7 +14,7 @@ import sloshval.theory.orbits.forced_periodic as fp
 try:
     from sloshval.inputs.excitation.analytic import excitation_period
 except ImportError:  # the layout of commit 3aaf024, where the pinned numbers come from
-    from sloshval.inputs.excitation.profiles import excitation_period
+    from sloshval.inputs.excitation.analytic import excitation_period
 from sloshval.sweeps.paths import set_value
 from sloshval.sweeps.plan import plan_sweep
 from sloshval.sweeps.theory import continue_theory
