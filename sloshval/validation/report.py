@@ -187,6 +187,10 @@ def markdown(report: dict, figures: dict) -> str:
         held = f"{sum(1 for ch in checks if ch.get('holds'))}/{len(checks)}" if checks else "-"
         lines.append(f"| {c['id']} | {c['figure']} | {_md_value(c['measured'])} | {_md_value(c['expected'])} | "
                      f"{_md_value(c['error'])} | {_md_value(c['tolerance'])} | {held} | {c['status']} |")
+    without = [c["id"] for c in report["cases"] if c["id"] not in figures]
+    if without:
+        lines += ["", f"No figure ({len(without)} cases: their result is one number or a few, with nothing "
+                      f"measured along a time, a step or a parameter): " + ", ".join(without) + "."]
     lines += ["", "## Cases", ""]
     for c in report["cases"]:
         lines += [f"### {c['id']}: {c['status']}", "",

@@ -197,7 +197,7 @@ def _make_recording(path: Path) -> None:
         amp = [full.amplitude(0), lin.amplitude(0)]
         return Measurement(measured=amp[1], expected=amp[0], error=err,
                            trajectories={"scipy": full, "scipy-eq14": lin},
-                           curves=_linear_frequencies(p))
+                           curves=_linear_frequencies(p), axes=("nu = omega_L/omega_l", "linear frequency (per unit t_bar)"))
 
     case = Case(id="eq14-vs-full", figure="cross-check", title="linearised eq. 14 against the full eqs. 8-9",
                 engines=("scipy", "scipy-eq14"), quantity="max |x| difference over 60 t_bar", tolerance=0.1,

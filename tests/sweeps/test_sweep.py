@@ -497,3 +497,29 @@ def test_a_failed_continuation_is_not_kept_and_a_kept_one_says_what_it_cost(scen
     again = sweep(scenario, "excitation.omega=1.8,1.9", **kw).continuation
     assert calls[2:] == ["ok"] and first["available"] and len(list((tmp_path / "out").glob("continuation-*.json"))) == 1
     assert again["compute_wall_s"] == first["compute_wall_s"] >= 0  # the cost of computing it, kept with it
+
+
+def test_the_plot_says_what_each_direction_and_point_is(scenario, tmp_path, monkeypatch):
+    """The legend names the chains by what they do, and the points that are not period-1 motions are marked
+    as period k or irregular (``period`` None on a periodic excitation)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sloshval.sweeps.output import DIRECTION_LABELS
+
+    res = sloshval.sweep(scenario, vary="excitation.omega=1.9,2.0,2.1", direction="up", engine="scipy-eq14",
+                         settle=2, measure=2, workers=1, continuation=False)
+    pts = res.chains[0]["points"]
+    pts[0]["period"], pts[1]["period"], pts[2]["period"] = 1, 2, None
+    labels = []
+    real = plt.Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        labels.extend(t.get_text() for t in fig.axes[0].get_legend().get_texts())
+        return real(fig, *args, **kwargs)
+
+    monkeypatch.setattr(plt.Figure, "savefig", keep)
+    res.plot(tmp_path / "a.png")
+    assert labels == [DIRECTION_LABELS["up"], "period 2", "irregular (no period up to 8)"]

@@ -342,3 +342,36 @@ def test_plain_validate_leaves_out_only_the_extended_cases():
     assert [c.id for c in plain] == [c.id for c in every if not c.extended]
     assert [c.id for c in select_cases(None, quick=False, extended=True)] == [c.id for c in every]
     assert not any(c.extended for c in select_cases(None, quick=True))
+
+
+def test_curves_need_axes_and_the_figure_uses_them(tmp_path):
+    """A case's curves come with their axes (labels with units, the scale); the report's figure sets them:
+    a log-log panel for an error against a step."""
+    with pytest.raises(ValueError, match="needs `axes`"):
+        Measurement(curves={"e": ([1, 2], [3, 4])})
+    with pytest.raises(ValueError, match="needs `axes`"):
+        Measurement(curves={"e": ([1, 2], [3, 4])}, axes=("h [s]", "error", "semilog"))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sloshval.validation import report
+
+    shown = {}
+    real = plt.Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        ax = fig.axes[-1]
+        shown.update(x=ax.get_xlabel(), y=ax.get_ylabel(), scales=(ax.get_xscale(), ax.get_yscale()))
+        return real(fig, *args, **kwargs)
+
+    plt.Figure.savefig = keep
+    try:
+        m = Measurement(curves={"RK4": ([1e-3, 2e-3], [1e-7, 1.6e-6])}, axes=("timestep [s]", "max error", "loglog"))
+        assert report.figure_for_case({"id": "c", "figure": "f", "status": "pass"},
+                                      {"curves": m.curves, "axes": m.axes}, str(tmp_path / "c.png"))
+    finally:
+        plt.Figure.savefig = real
+    assert shown == {"x": "timestep [s]", "y": "max error", "scales": ("log", "log")}
+    assert (tmp_path / "c.png").stat().st_size > 0
