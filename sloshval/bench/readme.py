@@ -255,8 +255,9 @@ def main(argv=None) -> int:
         print(f"running: {what} ...", file=sys.stderr, flush=True)
         rows.append((what, measure(command)))
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    machine = (f"Measured {stamp} on {platform.node() or 'this machine'}: {platform.processor() or platform.machine()}, "
-               f"{os.cpu_count()} cores, Python {platform.python_version()}.")
+    cpu = platform.processor() or platform.machine()
+    machine = (f"Measured {stamp} on {platform.node() or 'this machine'}: {cpu}, {os.cpu_count()} cores, "
+               f"Python {platform.python_version()}.")
     print(machine + "\n")
     print(table(rows))
     readme = os.path.join(ROOT, "README.md")

@@ -139,9 +139,9 @@ def cost_warning(plan: dict | None) -> str | None:
         if "RK4" in plan["for_tol"] and plan["integrator"] != "RK4":
             text += ": --integrator RK4 is the fast way"
     if plan["timestep_rule"] == "wall" and plan.get("rule_error", 0.0) > (plan["tol"] or math.inf):
-        text += (f"; {plan['integrator']}'s rule was fitted to an error of {plan['rule_error']:g}, above the tolerance: "
-                 f"when its own check finds the error above the tolerance, it runs again at a smaller step (up to "
-                 f"twice), each time at a higher cost than the estimate")
+        text += (f"; {plan['integrator']}'s rule was fitted to an error of {plan['rule_error']:g}, above the "
+                 f"tolerance: when its own check finds the error above the tolerance, it runs again at a smaller "
+                 f"step (up to twice), each time at a higher cost than the estimate")
     return text + " (--timestep sets a step)"
 
 

@@ -271,9 +271,9 @@ def run_plan(physical: PhysicalParams, rig: str, dt_out: float, t_end: float, x0
     """What a MuJoCo run will do, before it runs: its timestep [s] (``timestep`` or the wall rule, lowered to a
     divisor of the output interval), steps per output sample, steps in all (the step-doubling check included),
     the estimated wall time [s] (``STEP_SECONDS``, the native path; a rerun at a smaller step, when the run's
-    own check asks for one, not counted), the error its integrator's rule was fitted to, and the timestep that would meet ``tol``
-    with this integrator and with RK4 (``accuracy_timestep``: a guess from the rule's fitted error), each with
-    its own step count and time."""
+    own check asks for one, not counted), the error its integrator's rule was fitted to, and the timestep that
+    would meet ``tol`` with this integrator and with RK4 (``accuracy_timestep``: a guess from the rule's fitted
+    error), each with its own step count and time."""
     check_integrator("`integrator`", integrator)
     check_rig(rig)
     amplitude = reach_amplitude(physical, x0, v0)
