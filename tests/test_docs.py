@@ -18,28 +18,23 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 # ---------------------------------------------------------------- the docs' shell commands
-def test_the_docs_commands_are_found():
+def test_the_docs_commands_are_found(tmp_path):
     text = "\n".join([
         "```sh", "make install     # a comment", "sloshval run models/x.toml \\", "    --engine scipy", "```",
         "```", "$ sloshval fit models/a.toml --data b.csv", "fit of models/a.toml (output, not a command)", "```",
         "```sh", "sloshval fit SCENARIO --data FILE [--json]", "```", "", "    sloshval bench engines", "",
         "inline `sloshval modes models/scenarios/road-tanker.toml` and `sloshval sweep --tol` (an option)"])
-    with_docs = os.path.join(os.environ.get("PYTEST_TMP", "/tmp"), "unused")
-    assert with_docs  # the extractor reads files: run it on a folder of its own
-    found = [c for _, c in _extract(text)]
+    found = [c for _, c in _extract(text, tmp_path)]
     assert found == ["make install     # a comment", "sloshval run models/x.toml --engine scipy",
                      "sloshval fit models/a.toml --data b.csv", "sloshval bench engines",
                      "sloshval modes models/scenarios/road-tanker.toml"]
 
 
-def _extract(text, tmp=None):
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as root:
-        os.makedirs(os.path.join(root, "docs"))
-        with open(os.path.join(root, "README.md"), "w") as fh:
-            fh.write(text)
-        return readme.doc_commands(root)
+def _extract(text, root):
+    """The commands ``doc_commands`` finds in a README.md of ``text`` (a folder of its own, no docs/)."""
+    (root / "docs").mkdir()
+    (root / "README.md").write_text(text)
+    return readme.doc_commands(str(root))
 
 
 def test_every_listed_command_is_in_the_docs():
@@ -156,6 +151,8 @@ def _resolves(name: str) -> bool:
 def _missing():
     bad = set()
     for path in _tracked():
+        if path == "tests/test_docs.py":
+            continue  # its strings are this test's data: the names it looks for, made-up commands
         text = _prose(path)
         for name in set(DOTTED.findall(text)):
             if name in NOT_PYTHON or name.startswith(NEW) or _resolves(name):
