@@ -234,7 +234,7 @@ def test_modes_refuses_a_scenario_beside_model_options(cli):
 
 
 def test_angle_warnings_name_each_range():
-    from sloshval.commands.run import PHYSICAL_ANGLE, SMALL_ANGLE, angle_warnings
+    from sloshval.commands._run_report import PHYSICAL_ANGLE, SMALL_ANGLE, angle_warnings
 
     sc = load_scenario(os.path.join(ROOT, "models", "scenarios", "precision-free-impact.toml"))  # theta0 = 0.1
     def traj(x1, x2):
@@ -251,7 +251,7 @@ def test_angle_warnings_name_each_range():
 def test_a_run_of_minutes_is_announced_with_the_step_for_its_tolerance():
     """The Euler default on the impacting scenario: the wall rule's 4.7e-7 s step is announced (its cost
     estimated from the step count, not run here), with the RK4 step that meets the tolerance."""
-    from sloshval.commands.run import COST_WARNING_S, cost_warning
+    from sloshval.commands._run_report import COST_WARNING_S, cost_warning
     from sloshval.core.options import RunOptions
     from sloshval.engines.registry import plan_run
 
