@@ -7,11 +7,22 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SOURCES := pyproject.toml $(wildcard setup.py) $(wildcard native/*.c native/*.h)
 
-.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers sloshval
+.PHONY: validate validate-all test test-slow bench lint install clean docs-numbers docs-liquid wheel-check sloshval
 
+# Clawpack (the liquid engine) is built from source: its Fortran kernels need gfortran. As root (a fresh CI
+# machine) the install adds Debian's package; otherwise it stops and says what to install.
+FORTRAN_SUDO := $(shell [ "$$(id -u)" = 0 ] && echo yes)
 # pip prints each package as it goes: the first install downloads about 100 packages (1.9 GB in .venv)
 $(STAMP): $(SOURCES)
 	@echo "installing sloshval and its dependencies into $(VENV) (first time: 2 to 5 minutes, 1.9 GB; later: seconds)"
+	@command -v gfortran >/dev/null 2>&1 || { \
+	  if [ -n "$(FORTRAN_SUDO)" ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "sloshval install: adding Debian's gfortran (Clawpack's Fortran kernels need it)"; \
+	    apt-get update -qq && apt-get install -y -qq gfortran >/dev/null; \
+	  else \
+	    echo "sloshval install: gfortran is missing: install a Fortran compiler (Debian/Ubuntu: apt-get install gfortran), then run make again" >&2; \
+	    exit 1; \
+	  fi; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --disable-pip-version-check -e '.[test]'
 	touch $(STAMP)
@@ -37,10 +48,19 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
 
-# ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml)
+# ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml), checked
+# on the package as it installs: sloshval/ with viz/ as sloshval/viz (pyproject's package-dir), staged in build/lint
+LINT_TREE := build/lint
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/lint-imports
+	rm -rf $(LINT_TREE) && mkdir -p $(LINT_TREE)
+	cp -R sloshval $(LINT_TREE)/sloshval && cp -R viz $(LINT_TREE)/sloshval/viz
+	cd $(LINT_TREE) && PYTHONPATH=. $(CURDIR)/$(VENV)/bin/lint-imports --no-cache $(CURDIR)/pyproject.toml
+
+# the package as a user installs it: a wheel built from the project's files, installed in a fresh venv
+# (the dependencies lent by .venv), runs `sloshval validate --quick` outside the repository (tests/test_wheel.py)
+wheel-check: $(STAMP)
+	$(PY) -m pytest -q -m slow -p no:xdist tests/test_wheel.py
 
 bench: $(STAMP)
 	$(VENV)/bin/sloshval bench
@@ -48,6 +68,10 @@ bench: $(STAMP)
 # the README's timings: its shell commands run as written, with the machine, the load and the date
 docs-numbers: $(STAMP)
 	$(PY) -m sloshval.bench.readme
+
+# the pictures of docs/liquid.md, from real runs of the liquid engine
+docs-liquid: $(STAMP)
+	$(PY) -m sloshval.viz.liquid_figures docs
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -5,27 +5,26 @@ fitting beta, delta1, delta2 and n over 5..7 from 2 starts) is fitted by each en
 interleaved (scipy, mujoco-tree, scipy, ...), ``repeats`` rounds, in this process. Reported per
 engine: the wall time of ``sloshval.fit`` (min and median) with the machine's 1-minute load
 after each, the engine runs, the AccuracyWarnings raised, the fit's own accuracy check
-(``sloshval.fit.accuracy``) and the estimates; and whether the two engines' estimates agree to
+(``sloshval.fitting.accuracy``) and the estimates; and whether the two engines' estimates agree to
 4 significant digits.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import statistics
 import warnings
 
 from sloshval.bench.timing import load
 from sloshval.core.errors import AccuracyWarning, InputError
-from sloshval.fit import fit
+from sloshval.core.resources import model_file
+from sloshval.fitting import fit
 
 __all__ = ["EXAMPLE", "FIT_ENGINES", "bench_fit", "fit_text"]
 
-_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 #: the README's fit example
-EXAMPLE = {"scenario": os.path.join(_ROOT, "models", "scenarios", "fit-free-decay.toml"),
-           "data": os.path.join(_ROOT, "models", "data", "fit-free-decay.csv"),
+EXAMPLE = {"scenario": model_file("scenarios", "fit-free-decay.toml"),
+           "data": model_file("data", "fit-free-decay.csv"),
            "fit": ["beta", "delta1", "delta2", "n"], "n_range": (5, 7), "starts": 2}
 FIT_ENGINES = ("scipy", "mujoco-tree")
 
