@@ -93,29 +93,13 @@ def test_the_readme_sample_is_cut_from_the_suites_output():
 # ---------------------------------------------------------------- names and paths the text mentions
 DOTTED = re.compile(r"(?<![\w/.])sloshval(?:\.[A-Za-z_]\w*)+")
 PATH = re.compile(r"(?<![\w/.-])((?:sloshval|viz|tests|docs|models|native)/[\w./-]*\w)")
-#: names that are not Python's: the MuJoCo plugin the native code registers (native/sloshval_wall.c)
-NOT_PYTHON = {"sloshval.wall"}
+#: names that are not Python's: the MuJoCo plugin the native code registers (native/sloshval_wall.c), and the
+#: placeholders of tests/test_names.py's docstring (``import sloshval.a.b as m``, ``sloshval.x``)
+NOT_PYTHON = {"sloshval.wall", "sloshval.a.b", "sloshval.x"}
+#: folders installed under another name (pyproject's package-dir): viz/ is sloshval/viz in the package
+INSTALLED_AS = {"sloshval/viz": "viz"}
 #: the packages being written now: their names resolve once they are
 NEW = ("sloshval.liquid", "sloshval.engines.shallow_water", "docs/liquid.md", "docs/validity.md")
-#: stale names whose files the package-layout change rewrites (the native header, the rigs' comments, the
-#: fit page, the Fig. 12 scenarios, a test's scenario); each entry must still be stale: once its file is
-#: corrected the test fails until the entry goes
-PENDING = {
-    ("docs/fit.md", "sloshval.engines.scipy.simulate"),
-    ("models/rig.xml", "tests/test_models.py"), ("models/rig_tree.xml", "tests/test_models.py"),
-    ("models/scenarios/fig12a-lateral-sawtooth.toml", "sloshval.theory.sttt.free.orbit_initial_state"),
-    ("models/scenarios/fig12b-lateral-sawtooth.toml", "sloshval.theory.sttt.free.orbit_initial_state"),
-    ("native/sloshval_wall.c", "sloshval._native"), ("native/sloshval_wall.c", "sloshval.excitation.Sawtooth"),
-    ("native/sloshval_wall.c", "sloshval.mujoco_model.parse_number"),
-    ("native/sloshval_wall.c", "sloshval.mujoco_passive.native_config"),
-    ("native/sloshval_wall.c", "sloshval/excitation.py"), ("native/sloshval_wall.c", "sloshval/mujoco_passive.py"),
-    ("native/sloshval_wall.c", "sloshval/wall.py"),
-    ("tests/commands/test_cli.py", "models/scenarios/free-out-of-phase.toml"),
-    ("tests/engines/data/rig_before_base_inertial.xml", "tests/test_models.py"),
-    ("tests/engines/data/rig_tree_before_base_inertial.xml", "tests/test_models.py"),
-}
-
-
 def _tracked():
     out = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     return [f for f in out if f.endswith((".py", ".md", ".toml", ".xml", ".c", ".h")) or f == "Makefile"]
@@ -159,7 +143,11 @@ def _missing():
                 continue
             bad.add((path, name))
         for ref in set(PATH.findall(text)):
-            if ref.startswith(NEW) or os.path.exists(os.path.join(ROOT, ref)):
+            here = ref
+            for installed, folder in INSTALLED_AS.items():
+                if ref == installed or ref.startswith(installed + "/"):
+                    here = folder + ref[len(installed):]
+            if ref.startswith(NEW) or os.path.exists(os.path.join(ROOT, here)):
                 continue
             bad.add((path, ref))
     return bad
@@ -167,5 +155,4 @@ def _missing():
 
 def test_every_mentioned_name_and_path_exists():
     bad = _missing()
-    assert bad - PENDING == set(), sorted(bad - PENDING)
-    assert PENDING - bad == set(), f"corrected, take them out of PENDING: {sorted(PENDING - bad)}"
+    assert not bad, sorted(bad)

@@ -271,11 +271,12 @@ def main(argv=None) -> int:
         fh.write(text)
     timed = {normal(c) for _, c in COMMANDS}
     quick = {normal(c) for c in QUICK_DOC_COMMANDS}
-    failed = []
+    failed, done = [], set()
     for name, command in doc_commands():
         key = normal(SAME_AS.get(normal(command), command))
-        if key in timed or key in quick or (args.only and args.only not in command):
+        if key in timed or key in quick or key in done or (args.only and args.only not in command):
             continue
+        done.add(key)  # a command two pages show runs once
         print(f"running ({name}): {command}", file=sys.stderr, flush=True)
         proc = run_doc_command(command)
         print(f"  exit {proc.returncode}: {command}")

@@ -23,7 +23,7 @@
   read them. Nominal values: what the engine builds for the paper's default set on the scale
   M = 2 kg, L = 1 m (rod inertias 5e-7 kg m^2 each, the tank a solid box of its mass, the
   pendulum 1e-8 kg m^2, timestep 0.5 ms); opened on its own the file is the system the engine
-  runs (tests/test_models.py).
+  runs (tests/engines/test_models.py).
 -->
 <mujoco model="sloshval_rig">
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>

@@ -10,7 +10,7 @@
   paper's default set on the scale M = 2 kg, L = 1 m, g = 9.81 m/s^2: the small inertias the
   bodies need (rod and tank 5e-9 each, together the rod's 1e-8 kg m^2; pendulum 1e-8 kg m^2),
   the default timestep (1 ms) and the walls drawn at +-theta0; opened on its own (MuJoCo's
-  viewer, another engine) the file is the system the engine runs (tests/test_models.py).
+  viewer, another engine) the file is the system the engine runs (tests/engines/test_models.py).
   sloshval.engines.mujoco.model applies any other set through MjSpec.
 
   The wall law (eqs. 2-3) is declared in <custom>: sloshval_wall = (b, n, theta0, d, p) and
