@@ -76,7 +76,8 @@ def _free_period(quick: bool) -> Measurement:
                                 "order_unlimited": order, "order_mc": _order(h, errs["mc"]),
                                 "potential_theory_period_s": sw.potential_period(A, H, G)},
                        curves={"period_error_vs_dx_unlimited": (h, errs["none"]),
-                               "period_error_vs_dx_mc": (h, errs["mc"])})
+                               "period_error_vs_dx_mc": (h, errs["mc"])},
+                       axes=("cell size dx [m]", "relative period error", "loglog"))
 
 
 register(Case(
@@ -294,7 +295,8 @@ def _bore(quick: bool) -> Measurement:
                                 "field": {"amplitude_m_s2": BORE_FIELD[0], "omega_rad_s": BORE_FIELD[1]},
                                 "window_s": [BORE_FROM, BORE_SPAN]},
                        curves={"force_peak_vs_cells": (np.array(BORE_CELLS, float), force),
-                               "amplitude_vs_cells": (np.array(BORE_CELLS, float), amp)})
+                               "amplitude_vs_cells": (np.array(BORE_CELLS, float), amp)},
+                       axes=("cells", "wall force peak [N], tank amplitude [m]", "loglog"))
 
 
 register(Case(
@@ -436,7 +438,8 @@ def _hardening(quick: bool) -> Measurement:
                                 "eta_max_over_h": {str(a): (v / H).tolist() for a, v in curves.items()},
                                 "cells": HARDENING_CELLS, "periods_per_step": HARDENING_PERIODS},
                        curves={f"eta_max_over_h_A{a:g}": (np.array(HARDENING_RATIOS), v / H)
-                               for a, v in curves.items()})
+                               for a, v in curves.items()},
+                       axes=("omega / omega1", "max |eta| / h at the wall"))
 
 
 register(Case(
