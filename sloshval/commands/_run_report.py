@@ -115,6 +115,10 @@ def ran(name: str, traj) -> dict:
                    steps_per_sample=meta["steps_per_sample"], steps=meta.get("steps"), passive=meta.get("passive"),
                    error_estimate=meta.get("error_estimate"), tol=meta.get("tol"),
                    reruns=int(meta.get("timestep_reruns", 0)))
+    elif "riemann" in meta:  # the liquid engine: finite volumes on an adaptive step held to a Courant number
+        row.update(integrator="PyClaw finite volumes", riemann=meta["riemann"], limiter=meta.get("limiter"),
+                   cells=meta.get("cells"), cfl=meta.get("cfl"), max_cfl=meta.get("max_cfl"), steps=meta.get("steps"),
+                   timestep="adaptive")
     elif "method" in meta:
         row.update(integrator=meta["method"], rtol=meta.get("rtol"), atol=meta.get("atol"),
                    evaluations=meta.get("nfev"), timestep="adaptive")
@@ -135,6 +139,9 @@ def ran_line(row: dict) -> str:
                 f"sample, {row['steps']} steps")
         if row.get("error_estimate") is not None:
             text += f", error estimate {row['error_estimate']:.2g} (tol {row['tol']:g})"
+    elif row["integrator"] == "PyClaw finite volumes":
+        text = (f"PyClaw finite volumes ({row['riemann']} solver, limiter {row['limiter']}), {row['cells']} cells, "
+                f"adaptive step at Courant {row['cfl']:g} (largest {row['max_cfl']:.3g}), {row['steps']} steps")
     elif row["integrator"] == "series":
         text = "the STTT series (evaluated, not integrated)"
     else:

@@ -265,3 +265,16 @@ def test_a_run_of_minutes_is_announced_with_the_step_for_its_tolerance():
     assert f"RK4 at {plan['for_tol']['RK4']['timestep']:.3g} s" in text and "--integrator RK4" in text
     assert cost_warning(plan_run("mujoco-tree", sc)) is None  # RK4's default: under a second
     assert plan_run("scipy", sc) is None
+
+
+def test_ran_names_each_kind_of_engine():
+    """The liquid engine's finite volumes and the series get a line of their own (the meta each engine writes)."""
+    from sloshval.commands._run_report import ran, ran_line
+
+    liquid = types.SimpleNamespace(meta={"riemann": "roe", "limiter": "mc", "cells": 400, "cfl": 0.9, "max_cfl": 0.901,
+                                         "steps": 17302, "wall_s": 11.9})
+    line = ran_line(ran("shallow-water", liquid))
+    assert line == ("shallow-water: PyClaw finite volumes (roe solver, limiter mc), 400 cells, adaptive step at "
+                    "Courant 0.9 (largest 0.901), 17302 steps, 11.9 s")
+    series = types.SimpleNamespace(meta={"wall_s": 0.5})
+    assert ran_line(ran("sttt", series)) == "sttt: the STTT series (evaluated, not integrated), 0.5 s"
