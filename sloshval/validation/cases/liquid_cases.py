@@ -171,6 +171,21 @@ def _conservation(quick: bool) -> Measurement:
     p_scale = float(np.max(np.abs(c["momentum"])))
     momentum = float(np.max(np.abs(p_total - p_total[0])) / p_scale)
     mass = float(np.max(np.abs(c["mass"] - c["mass"][0])) / c["mass"][0])
+    # (1b) the same free tank on a spring and a damper (K_x = k/L^2 = 484 N/m, C_x = 10 N s/m), the field
+    # F_x = 0.02 m/s^2 cos(1.6 t) on tank and liquid: the momentum changes by their impulses alone
+    from scipy.integrate import cumulative_simpson  # noqa: PLC0415  (defers scipy: this check alone uses it)
+
+    tank = _tank(200)
+    tank.state.q[0] = H + 0.01 * np.cos(math.pi * tank.x / A)
+    kx, cx = 484.0, 10.0
+    s2 = integrate(tank, Rods(M_EMPTY, FREE_ROD, kx * FREE_ROD**2, cx * FREE_ROD**2, G,
+                              field=lambda t: (0.02 * math.cos(1.6 * t), 0.0)),
+                   np.arange(0.0, 10.0 + 1e-9, 0.005), height=HEIGHT)
+    c2 = s2.columns
+    p2 = (M_EMPTY + M_LIQ) * c2["X_dot"] + c2["momentum"]
+    push = -kx * c2["X"] - cx * c2["X_dot"] + (M_EMPTY + M_LIQ) * 0.02 * np.cos(1.6 * c2["t"])
+    balance = float(np.max(np.abs(p2 - p2[0] - cumulative_simpson(push, x=c2["t"], initial=0.0)))
+                    / np.max(np.abs(p2)))
     # (2) the energy of tank and liquid on the rods without damping or excitation: no rise, the loss measured
     rises, losses = {}, {}
     for cells in (200, 400):
@@ -185,6 +200,9 @@ def _conservation(quick: bool) -> Measurement:
         Check("free tank: change of tank + liquid momentum / max liquid momentum", momentum, 1e-9,
               "the wall impulse the tank takes is the solver's own wall flux, so over a step tank and liquid exchange "
               "equal and opposite impulses; rounding and the 1e12 m rods' restoring force (1e-11) remain"),
+        Check("spring, damper and field: momentum change minus their impulses / max momentum", balance, 2e-5,
+              "the impulses are integrated by Simpson's rule over the 5 ms samples (the force is smooth: error "
+              "O(dt^4)) and the splitting's O(dt^2) remains: measured 4.6e-6"),
         Check("energy rise above its running minimum / E(0), 400 cells", rise, 3e-5, "no input and no damping: the "
               "exact energy can only fall; the energy of the cell averages is not an invariant of the scheme and "
               "swings by O(dx^2) as energy moves between modes (measured 4.4e-5 at 200 cells, 1.2e-5 at 400)"),
@@ -192,7 +210,8 @@ def _conservation(quick: bool) -> Measurement:
               "grid at second order (ratio 4); a real energy gain would not", relation=">="),
     )
     return Measurement(measured=[mass, momentum, rise], expected=0.0, error=max(mass, momentum), checks=checks,
-                       details={"mass_drift": mass, "momentum_drift": momentum, "energy_rise": rises,
+                       details={"mass_drift": mass, "momentum_drift": momentum, "momentum_balance": balance,
+                                "energy_rise": rises,
                                 "energy_loss_40s": losses, "numerical_dissipation_per_s": loss / 40.0})
 
 
@@ -452,4 +471,36 @@ register(Case(
     reason="the error is how far the peak's shift falls short of one frequency step of the sweep (0 when it moves "
            "up by a step or more): hardening must show as a shift the sweep resolves",
     run=_hardening, quick=False, seconds=10,
+))
+
+
+# ------------------------------------------------------------------------------------ the map against itself
+def _map_against_itself(quick: bool) -> Measurement:
+    from sloshval.core.resources import model_file  # noqa: PLC0415  (kept beside its one use)
+    from sloshval.validity.core import validity_map  # noqa: PLC0415  (the map loads the sweep machinery)
+
+    res = validity_map(model_file("scenarios", "validity-shallow-tank.toml"), [H], [0.03], [1.4, 1.7, 2.0],
+                       engine="scipy", reference="mujoco-tree", settle=4, measure=2, workers=1)
+    df = res.points
+    worst = {k: float(df[k].max()) for k in ("amplitude_error", "force_error", "phase_error_rad")}
+    checks = (Check("max force error", worst["force_error"], 1e-5, "the force comes from second differences of the "
+                    "positions, which divide the engines' 1e-9 disagreement by the squared sample interval"),
+              Check("max phase error [rad]", worst["phase_error_rad"], 1e-6, "the phase of a first harmonic carries "
+                    "the engines' disagreement unamplified"))
+    return Measurement(measured=worst["amplitude_error"], expected=0.0, error=worst["amplitude_error"], checks=checks,
+                       details={**worst, "points": int(len(df))})
+
+
+register(Case(
+    id="validity.model-against-itself", figure="validity: the map's own check",
+    title="the validity map of the pendulum model against itself (MuJoCo's tree rig as the reference, scipy as the "
+          "model) is zero to the engines' accuracy",
+    engines=("mujoco-tree", "scipy"),
+    quantity="the largest relative amplitude error of sloshval validity's map, h = 0.05 m, amplitude 0.03 m/s^2, "
+             "omega 1.4, 1.7, 2.0 rad/s up and down (4 settling, 2 measured periods)",
+    tolerance=1e-6,
+    reason="the two engines solve the same equations (RK4 at the rig's default step, DOP853 at the scenario's rtol): "
+           "they agree to some 1e-9 in x, measured 2e-10 in the amplitudes; anything near 1e-6 would be the map's "
+           "own bookkeeping (a point joined to the wrong one, a scale applied twice)",
+    run=_map_against_itself, quick=False, slow=True, seconds=40,
 ))
