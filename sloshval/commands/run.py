@@ -18,10 +18,19 @@ from sloshval.commands._common import (
     emit,
     with_run_options,
 )
+from sloshval.commands._run_report import (
+    Ticker,
+    angle_warnings,
+    cost_warning,
+    model_lines,
+    model_summary,
+    ran,
+    ran_line,
+)
 from sloshval.core import atomic
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
-from sloshval.engines.registry import run_engine
+from sloshval.engines.registry import plan_run, run_engine
 from sloshval.inputs.excitation.python import python_peaks
 from sloshval.inputs.scenario import load_scenario
 
@@ -55,24 +64,6 @@ def register(subparsers) -> None:
     add_allow_python_option(p)
     add_json_option(p)
     p.set_defaults(func=handle)
-
-
-class _Progress:
-    """A one-line progress bar on stderr (only on a terminal and without --json)."""
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
-
-    def __call__(self, i: int, count: int, name: str) -> None:
-        if not self.enabled:
-            return
-        width = 24
-        filled = int(round(width * i / max(count, 1)))
-        label = f"running {name}" if name else "done"
-        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {i}/{count} {label:<24}")
-        if i >= count:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
 
 
 def output_names(engine: str) -> list[str]:
@@ -172,12 +163,22 @@ def handle(args) -> int:
         except ImportError as exc:
             raise CommandError(f"--rrd needs the viz package (rerun): {exc}") from None
 
-    progress = _Progress(sys.stderr.isatty() and not args.json)
+    tty = sys.stderr.isatty()
+    plans = {}
+    for name in names:  # every long run is announced before the first one starts
+        try:
+            plans[name] = plan_run(name, scenario)
+        except (EngineError, EngineUnavailable, ValueError, ArithmeticError):
+            plans[name] = None  # the run itself reports what is wrong
+        text = cost_warning(plans[name])
+        if text is not None:
+            print(f"sloshval run: warning: {text}", file=sys.stderr, flush=True)
     trajs = {}
     for i, name in enumerate(names):
-        progress(i, len(names), name)
+        label = f"{name} ({i + 1}/{len(names)})" if len(names) > 1 else name
         try:
-            trajs[name] = run_engine(name, scenario)
+            with Ticker(label, (plans[name] or {}).get("seconds"), tty):
+                trajs[name] = run_engine(name, scenario)
         except (EngineError, EngineUnavailable, ValueError, ArithmeticError) as exc:
             text = " ".join(str(exc).split())
             if isinstance(exc, ArithmeticError):
@@ -186,9 +187,11 @@ def handle(args) -> int:
                 text += "".join(f"; the excitation `python.target` {target!r} returned forces up to |f| = {peak:.3g}"
                                 for target, peak in python_peaks(scenario.excitation))
             raise CommandError(f"scenario {scenario.name!r}: engine `{name}`: {text}") from exc
-    progress(len(names), len(names), "")
 
     summary = _summary(trajs)
+    angles = angle_warnings(trajs, scenario)
+    for text in angles:
+        print(f"sloshval run: warning: {text}", file=sys.stderr)
     bad = disagreements(summary["pairs"], args.tolerance)
     for d in bad:
         print(f"sloshval run: warning: engines {d['pair'].replace('|', ' and ')} disagree: max |dx| "
@@ -212,12 +215,15 @@ def handle(args) -> int:
     if args.rrd is not None:
         record_run(args.rrd, scenario, trajs, option="--rrd", force=args.force)
 
+    model = model_summary(scenario, args.scenario)
     result = {"scenario": scenario.name, "excitation": scenario.excitation.describe(),
-              "t_end": scenario.t_end, "dt_out": scenario.dt_out, **summary,
-              "tolerance": args.tolerance, "disagreements": bad,
+              "t_end": scenario.t_end, "dt_out": scenario.dt_out, "model": model,
+              "ran": {name: ran(name, tr) for name, tr in trajs.items()}, **summary,
+              "tolerance": args.tolerance, "disagreements": bad, "angle_warnings": angles,
               "files": written, "rrd": args.rrd}
     lines = [f"scenario {scenario.name}: t_end={scenario.t_end:g}, dt_out={scenario.dt_out:g}, "
-             f"excitation {scenario.excitation.describe()}"]
+             f"excitation {scenario.excitation.describe()}", *model_lines(model)]
+    lines += [ran_line(row) for row in result["ran"].values()]
     w = max([12, *(len(name) for name in result["engines"])])  # pinocchio-tree is 14 wide
     lines.append(f"{'engine':<{w}} {'samples':>8} {'max|x1|':>12} {'max|x2|':>12} {'wall [s]':>9}")
     for name, row in result["engines"].items():

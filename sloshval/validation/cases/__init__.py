@@ -75,9 +75,25 @@ class Claim:
     #: one unit in the last digit of the number the wording states ("~ 0.2", "10 %", "half": 0.1),
     #: for claims decided by two engines measuring the claimed quantity (``claim_tolerance``)
     unit: float | None = None
+    #: the interval as the source states it ("> 0"), where [lo, hi] only stands in for it (lo = 1e-300 for a
+    #: strict "> 0"); empty: ``shown`` writes it from lo and hi
+    stated: str = ""
+    #: whose claim it is, as the verdict names it: the paper's own, or a standard of the paper applied by
+    #: the suite to something the paper never ran (MuJoCo's default integrator)
+    source: str = "paper's claim"
 
     def holds(self, value: float) -> bool:
         return bool(self.lo <= value <= self.hi)
+
+    def shown(self) -> str:
+        """The interval as the claim states it: ``stated``, else ">= lo", "<= hi" or "[lo, hi]"."""
+        if self.stated:
+            return self.stated
+        if math.isinf(self.hi) and self.hi > 0:
+            return f">= {self.lo:g}"
+        if math.isinf(self.lo) and self.lo < 0:
+            return f"<= {self.hi:g}"
+        return f"[{self.lo:g}, {self.hi:g}]"
 
 
 #: The one rule for the tolerance of a case that decides a claim of the paper by two engines
@@ -142,6 +158,10 @@ class Check:
                 "holds": self.holds(), "reason": self.reason}
 
 
+#: the scales of a curves panel besides linear (``Measurement.axes``)
+AXIS_SCALES = ("loglog", "logy")
+
+
 @dataclass(frozen=True)
 class Measurement:
     """What a case measured.
@@ -155,7 +175,9 @@ class Measurement:
     claim_values: engine -> value of the claimed quantity (checked against the case's claim);
     skipped: a reason when the measurement could not be made;
     details: further numbers for the report; curves: name -> (x, y) arrays for figures and
-    recordings; trajectories: engine -> Trajectory for figures and recordings.
+    recordings; trajectories: engine -> Trajectory for figures and recordings;
+    axes: (x label, y label[, scale]) of the curves' figure panel, with units; scale "loglog" for an
+    error against a step or a mesh size (an order reads as a slope), "logy", else linear. Curves need axes.
     """
 
     measured: Any = None
@@ -168,8 +190,13 @@ class Measurement:
     details: dict = field(default_factory=dict)
     curves: dict = field(default_factory=dict)
     trajectories: dict = field(default_factory=dict)
+    axes: tuple = ()
 
     def __post_init__(self):
+        if self.curves and not (isinstance(self.axes, tuple) and len(self.axes) in (2, 3)
+                                and (len(self.axes) == 2 or self.axes[2] in AXIS_SCALES)):
+            raise InputError(f"a Measurement with curves needs `axes` = (x label, y label[, one of {AXIS_SCALES}]), "
+                             f"got {self.axes!r}")
         checks = tuple(self.checks)
         for c in checks:
             if not isinstance(c, Check):
@@ -234,8 +261,8 @@ class Result:
         if m.not_measured:
             out["not_measured"] = dict(m.not_measured)
         if c.claim is not None:
-            out["claim"] = {"text": c.claim.text, "interval": [c.claim.lo, c.claim.hi], "wording": c.claim.wording,
-                            "values": m.claim_values}
+            out["claim"] = {"text": c.claim.text, "interval": [c.claim.lo, c.claim.hi], "stated": c.claim.shown(),
+                            "source": c.claim.source, "wording": c.claim.wording, "values": m.claim_values}
         if m.skipped:
             out["skipped"] = m.skipped
         return out
@@ -335,14 +362,15 @@ def decide(case: Case, m: Measurement) -> tuple[str, str]:
     vals = {k: float(v) for k, v in m.claim_values.items()}
     holds = {k: case.claim.holds(v) for k, v in vals.items()}
     shown = ", ".join(f"{k} {v:.4g}" for k, v in vals.items())
-    interval = f"[{case.claim.lo:g}, {case.claim.hi:g}]"
+    interval = case.claim.shown()
     if all(holds.values()):
-        return "pass", f"claim confirmed: {shown} in {interval}"
+        where = f", each {interval}" if interval[0] in "<>" else f" in {interval}"
+        return "pass", f"{case.claim.source} confirmed: {shown}{where}"
     if not any(holds.values()):
         if len(vals) < 2:
-            return "fail", f"claim missed ({shown} outside {interval}) but only one engine measured it"
-        return "discrepancy", f"paper's claim missed: {shown} outside {interval}"
-    return "fail", f"claim undecided within tolerance: {shown} against {interval}"
+            return "fail", f"{case.claim.source} missed ({shown}, against {interval}) but only one engine measured it"
+        return "discrepancy", f"{case.claim.source} missed: {shown}, against {interval}"
+    return "fail", f"{case.claim.source} undecided within tolerance: {shown} against {interval}"
 
 
 def run_case(case_id: str, quick: bool = False) -> Result:

@@ -70,7 +70,8 @@ def _run_orders(quick: bool) -> Measurement:
         details[integ] = {"timesteps": hs, "errors": errs, "order": slopes[integ]}
         curves[f"{integ} error-vs-timestep"] = (np.array(hs), np.array(errs))
     error = {integ: abs(slopes[integ] - ORDER_EXPECTED[integ]) for integ in slopes}
-    return Measurement(measured=slopes, expected=ORDER_EXPECTED, error=error, details=details, curves=curves)
+    return Measurement(measured=slopes, expected=ORDER_EXPECTED, error=error, details=details, curves=curves,
+                       axes=("timestep [s]", "max state error vs scipy", "loglog"))
 
 
 register(Case(
@@ -86,10 +87,12 @@ register(Case(
 
 
 # ---------------------------------------------------------------- MuJoCo's default on the impacting orbit
-#: the paper's standard of agreement, read as in the Fig. 8-9 time-history cases
+#: the paper's standard of agreement, read as in the Fig. 8-9 time-history cases; the paper never ran MuJoCo:
+#: the suite applies its standard to MuJoCo's default integrator, and the verdict says so
 GOOD_AGREEMENT = Claim(text="Fig. 9(b): the out-of-phase mode shows good agreement between the numerical and "
                             "analytical solutions", lo=0.0, hi=0.10, unit=0.1,
-                       wording="'good agreement': largest difference at most 10 % of the amplitude")
+                       wording="'good agreement': largest difference at most 10 % of the amplitude",
+                       source="the paper's standard of agreement (Fig. 9(b)), applied to MuJoCo's default Euler,")
 #: span [t_bar] of the run: about 40 periods of the Fig. 9(b) orbit (period about 1 t_bar)
 DEFAULT_SPAN = 40.0
 #: steps per output interval of MuJoCo's default: 6 of 0.05 t_bar is 1.88 ms, the divisor nearest 2 ms
