@@ -11,6 +11,11 @@
 | `sttt`        | the paper's saw-tooth time transformation series        | engines.sttt.sttt_trajectory          |
 | `shallow-water` | the liquid itself, no pendulum: shallow water (PyClaw) | engines.liquid.engine |
 
+On a scenario with ``[liquid] mounting = "shake-table"`` the excitation is the table's displacement X(t)
+[m]; ``TABLE_ENGINES`` run there: the liquid engine, `scipy` and `scipy-eq14` (eqs. 8t and 14t, the tank's
+motion prescribed: engines.scipy.simulate_scipy_table) and `mujoco-tree` (the tank held, the table's
+acceleration as the field -X'': engines.mujoco.engine.simulate_mujoco_table); the others are refused.
+
 ::
 
     import sloshval as sv
@@ -38,6 +43,7 @@ from sloshval.inputs.excitation.spec import parse_excitation
 from sloshval.inputs.limits import MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario
+from sloshval.inputs.shake_table import TABLE_ENGINES, check_table_state, table_motion
 from sloshval.model.params import (
     DEFAULT_SCALE,
     DimensionlessParams,
@@ -75,6 +81,11 @@ class _Call:
     options: RunOptions
     tank: dict | None = None  #: the scenario's [tank] and [rig] (tables and model), for the liquid engine
     liquid: object | None = None  #: the scenario's [liquid] settings (LiquidSettings) or None
+    table: object | None = None  #: on a shake table: its TableMotion (X, X', X''); None on the rods
+
+    @property
+    def m_liquid(self) -> float:
+        return float(self.tank["model"]["m_liquid"])
 
 
 def _scipy_params(call: _Call, engine: str):
@@ -93,6 +104,11 @@ def _scipy(model: str):
         engine = "scipy" if model == "full" else "scipy-eq14"
         ref = _import("sloshval.engines.scipy", engine)
         o = call.options
+        if call.table is not None:
+            return ref.simulate_scipy_table(
+                _scipy_params(call, engine), call.table, call.m_liquid, call.x0, call.v0, call.t_end,
+                dt_out=call.dt_out, model=model, scale=call.scale, method=o.scipy_method, rtol=o.scipy_rtol,
+                atol=o.scipy_atol)
         return ref.simulate_scipy(
             _scipy_params(call, engine), call.x0, call.v0, call.t_end, dt_out=call.dt_out, excitation=call.excitation,
             model=model, scale=call.scale, method=o.scipy_method, rtol=o.scipy_rtol, atol=o.scipy_atol)
@@ -102,6 +118,10 @@ def _scipy(model: str):
 def _mujoco(rig: str):
     def run(call: _Call) -> Trajectory:
         mj = _import("sloshval.engines.mujoco.engine", "mujoco" if rig == "parallelogram" else "mujoco-tree")
+        if call.table is not None:
+            return mj.simulate_mujoco_table(call.given, call.table, call.m_liquid, call.x0, call.v0, call.t_end,
+                                            dt_out=call.dt_out, timestep=call.options.mujoco_timestep,
+                                            scale=call.scale, integrator=call.options.mujoco_integrator)
         return mj.simulate_mujoco(call.given, call.x0, call.v0, call.t_end, dt_out=call.dt_out,
                                   excitation=call.excitation, rig=rig, timestep=call.options.mujoco_timestep,
                                   scale=call.scale, integrator=call.options.mujoco_integrator)
@@ -185,16 +205,18 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     ``excitation``: an Excitation, a one-line spec (``"harmonic(axis=x, amplitude=0.1, omega=1.5)"``)
     or None. ``options``: the fields of ``RunOptions`` (``scipy_rtol``, ``mujoco_timestep``, ...).
     ``tank`` (a scenario's ``tank``: its [tank] and [rig] tables and their model) and ``liquid`` (its
-    ``LiquidSettings``) are what the ``shallow-water`` engine solves; the pendulum engines ignore them.
+    ``LiquidSettings``) are what the ``shallow-water`` engine solves; the pendulum engines read them only on a
+    shake table (``liquid.mounting == "shake-table"``: the tank's liquid mass, ``TABLE_ENGINES``).
     The trajectory's meta gets ``engine`` and ``wall_s`` (seconds). Raises ValueError on bad
     input, ``EngineError`` when the engine fails (never a partial or NaN trajectory).
     """
     check_engine_name(engine)
     entry = ENGINES[engine]
-    if engine != "shallow-water" and getattr(liquid, "mounting", "rods") == "shake-table":
+    on_table = engine != "shallow-water" and getattr(liquid, "mounting", "rods") == "shake-table"
+    if on_table and engine not in TABLE_ENGINES:
         raise InputError(f"engine `{engine}` has no shake-table mounting: on this scenario the excitation is the "
-                         "table's displacement X(t) [m], which only the liquid engine `shallow-water` reads as such; "
-                         "run it alone, or give [liquid] mounting = \"rods\"")
+                         f"table's displacement X(t) [m], which only {', '.join(f'`{e}`' for e in TABLE_ENGINES)} "
+                         f"read as such; run those, or give [liquid] mounting = \"rods\"")
     opts = RunOptions.from_mapping(options, "simulate")
     dim, physical = resolve_params(params, scale)
     t_end = positive("`t_end`", t_end, " (t_bar)")
@@ -225,9 +247,20 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     if x0 is not None:
         x0, v0 = pair("`x0`", x0), pair("`v0`", v0)
     check_samples(t_end, dt_out)
-    check_cost(engine, dim, physical, x0, t_end, bound, opts.mujoco_timestep)
+    table = None
+    if on_table:
+        if tank is None:
+            raise InputError(f"engine `{engine}` on a shake table needs the scenario's [tank] (its liquid mass gives "
+                             f"the force on the tank)")
+        if orbit is not None:
+            raise InputError(f"engine `{engine}` on a shake table starts from [initial] x, v: a periodic orbit "
+                             f"(`orbit`) is one of the rig on its rods")
+        check_table_state(x0, v0)
+        table = table_motion(bound, physical)
+    check_cost(engine, dim, physical, x0, t_end, bound if table is None else table.acceleration_field(),
+               opts.mujoco_timestep)
     call = _Call(dim=dim, physical=physical, given=params, x0=x0, v0=v0, t_end=t_end, dt_out=dt_out,
-                 excitation=bound, scale=scale, orbit=orbit, options=opts, tank=tank, liquid=liquid)
+                 excitation=bound, scale=scale, orbit=orbit, options=opts, tank=tank, liquid=liquid, table=table)
     start = time.perf_counter()
     traj = entry.run(call)
     wall = time.perf_counter() - start

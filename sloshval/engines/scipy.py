@@ -3,7 +3,8 @@
 Engine names: ``scipy`` (full geometric eqs. 8-9) and ``scipy-eq14`` (linearised eq. 14).
 DOP853 at rtol 1e-11 by default; Radau (with the analytic Jacobian) for steep walls.
 Both integrate in the paper's coordinates (t_bar, x, x') so that one absolute tolerance
-means the same thing for both models.
+means the same thing for both models. On a shake table (``simulate_scipy_table``) the tank's motion is
+prescribed and the pendulum alone is integrated: eq. (8t) or eq. (14t) (``sloshval.model.equations``).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from scipy.integrate import solve_ivp
 from sloshval.core.checks import choice, pair, positive
 from sloshval.core.errors import EngineError, InputError
 from sloshval.core.options import SCIPY_METHODS, check_rtol
-from sloshval.model.equations import Eq14, FullModel, PaperFull
+from sloshval.model.equations import Eq14, FullModel, PaperFull, ShakeTableEq14, ShakeTableFull
 from sloshval.model.params import (
     DEFAULT_SCALE,
     DimensionlessParams,
@@ -25,9 +26,10 @@ from sloshval.model.params import (
     Scale,
     resolve_params,
 )
+from sloshval.model.table_record import table_record, table_trajectory
 from sloshval.model.trajectory import Trajectory, output_grid
 
-__all__ = ["simulate_scipy", "MODELS"]
+__all__ = ["simulate_scipy", "simulate_scipy_table", "MODELS"]
 
 #: model -> engine name
 MODELS = {"full": "scipy", "eq14": "scipy-eq14"}
@@ -151,3 +153,60 @@ def simulate_scipy(
         message=sol.message,
         meta={"method": method, "rtol": rtol, "atol": atol, "nfev": int(sol.nfev), "wall_s": wall},
     )
+
+
+def simulate_scipy_table(
+    params: DimensionlessParams | PhysicalParams,
+    motion,
+    m_liquid: float,
+    x0,
+    v0,
+    t_end: float,
+    dt_out: float = 0.05,
+    model: str = "full",
+    scale: Scale = DEFAULT_SCALE,
+    method: str = "DOP853",
+    rtol: float = 1e-11,
+    atol: float = 1e-12,
+) -> Trajectory:
+    """The pendulum in a tank on a shake table: eq. (8t) (``model="full"``) or eq. (14t) (``"eq14"``).
+
+    ``motion``: the table's ``sloshval.inputs.shake_table.TableMotion`` (X, X', X'' of t [s]); ``m_liquid``
+    [kg]: the tank's liquid (its rigid part m_liquid - m rides with the tank; only the force of the record
+    needs it). x0 = (x1, x2), v0 = (x1', x2') in paper coordinates, x2 = v2 = 0 (the table prescribes the
+    tank). Returns a `Trajectory` (``table_trajectory``) with ``meta["shake_table"]``, the `TableRecord`
+    in SI (theta'' from the equation at each sample). Raises ``EngineError`` when the solver fails."""
+    if model not in MODELS:
+        raise InputError(f"`model` must be 'full' or 'eq14', got {model!r}")
+    choice("`method`", method, SCIPY_METHODS)
+    rtol, atol = check_rtol("`rtol`", rtol), positive("`atol`", atol)
+    dim, physical = resolve_params(params, scale)
+    x0, v0 = pair("`x0`", x0), pair("`v0`", v0)
+    if x0[1] != 0.0 or v0[1] != 0.0:
+        raise InputError(f"the shake table prescribes the tank's motion: [initial] x2 and v2 (the rods) must be 0, "
+                         f"got x2 = {x0[1]!r}, v2 = {v0[1]!r}")
+    grid = output_grid(t_end, dt_out)
+    source = MODELS[model]
+    if model == "full":
+        system = ShakeTableFull(physical, motion.acceleration)
+    else:
+        system = ShakeTableEq14(dim, physical, motion.acceleration)
+    kwargs = {"jac": system.jac} if method in _JAC_METHODS else {}
+    y0 = np.array([x0[0], v0[0]])
+    rhs = _FiniteRhs(system.rhs, 2, source, float(grid[-1]))
+    start = time.perf_counter()
+    with np.errstate(over="ignore", invalid="ignore"):
+        sol = solve_ivp(rhs, (0.0, float(grid[-1])), y0, method=method, t_eval=grid, rtol=rtol, atol=atol, **kwargs)
+    wall = time.perf_counter() - start
+    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        reached = float(sol.t[-1]) if len(sol.t) else 0.0
+        raise EngineError(f"{source} on a shake table ({method}, rtol={rtol:g}) failed at t_bar={reached!r}: "
+                          f"{sol.message}{rhs.describe()}")
+    P = physical
+    w, th0 = P.time_scale, P.theta0
+    x1, v1 = sol.y[0], sol.y[1]
+    acc = np.array([system.rhs(tb, (a, b))[1] for tb, a, b in zip(sol.t, x1, v1)])
+    record = table_record(sol.t / w, motion, x1 * th0, v1 * th0 * w, acc * th0 * w * w, m_liquid, P.m, P.l,
+                          info={"engine": source})
+    return table_trajectory(sol.t, x1, v1, physical, dim, source, motion.excitation, record, sol.message,
+                            {"method": method, "rtol": rtol, "atol": atol, "nfev": int(sol.nfev), "wall_s": wall})

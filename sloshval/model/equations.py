@@ -15,6 +15,21 @@ Two forms (paper section 2):
 
   with the matrices of eq. (15).
 
+* on a shake table (docs/liquid.md): the tank's horizontal displacement X(t) is prescribed and the rods'
+  equation (9) is gone. The tank is the pendulum's pivot; the bob sits at (X + l sin th, -l cos th), so
+  the Lagrangian T - V with T = m ((X' + l cos(th) th')^2 + (l sin(th) th')^2)/2 + J_bob th'^2/2 and
+  V = -m g l cos th, and the generalized forces of the wall law (eqs. 2-3) and of the field
+  (m l F_x cos th + m l F_y sin th), give (``ShakeTableFull``)::
+
+    (l^2 m + J_bob) th'' + l m X'' cos th + l m (g - F_y) sin th
+        + d (th/th0)^(2p) th' + b (th/th0)^(2n-1) = l m F_x cos th                        (8t)
+
+  (the term m l X' sin(th) th' of d/dt dT/dth' cancels dT/dth). Linearised as eq. (14) is, with
+  x2 = X/(L th0) the tank's displacement in the rods' units, its first row with x2 prescribed
+  (``ShakeTableEq14``)::
+
+    lam x1'' + 2 delta1 x1^(2p) x1' + lam (1 - f_y) x1 + beta x1^(2n-1) = lam f_x - x2''(t_bar)     (14t)
+
 The MuJoCo engine must never import this module: it knows only the MJCF rig.
 Excitations are objects with ``force(t_bar) -> (f_x, f_y)`` in the paper's dimensionless
 units (eq. 13: f_x = F_x/(g theta0), f_y = F_y/g); ``None`` means no excitation.
@@ -34,7 +49,7 @@ __all__ = [
     "PaperFull", "energy", "energy_drift",
     "matrix_B", "matrix_K", "matrix_D", "matrix_P", "vector_Q", "vector_N", "jacobian_N",
     "wall_law_dimensionless", "wall_law_physical",
-    "Eq14", "FullModel",
+    "Eq14", "FullModel", "ShakeTableFull", "ShakeTableEq14",
 ]
 
 
@@ -341,6 +356,86 @@ class PaperFull:
         th0, w, acc = self._th0, self.w, self._acc
         g = self.model.force_gain(tb / w, x1 * th0, x2 * th0, v1 * th0 * w, v2 * th0 * w)
         return g[0] / acc, g[1] / acc, g[2] / acc, g[3] / acc
+
+
+# ---------------------------------------------------------------- on a shake table: eqs. (8t), (14t)
+class ShakeTableFull:
+    """Eq. (8t): the pendulum of eq. (8) in a tank whose horizontal motion X(t) is prescribed (the rods' eq. 9
+    gone). Integrated in paper coordinates, y = (x1, x1') in t_bar (x1 = theta/theta0).
+
+    ``acceleration(t)`` -> X''(t) [m/s^2] at t [s]; ``excitation``: a uniform field (dimensionless, eq. 13) on
+    top of the table's motion, or None. By the equivalence of a translating frame, X'' and a field
+    F_x = -X'' give the same motion (test)."""
+
+    def __init__(self, params: PhysicalParams, acceleration, excitation=None):
+        P = params
+        self.params = P
+        self.acceleration = acceleration
+        self.excitation = excitation
+        self.wall = wall_law_physical(P)
+        self.I1 = P.l**2 * P.m + P.J_bob
+        self.lm = P.l * P.m
+        self.w = P.time_scale
+        self._acc = float(P.theta0 * self.w * self.w)  # theta'' per x1''
+
+    def theta_accel(self, t: float, th: float, dth: float) -> float:
+        """theta'' [rad/s^2] of eq. (8t) at t [s]."""
+        P = self.params
+        fx, fy = _forces(self.excitation, t * self.w)
+        Fx, Fy = P.g * P.theta0 * fx, P.g * fy
+        a = float(self.acceleration(t))
+        c, s = math.cos(th), math.sin(th)
+        return (self.lm * (Fx - a) * c - self.lm * (P.g - Fy) * s - self.wall.damping(th, dth)
+                - self.wall.force(th)) / self.I1
+
+    def rhs(self, tb, y) -> np.ndarray:
+        th0 = self.params.theta0
+        a = self.theta_accel(tb / self.w, float(y[0]) * th0, float(y[1]) * th0 * self.w)
+        return np.array([y[1], a / self._acc])
+
+    def jac(self, tb, y) -> np.ndarray:
+        P = self.params
+        th0, w = P.theta0, self.w
+        t, th, dth = tb / w, float(y[0]) * th0, float(y[1]) * th0 * w
+        fx, fy = _forces(self.excitation, tb)
+        Fx, Fy = P.g * P.theta0 * fx, P.g * fy
+        a = float(self.acceleration(t))
+        dd_dth, dd_ddth = self.wall.damping_slope(th, dth)
+        d_th = (-self.lm * (Fx - a) * math.sin(th) - self.lm * (P.g - Fy) * math.cos(th) - dd_dth
+                - self.wall.force_slope(th)) / self.I1
+        d_dth = -dd_ddth / self.I1
+        # d(x1'')/d(x1) = d_th th0 / (th0 w^2), d(x1'')/d(x1') = d_dth th0 w / (th0 w^2)
+        return np.array([[0.0, 1.0], [d_th / (w * w), d_dth / w]])
+
+
+class ShakeTableEq14:
+    """Eq. (14t): the first row of the linearised eq. (14) with the tank's displacement prescribed,
+    x2 = X/(L theta0); y = (x1, x1') in t_bar. ``acceleration(t)`` -> X''(t) [m/s^2] at t [s] (physical time
+    t = t_bar / sqrt(g/l)); ``scale``: the rig's (L, theta0, sqrt(g/l)) as a PhysicalParams."""
+
+    def __init__(self, params: DimensionlessParams, physical: PhysicalParams, acceleration, excitation=None):
+        self.params = params
+        self.acceleration = acceleration
+        self.excitation = excitation
+        self.wall = wall_law_dimensionless(params)
+        self.w = physical.time_scale
+        self._x2 = 1.0 / (physical.L * physical.theta0 * self.w * self.w)  # x2'' per X''
+
+    def rhs(self, tb, y) -> np.ndarray:
+        p = self.params
+        x1, v1 = float(y[0]), float(y[1])
+        fx, fy = _forces(self.excitation, tb)
+        a2 = float(self.acceleration(tb / self.w)) * self._x2
+        g1 = p.lam * fx - a2 - self.wall.damping(x1, v1) - p.lam * (1.0 - fy) * x1 - self.wall.force(x1)
+        return np.array([v1, g1 / p.lam])
+
+    def jac(self, tb, y) -> np.ndarray:
+        p = self.params
+        x1, v1 = float(y[0]), float(y[1])
+        _, fy = _forces(self.excitation, tb)
+        dd_dx, dd_dv = self.wall.damping_slope(x1, v1)
+        return np.array([[0.0, 1.0], [(-p.lam * (1.0 - fy) - self.wall.force_slope(x1) - dd_dx) / p.lam,
+                                      -dd_dv / p.lam]])
 
 
 def energy(trajectory, model: str = "eq14") -> np.ndarray:

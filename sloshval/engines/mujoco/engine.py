@@ -6,6 +6,8 @@ through its MJCF geometry and masses; the wall force, the localised damping and 
 excitation field enter in the passive stage (``sloshval.engines.mujoco.passive``), through the
 compiled plugin when it is built and the excitation is one it evaluates, else through the
 Python callback. Integrator: any of MuJoCo's (``integrator``, default RK4; ``MUJOCO_INTEGRATORS``).
+On a shake table (``simulate_mujoco_table``) the tree rig's tank is held still and the table's
+acceleration enters as the excitation field F_x = -X''(t) (docs/liquid.md).
 
 The entry points are here; a job is checked and compiled in ``sloshval.engines.mujoco.jobs``,
 its timestep planned and its error estimated by the rules of ``sloshval.engines.mujoco.steps``,
@@ -33,13 +35,16 @@ from sloshval.engines.mujoco.model import (
     rig_physical_from_model,
     tank_tilt,
 )
+from sloshval.engines.mujoco.passive import python_passive
 from sloshval.engines.mujoco.rollout import execute
 from sloshval.engines.mujoco.steps import DEFAULT_TOL
 from sloshval.model.params import DEFAULT_SCALE, PhysicalParams, Scale
+from sloshval.model.table_record import table_record, table_trajectory
 from sloshval.model.trajectory import Trajectory
 
 #: Job is part of the interface: ``simulate_mujoco_batch`` takes a list of them
-__all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "rig_physical_params", "Job"]
+__all__ = ["simulate_mujoco", "simulate_mujoco_batch", "simulate_wall_only", "simulate_mujoco_table",
+           "rig_physical_params", "Job"]
 
 
 def rig_physical_params(params, scale: Scale = DEFAULT_SCALE, rig: str = "parallelogram") -> PhysicalParams:
@@ -113,6 +118,86 @@ def simulate_wall_only(params, x0_1: float, t_end: float, dt_out: float = 0.05, 
     traj = to_trajectory(job, y, None, job.meta.get("wall_s", 0.0), "mujoco-wall")
     meta = dict(traj.meta, rig="tree", pendulum_inertia=inertia, gravity=0.0, tank="fixed")
     return traj.replace(meta=meta)
+
+
+def _table_accelerations(job, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(theta'', a_bob) at every sample, from MuJoCo's own dynamics: ``mj_forward`` at the sample's time and
+    state (the passive stage adds the wall law and the field -X'' there, through the plugin or the callback),
+    theta'' its qacc and a_bob the bob site's horizontal acceleration (``mj_objectAcceleration`` after
+    ``mj_rnePostConstraint``; MuJoCo's gravity offset lies along z and leaves the x component alone)."""
+    m = job.model
+    d = mujoco.MjData(m)
+    _, da = wall_joint(m)
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "bob")
+    res = np.zeros(6)
+    ddth = np.empty(job.grid.size)
+    a_bob = np.empty(job.grid.size)
+    dt_sample = job.nsub * job.timestep
+
+    def run():
+        for k in range(job.grid.size):
+            d.time = k * dt_sample
+            d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
+            mujoco.mj_forward(m, d)
+            mujoco.mj_rnePostConstraint(m, d)
+            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, site, res, 0)
+            ddth[k], a_bob[k] = d.qacc[da], res[3]
+
+    if job.passive == "python":
+        with python_passive([m], [job.excitation], [job.physical]):
+            run()
+    else:
+        run()
+    return ddth, a_bob
+
+
+def simulate_mujoco_table(params, motion, m_liquid: float, x0, v0, t_end: float, dt_out: float = 0.05,
+                          timestep: float | None = None, scale: Scale = DEFAULT_SCALE, native: bool | None = None,
+                          tol: float | None = DEFAULT_TOL, integrator: str = "RK4") -> Trajectory:
+    """The tree rig's pendulum in a tank on a shake table (``mujoco-tree`` on ``[liquid] mounting = "shake-table"``).
+
+    MuJoCo knows only the MJCF: the tank is held still (the rod joint removed, gravity kept) and the table's
+    acceleration enters the passive stage as the uniform field F_x = -X''(t) on the pendulum, evaluated at
+    each RK4 stage's time as every excitation is (``motion.acceleration_field``: a harmonic's in closed form,
+    on the native plugin; else finite differences, on the Python callback). For a translating tank this is
+    the same motion as the tank driven along X(t), exactly: in the tank's frame the bob feels -m X'' and
+    nothing else (eq. 8t). ``motion``: the table's ``TableMotion``; ``m_liquid`` [kg] the tank's liquid (for
+    the record's force). x0, v0 in paper coordinates with x2 = v2 = 0. The `Trajectory` (x2 = asin(X/L)/theta0
+    as the liquid engine writes it) has ``meta["shake_table"]``, the `TableRecord`, with theta'' and the bob's
+    acceleration from MuJoCo at each sample (``_table_accelerations``)."""
+    x0a, v0a = np.asarray(x0, dtype=float).reshape(-1), np.asarray(v0, dtype=float).reshape(-1)
+    if x0a.shape != (2,) or v0a.shape != (2,) or x0a[1] != 0.0 or v0a[1] != 0.0:
+        raise InputError(f"the shake table prescribes the tank's motion: [initial] x2 and v2 (the rods) must be 0, "
+                         f"got x0 = {x0!r}, v0 = {v0!r}")
+    field = motion.acceleration_field()
+
+    def make(step):
+        job = prepare(params, x0a, v0a, t_end, dt_out, field, "tree", step, scale, native, tol=tol,
+                      integrator=integrator, fixed_tank=True)
+        job.rig = "table"
+        return job
+
+    job = make(timestep)
+
+    def again(_i, step):
+        new = make(step)
+        new.default_step = True
+        return new
+
+    jobs = [job]
+    (qpos, qvel), = execute(jobs, 1, "(shake table)", again)[0]
+    job = jobs[0]
+    qa, da = wall_joint(job.model)
+    y = np.zeros((job.grid.size, 4))
+    y[:, 0], y[:, 2] = qpos[:, qa], qvel[:, da]
+    traj = to_trajectory(job, y, None, job.meta.get("wall_s", 0.0), SOURCES["tree"])
+    P = job.physical
+    ddth, a_bob = _table_accelerations(job, qpos, qvel)
+    record = table_record(job.grid / P.time_scale, motion, y[:, 0], y[:, 2], ddth, m_liquid, P.m, P.l, a_bob=a_bob,
+                          info={"engine": "mujoco-tree", "field": field.describe() if field is not None else "none"})
+    meta = dict(traj.meta, rig="tree", tank="held; the table's acceleration as the field F_x = -X''")
+    return table_trajectory(traj.t, traj.x[:, 0], traj.v[:, 0], P, traj.params, SOURCES["tree"], motion.excitation,
+                            record, "", meta)
 
 
 # ---------------------------------------------------------------- batches

@@ -24,7 +24,11 @@ from sloshval.engines.mujoco.steps import DEFAULT_TOL, MAX_STEPS, MJ_INTEGRATOR,
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
 from sloshval.model.trajectory import Trajectory, output_grid
 
-__all__ = ["Job", "Prepared", "prepare", "as_physical", "to_trajectory", "wall_joint"]
+__all__ = ["Job", "Prepared", "prepare", "as_physical", "to_trajectory", "wall_joint", "FIXED_TANK_RIGS"]
+
+#: the runs whose tank is held (the rod joint removed, the pendulum's joint alone): the wall alone, and the
+#: shake table (its acceleration the excitation field)
+FIXED_TANK_RIGS = ("wall", "table")
 
 
 def as_physical(params, scale: Scale) -> PhysicalParams:
@@ -120,7 +124,10 @@ def _check_span(excitation, t_end: float) -> None:
 
 
 def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, native, wall_only=False,
-             tol=DEFAULT_TOL, amplitude=None, integrator="RK4") -> Prepared:
+             tol=DEFAULT_TOL, amplitude=None, integrator="RK4", fixed_tank=False) -> Prepared:
+    """Check and compile one job. ``wall_only``: gravity off and the rod joint removed (the wall alone);
+    ``fixed_tank``: the rod joint removed, gravity kept: the tank held still, as on a shake table whose
+    acceleration comes in as the excitation field (``simulate_mujoco_table``)."""
     check_rig(rig)
     check_integrator("`integrator`", integrator)
     _check_native(native)
@@ -151,15 +158,19 @@ def prepare(params, x0, v0, t_end, dt_out, excitation, rig, timestep, scale, nat
     def compile_at(step):
         spec = build_spec(physical, rig, step, cfg)
         spec.option.integrator = getattr(mujoco.mjtIntegrator, MJ_INTEGRATOR[integrator])
-        if wall_only:
-            spec.option.gravity = [0.0, 0.0, 0.0]
+        if wall_only or fixed_tank:
+            if wall_only:
+                spec.option.gravity = [0.0, 0.0, 0.0]
             spec.delete(spec.joint("rod"))
             spec.text("sloshval_theta").data = "pendulum:1"
         return spec.compile()
 
     model = compile_at(dt)
     coarse = compile_at(2.0 * dt) if tol is not None else None
-    rig_phys = _rig_physical(model, physical, rig) if not wall_only else physical
+    if fixed_tank:  # what the rig's bodies are, read back from the rig with its rod joint
+        rig_phys = _rig_physical(build_spec(physical, rig, dt, None).compile(), physical, rig)
+    else:
+        rig_phys = _rig_physical(model, physical, rig) if not wall_only else physical
     w = physical.time_scale
     th0 = physical.theta0
     y0 = np.array([x0a[0] * th0, x0a[1] * th0, v0a[0] * th0 * w, v0a[1] * th0 * w])

@@ -21,7 +21,7 @@ import numpy as np
 from mujoco import rollout as _rollout
 
 from sloshval.core.errors import AccuracyWarning, EngineError
-from sloshval.engines.mujoco.jobs import Prepared, wall_joint
+from sloshval.engines.mujoco.jobs import FIXED_TANK_RIGS, Prepared, wall_joint
 from sloshval.engines.mujoco.model import read_state, set_state, wall_declaration
 from sloshval.engines.mujoco.passive import python_passive
 from sloshval.engines.mujoco.steps import LATE_WINDOW, SEGMENT_STEPS, error_order, richardson, suggest_timestep
@@ -39,7 +39,7 @@ def initial_state(job: Prepared, d: mujoco.MjData | None = None) -> np.ndarray:
         d = mujoco.MjData(m)
     else:
         mujoco.mj_resetData(m, d)
-    if job.rig == "wall":
+    if job.rig in FIXED_TANK_RIGS:
         qa, da = wall_joint(m)
         d.qpos[qa], d.qvel[da] = job.y0[0], job.y0[2]
     else:
@@ -52,7 +52,7 @@ def initial_state(job: Prepared, d: mujoco.MjData | None = None) -> np.ndarray:
 def _paper_state(job: Prepared, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     """(..., 4) x1, x2, x1', x2' (paper coordinates) from qpos, qvel."""
     P = job.physical
-    if job.rig == "wall":
+    if job.rig in FIXED_TANK_RIGS:
         qa, da = wall_joint(job.model)
         y = np.zeros(qpos.shape[:-1] + (4,))
         y[..., 0], y[..., 2] = qpos[..., qa], qvel[..., da]

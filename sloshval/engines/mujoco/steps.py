@@ -233,11 +233,11 @@ def suggest_timestep(physical: PhysicalParams, rig: str, timestep: float, tol: f
     Richardson's step (0.8 (tol / estimate)^(1/order) times the timestep). Above
     ``ASYMPTOTIC_MAX`` the estimate is not in the asymptotic range and understates the step
     needed: then the wall rule at the amplitude reached caps it. ``rig``: "wall" (the wall-only
-    run) follows the tree rig's rule."""
+    run) and "table" (the shake table) follow the tree rig's rule."""
     step = timestep * 0.8 * (tol / estimate) ** (1.0 / order)
     if estimate <= ASYMPTOTIC_MAX:
         return step
-    rule = wall_timestep(physical.n, wall_beta(physical), amplitude, "tree" if rig == "wall" else rig,
+    rule = wall_timestep(physical.n, wall_beta(physical), amplitude, "tree" if rig in ("wall", "table") else rig,
                          physical.time_scale, integrator)
     rule *= min(1.0, (tol / rule_error(integrator)) ** (1.0 / order))
     return min(step, rule)
