@@ -23,6 +23,7 @@ from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.core.options import ENGINE_NAMES, check_engine_name
 from sloshval.engines.registry import run_engine
 from sloshval.inputs.scenario import load_scenario
+from sloshval.inputs.shake_table import TABLE_ENGINES, refuse_engine
 
 
 def register(subparsers) -> None:
@@ -73,12 +74,23 @@ class _Progress:
         sys.stderr.flush()
 
 
-def output_names(engine: str) -> list[str]:
+def output_names(engine: str, mounting: str = "rods") -> list[str]:
     """The files ``run --out`` writes for ``engine``: its trajectory, and for the liquid engine its SI record and
-    its free-surface profile (Parquet, one row per output time and cell)."""
+    its free-surface profile (Parquet, one row per output time and cell); for a pendulum engine on a shake table
+    (``mounting = "shake-table"``) its SI record beside the trajectory (``<engine>.table.csv``: X, its rates, the
+    pendulum's angle and rates, the liquid's force on the tank)."""
     if engine == "shallow-water":
         return [f"{engine}.csv", f"{engine}.liquid.csv", f"{engine}.surface.parquet"]
+    if mounting == "shake-table" and engine in TABLE_ENGINES:
+        return [f"{engine}.csv", f"{engine}.table.csv"]
     return [f"{engine}.csv"]
+
+
+def _table_summary(tr) -> dict:
+    """A pendulum engine's own numbers on a shake table (SI)."""
+    c = tr.meta["shake_table"].columns
+    return {"max_abs_force_N": float(np.max(np.abs(c["force"]))), "max_abs_X_m": float(np.max(np.abs(c["X"]))),
+            "max_abs_theta_rad": float(np.max(np.abs(c["theta"])))}
 
 
 def _liquid_summary(tr) -> dict:
@@ -107,6 +119,8 @@ def _summary(trajs: dict) -> dict:
         }
         if "liquid" in tr.meta:
             engines[name]["liquid"] = _liquid_summary(tr)
+        if "shake_table" in tr.meta:
+            engines[name]["shake_table"] = _table_summary(tr)
     pairs = {}
     for a, b in itertools.combinations(trajs, 2):
         # positions x1, x2 on the common output grid
@@ -157,13 +171,20 @@ def handle(args) -> int:
             scenario = scenario.with_excitation(args.excitation, allow_python=args.allow_python)
         except ValueError as exc:
             raise CommandError(f"--excitation: {exc}") from None
+    mounting = scenario.liquid.mounting if scenario.liquid is not None else "rods"
     names = list(args.engines) if args.engines else list(scenario.engines)
     for name in names:
         check_engine_name(name)
     if len(set(names)) != len(names):
         raise CommandError(f"--engine lists a name twice: {names!r}")
+    if mounting == "shake-table":
+        for name in names:  # before anything is computed
+            try:
+                refuse_engine(name)
+            except ValueError as exc:
+                raise CommandError(f"scenario {scenario.name!r}: {exc}") from None
     if args.out:
-        atomic.check_folder("--out", args.out, [name for e in names for name in output_names(e)])
+        atomic.check_folder("--out", args.out, [name for e in names for name in output_names(e, mounting)])
     if args.rrd:
         try:  # fail before the long computation, not after it
             from sloshval.viz.recording import record_run  # noqa: PLC0415  (defers rerun, pyarrow: sloshval.viz.recording loads it)
@@ -197,7 +218,7 @@ def handle(args) -> int:
 
     written = []
     if args.out:
-        owned = [name for e in ENGINE_NAMES for name in output_names(e)]
+        owned = sorted({name for e in ENGINE_NAMES for m in ("rods", "shake-table") for name in output_names(e, m)})
         with atomic.OutputFolder(args.out, owned=owned) as out:
             for name, tr in trajs.items():
                 written.append(out.write_text(f"{name}.csv", tr.to_csv()))
@@ -205,6 +226,9 @@ def handle(args) -> int:
                 if record is not None:
                     written.append(out.write_text(f"{name}.liquid.csv", record.to_csv()))
                     written.append(out.write_bytes(f"{name}.surface.parquet", record.surface_parquet()))
+                table = tr.meta.get("shake_table")
+                if table is not None:
+                    written.append(out.write_text(f"{name}.table.csv", table.to_csv()))
     if args.rrd:
         record_run(args.rrd, scenario, trajs)
 
@@ -226,6 +250,10 @@ def handle(args) -> int:
                          f"{q['max_courant']:.3f}); max |force| on the tank {q['max_abs_force_N']:.4g} N, max |X| "
                          f"{q['max_abs_X_m']:.4g} m, max |eta| at the walls {q['max_eta_left_m']:.4g} / "
                          f"{q['max_eta_right_m']:.4g} m, mass drift {q['mass_drift']:.1e}")
+        if "shake_table" in row:
+            q = row["shake_table"]
+            lines.append(f"{name}: shake table, max |force| on the tank {q['max_abs_force_N']:.4g} N, max |X| "
+                         f"{q['max_abs_X_m']:.4g} m, max |theta| {q['max_abs_theta_rad']:.4g} rad")
     for pair, row in result["pairs"].items():
         lines.append(f"{pair:<26} max |dx| {row['max_abs']:.3e}   rms {row['rms']:.3e}")
     for path in written:

@@ -12,9 +12,10 @@
 | `shallow-water` | the liquid itself, no pendulum: shallow water (PyClaw) | engines.liquid.engine |
 
 On a scenario with ``[liquid] mounting = "shake-table"`` the excitation is the table's displacement X(t)
-[m]; ``TABLE_ENGINES`` run there: the liquid engine, `scipy` and `scipy-eq14` (eqs. 8t and 14t, the tank's
-motion prescribed: engines.scipy.simulate_scipy_table) and `mujoco-tree` (the tank held, the table's
-acceleration as the field -X'': engines.mujoco.engine.simulate_mujoco_table); the others are refused.
+[m]; the engines of ``sloshval.inputs.shake_table.TABLE_ENGINES`` run there: the liquid engine, `scipy` and
+`scipy-eq14` (eqs. 8t and 14t, the tank's motion prescribed: engines.scipy.simulate_scipy_table) and
+`mujoco-tree` (the tank held, the table's acceleration as the field -X'':
+engines.mujoco.engine.simulate_mujoco_table); the others are refused.
 
 ::
 
@@ -43,7 +44,7 @@ from sloshval.inputs.excitation.spec import parse_excitation
 from sloshval.inputs.limits import MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario
-from sloshval.inputs.shake_table import TABLE_ENGINES, check_table_state, table_motion
+from sloshval.inputs.shake_table import check_table_state, refuse_engine, table_motion
 from sloshval.model.params import (
     DEFAULT_SCALE,
     DimensionlessParams,
@@ -206,17 +207,16 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     or None. ``options``: the fields of ``RunOptions`` (``scipy_rtol``, ``mujoco_timestep``, ...).
     ``tank`` (a scenario's ``tank``: its [tank] and [rig] tables and their model) and ``liquid`` (its
     ``LiquidSettings``) are what the ``shallow-water`` engine solves; the pendulum engines read them only on a
-    shake table (``liquid.mounting == "shake-table"``: the tank's liquid mass, ``TABLE_ENGINES``).
+    shake table (``liquid.mounting == "shake-table"``: the tank's liquid mass; the engines of
+    ``sloshval.inputs.shake_table.TABLE_ENGINES``).
     The trajectory's meta gets ``engine`` and ``wall_s`` (seconds). Raises ValueError on bad
     input, ``EngineError`` when the engine fails (never a partial or NaN trajectory).
     """
     check_engine_name(engine)
     entry = ENGINES[engine]
     on_table = engine != "shallow-water" and getattr(liquid, "mounting", "rods") == "shake-table"
-    if on_table and engine not in TABLE_ENGINES:
-        raise InputError(f"engine `{engine}` has no shake-table mounting: on this scenario the excitation is the "
-                         f"table's displacement X(t) [m], which only {', '.join(f'`{e}`' for e in TABLE_ENGINES)} "
-                         f"read as such; run those, or give [liquid] mounting = \"rods\"")
+    if on_table:
+        refuse_engine(engine)
     opts = RunOptions.from_mapping(options, "simulate")
     dim, physical = resolve_params(params, scale)
     t_end = positive("`t_end`", t_end, " (t_bar)")

@@ -13,10 +13,12 @@ X'' = -w^2 X, exact) and otherwise by the fourth-order central difference
 
     X''(t) ~ (-X(t+2h) + 16 X(t+h) - 30 X(t) + 16 X(t-h) - X(t-2h)) / (12 h^2)
 
-whose truncation error is h^4 X^(6)/90 and whose rounding error is about 64 eps |X| / (12 h^2). With
-h = ``FD_STEP`` / sqrt(g/l) (0.005 of the pendulum's time unit) a motion at the pendulum's own frequency
-w0 = sqrt(g/l) errs by (w0 h)^4/90 = 7e-12 (truncation) plus 5.3 eps/(w0 h)^2 = 2.4e-11 (rounding) of
-its acceleration amplitude A w0^2; the truncation grows as (w/w0)^4 above it (7e-8 at w = 10 w0).
+whose truncation error is h^4 X^(6)/90 and whose rounding error is about 64 eps |X| / (12 h^2), plus that
+of the time itself (t + h rounds to eps t, and X moves by X' eps t). With h = ``FD_STEP`` / sqrt(g/l) (0.005
+of the pendulum's time unit) a motion at the pendulum's own frequency w0 = sqrt(g/l) errs, relative to its
+acceleration amplitude A w0^2, by (w0 h)^4/90 = 7e-12 (truncation) plus 5.3 eps (1 + w0 t)/(w0 h)^2 =
+2.4e-11 (1 + w0 t) (rounding): measured 2.8e-9 over the 55 s of shallow-tank-shake-table.toml (w0 t up to
+120). The truncation grows as (w/w0)^4 above w0 (7e-8 at w = 10 w0). The same step gives X' to 2e-11.
 
 ``acceleration_field`` is the same acceleration as the uniform excitation field F_x = -X''(t) of a tank
 held fixed (the equivalence of a translating frame: a base acceleration a enters as F = -a,
@@ -36,7 +38,8 @@ from sloshval.inputs.excitation.analytic import Harmonic, Sawtooth
 from sloshval.inputs.excitation.base import Excitation, NoExcitation, Sum, physical_force
 from sloshval.inputs.excitation.physical import Physical, units_of
 
-__all__ = ["TableMotion", "table_motion", "check_table_state", "FD_STEP", "TABLE_ENGINES"]
+__all__ = ["TableMotion", "TableAccelerationField", "table_motion", "check_table_state", "refuse_engine", "FD_STEP",
+           "TABLE_ENGINES"]
 
 #: the finite-difference step of X' and X'' in the pendulum's time unit t_bar (h = FD_STEP / sqrt(g/l) s)
 FD_STEP = 0.005
@@ -64,6 +67,14 @@ def _check_excitation(excitation) -> None:
         if axis == "y":
             raise InputError(f"[excitation] term {term.describe()!r} acts on the y axis: the shake table moves the "
                              f"tank horizontally only (axis = \"x\")")
+
+
+def refuse_engine(engine: str) -> None:
+    """The one line for an engine without a shake-table mounting (none for those of TABLE_ENGINES)."""
+    if engine not in TABLE_ENGINES:
+        raise InputError(f"engine `{engine}` has no shake-table mounting: on this scenario the excitation is the "
+                         f"table's displacement X(t) [m], which only {', '.join(f'`{e}`' for e in TABLE_ENGINES)} "
+                         f"read as such; run those, or give [liquid] mounting = \"rods\"")
 
 
 def check_table_state(x0, v0) -> None:
