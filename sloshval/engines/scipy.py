@@ -26,7 +26,7 @@ from sloshval.model.params import (
     Scale,
     resolve_params,
 )
-from sloshval.model.table_record import table_record, table_trajectory
+from sloshval.model.shake_record import table_record, table_trajectory
 from sloshval.model.trajectory import Trajectory, output_grid
 
 __all__ = ["simulate_scipy", "simulate_scipy_table", "MODELS"]

@@ -39,7 +39,7 @@ from sloshval.engines.mujoco.passive import python_passive
 from sloshval.engines.mujoco.rollout import execute
 from sloshval.engines.mujoco.steps import DEFAULT_TOL
 from sloshval.model.params import DEFAULT_SCALE, PhysicalParams, Scale
-from sloshval.model.table_record import table_record, table_trajectory
+from sloshval.model.shake_record import table_record, table_trajectory
 from sloshval.model.trajectory import Trajectory
 
 #: Job is part of the interface: ``simulate_mujoco_batch`` takes a list of them
