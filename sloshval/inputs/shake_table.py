@@ -117,7 +117,11 @@ class TableMotion:
         return self.harmonics is not None
 
     def position(self, t: float) -> float:
-        return float(physical_force(self.excitation, self.physical, t)[0])
+        X, Y = physical_force(self.excitation, self.physical, t)
+        if Y != 0.0:  # a user's function has no axis: its y value is caught where it appears
+            raise InputError(f"[excitation] {self.excitation.describe()!r} gives a y value {float(Y)!r} at t = "
+                             f"{float(t)!r} s: the shake table moves the tank horizontally only")
+        return float(X)
 
     def velocity(self, t: float) -> float:
         if self.harmonics is not None:

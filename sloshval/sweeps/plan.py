@@ -219,6 +219,10 @@ def plan_sweep(scenario, vary, *, direction: str = "both", engine: str = "mujoco
     if engine not in SWEEP_ENGINES:
         hint = did_you_mean(engine, SWEEP_ENGINES, value=True, cutoff=0.5)
         raise InputError(f"--engine must be one of {', '.join(SWEEP_ENGINES)}, got {engine!r}{hint}")
+    if engine != "shallow-water" and getattr(scenario.liquid, "mounting", "rods") == "shake-table":
+        raise InputError(f"--engine {engine}: on a shake-table scenario a sweep runs the liquid engine only "
+                         f"(shallow-water): its excitation is the table's displacement X(t) [m], which the sweep's "
+                         f"pendulum paths would read as a force; the pendulum engines run it through `sloshval run`")
     if direction not in DIRECTIONS:
         raise InputError(f"--direction must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
     if start not in STARTS:

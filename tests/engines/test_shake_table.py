@@ -254,3 +254,25 @@ def test_run_refuses_an_engine_without_the_mounting_before_computing(tmp_path, c
     code, _, err = cli("run", TABLE, "--engine", "scipy", "--engine", "pinocchio-tree", "--out", str(tmp_path / "o"))
     assert code == 2 and "engine `pinocchio-tree` has no shake-table mounting" in err and err.count("\n") == 1
     assert sorted(os.listdir(tmp_path)) == before
+
+
+def test_a_users_function_with_a_y_value_is_refused_where_it_appears():
+    from sloshval.inputs.excitation.physical import Physical
+    from sloshval.inputs.excitation.python import Python
+
+    exc = Physical(profile=Python.from_callable(lambda t: (1e-3 * math.sin(t), 1e-4))).bind(PHYS)
+    motion = table_motion(exc, PHYS)  # no axis to read: the y value shows when X is evaluated
+    with pytest.raises(InputError, match=r"gives a y value 0.0001 at t = 0.0 s: the shake table moves the tank "
+                                         r"horizontally only"):
+        simulate_scipy_table(SHIPPED.params, motion, M_LIQ, (0.0, 0.0), (0.0, 0.0), 1.0, scale=SHIPPED.scale)
+    smooth = Physical(profile=Python.from_callable(lambda t: (1e-3 * math.sin(t), 0.0))).bind(PHYS)
+    fd = table_motion(smooth, PHYS)
+    assert not fd.analytic and fd.acceleration(0.4) == pytest.approx(-1e-3 * math.sin(0.4), rel=1e-7)
+
+
+def test_a_sweep_of_a_pendulum_engine_on_a_shake_table_is_refused():
+    from sloshval.sweeps.plan import plan_sweep
+
+    with pytest.raises(InputError, match=r"--engine scipy: on a shake-table scenario a sweep runs the liquid engine "
+                                         r"only"):
+        plan_sweep(SHIPPED, {"excitation.omega": [2.0, 2.2]}, engine="scipy")
