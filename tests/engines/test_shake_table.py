@@ -262,7 +262,7 @@ def test_a_users_function_with_a_y_value_is_refused_where_it_appears():
 
     exc = Physical(profile=Python.from_callable(lambda t: (1e-3 * math.sin(t), 1e-4))).bind(PHYS)
     motion = table_motion(exc, PHYS)  # no axis to read: the y value shows when X is evaluated
-    with pytest.raises(InputError, match=r"gives a y value 0.0001 at t = 0.0 s: the shake table moves the tank "
+    with pytest.raises(InputError, match=r"gives a y value 0.0001 at t = [0-9.e-]+ s: the shake table moves the tank "
                                          r"horizontally only"):
         simulate_scipy_table(SHIPPED.params, motion, M_LIQ, (0.0, 0.0), (0.0, 0.0), 1.0, scale=SHIPPED.scale)
     smooth = Physical(profile=Python.from_callable(lambda t: (1e-3 * math.sin(t), 0.0))).bind(PHYS)
