@@ -165,6 +165,11 @@ def _run_force(quick: bool) -> Measurement:
     others = [j * omega1 for j in (1, 3, 5, 7, 9)] + [ts]
     steady_p = abs(_amplitude_at(t, (f_p - rigid) / R, om, others))
     steady_l = abs(_amplitude_at(t, (f_l - rigid) / R, om, others))
+    # the liquid's force from its own momentum, F = -dP_rel/dt - m_liq X'' (central differences of its record)
+    lc = liq.meta["liquid"].columns
+    dt = float(t[1] - t[0])
+    f_lp = -(lc["momentum"][2:] - lc["momentum"][:-2]) / (2.0 * dt) - m_liq * rec["X_ddot"][1:-1]
+    steady_lp = abs(_amplitude_at(t[1:-1], (f_lp - rigid[1:-1]) / R, om, others))
     theory_p = phys.m / m_liq * r0**2 / (1.0 - r0**2)
     theory_l = sum(8.0 / (math.pi * j) ** 2 * (FORCE_RATIO / j) ** 2 / (1.0 - (FORCE_RATIO / j) ** 2)
                    for j in range(1, 200, 2))
@@ -175,13 +180,19 @@ def _run_force(quick: bool) -> Measurement:
               1e-6, "the undamped linear pendulum driven at r0 gives (m/m_liq) r0^2/(1 - r0^2) of the rigid force; "
               "theta ~ 1e-5 rad here, so sin(theta) departs from theta by 1e-11, and the fit beside the transients' "
               "frequencies over 3 periods errs by less than 1e-6 (measured 2.4e-10)"),
+        Check("liquid: steady sloshing part at w from its momentum against modal theory (relative)",
+              abs(steady_lp / theory_l - 1.0), 1e-3, "linear shallow water in the tank is the sum of its modes "
+              "(masses 8 m_liq/(pi j)^2): the liquid's relative momentum at w must carry their steady part; the "
+              "central difference over 22.8 ms errs by (w dt)^2/6 = 4e-6 and the grid's phase error at 100 cells "
+              "by some 1e-4"),
     )
     return Measurement(
         measured=diff, expected=0.0, error=diff, checks=checks,
         details={"ratio": FORCE_RATIO, "omega": om, "amplitude_m": A, "cells": FORCE_CELLS, "rigid_force_N": R,
                  "bound": bound, "pendulum_deviation": dev_p, "liquid_deviation": dev_l,
                  "steady_sloshing_pendulum": steady_p, "steady_sloshing_pendulum_theory": theory_p,
-                 "steady_sloshing_liquid": steady_l, "steady_sloshing_liquid_modal_theory": theory_l},
+                 "steady_sloshing_liquid_force_column": steady_l,
+                 "steady_sloshing_liquid_from_momentum": steady_lp, "steady_sloshing_liquid_modal_theory": theory_l},
         curves={"pendulum force - rigid [N]": (t, f_p - rigid), "liquid force - rigid [N]": (t, f_l - rigid)})
 
 
