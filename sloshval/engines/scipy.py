@@ -92,6 +92,8 @@ class _FiniteRhs:
         t, y = self.last
         big = float(np.max(np.abs(y)))
         hint = " (the run diverges: a wall force or an excitation too large for the equations)" if big > 1e6 else ""
+        if y.size == 2:  # the pendulum alone (a shake table): y = (x1, x1')
+            return f"; last state reached at t_bar={float(t)!r}: x1 = {float(y[0])!r}, x1' = {float(y[1])!r}{hint}"
         return f"; last state reached at t_bar={float(t)!r}: x = {y[:2].tolist()}, x' = {y[2:].tolist()}{hint}"
 
 

@@ -276,3 +276,12 @@ def test_a_sweep_of_a_pendulum_engine_on_a_shake_table_is_refused():
     with pytest.raises(InputError, match=r"--engine scipy: on a shake-table scenario a sweep runs the liquid engine "
                                          r"only"):
         plan_sweep(SHIPPED, {"excitation.omega": [2.0, 2.2]}, engine="scipy")
+
+
+
+def test_a_failed_table_run_names_the_pendulums_last_state():
+    from sloshval.engines.scipy import _FiniteRhs
+
+    rhs = _FiniteRhs(lambda t, y: y, 2, "scipy", 10.0)
+    rhs(1.5, np.array([0.25, -0.5]))
+    assert rhs.describe() == "; last state reached at t_bar=1.5: x1 = 0.25, x1' = -0.5"
