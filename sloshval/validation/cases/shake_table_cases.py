@@ -86,6 +86,7 @@ def _run_pair(quick: bool) -> Measurement:
                  "run_defaults_max_dx1": run_err, "wall_s": {"scipy": ref.meta["wall_s"], "mujoco-tree":
                                                              mj.meta["wall_s"]}},
         curves={"error-vs-timestep": (np.array(hs), np.array(errs))},
+        axes=("MuJoCo timestep [s]", "max |x1 - x1 scipy|", "loglog"),
         trajectories={"scipy": ref, "mujoco-tree": mj})
 
 
@@ -193,7 +194,8 @@ def _run_force(quick: bool) -> Measurement:
                  "steady_sloshing_pendulum": steady_p, "steady_sloshing_pendulum_theory": theory_p,
                  "steady_sloshing_liquid_force_column": steady_l,
                  "steady_sloshing_liquid_from_momentum": steady_lp, "steady_sloshing_liquid_modal_theory": theory_l},
-        curves={"pendulum force - rigid [N]": (t, f_p - rigid), "liquid force - rigid [N]": (t, f_l - rigid)})
+        curves={"pendulum force - rigid [N]": (t, f_p - rigid), "liquid force - rigid [N]": (t, f_l - rigid)},
+        axes=("t [s]", "force on the tank minus the rigid force [N]"))
 
 
 register(Case(
