@@ -24,7 +24,9 @@ enter as generalized forces:
 Dynamics: ``pinocchio.aba`` for the tree rig; for the parallelogram ``pinocchio.constraintDynamics``
 with the connect (converted by ``pinocchio.convertToRigidConstraintModel``) as a holonomic
 constraint held at the acceleration level, with Baumgarte stabilisation against drift
-(``BAUMGARTE``). Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's
+(``BAUMGARTE``); its constraint Jacobian and right-hand side, with Pinocchio's mass matrix and
+bias forces, are then solved as one dense system (``_System.refine``: the rods' tiny inertias make
+the proximal solution noisy enough to stall DOP853 on a heavy tank). Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's
 units), at ``pinocchio_rtol`` / ``pinocchio_atol``; a trial stage whose wall force leaves the
 floating-point range answers NaN and DOP853 rejects the step (as for the scipy engine), so a loose
 rtol runs and a divergence ends as an EngineError. No equation of motion of the project enters:
@@ -318,8 +320,45 @@ class _System:
             g = g + np.array([fx, 0.0, fy])
         r.model.gravity.linear = g
         if r.constraints:
-            return pin.constraintDynamics(r.model, r.data, q, v, tau, r.constraints, r.constraint_datas, self.prox)
+            a = pin.constraintDynamics(r.model, r.data, q, v, tau, r.constraints, r.constraint_datas, self.prox)
+            return self.refine(q, v, a)
         return pin.aba(r.model, r.data, q, v, tau)
+
+    def refine(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The constrained acceleration solved densely from ``constraintDynamics``' own terms; ``a``, its
+        proximal solution, where that system is singular.
+
+        The rig's rods carry 1 g and 5e-7 kg m^2 whatever the tank weighs, so the mass matrix M is
+        ill-conditioned (condition 6.6e6 on the paper's set, 1.4e11 for ``road-tanker.toml``'s 28 t), and
+        the proximal solve's sparse factorisation leaves the loop's free rod an acceleration error of
+        about cond(M) eps: the constraint J a = gamma is missed by 1.6e-10 (paper) to 5e-8 (road tanker),
+        a noise of 3e-10 to 6e-9 in the right-hand side (2e-6 of it for the road tanker) that DOP853's
+        error control at atol 1e-12 can only answer with steps of 1e-4 t_bar and below (measured 2.4e5
+        evaluations per t_bar of the road tanker's lane change, against 65 with this solve). The
+        constrained problem itself is well conditioned. With J the constraint's Jacobian (its rows that
+        are not identically zero: a planar rig's anchor row along the hinge axes is), gamma its
+        right-hand side (``primal_rhs_contact``: the drift and Baumgarte terms), f = tau - nle(q, v)
+        (gravity and the excitation field included) and lambda the constraint force,
+
+            [M  -J^T] [a     ]   [f    ]
+            [J    0 ] [lambda] = [gamma]
+
+        solved by LU with partial pivoting (numpy) has a noise of 2e-14 (road tanker) and 6e-15
+        (paper), and differs from ``a`` by ``a``'s noise alone (2.8e-10 on the paper's set off the
+        constraint manifold, where gamma is 0.46)."""
+        r = self.r
+        J = pin.getConstraintsJacobian(r.model, r.data, r.constraints, r.constraint_datas)
+        rows = J.any(axis=1)
+        J = J[rows]
+        n = self.nv
+        K = np.zeros((n + J.shape[0],) * 2)
+        K[:n, :n] = pin.crba(r.model, r.data, q)  # the binding returns M whole (both triangles)
+        K[:n, n:], K[n:, :n] = -J.T, J
+        b = np.concatenate([self.tau - pin.nonLinearEffects(r.model, r.data, q, v), r.data.primal_rhs_contact[rows]])
+        try:
+            return np.linalg.solve(K, b)[:n]
+        except np.linalg.LinAlgError:  # J has lost rank (a singular configuration): the proximal solution
+            return a
 
     def rhs(self, tb: float, y: np.ndarray) -> np.ndarray:
         """The derivative, or NaN at a trial state the dynamics cannot evaluate: a state no longer
