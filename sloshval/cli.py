@@ -20,9 +20,11 @@ import pkgutil
 import re
 import signal
 import sys
+import threading
 import warnings
 
 from sloshval import __version__, commands
+from sloshval.core.atomic import Interrupted
 from sloshval.core.errors import SloshvalError
 
 ORDER = ("validate", "run", "modes", "nnm", "forced", "excitations", "view", "bench")
@@ -130,6 +132,7 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return 2
     json_errors = bool(getattr(args, "json", False))
+    previous = _stop_on_signals()
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -145,6 +148,33 @@ def main(argv=None) -> int:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"sloshval {args.command}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
         return 128 + int(signum)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+#: the signals that end a command as Ctrl-C does (SIGINT keeps Python's own KeyboardInterrupt)
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+def _stop_on_signals() -> dict:
+    """While a command runs, SIGTERM and SIGHUP raise ``Interrupted`` (a KeyboardInterrupt with the signal's
+    number) in the main thread, as SIGINT raises KeyboardInterrupt: a user's Python excitation in an endless
+    loop ends, the process pools end their workers (``sloshval.core.processes``), temporary files are removed,
+    and the command exits 128 + the signal's number with one line. Returns the handlers it replaced (none
+    off the main thread, where Python allows no handler)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame):
+        raise Interrupted(signum)
+
+    previous = {}
+    for sig in STOP_SIGNALS:
+        if signal.getsignal(sig) is signal.SIG_IGN:  # nohup: the user asked for this signal to be ignored
+            continue
+        previous[sig] = signal.signal(sig, handler)
+    return previous
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import tempfile
 import time
 
 from sloshval.core.errors import InputError
+from sloshval.core.processes import pdeathsig_preexec
 
 __all__ = ["LocalDaskCluster", "dask_command"]
 
@@ -55,7 +56,9 @@ class LocalDaskCluster:
 
     ``start()`` returns once every worker has registered (or raises, naming the log folder);
     ``stop()`` ends the processes (each in its own session, so exactly those processes and
-    their children). ``workers`` maps the names w1, w2, ... to their processes.
+    their children); they also end when this process dies, however it dies (Linux: the kernel's
+    parent-death signal, ``sloshval.core.processes.pdeathsig_preexec``). ``workers`` maps the names
+    w1, w2, ... to their processes.
     """
 
     def __init__(self, workers: int = 2, nthreads: int = 1, logs: str | None = None, timeout: float = 90.0):
@@ -73,8 +76,10 @@ class LocalDaskCluster:
         log = open(os.path.join(self.logs, f"{name}.log"), "w")
         env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
         try:
+            # its own session (a Ctrl-C reaches this process alone, which stops the cluster), and the kernel's
+            # parent-death signal: the cluster ends with this process even when it is killed with SIGKILL
             return subprocess.Popen([dask_command(), *args], stdout=log, stderr=subprocess.STDOUT,
-                                    start_new_session=True, env=env)
+                                    start_new_session=True, env=env, preexec_fn=pdeathsig_preexec(signal.SIGTERM))
         finally:
             log.close()
 

@@ -9,7 +9,7 @@ import platform
 import sys
 import textwrap
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 
 import numpy
 
@@ -17,6 +17,7 @@ from sloshval import __version__
 from sloshval.commands import _common
 from sloshval.core import atomic
 from sloshval.core.errors import InputError
+from sloshval.core.processes import process_pool
 from sloshval.validation import report as report_mod
 from sloshval.validation.cases import all_cases, run_case
 from sloshval.validation.report import REPORT_ENTRIES
@@ -122,7 +123,7 @@ def run_cases(cases, quick: bool, jobs: int | None, keep_data: bool, progress: b
             results[cid], data[cid] = res, d
             bar.step(cid, res["status"])
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with process_pool(jobs) as pool:  # its workers end with the command, on any signal (sloshval.core.processes)
             futures = [pool.submit(_worker, cid, quick, keep_data) for cid in submit]
             for fut in as_completed(futures):
                 cid, res, d = fut.result()

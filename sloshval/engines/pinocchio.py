@@ -26,11 +26,15 @@ with the connect (converted by ``pinocchio.convertToRigidConstraintModel``) as a
 constraint held at the acceleration level, with Baumgarte stabilisation against drift
 (``BAUMGARTE``); its constraint Jacobian and right-hand side, with Pinocchio's mass matrix and
 bias forces, are then solved as one dense system (``_System.refine``: the rods' tiny inertias make
-the proximal solution noisy enough to stall DOP853 on a heavy tank). Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's
-units), at ``pinocchio_rtol`` / ``pinocchio_atol``; a trial stage whose wall force leaves the
-floating-point range answers NaN and DOP853 rejects the step (as for the scipy engine), so a loose
-rtol runs and a divergence ends as an EngineError. No equation of motion of the project enters:
-this module knows the MJCF file, the wall law and the excitation only.
+the proximal solution noisy enough to stall DOP853 on a heavy tank).
+
+Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's units), at
+``pinocchio_rtol`` / ``pinocchio_atol``; a trial stage whose wall force leaves the floating-point
+range answers NaN and DOP853 rejects the step (as for the scipy engine), so a loose rtol runs and a
+divergence ends as an EngineError. A run that its evaluations so far project beyond
+``MAX_PINOCCHIO_EVALUATIONS`` (about an hour) is stopped with an EngineError, as the scipy engine's
+are (the cost estimate before the run refuses most such runs; this catches the rest). No equation of
+motion of the project enters: this module knows the MJCF file, the wall law and the excitation only.
 """
 
 from __future__ import annotations
@@ -63,7 +67,7 @@ from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.model.wall import WallLaw
 
 __all__ = ["simulate_pinocchio", "rig_mjcf", "PinocchioRig", "build_rig", "SOURCES", "BAUMGARTE",
-           "DEFAULT_RTOL", "DEFAULT_ATOL", "PROXIMAL"]
+           "DEFAULT_RTOL", "DEFAULT_ATOL", "PROXIMAL", "MAX_PINOCCHIO_EVALUATIONS"]
 
 SOURCES = {"parallelogram": "pinocchio", "tree": "pinocchio-tree"}
 DEFAULT_RTOL = 1e-11
@@ -73,6 +77,13 @@ DEFAULT_ATOL = 1e-12
 #: ten times faster than the pendulum, slow enough for DOP853 to take in its stride). Measured
 #: drift: see docs/design.md ("The Pinocchio engines").
 BAUMGARTE = {"omega_over_w": 10.0, "zeta": 1.0}
+#: the right-hand-side evaluations one run may spend: 3e7 are about an hour (measured 122 us an evaluation of
+#: the parallelogram, 50 to 90 us of the tree, on the loaded 2-core machine). A run that would need more,
+#: projected from the evaluations it spent on the t_bar it has covered (checked every 4096 evaluations once it
+#: has spent _PACE_AFTER), is stopped with an error; so is one that spends them all. Counted in evaluations,
+#: not seconds: where it stops does not depend on the machine or its load.
+MAX_PINOCCHIO_EVALUATIONS = 30_000_000
+_PACE_AFTER = 1 << 16
 #: proximal settings of constraintDynamics: the point anchor holds 3 rows on a planar rig, one of
 #: them (along the hinge axes, y) identically zero, so the Delassus matrix is singular: the
 #: proximal iterations with a small mu solve it to the absolute accuracy below.
@@ -300,6 +311,8 @@ class _System:
         self.tau = np.zeros(self.nv)
         self.nan = np.full(self.nq + self.nv, np.nan)
         self.calls = 0
+        self.t_end = math.inf  #: the run's span (t_bar), for the evaluation budget
+        self.start = time.perf_counter()
         self.overflows = 0  #: trial states whose wall force is beyond the floating-point range
         self.last = None  #: (t_bar, y) of the last state the dynamics saw
 
@@ -371,6 +384,8 @@ class _System:
         if s - s != 0.0:  # inf or nan somewhere in y
             return self.nan
         self.calls += 1
+        if not self.calls & 4095:
+            self._pace(tb)
         self.last = (tb, y)
         th0, w, nq = self.th0, self.w, self.nq
         q = y[:nq] * th0
@@ -381,6 +396,20 @@ class _System:
             self.overflows += 1
             return self.nan
         return np.concatenate([v / (th0 * w), a / (th0 * w * w)])
+
+    def _pace(self, tb: float) -> None:
+        """Stop a run that, at its pace so far, would spend more than MAX_PINOCCHIO_EVALUATIONS."""
+        if self.calls < _PACE_AFTER:
+            return
+        projected = self.calls * self.t_end / float(tb) if tb > 0.0 else math.inf
+        if projected > MAX_PINOCCHIO_EVALUATIONS or self.calls >= MAX_PINOCCHIO_EVALUATIONS:
+            elapsed = time.perf_counter() - self.start
+            raise EngineError(f"{SOURCES[self.r.rig]}: at its pace so far (t_bar={float(tb):.4g} of {self.t_end:g} "
+                              f"after {self.calls} evaluations, {elapsed:.0f} s) the run would need about "
+                              f"{projected:.2g} evaluations of the dynamics, more than the "
+                              f"{MAX_PINOCCHIO_EVALUATIONS:.3g} allowed (about an hour): the wall or the damping is "
+                              f"too stiff for this amplitude (lower n, the damping or the initial state, shorten "
+                              f"t_end, or loosen pinocchio_rtol)")
 
     def describe(self) -> str:
         """The last state the dynamics saw, in the paper's coordinates, for an error message."""
@@ -434,11 +463,14 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     if not np.all(np.isfinite(system.rhs(0.0, y0))):  # DOP853 would take a NaN first step size and never end
         raise EngineError(f"{source}: the dynamics cannot be evaluated at the initial state (the wall force "
                           f"leaves the range of floating-point numbers): start nearer the wall")
-    start = time.perf_counter()
+    start = system.start = time.perf_counter()
+    system.t_end = float(max(grid[-1], t_end))
     try:
         with np.errstate(over="ignore", invalid="ignore"):
-            sol = solve_ivp(system.rhs, (0.0, float(max(grid[-1], t_end))), y0, method="DOP853", t_eval=grid,
+            sol = solve_ivp(system.rhs, (0.0, system.t_end), y0, method="DOP853", t_eval=grid,
                             rtol=rtol, atol=atol)
+    except EngineError:
+        raise
     except (RuntimeError, ValueError) as exc:
         raise EngineError(f"{source}: Pinocchio's dynamics failed: {exc}") from exc
     wall = time.perf_counter() - start

@@ -47,7 +47,7 @@ from sloshval.model.params import (
 from sloshval.model.trajectory import Trajectory
 
 __all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "initial_state", "run_engine", "run_engines", "check_cost",
-           "PYTHON_ENGINES"]
+           "PYTHON_ENGINES", "EXPLICIT_METHODS"]
 
 
 def _import(module: str, engine: str):
@@ -125,16 +125,24 @@ def _sttt(call: _Call) -> Trajectory:
 PYTHON_ENGINES = ("scipy", "scipy-eq14", "pinocchio", "pinocchio-tree")
 
 
+#: the solve_ivp methods that are explicit: the damping's stiffness bounds their steps (Radau, BDF, LSODA's
+#: stiff mode are not bounded so)
+EXPLICIT_METHODS = ("DOP853", "RK45", "RK23")
+
+
 def check_cost(engine: str, dim: DimensionlessParams, physical: PhysicalParams, x0, t_end: float, excitation=None,
-               mujoco_timestep: float | None = None) -> float | None:
+               mujoco_timestep: float | None = None, v0=None, scipy_method: str = "DOP853") -> float | None:
     """Refuse a run of ``engine`` whose integration cannot finish (``check_run_cost`` with the engine's step
-    budget; ``excitation`` bound or None); returns the estimated steps (None for the series, which is
-    evaluated, not integrated)."""
+    budget, the initial velocity ``v0`` and, for an explicit adaptive integrator (Pinocchio's DOP853, scipy's
+    ``scipy_method``), the damping's stiffness; ``excitation`` bound or None); returns the estimated steps
+    (None for the series, which is evaluated, not integrated)."""
     if engine == "sttt":
         return None
+    explicit = engine.startswith("pinocchio") or (engine in PYTHON_ENGINES and scipy_method in EXPLICIT_METHODS)
     return check_run_cost(dim, x0, t_end, excitation, time_scale=physical.time_scale,
                           timestep=mujoco_timestep if engine.startswith("mujoco") else None,
-                          max_steps=MAX_PYTHON_STEPS if engine in PYTHON_ENGINES else MAX_STEPS)
+                          max_steps=MAX_PYTHON_STEPS if engine in PYTHON_ENGINES else MAX_STEPS, v0=v0,
+                          explicit=explicit)
 
 
 @dataclass(frozen=True)
@@ -207,7 +215,7 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
     if x0 is not None:
         x0, v0 = pair("`x0`", x0), pair("`v0`", v0)
     check_samples(t_end, dt_out)
-    check_cost(engine, dim, physical, x0, t_end, bound, opts.mujoco_timestep)
+    check_cost(engine, dim, physical, x0, t_end, bound, opts.mujoco_timestep, v0=v0, scipy_method=opts.scipy_method)
     call = _Call(dim=dim, physical=physical, given=params, x0=x0, v0=v0, t_end=t_end, dt_out=dt_out,
                  excitation=bound, scale=scale, orbit=orbit, options=opts)
     start = time.perf_counter()

@@ -44,7 +44,7 @@ import numpy as np
 
 from sloshval.core.errors import InputError
 from sloshval.core.options import RunOptions
-from sloshval.engines.registry import simulate
+from sloshval.engines.registry import PYTHON_ENGINES, check_cost, simulate
 from sloshval.fit.accuracy import engine_accuracy
 from sloshval.fit.data import UNITS, Record, noise_level, read_record
 from sloshval.fit.model import Model, Residuals
@@ -59,6 +59,7 @@ from sloshval.fit.spec import (
     parse_n_range,
 )
 from sloshval.fit.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
+from sloshval.inputs.limits import MAX_FIT_PYTHON_STEPS, MAX_FIT_STEPS
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
@@ -201,6 +202,7 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     say = progress or (lambda line: None)
     residuals = Residuals(model, record, noise, data_vec, scale)
     starting = _starting_points(space, scale, setup.starts, setup.seed)
+    _bound_work(setup, model, tbar, ends)
     profile, best, iterations = _profile(setup, residuals, scale, starting, ends, tbar, say)
     return _result(setup, residuals, scale, tbar, ends, starting, profile, best, iterations, noise, t_start)
 
@@ -250,6 +252,45 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
         raise InputError(f"{scenario.path or scenario.name}: a fit needs [initial] x and v (the state at t = 0)")
     return _Setup(scenario=scenario, record=record, where=where, engine=engine, names=names, profile_n=profile_n,
                   n0=n0, n_values=n_values, space=space, starts=starts, seed=seed, rtol=rtol, max_iter=max_iter)
+
+
+def _bound_work(setup: _Setup, model: Model, tbar: np.ndarray, ends: list) -> None:
+    """Bound the fit as a whole, before it starts and while it runs.
+
+    One run over the whole record is held to the budget of one run (``check_cost``: the exact step count of
+    a MuJoCo run at a fixed timestep, else the estimate). The fit is held to ``MAX_FIT_STEPS`` (MuJoCo) or
+    ``MAX_FIT_PYTHON_STEPS`` (the engines that integrate in Python) in all: refused before it starts where
+    even its fewest runs exceed that (each solve at least one Levenberg-Marquardt iteration, one run per
+    fitted parameter and one more: every start on the first window, each further window, each other n of the
+    profile on the whole record), and stopped where the runs it has made exceed it."""
+    sc, engine = setup.scenario, setup.engine
+    x0, v0 = sc.x0, sc.v0
+    bound = None if sc.excitation.is_zero else sc.excitation.bind(sc.physical)
+    timestep = sc.mujoco_timestep if engine.startswith("mujoco") else None
+    check_cost(engine, sc.params, sc.physical, x0, float(tbar[-1]), bound, timestep, v0=v0,
+               scipy_method=sc.option("scipy_method"))
+
+    def steps(t_end: float) -> float:
+        if timestep is not None:
+            return t_end / sc.physical.time_scale / timestep
+        return check_cost(engine, sc.params, sc.physical, x0, t_end, bound, None, v0=v0,
+                          scipy_method=sc.option("scipy_method")) or 0.0
+
+    per_iteration = len(setup.names) + 1
+    fewest = per_iteration * (setup.starts * steps(float(tbar[ends[0] - 1])) +
+                              sum(steps(float(tbar[m - 1])) for m in ends[1:]) +
+                              (len(setup.n_values) - 1) * steps(float(tbar[-1])))
+    cap = MAX_FIT_PYTHON_STEPS if engine in PYTHON_ENGINES else MAX_FIT_STEPS
+    change = ("raise --timestep, " if timestep is not None else "") + \
+        "fit fewer parameters, give fewer --starts or a narrower --n-range, or a shorter record"
+    if fewest > cap:
+        field, value = ("--timestep", timestep) if timestep is not None else ("--starts", setup.starts)
+        raise InputError(f"this fit needs at least {fewest:.3g} integration steps (its fewest runs: one iteration of "
+                         f"{per_iteration} runs for each of {setup.starts} starts, {len(ends) - 1} further windows "
+                         f"and {len(setup.n_values) - 1} other n, a run over the whole record being "
+                         f"{steps(float(tbar[-1])):.3g} steps on `{engine}`); at most {cap:.3g} are allowed for a fit "
+                         f"as a whole ({change})", field, value)
+    model.steps, model.budget, model.why = steps, cap, change
 
 
 def _record_times(scenario: Scenario, record: Record, where: str) -> tuple[np.ndarray, float]:

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from sloshval.core.errors import EngineError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.fit.data import Record, model_signals
 from sloshval.fit.space import Space
 from sloshval.inputs.scenario import Scenario
@@ -29,6 +29,11 @@ class Model:
         self.L = sc.scale.L
         self.units = record.units
         self.runs = 0
+        #: integration steps spent so far (each run counted by ``steps``), held to ``budget``
+        self.work = 0.0
+        self.budget = math.inf
+        self.steps = lambda t_end: 0.0  #: the steps of one run over [0, t_end] (set by ``sloshval.fit.core``)
+        self.why = ""  #: what to change, for the message when the budget is spent
         #: the MuJoCo trajectories of the last ``evaluate`` (on the scenario's output grid):
         #: ``sloshval.fit.core`` reads the optimum's
         self.last = []
@@ -50,6 +55,11 @@ class Model:
         t_end = float(tq[-1])
         built = [self.space.build(vec, n) for vec in vectors]
         self.runs += len(built)
+        self.work += len(built) * self.steps(t_end)
+        if self.work > self.budget:
+            raise InputError(f"the fit has spent {self.work:.3g} integration steps in {self.runs} engine runs and is "
+                             f"not done; at most {self.budget:.3g} are allowed for a fit as a whole ({self.why})",
+                             "--max-iter", None)
         if self.engine.startswith("mujoco"):
             return self._mujoco(built, tq, t_end, timestep)
         return [self._scipy(b, tq, t_end, rtol or self.rtol) for b in built]

@@ -38,6 +38,7 @@ import numpy as np
 
 from sloshval.core.errors import AccuracyWarning, EngineError, EngineUnavailable, InputError
 from sloshval.engines.registry import ENGINES, initial_state, simulate
+from sloshval.inputs.limits import MAX_STEPS
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.model.params import resolve_params
 from sloshval.model.trajectory import Trajectory
@@ -143,6 +144,26 @@ def _errors(traj: Trajectory, ref: Trajectory) -> tuple[float, float]:
     if not math.isfinite(err):
         raise EngineError(f"{traj.source}: non-finite state")
     return float(dx[:, 0].max()), err
+
+
+def _check_ladder_steps(plan: Plan, seconds: float, span: float) -> None:
+    """Refuse given MuJoCo timesteps whose runs cannot finish, before any run: each run is held to the step
+    budget of one ``run --timestep`` (``MAX_STEPS``), and the ladder as a whole (every integrator at every
+    given timestep, each pass of ``repeats``) to the same budget."""
+    if not plan.integrators:
+        return
+    finest = min(plan.timesteps)
+    per_run = seconds / finest
+    total = sum(seconds / h for h in plan.timesteps) * len(plan.integrators) * plan.repeats
+    if per_run > MAX_STEPS:
+        raise InputError(f"`timesteps`: {finest!r} s over t_end = {span:g} t_bar ({seconds:.4g} s) is {per_run:.3g} "
+                         f"steps in one run; at most {MAX_STEPS:.3g} are allowed, as for `run --timestep` (raise the "
+                         f"timestep or shorten --t-end)", "`timesteps`", finest)
+    if total > MAX_STEPS:
+        raise InputError(f"`timesteps`: the ladder ({len(plan.timesteps)} timesteps down to {finest!r} s, "
+                         f"{len(plan.integrators)} integrators, {plan.repeats} passes, over {span:g} t_bar) is "
+                         f"{total:.3g} MuJoCo steps; at most {MAX_STEPS:.3g} are allowed (drop the finest timesteps, "
+                         f"name fewer --integrators, lower --repeats or shorten --t-end)", "`timesteps`", finest)
 
 
 class _Runner:
@@ -302,6 +323,7 @@ def study(scenario, *, rig: str = "tree", integrators=MUJOCO_INTEGRATORS, method
     run = _Runner(sc, rig, span)
     if timesteps is not None:
         plan = dataclasses.replace(plan, timesteps=check_timesteps(timesteps, run.interval))
+        _check_ladder_steps(plan, span / run.physical.time_scale, span)
     if rtols is not None:
         plan = dataclasses.replace(plan, rtols=check_rtols(rtols))
     say = progress or (lambda line: None)

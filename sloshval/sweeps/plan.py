@@ -195,7 +195,8 @@ def _check_point_cost(sc: Scenario, engine: str, period, label: tuple, settle: i
     span = (settle + measure) * period if period is not None else (settle_time or 0.0) + measure_time
     bound = None if sc.excitation.is_zero else sc.excitation.bind(sc.physical)
     try:
-        check_cost(engine, sc.params, sc.physical, sc.x0, span, bound, timestep or sc.mujoco_timestep)
+        check_cost(engine, sc.params, sc.physical, sc.x0, span, bound, timestep or sc.mujoco_timestep, v0=sc.v0,
+                   scipy_method=sc.option("scipy_method"))
         return
     except InputError as exc:
         why = str(exc)

@@ -4,23 +4,21 @@ bar, the scheduler (local threads or processes, or a Dask cluster) and ``execute
 from __future__ import annotations
 
 import concurrent.futures as cf
-import ctypes
 import hashlib
 import json
 import math
 import os
 import pickle
 import re
-import signal
 import socket
 import struct
 import sys
-import threading
 import time
 import warnings
 from collections.abc import Callable
 
 from sloshval.core.errors import InputError
+from sloshval.core.processes import WATCH_PERIOD_S, die_with_parent, process_pool
 from sloshval.sweeps.chains import run_chain, run_lockstep
 from sloshval.sweeps.output import atomic_write
 from sloshval.sweeps.plan import ChainSpec, SweepPlan, check_count
@@ -28,7 +26,7 @@ from sloshval.sweeps.result import SweepResult, summarize
 from sloshval.sweeps.theory import continuation_model, continue_theory
 
 __all__ = ["execute", "Progress", "check_scheduler", "connect", "probe_scheduler", "die_with_parent",
-           "HANDSHAKE_TIMEOUT"]
+           "HANDSHAKE_TIMEOUT", "WATCH_PERIOD_S"]
 
 
 class _Store:
@@ -306,8 +304,7 @@ def _run_processes(plan, todo, workers, done, progress):
 
     caught: dict[int, list] = {}
     try:
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=die_with_parent,
-                                    initargs=(os.getpid(),)) as pool:
+        with process_pool(min(workers, len(todo))) as pool:  # its workers end with the sweep, however it ends
             futures = {pool.submit(chain_with_warnings, plan.chains[i]): i for i in todo}
             for fut in cf.as_completed(futures):
                 i = futures[fut]
@@ -317,46 +314,6 @@ def _run_processes(plan, todo, workers, done, progress):
                     progress(len(plan.chains[i].values))
     finally:
         reemit(caught)
-
-
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
-#: how often a pool worker looks whether the sweep that started it is still there (the fallback where the
-#: kernel's parent-death signal is not to be had)
-WATCH_PERIOD_S = 1.0
-
-
-def die_with_parent(parent_pid: int) -> None:
-    """A pool worker's initializer: end this worker when the sweep that started it (``parent_pid``) ends,
-    however it ends (SIGKILL included), instead of running on reparented to init. On Linux the kernel sends
-    SIGKILL at the parent's death (prctl PR_SET_PDEATHSIG); everywhere, a daemon thread checks every
-    WATCH_PERIOD_S that this worker's parent is the one it started with and that the sweep still exists."""
-    if sys.platform.startswith("linux"):
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass  # the watchdog below still ends the worker
-    ppid = os.getppid()  # the sweep (fork) or the fork server that dies with it
-
-    def orphaned() -> bool:
-        if os.getppid() != ppid or ppid == 1:
-            return True
-        try:
-            os.kill(parent_pid, 0)
-        except ProcessLookupError:
-            return True
-        except PermissionError:  # a process of another user holds the number: not ours, but alive
-            return False
-        return False
-
-    if orphaned():  # the sweep died before the death signal was armed
-        os._exit(1)
-
-    def watch():
-        while not orphaned():
-            time.sleep(WATCH_PERIOD_S)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="sloshval-parent-watch", daemon=True).start()
 
 
 def _run_dask(client, plan, todo, done, progress):

@@ -45,3 +45,10 @@ def extrapolated(t):
         warnings.warn("extrapolated: the record ends at t_bar = 1, its last value held", UserWarning, stacklevel=2)
         return 0.05, 0.0
     return 0.05 * t, 0.0
+
+
+def endless(t):
+    """Answers zero until t_bar = 0.5, then never returns: a user's function stuck in a loop mid-run."""
+    while t > 0.5:
+        pass
+    return 0.0, 0.0

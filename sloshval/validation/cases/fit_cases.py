@@ -23,10 +23,10 @@ from __future__ import annotations
 import math
 import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from sloshval.core.processes import process_pool
 from sloshval.fit import fit
 from sloshval.fit.synth import synthetic_records
 from sloshval.fit.verdict import BIC_STRONG, NULL_RATIO, VERDICTS, WEAK_FRACTION
@@ -250,7 +250,7 @@ def coverage_measurement(regime: str, jobs: int = 1) -> Measurement:
     tasks = [(regime, truth_sc, rec) for rec in records]
     if jobs > 1:
 
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with process_pool(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
             fits = list(pool.map(_seed_fit, tasks))
     else:
         fits = [_seed_fit(task) for task in tasks]
