@@ -17,10 +17,17 @@ written to a temporary name beside the target and renamed into place only when c
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
+import errno
 import importlib.metadata
 import os
 import platform
+import signal
+import sys
+import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -353,6 +360,58 @@ def log_run(rec: rr.RecordingStream, prefix: str, name: str, trajectories: dict[
 
 
 # ------------------------------------------------------------------ files
+#: how long writing a recording may take before it is given up (a full or stalled disk: rerun's writer then
+#: never returns); a validation recording of every case is some megabytes, written in about a second
+WRITE_TIMEOUT_S = 60.0
+
+
+def _exit_without_rerun(exc) -> None:
+    """rerun's exit handlers flush every stream, and a writer stuck on a full disk never returns (measured: the
+    command returned its status, then the process waited at exit until killed): after the command's own exit
+    handlers, the process ends at once, flushing Python's streams, with the status the command line gives
+    ``exc`` (128 + the signal's number for an interruption, 2 for an error)."""
+    rr.unregister_shutdown()
+    status = 128 + int(getattr(exc, "signum", signal.SIGINT)) if isinstance(exc, KeyboardInterrupt) else 2
+
+    def now():
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(status)
+
+    atexit.register(now)
+
+
+def _bounded(write, path) -> None:
+    """Run ``write`` (rerun's save and flush) on a helper thread while this thread waits in short slices:
+    rerun's writer blocks inside native code, where a signal's Python handler cannot run and a full disk
+    never lets it return. Waiting here keeps SIGINT, SIGTERM and SIGHUP effective, and a write that has not
+    ended after ``WRITE_TIMEOUT_S`` is an OSError naming the file (the temporary file is then removed). A
+    write given up so ends the process at its exit without rerun's own shutdown (``_exit_without_rerun``)."""
+    failed, done = [], threading.Event()
+
+    def run():
+        try:
+            write()
+        except BaseException as exc:  # handed to the waiting thread, which raises it
+            failed.append(exc)
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="sloshval-rrd-write", daemon=True).start()
+    deadline = time.monotonic() + WRITE_TIMEOUT_S
+    try:  # an Event, not Thread.is_alive: an interrupted join marks the thread as ended (Python 3.11)
+        while not done.wait(0.1):
+            if time.monotonic() > deadline:
+                raise OSError(errno.ETIMEDOUT, f"the recording was not written within {WRITE_TIMEOUT_S:g} s (is the "
+                                               f"disk full or stalled?)", os.fspath(path))
+    finally:
+        if not done.is_set():  # given up (timeout or signal): the process must not wait for the stuck writer
+            _exit_without_rerun(sys.exc_info()[1])
+    if failed:
+        raise failed[0]
+
+
 class AtomicRecording:
     """A recording stream saved to a temporary file beside ``path`` (sloshval.core.atomic); renamed into place
     on success, removed on any error or signal."""
@@ -375,9 +434,14 @@ class AtomicRecording:
         try:
             if exc_type is None:
                 with atomic.temp_path(self.path) as tmp:
-                    self.rec.save(tmp, default_blueprint=self.blueprint_factory())
-                    self.rec.flush()
-                    self.rec.disconnect()
+                    blueprint = self.blueprint_factory()
+
+                    def write():
+                        self.rec.save(tmp, default_blueprint=blueprint)
+                        self.rec.flush()
+                        self.rec.disconnect()
+
+                    _bounded(write, self.path)
         finally:
             if exc_type is not None:
                 self.rec.disconnect()
