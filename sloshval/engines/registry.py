@@ -34,7 +34,7 @@ from sloshval.core.errors import EngineUnavailable, InputError
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
 from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import parse_excitation
-from sloshval.inputs.limits import MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
+from sloshval.inputs.limits import MAX_PINOCCHIO_STEPS, MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import (
@@ -121,7 +121,7 @@ def _sttt(call: _Call) -> Trajectory:
 
 
 #: the engines that integrate in Python (solve_ivp's DOP853 or Radau calling a Python right-hand side): their
-#: step budget is ``MAX_PYTHON_STEPS``
+#: step budget is ``MAX_PYTHON_STEPS`` (the Pinocchio engines': ``MAX_PINOCCHIO_STEPS``, their steps cost more)
 PYTHON_ENGINES = ("scipy", "scipy-eq14", "pinocchio", "pinocchio-tree")
 
 
@@ -141,7 +141,8 @@ def check_cost(engine: str, dim: DimensionlessParams, physical: PhysicalParams, 
     explicit = engine.startswith("pinocchio") or (engine in PYTHON_ENGINES and scipy_method in EXPLICIT_METHODS)
     return check_run_cost(dim, x0, t_end, excitation, time_scale=physical.time_scale,
                           timestep=mujoco_timestep if engine.startswith("mujoco") else None,
-                          max_steps=MAX_PYTHON_STEPS if engine in PYTHON_ENGINES else MAX_STEPS, v0=v0,
+                          max_steps=MAX_PINOCCHIO_STEPS.get(engine, MAX_PYTHON_STEPS if engine in PYTHON_ENGINES
+                                                            else MAX_STEPS), v0=v0,
                           explicit=explicit)
 
 

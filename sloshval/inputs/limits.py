@@ -37,7 +37,7 @@ from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 
 __all__ = ["MAX_SAMPLES", "MAX_STEPS", "MAX_PYTHON_STEPS", "STEPS_PER_CYCLE", "MAX_FIT_STARTS", "MAX_FIT_ITER",
-           "MAX_FIT_STEPS", "MAX_FIT_PYTHON_STEPS",
+           "MAX_FIT_STEPS", "MAX_FIT_PYTHON_STEPS", "MAX_PINOCCHIO_STEPS",
            "MAX_BENCH_ROLLOUTS", "EXPLICIT_STABLE", "check_samples", "check_run_cost", "damping_rate", "check_size",
            "check_work", "excitation_bounds"]
 
@@ -48,6 +48,10 @@ MAX_STEPS = 100_000_000
 #: pinocchio): a DOP853 step is 12 evaluations of the right-hand side, measured 18, 26, 33 and 46 us each
 #: (200 t_bar of the paper's free impact), so 2e6 steps are 7 to 18 minutes, the order of MuJoCo's MAX_STEPS
 MAX_PYTHON_STEPS = 2_000_000
+#: the Pinocchio engines' step budgets, the same 10 minutes at their own cost per step: 12 evaluations of about
+#: 60 us (tree, ABA) and 190 us (parallelogram: constrained dynamics and its dense solve), measured on the loaded
+#: 2-core machine (road-tanker.toml at t_end = 5e4 on pinocchio-tree, 5.3e5 steps estimated, ran past 2 minutes)
+MAX_PINOCCHIO_STEPS = {"pinocchio-tree": 800_000, "pinocchio": 250_000}
 STEPS_PER_CYCLE = 20
 #: fit starts: each is a whole Levenberg-Marquardt fit on the growing windows; the README example takes 77 s for
 #: 2 starts at 3 values of n (about 13 s a fit), so 1000 starts are some 4 hours: more is a typo, not a plan
@@ -202,7 +206,7 @@ def check_run_cost(dim, x0, t_end: float, excitation=None, engine: str = "", tim
                              f"timestep)", "mujoco_timestep", timestep)
     if steps > max_steps:
         python = (" for an engine that integrates in Python (some 10 minutes of it)"
-                  if max_steps == MAX_PYTHON_STEPS else "")
+                  if max_steps < MAX_STEPS else "")
         if cause.startswith("the damping"):
             raise InputError(f"{prefix}this run needs at least {steps:.3g} integration steps ({cause}, over t_end = "
                              f"{show(t_end)}); at most {max_steps:.3g} are allowed{python} (lower the damping, shorten "

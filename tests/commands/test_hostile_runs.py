@@ -253,6 +253,120 @@ def test_hang_user_sized_work_is_capped_before_it_starts(tmp_path, cli, monkeypa
     assert time.monotonic() - t0 < 30.0 and os.listdir(tmp_path) == []
 
 
+
+def _scenario(tmp_path, params: str = "", velocity: str = "[0.0, 0.0]", t_end: float = 20.0) -> str:
+    path = tmp_path / "bound.toml"
+    path.write_text(f'name = "bound"\n[params]\n{params}\n[initial]\nx = [1.1, 0.0]\nv = {velocity}\n'
+                    f'[run]\nt_end = {t_end}\ndt_out = 0.1\n')
+    return str(path)
+
+
+PRECISION = os.path.join(ROOT, "models", "scenarios", "precision-free-impact.toml")
+
+#: the third audit's runs without a bound, each refused in one line before anything runs: (id, the scenario's
+#: [params], its initial velocity, the command after the scenario path (None: no scenario file), the command
+#: name, what the line says)
+UNBOUNDED = [
+    # the initial energy of v0 = [1e6, 0] sends x1 to ~11, where the n = 6 wall's rate is 5.2e5 per t_bar
+    ("fast-start-scipy", "", "[1e6, 0.0]", ["--engine", "scipy"], "run",
+     r"engine `scipy`: this run needs at least 3.34e\+07 integration steps \(20 a cycle of the wall at amplitude "
+     r"\|x1\| ~ 11 .*where the wall holds the initial energy of v0 = \[1000000.0, 0.0\]\).* at most 2e\+06"),
+    ("fast-start-pinocchio", "", "[1e6, 0.0]", ["--engine", "pinocchio"], "run",
+     r"engine `pinocchio`: this run needs at least 3.34e\+07 integration steps .*initial energy of v0"),
+    # delta1 = 1e6: the damping rate of B^-1 2D is 8e6 per t_bar, DOP853 stable for h c <= 6.39
+    ("stiff-damping-scipy", "delta1 = 1e6", "[0.0, 0.0]", ["--engine", "scipy"], "run",
+     r"engine `scipy`: this run needs at least 2.5e\+07 integration steps \(the damping's stiffness: .*c = 8e\+06 "
+     r".*take an implicit method: scipy_method = \"Radau\"\)"),
+    ("stiff-damping-pinocchio", "delta1 = 1e6", "[0.0, 0.0]", ["--engine", "pinocchio-tree"], "run",
+     r"engine `pinocchio-tree`: this run needs at least 2.5e\+07 integration steps \(the damping's stiffness"),
+    ("stiff-rod-damping-scipy", "delta2 = 1e6", "[0.0, 0.0]", ["--engine", "scipy"], "run",
+     r"this run needs at least 3.13e\+06 integration steps \(the damping's stiffness: .*delta2 = 1e\+06"),
+    # 1.12880910246433e-08 s over the study's 40 t_bar is 8e8 steps: held to run --timestep's budget
+    ("precision-timesteps", None, None, ["precision", PRECISION, "--timesteps", "1.12880910246433e-08"], "precision",
+     r"`timesteps`: 1.12880910246\d+e-08 s over t_end = 40 t_bar \(9.03 s\) is 8e\+08 steps in one run; at most "
+     r"1e\+08"),
+    # 6.8e7 steps a run at 1e-7 s: the fit's fewest runs (4 for each of 2 starts, 1 window, 2 other n) are 1.1e9
+    ("fit-timestep", None, None, ["fit", FIT_SCENARIO, "--data", FIT_DATA, "--fit", "beta,delta1,delta2,n",
+                                  "--n-range", "5:7", "--starts", "2", "--engine", "mujoco-tree", "--timestep",
+                                  "1e-7"], "fit",
+     r"this fit needs at least 1.11e\+09 integration steps .*a run over the whole record being 6.77e\+07 steps on "
+     r"`mujoco-tree`\); at most 1e\+09 are allowed for a fit as a whole \(raise --timestep"),
+]
+
+
+@pytest.mark.parametrize("params,velocity,argv,command,match", [u[1:] for u in UNBOUNDED], ids=[u[0] for u in UNBOUNDED])
+def test_hang_every_run_is_bounded_before_it_starts(tmp_path, cli, monkeypatch, params, velocity, argv, command,
+                                                    match):
+    monkeypatch.chdir(tmp_path)
+    if params is None:
+        full = argv
+    else:
+        full = ["run", _scenario(tmp_path, params, velocity), *argv]
+    before = sorted(os.listdir(tmp_path))
+    t0 = time.monotonic()
+    code, text, err = cli(full)
+    assert_one_line(code, err, command, match)
+    assert time.monotonic() - t0 < 60.0  # refused before any run (the audit's runs never ended)
+    assert sorted(os.listdir(tmp_path)) == before
+
+
+def test_hang_a_fit_is_stopped_when_its_runs_exceed_the_fits_budget(tmp_path, cli, monkeypatch):
+    # the budget of a fit as a whole, held while it runs: made small here (its fewest runs fit, its runs do not)
+    from sloshval.fit import core as fit_core
+
+    monkeypatch.setattr(fit_core, "MAX_FIT_PYTHON_STEPS", 60_000.0)
+    code, text, err = cli(["fit", FIT_SCENARIO, "--data", FIT_DATA, "--fit", "beta", "--starts", "1",
+                           "--engine", "scipy-eq14"])
+    assert_one_line(code, err, "fit", r"the fit has spent [\d.e+]+ integration steps in \d+ engine runs and is not "
+                                      r"done; at most 6e\+04 are allowed for a fit as a whole")
+
+
+def _wait_for(predicate, timeout: float, proc=None) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if proc is not None and proc.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return predicate()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals")
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP", "SIGINT"])
+def test_hang_a_python_excitation_in_an_endless_loop_ends_on_a_signal(tmp_path, sig):
+    marker = tmp_path / "looping"
+    path = tmp_path / "endless.toml"
+    path.write_text(textwrap.dedent(f"""
+        name = "endless"
+        [initial]
+        x = [1.1, 0.0]
+        v = [0.0, 0.0]
+        [excitation]
+        kind = "python"
+        target = "{os.path.join(ROOT, 'tests', 'data', 'excitation_functions.py')}:endless"
+        [run]
+        t_end = 2.0
+        dt_out = 0.1
+        engines = ["scipy-eq14"]
+    """))
+    env = {**os.environ, "ENDLESS_MARKER": str(marker)}
+    # SIGINT: a child of this test would inherit an ignored SIGINT from a background shell; the default restored
+    proc = subprocess.Popen([sys.executable, "-m", "sloshval", "run", str(path), "--allow-python"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        assert _wait_for(marker.exists, 120, proc), proc.communicate()
+        proc.send_signal(getattr(signal, sig))
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 128 + getattr(signal, sig), err
+    assert err == f"sloshval run: interrupted ({sig})\n"
+
+
 # ------------------------------------------------------------------ orphans
 def _children(pid: int) -> list[int]:
     out = []
@@ -306,6 +420,49 @@ def test_orphans_a_process_pool_sweep_killed_with_sigkill_leaves_no_worker(sweep
     for w in survivors:  # never leave them running, whatever the assertion says
         os.kill(w, signal.SIGKILL)
     assert survivors == []
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc to find the pool's workers")
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP", "SIGINT"])
+def test_orphans_validate_jobs_2_ended_by_a_signal_leaves_no_worker(sig):
+    # two cases on two workers (the engine matrix alone runs 24 s): the signal arrives while both work. Before,
+    # SIGTERM and SIGHUP killed the command and left both workers running, reparented to init
+    argv = [sys.executable, "-m", "sloshval", "validate", "--jobs", "2", "--case", "cross.engine-matrix", "--case",
+            "wall.period.n12.scipy"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    workers = []
+    try:
+        assert _wait_for(lambda: len(_children(proc.pid)) >= 2, 120, proc), "the pool never started"
+        time.sleep(0.5)  # the workers have taken their cases
+        workers = _children(proc.pid)
+        proc.send_signal(getattr(signal, sig))
+        out, err = proc.communicate(timeout=60)
+        # the command ends its workers before it exits; the parent-death signal would end them at once too
+        assert _wait_for(lambda: not any(_alive(w) for w in workers), 10)
+        survivors = [w for w in workers if _alive(w)]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for w in workers:  # never leave them running, whatever the assertions say
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+    assert survivors == []
+    assert proc.returncode == 128 + getattr(signal, sig), err
+    assert err.endswith(f"sloshval validate: interrupted ({sig})\n"), err
+
+
+def test_orphans_a_pool_left_by_an_exception_ends_its_workers_at_once():
+    from sloshval.core.processes import process_pool
+
+    with pytest.raises(KeyboardInterrupt):
+        with process_pool(2) as pool:
+            futures = [pool.submit(time.sleep, 600) for _ in range(2)]
+            assert _wait_for(lambda: all(f.running() for f in futures), 60)
+            procs = list(pool._processes.values())
+            raise KeyboardInterrupt
+    assert all(not p.is_alive() for p in procs)  # ended, not waited for (each had 600 s to sleep)
 
 
 # ------------------------------------------------------------------ messages

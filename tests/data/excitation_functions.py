@@ -48,7 +48,12 @@ def extrapolated(t):
 
 
 def endless(t):
-    """Answers zero until t_bar = 0.5, then never returns: a user's function stuck in a loop mid-run."""
+    """Answers zero until t_bar = 0.5, then never returns: a user's function stuck in a loop mid-run. With
+    ENDLESS_MARKER set, it first creates that file (a test waits for it before sending a signal)."""
+    import os
+
+    if t > 0.5 and os.environ.get("ENDLESS_MARKER"):
+        open(os.environ["ENDLESS_MARKER"], "a").close()
     while t > 0.5:
         pass
     return 0.0, 0.0

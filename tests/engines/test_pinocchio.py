@@ -275,3 +275,45 @@ def test_sloshval_run_at_a_loose_pinocchio_rtol_finishes(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert code == 0, err
     assert json.loads(out)["engines"]["pinocchio-tree"]["samples"] == 801
+
+
+def test_the_parallelogram_on_a_heavy_tank_takes_steps_of_its_motion_not_of_rounding_noise():
+    # road-tanker.toml (28 t on rods of 1 g): the proximal solution's noise (J a missed by 5e-8) made DOP853 take
+    # 1.9e6 evaluations over the first 8 t_bar (measured: 174 s; the whole run never ended). With the dense
+    # solve the same 8 t_bar take 521 (scipy's own run of the same equations: about 80 per t_bar); 3000 leaves
+    # room for a machine's rounding, three orders below the noise-driven count
+    from sloshval.engines.registry import run_engine
+    from sloshval.inputs.scenario import load_scenario
+
+    sc = load_scenario(os.path.join(HERE, "..", "..", "models", "scenarios", "road-tanker.toml"))
+    tr = run_engine("pinocchio", sc.replace(t_end=8.0))
+    assert tr.meta["nfev"] <= 3000, tr.meta["nfev"]
+    ref = run_engine("scipy", sc.replace(t_end=8.0, options=sc.options.__class__.from_mapping(
+        {**sc.options.as_dict(), "scipy_inertia": "parallelogram"})))
+    # the same rig, two codes, DOP853 at rtol 1e-11 each: the state agrees far inside the lane change's 0.06
+    assert np.max(np.abs(tr.state - ref.state)) <= 1e-6
+
+
+def test_the_dense_solve_meets_the_constraint_and_the_dynamics():
+    r = pin_engine.build_rig(PAPER.to_physical(DEFAULT_SCALE), "parallelogram")
+    s = pin_engine._System(r, None, r.physical)
+    q, v = pin_engine._set_state(r, 0.09, 0.05, 0.3, -0.2)
+    q[r.jq["rod_right"][0]] += 1e-4  # off the constraint manifold: the Baumgarte terms count
+    a = s.accel(0.0, q, v)
+    J = pin.getConstraintsJacobian(r.model, r.data, r.constraints, r.constraint_datas)
+    M = pin.crba(r.model, r.data, q)
+    assert np.array_equal(M, M.T)  # the binding returns M whole, as the solve assumes
+    f = s.tau - pin.nonLinearEffects(r.model, r.data, q, v)
+    lam = np.linalg.lstsq(J.T, M @ a - f, rcond=None)[0]
+    # rounding only (|a| ~ 1, |M| ~ 3, cond(M) 6.6e6 leaves the proximal solution 1.6e-10 off J a = gamma)
+    assert np.max(np.abs(J @ a - r.data.primal_rhs_contact)) <= 1e-13
+    assert np.max(np.abs(M @ a - f - J.T @ lam)) <= 1e-12
+
+
+def test_a_pinocchio_run_too_slow_for_its_budget_is_stopped_at_its_first_check(monkeypatch):
+    # the engine's own guard, its budget made small: stopped at the first check after _PACE_AFTER evaluations
+    monkeypatch.setattr(pin_engine, "_PACE_AFTER", 8192)
+    monkeypatch.setattr(pin_engine, "MAX_PINOCCHIO_EVALUATIONS", 100_000)
+    with pytest.raises(EngineError, match=r"^pinocchio-tree: at its pace so far \(t_bar=[\d.e-]+ of 20 after 8192 "
+                                          r"evaluations, .* more than the 1e\+05 allowed"):
+        pin_engine.simulate_pinocchio(DimensionlessParams(n=24), (1.5, 0.0), (0.0, 0.0), 20.0, rig="tree")
