@@ -8,11 +8,15 @@ the cost, instead of exhausting memory or running for days:
 - integration steps: any integrator must resolve the fastest motion of the run. Its angular
   rate (per unit t_bar) is at least the largest of: the forcing frequency, the linear
   frequencies (about max(1, nu)), and the wall's local frequency sqrt(beta (2n-1)) A^(n-1) at
-  the amplitude A the run reaches at least (the initial |x1|, or the static deflection
-  (F/beta)^(1/(2n-1)) under the largest force F the excitation can exert). At ``STEPS_PER_CYCLE``
+  the amplitude A the run reaches at least (the initial |x1|, the static deflection
+  (F/beta)^(1/(2n-1)) under the largest force F the excitation can exert, or, for a start with a
+  velocity, the amplitude where the wall alone holds the initial energy of eq. 14). For an explicit
+  adaptive integrator the damping's stiffness bounds the steps too: h c <= ``EXPLICIT_STABLE`` for
+  the largest rate c of B^-1 2D(x) at that amplitude (``damping_rate``). At ``STEPS_PER_CYCLE``
   steps per cycle (RK4 and DOP853 need more than 10 for any accuracy), the estimate is a LOWER
   bound of the step count; above ``MAX_STEPS`` the run is refused (above ``MAX_PYTHON_STEPS`` for
-  the engines that integrate in Python: a step of theirs costs 40 to 110 times one of MuJoCo's). A fixed
+  the engines that integrate in Python: a step of theirs costs 40 to 110 times one of MuJoCo's;
+  above ``MAX_PINOCCHIO_STEPS`` for Pinocchio's, costlier still). A fixed
   MuJoCo timestep gives the step count exactly: t_end sqrt(l/g) / timestep. A sweep checks each
   of its points so before any runs.
 - the wall force beta x1^(2n-1) must be a double at the initial state (|x1|^(2n-1) beta < 1e300).
@@ -22,7 +26,9 @@ Bounds of single values (the random excitation's ``count``) sit with the value's
 Counts the user gives that set the size of a computation other than one run (``check_size``, the caps
 below, each with its reason), refused before anything is computed:
 
-- ``fit --starts`` at most ``MAX_FIT_STARTS``; ``[fit] max_iter`` at most ``MAX_FIT_ITER``.
+- ``fit --starts`` at most ``MAX_FIT_STARTS``; ``[fit] max_iter`` at most ``MAX_FIT_ITER``; a fit as a
+  whole at most ``MAX_FIT_STEPS`` integration steps (``MAX_FIT_PYTHON_STEPS`` on a Python engine),
+  checked by ``sloshval.fit`` before it starts and while it runs.
 - ``bench step``: ``--nroll`` at most ``MAX_BENCH_ROLLOUTS``, and nroll x nstep x repeats x variants at
   most ``MAX_STEPS`` (the same step budget as one run).
 """

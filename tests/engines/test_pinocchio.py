@@ -290,8 +290,8 @@ def test_the_parallelogram_on_a_heavy_tank_takes_steps_of_its_motion_not_of_roun
     assert tr.meta["nfev"] <= 3000, tr.meta["nfev"]
     ref = run_engine("scipy", sc.replace(t_end=8.0, options=sc.options.__class__.from_mapping(
         {**sc.options.as_dict(), "scipy_inertia": "parallelogram"})))
-    # the same rig, two codes, DOP853 at rtol 1e-11 each: the state agrees far inside the lane change's 0.06
-    assert np.max(np.abs(tr.state - ref.state)) <= 1e-6
+    # the same rig, two codes, DOP853 at rtol 1e-11 each on one ODE (measured 3.8e-11): the tree's bound above
+    assert np.max(np.abs(tr.state - ref.state)) <= 1e-7
 
 
 def test_the_dense_solve_meets_the_constraint_and_the_dynamics():
