@@ -367,6 +367,60 @@ def test_hang_a_python_excitation_in_an_endless_loop_ends_on_a_signal(tmp_path, 
     assert err == f"sloshval run: interrupted ({sig})\n"
 
 
+def test_hang_a_recording_write_that_does_not_end_is_given_up(monkeypatch, tmp_path):
+    # rerun's writer onto a full disk never returns: the wait for it is bounded (WRITE_TIMEOUT_S, made short here)
+    # and the process is then ended at exit without rerun's shutdown (recorded here, not done: it would end pytest)
+    recording = pytest.importorskip("sloshval.viz.recording")
+    given_up = []
+    monkeypatch.setattr(recording, "WRITE_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(recording, "_exit_without_rerun", given_up.append)
+    release = threading.Event()
+    with pytest.raises(OSError, match=r"the recording was not written within 0.5 s \(is the disk full or stalled\?\)"):
+        recording._bounded(lambda: release.wait(60), tmp_path / "r.rrd")
+    release.set()
+    assert len(given_up) == 1 and isinstance(given_up[0], OSError)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 200 KiB tmpfs (root only): a recording of a 40 t_bar run does not fit."""
+    folder = tmp_path / "full"
+    folder.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(folder)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode(errors='replace').strip()}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="POSIX signals, a tmpfs")
+def test_hang_a_recording_onto_a_full_disk_ends_on_sigterm(tmp_path, full_disk):
+    # the audit: `--rrd` onto a full disk never exited and ignored SIGTERM (rerun's writer blocks in native code)
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\n[initial]\nx = [1.1, 0.0]\nv = [0.0, 0.0]\n[run]\nt_end = 40.0\ndt_out = 0.01\n'
+                    'engines = ["scipy-eq14"]\n')
+    proc = subprocess.Popen([sys.executable, "-m", "sloshval", "run", str(path), "--rrd", str(full_disk / "r.rrd")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # the temporary recording has filled the disk: the writer is stuck
+        assert _wait_for(lambda: any(os.stat(full_disk / n).st_size >= 200 * 1024 for n in os.listdir(full_disk)),
+                         120, proc), proc.communicate()
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143, err
+    assert err.splitlines()[-1] == "sloshval run: interrupted (SIGTERM)", err
+    assert os.listdir(full_disk) == []  # the temporary recording is gone
+
+
 # ------------------------------------------------------------------ orphans
 def _children(pid: int) -> list[int]:
     out = []
