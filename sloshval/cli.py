@@ -26,9 +26,11 @@ import pkgutil
 import re
 import signal
 import sys
+import threading
 import warnings
 
 from sloshval import __version__, commands
+from sloshval.core.atomic import Interrupted
 from sloshval.core.errors import SloshvalError
 
 ORDER = ("validate", "run", "modes", "nnm", "forced", "excitations", "view", "bench")
@@ -226,30 +228,59 @@ def main(argv=None) -> int:
         return _common().report_error(args.command, _common().CommandError(
             "stdout is closed (>&-): the result would be lost; send it to a file or to /dev/null"), False)
     common = _common()
-    with _stdout_for_json() if json_errors else contextlib.nullcontext():
-        try:
-            _check_environment()
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                code = int(args.func(args) or 0)
-            _print_warnings(args.command, caught)
-            return code
-        except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as a Unix filter does
-            _quiet_stdout()
-            return 141
-        except common.StdoutError as exc:
-            code = common.report_error(args.command, exc, json_errors)
-            _quiet_stdout()
-            return code
-        except (ValueError, OSError, ArithmeticError, MemoryError, common.CommandError) as exc:
-            return common.report_error(args.command, exc, json_errors)
-        except KeyboardInterrupt as exc:
-            signum = getattr(exc, "signum", signal.SIGINT)
-            text = f"interrupted ({signal.Signals(signum).name})"
-            if json_errors:
-                return common.report_error(args.command, common.CommandError(text), True, status=128 + int(signum))
-            common.say(f"sloshval {args.command}: {text}")
-            return 128 + int(signum)
+    previous = _stop_on_signals()
+    try:
+        with _stdout_for_json() if json_errors else contextlib.nullcontext():
+            try:
+                _check_environment()
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    code = int(args.func(args) or 0)
+                _print_warnings(args.command, caught)
+                return code
+            except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as a Unix filter does
+                _quiet_stdout()
+                return 141
+            except common.StdoutError as exc:
+                code = common.report_error(args.command, exc, json_errors)
+                _quiet_stdout()
+                return code
+            except (ValueError, OSError, ArithmeticError, MemoryError, common.CommandError) as exc:
+                return common.report_error(args.command, exc, json_errors)
+            except KeyboardInterrupt as exc:
+                signum = getattr(exc, "signum", signal.SIGINT)
+                text = f"interrupted ({signal.Signals(signum).name})"
+                if json_errors:
+                    return common.report_error(args.command, common.CommandError(text), True, status=128 + int(signum))
+                common.say(f"sloshval {args.command}: {text}")
+                return 128 + int(signum)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+#: the signals that end a command as Ctrl-C does (SIGINT keeps Python's own KeyboardInterrupt)
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+def _stop_on_signals() -> dict:
+    """While a command runs, SIGTERM and SIGHUP raise ``Interrupted`` (a KeyboardInterrupt with the signal's
+    number) in the main thread, as SIGINT raises KeyboardInterrupt: a user's Python excitation in an endless
+    loop ends, the process pools end their workers (``sloshval.core.processes``), temporary files are removed,
+    and the command exits 128 + the signal's number with one line. Returns the handlers it replaced (none
+    off the main thread, where Python allows no handler)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame):
+        raise Interrupted(signum)
+
+    previous = {}
+    for sig in STOP_SIGNALS:
+        if signal.getsignal(sig) is signal.SIG_IGN:  # nohup: the user asked for this signal to be ignored
+            continue
+        previous[sig] = signal.signal(sig, handler)
+    return previous
 
 
 if __name__ == "__main__":

@@ -24,11 +24,17 @@ enter as generalized forces:
 Dynamics: ``pinocchio.aba`` for the tree rig; for the parallelogram ``pinocchio.constraintDynamics``
 with the connect (converted by ``pinocchio.convertToRigidConstraintModel``) as a holonomic
 constraint held at the acceleration level, with Baumgarte stabilisation against drift
-(``BAUMGARTE``). Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's
-units), at ``pinocchio_rtol`` / ``pinocchio_atol``; a trial stage whose wall force leaves the
-floating-point range answers NaN and DOP853 rejects the step (as for the scipy engine), so a loose
-rtol runs and a divergence ends as an EngineError. No equation of motion of the project enters:
-this module knows the MJCF file, the wall law and the excitation only.
+(``BAUMGARTE``); its constraint Jacobian and right-hand side, with Pinocchio's mass matrix and
+bias forces, are then solved as one dense system (``_System.refine``: the rods' tiny inertias make
+the proximal solution noisy enough to stall DOP853 on a heavy tank).
+
+Integration: scipy's DOP853 in t_bar on the joint state scaled by theta0 (the paper's units), at
+``pinocchio_rtol`` / ``pinocchio_atol``; a trial stage whose wall force leaves the floating-point
+range answers NaN and DOP853 rejects the step (as for the scipy engine), so a loose rtol runs and a
+divergence ends as an EngineError. A run that its evaluations so far project beyond
+``MAX_PINOCCHIO_EVALUATIONS`` (about an hour) is stopped with an EngineError, as the scipy engine's
+are (the cost estimate before the run refuses most such runs; this catches the rest). No equation of
+motion of the project enters: this module knows the MJCF file, the wall law and the excitation only.
 """
 
 from __future__ import annotations
@@ -61,7 +67,7 @@ from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.model.wall import WallLaw
 
 __all__ = ["simulate_pinocchio", "rig_mjcf", "PinocchioRig", "build_rig", "SOURCES", "BAUMGARTE",
-           "DEFAULT_RTOL", "DEFAULT_ATOL", "PROXIMAL"]
+           "DEFAULT_RTOL", "DEFAULT_ATOL", "PROXIMAL", "MAX_PINOCCHIO_EVALUATIONS"]
 
 SOURCES = {"parallelogram": "pinocchio", "tree": "pinocchio-tree"}
 DEFAULT_RTOL = 1e-11
@@ -71,6 +77,13 @@ DEFAULT_ATOL = 1e-12
 #: ten times faster than the pendulum, slow enough for DOP853 to take in its stride). Measured
 #: drift: see docs/design.md ("The Pinocchio engines").
 BAUMGARTE = {"omega_over_w": 10.0, "zeta": 1.0}
+#: the right-hand-side evaluations one run may spend: 3e7 are about an hour (measured 122 us an evaluation of
+#: the parallelogram, 50 to 90 us of the tree, on the loaded 2-core machine). A run that would need more,
+#: projected from the evaluations it spent on the t_bar it has covered (checked every 4096 evaluations once it
+#: has spent _PACE_AFTER), is stopped with an error; so is one that spends them all. Counted in evaluations,
+#: not seconds: where it stops does not depend on the machine or its load.
+MAX_PINOCCHIO_EVALUATIONS = 30_000_000
+_PACE_AFTER = 1 << 16
 #: proximal settings of constraintDynamics: the point anchor holds 3 rows on a planar rig, one of
 #: them (along the hinge axes, y) identically zero, so the Delassus matrix is singular: the
 #: proximal iterations with a small mu solve it to the absolute accuracy below.
@@ -298,6 +311,8 @@ class _System:
         self.tau = np.zeros(self.nv)
         self.nan = np.full(self.nq + self.nv, np.nan)
         self.calls = 0
+        self.t_end = math.inf  #: the run's span (t_bar), for the evaluation budget
+        self.start = time.perf_counter()
         self.overflows = 0  #: trial states whose wall force is beyond the floating-point range
         self.last = None  #: (t_bar, y) of the last state the dynamics saw
 
@@ -318,8 +333,45 @@ class _System:
             g = g + np.array([fx, 0.0, fy])
         r.model.gravity.linear = g
         if r.constraints:
-            return pin.constraintDynamics(r.model, r.data, q, v, tau, r.constraints, r.constraint_datas, self.prox)
+            a = pin.constraintDynamics(r.model, r.data, q, v, tau, r.constraints, r.constraint_datas, self.prox)
+            return self.refine(q, v, a)
         return pin.aba(r.model, r.data, q, v, tau)
+
+    def refine(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The constrained acceleration solved densely from ``constraintDynamics``' own terms; ``a``, its
+        proximal solution, where that system is singular.
+
+        The rig's rods carry 1 g and 5e-7 kg m^2 whatever the tank weighs, so the mass matrix M is
+        ill-conditioned (condition 6.6e6 on the paper's set, 1.4e11 for ``road-tanker.toml``'s 28 t), and
+        the proximal solve's sparse factorisation leaves the loop's free rod an acceleration error of
+        about cond(M) eps: the constraint J a = gamma is missed by 1.6e-10 (paper) to 5e-8 (road tanker),
+        a noise of 3e-10 to 6e-9 in the right-hand side (2e-6 of it for the road tanker) that DOP853's
+        error control at atol 1e-12 can only answer with steps of 1e-4 t_bar and below (measured 2.4e5
+        evaluations per t_bar of the road tanker's lane change, against 65 with this solve). The
+        constrained problem itself is well conditioned. With J the constraint's Jacobian (its rows that
+        are not identically zero: a planar rig's anchor row along the hinge axes is), gamma its
+        right-hand side (``primal_rhs_contact``: the drift and Baumgarte terms), f = tau - nle(q, v)
+        (gravity and the excitation field included) and lambda the constraint force,
+
+            [M  -J^T] [a     ]   [f    ]
+            [J    0 ] [lambda] = [gamma]
+
+        solved by LU with partial pivoting (numpy) has a noise of 2e-14 (road tanker) and 6e-15
+        (paper), and differs from ``a`` by ``a``'s noise alone (2.8e-10 on the paper's set off the
+        constraint manifold, where gamma is 0.46)."""
+        r = self.r
+        J = pin.getConstraintsJacobian(r.model, r.data, r.constraints, r.constraint_datas)
+        rows = J.any(axis=1)
+        J = J[rows]
+        n = self.nv
+        K = np.zeros((n + J.shape[0],) * 2)
+        K[:n, :n] = pin.crba(r.model, r.data, q)  # the binding returns M whole (both triangles)
+        K[:n, n:], K[n:, :n] = -J.T, J
+        b = np.concatenate([self.tau - pin.nonLinearEffects(r.model, r.data, q, v), r.data.primal_rhs_contact[rows]])
+        try:
+            return np.linalg.solve(K, b)[:n]
+        except np.linalg.LinAlgError:  # J has lost rank (a singular configuration): the proximal solution
+            return a
 
     def rhs(self, tb: float, y: np.ndarray) -> np.ndarray:
         """The derivative, or NaN at a trial state the dynamics cannot evaluate: a state no longer
@@ -332,6 +384,8 @@ class _System:
         if s - s != 0.0:  # inf or nan somewhere in y
             return self.nan
         self.calls += 1
+        if not self.calls & 4095:
+            self._pace(tb)
         self.last = (tb, y)
         th0, w, nq = self.th0, self.w, self.nq
         q = y[:nq] * th0
@@ -342,6 +396,20 @@ class _System:
             self.overflows += 1
             return self.nan
         return np.concatenate([v / (th0 * w), a / (th0 * w * w)])
+
+    def _pace(self, tb: float) -> None:
+        """Stop a run that, at its pace so far, would spend more than MAX_PINOCCHIO_EVALUATIONS."""
+        if self.calls < _PACE_AFTER:
+            return
+        projected = self.calls * self.t_end / float(tb) if tb > 0.0 else math.inf
+        if projected > MAX_PINOCCHIO_EVALUATIONS or self.calls >= MAX_PINOCCHIO_EVALUATIONS:
+            elapsed = time.perf_counter() - self.start
+            raise EngineError(f"{SOURCES[self.r.rig]}: at its pace so far (t_bar={float(tb):.4g} of {self.t_end:g} "
+                              f"after {self.calls} evaluations, {elapsed:.0f} s) the run would need about "
+                              f"{projected:.2g} evaluations of the dynamics, more than the "
+                              f"{MAX_PINOCCHIO_EVALUATIONS:.3g} allowed (about an hour): the wall or the damping is "
+                              f"too stiff for this amplitude (lower n, the damping or the initial state, shorten "
+                              f"t_end, or loosen pinocchio_rtol)")
 
     def describe(self) -> str:
         """The last state the dynamics saw, in the paper's coordinates, for an error message."""
@@ -395,11 +463,14 @@ def simulate_pinocchio(params, x0, v0, t_end: float, dt_out: float = 0.05, excit
     if not np.all(np.isfinite(system.rhs(0.0, y0))):  # DOP853 would take a NaN first step size and never end
         raise EngineError(f"{source}: the dynamics cannot be evaluated at the initial state (the wall force "
                           f"leaves the range of floating-point numbers): start nearer the wall")
-    start = time.perf_counter()
+    start = system.start = time.perf_counter()
+    system.t_end = float(max(grid[-1], t_end))
     try:
         with np.errstate(over="ignore", invalid="ignore"):
-            sol = solve_ivp(system.rhs, (0.0, float(max(grid[-1], t_end))), y0, method="DOP853", t_eval=grid,
+            sol = solve_ivp(system.rhs, (0.0, system.t_end), y0, method="DOP853", t_eval=grid,
                             rtol=rtol, atol=atol)
+    except EngineError:
+        raise
     except (RuntimeError, ValueError) as exc:
         raise EngineError(f"{source}: Pinocchio's dynamics failed: {exc}") from exc
     wall = time.perf_counter() - start

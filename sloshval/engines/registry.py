@@ -41,7 +41,7 @@ from sloshval.core.errors import EngineUnavailable, InputError
 from sloshval.core.options import ENGINE_NAMES, RunOptions, check_engine_name
 from sloshval.inputs.excitation.kinds import as_excitation
 from sloshval.inputs.excitation.spec import parse_excitation
-from sloshval.inputs.limits import MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
+from sloshval.inputs.limits import MAX_PINOCCHIO_STEPS, MAX_PYTHON_STEPS, MAX_STEPS, check_run_cost, check_samples
 from sloshval.inputs.orbit import OrbitSpec
 from sloshval.inputs.scenario import Scenario
 from sloshval.inputs.shake_table import check_table_state, refuse_engine, table_motion
@@ -55,7 +55,7 @@ from sloshval.model.params import (
 from sloshval.model.trajectory import Trajectory
 
 __all__ = ["ENGINE_NAMES", "ENGINES", "Engine", "simulate", "initial_state", "run_engine", "run_engines", "check_cost",
-           "PYTHON_ENGINES", "plan_run"]
+           "PYTHON_ENGINES", "plan_run", "EXPLICIT_METHODS"]
 
 
 def _import(module: str, engine: str):
@@ -151,20 +151,30 @@ def _shallow_water(call: _Call) -> Trajectory:
 
 
 #: the engines that integrate in Python (solve_ivp's DOP853 or Radau calling a Python right-hand side): their
-#: step budget is ``MAX_PYTHON_STEPS``
+#: step budget is ``MAX_PYTHON_STEPS`` (the Pinocchio engines': ``MAX_PINOCCHIO_STEPS``, their steps cost more)
 PYTHON_ENGINES = ("scipy", "scipy-eq14", "pinocchio", "pinocchio-tree")
 
 
+#: the solve_ivp methods that are explicit: the damping's stiffness bounds their steps (Radau, BDF, LSODA's
+#: stiff mode are not bounded so)
+EXPLICIT_METHODS = ("DOP853", "RK45", "RK23")
+
+
 def check_cost(engine: str, dim: DimensionlessParams, physical: PhysicalParams, x0, t_end: float, excitation=None,
-               mujoco_timestep: float | None = None) -> float | None:
+               mujoco_timestep: float | None = None, v0=None, scipy_method: str = "DOP853") -> float | None:
     """Refuse a run of ``engine`` whose integration cannot finish (``check_run_cost`` with the engine's step
-    budget; ``excitation`` bound or None); returns the estimated steps (None for the series, which is
-    evaluated, not integrated)."""
-    if engine in ("sttt", "shallow-water"):  # the series is evaluated; the liquid engine checks its own budget
+    budget, the initial velocity ``v0`` and, for an explicit adaptive integrator (Pinocchio's DOP853, scipy's
+    ``scipy_method``), the damping's stiffness; ``excitation`` bound or None); returns the estimated steps
+    (None for the series, which is evaluated, not integrated, and for the liquid engine, which checks its own
+    budget from its wave speed)."""
+    if engine in ("sttt", "shallow-water"):
         return None
+    explicit = engine.startswith("pinocchio") or (engine in PYTHON_ENGINES and scipy_method in EXPLICIT_METHODS)
     return check_run_cost(dim, x0, t_end, excitation, time_scale=physical.time_scale,
                           timestep=mujoco_timestep if engine.startswith("mujoco") else None,
-                          max_steps=MAX_PYTHON_STEPS if engine in PYTHON_ENGINES else MAX_STEPS)
+                          max_steps=MAX_PINOCCHIO_STEPS.get(engine, MAX_PYTHON_STEPS if engine in PYTHON_ENGINES
+                                                            else MAX_STEPS), v0=v0,
+                          explicit=explicit)
 
 
 @dataclass(frozen=True)
@@ -258,7 +268,7 @@ def simulate(params, x0, v0, t_end: float, *, engine: str = "scipy", excitation=
         check_table_state(x0, v0)
         table = table_motion(bound, physical)
     check_cost(engine, dim, physical, x0, t_end, bound if table is None else table.acceleration_field(),
-               opts.mujoco_timestep)
+               opts.mujoco_timestep, v0=v0, scipy_method=opts.scipy_method)
     call = _Call(dim=dim, physical=physical, given=params, x0=x0, v0=v0, t_end=t_end, dt_out=dt_out,
                  excitation=bound, scale=scale, orbit=orbit, options=opts, tank=tank, liquid=liquid, table=table)
     start = time.perf_counter()

@@ -128,6 +128,13 @@ def _make_out(out, state):
         (out / "sweep.json").write_text("null")
 
 
+def _chain_data(path):
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+
+
 def _sweep_example(tmp_path, capsys, varies, state, direction):
     folder = tmp_path / f"ex{time.perf_counter_ns()}"
     folder.mkdir()
@@ -147,8 +154,9 @@ def _sweep_example(tmp_path, capsys, varies, state, direction):
         s = json.loads(text)
         files = set(os.listdir(out))
         assert {"points.parquet", "sweep.json", "sweep.png"} <= files and LOCK_NAME not in files
+        # a user's unreadable chain file of the same name stays where it was (nothing of the user's is deleted)
         assert len([f for f in files if f.startswith("chain-") and f.endswith(".json")
-                    and json.loads((out / f).read_text()) not in ([], None, "")]) >= s["chains"]
+                    and _chain_data(out / f) not in ([], None, "")]) >= s["chains"]
         assert len(s["points"]) == s["point_count"] and all(math.isfinite(p["x1_max"]) or p["diverged"]
                                                             for p in s["points"])
         assert not [f for f in files if ".tmp" in f]
