@@ -15,8 +15,10 @@ from sloshval.commands._common import (
 from sloshval.core.errors import EngineError, EngineUnavailable
 from sloshval.fitting import fit
 from sloshval.fitting.data import SIGNALS
+from sloshval.fitting.liquid import LIQUID_SIGNALS
 from sloshval.fitting.report import format_table, write_report
 from sloshval.fitting.spec import DIMENSIONLESS_NAMES, FIT_ENGINES, INITIAL_NAMES, PHYSICAL_NAMES
+from sloshval.fitting.verdict import structure_lines
 
 
 def register(subparsers) -> None:
@@ -30,7 +32,10 @@ def register(subparsers) -> None:
                     "profiles the wall exponent over --n-range and picks it by BIC.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML); an optional [fit] table gives defaults")
-    p.add_argument("--data", metavar="FILE", required=True, help="the record (CSV)")
+    p.add_argument("--data", metavar="FILE", required=True, help="the record (CSV), or the liquid engine's SI record "
+                   "(shallow-water.liquid.csv of `sloshval run --out`) of a scenario with a [tank]")
+    p.add_argument("--signals", metavar="NAMES", default=None, help="the signals a liquid engine's record gives the "
+                   f"fit: {', '.join(LIQUID_SIGNALS)} (default: the [fit] table's signals, else x_tank)")
     p.add_argument("--fit", metavar="NAMES", help="comma-separated parameters to fit: dimensionless "
                    f"{', '.join(DIMENSIONLESS_NAMES)}, or physical {', '.join(PHYSICAL_NAMES)}; n (profiled); "
                    f"initial state {', '.join(INITIAL_NAMES)} (default: the scenario's [fit] fit)")
@@ -65,7 +70,9 @@ def handle(args) -> int:
         result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
                      n_range=args.n_range, fit_initial=args.fit_initial, progress=progress,
-                     allow_python=args.allow_python, run_options=run_option_changes(args) or None)
+                     allow_python=args.allow_python, run_options=run_option_changes(args) or None,
+                     signals=[s.strip() for s in args.signals.split(",") if s.strip()] if args.signals is not None
+                     else None)
     except EngineUnavailable as exc:
         raise CommandError(f"--engine {args.engine}: {exc}") from None
     except EngineError as exc:
@@ -89,6 +96,7 @@ def handle(args) -> int:
     lines.append("")
     lines.append("residual RMS / noise estimate: " + ", ".join(
         f"{s} {v:.3g}/{result.noise[s]:.3g}" for s, v in result.residual_rms.items()))
+    lines += structure_lines(d["residual_structure"])
     if args.report:
         lines.append(f"report: {args.report}/fit.md")
     emit(args, d, "\n".join(lines))

@@ -47,6 +47,7 @@ from sloshval.core.options import RunOptions
 from sloshval.engines.registry import simulate
 from sloshval.fitting.accuracy import engine_accuracy
 from sloshval.fitting.data import UNITS, Record, noise_level, read_record
+from sloshval.fitting.liquid import is_liquid_record, read_liquid_record
 from sloshval.fitting.model import Model, Residuals
 from sloshval.fitting.space import Space, make_space
 from sloshval.fitting.spec import (
@@ -58,10 +59,19 @@ from sloshval.fitting.spec import (
     parse_bounds,
     parse_n_range,
 )
-from sloshval.fitting.verdict import WEAK_FRACTION, at_bound, bic, goodness_of_fit, identifiability, statistics
+from sloshval.fitting.verdict import (
+    WEAK_FRACTION,
+    at_bound,
+    bic,
+    goodness_of_fit,
+    identifiability,
+    residual_structure,
+    statistics,
+)
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
+from sloshval.tank.geometry import TANK_DEFINED_PARAMS
 
 __all__ = ["fit", "FitResult"]
 
@@ -170,7 +180,7 @@ class _Setup:
 def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None = None, bounds=None,
         starts: int | None = None, seed: int | None = None, n_range=None, fit_initial: bool | None = None,
         rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None,
-        allow_python: bool = False, run_options: dict | None = None) -> FitResult:
+        allow_python: bool = False, run_options: dict | None = None, signals=None) -> FitResult:
     """Fit the model's parameters ``fit`` (names) to the record ``data``.
 
     scenario: a Scenario, or a path to a scenario file (its optional [fit] table gives defaults);
@@ -180,11 +190,12 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
     state (x1_0, x2_0, v1_0, v2_0, paper coordinates); rtol: the scipy engines' tolerance;
     progress: a callable taking one line of text; allow_python: let a scenario file's `python`
     excitation import its target; run_options: [run] options replacing the scenario's (``--integrator``,
-    ``--timestep``). See the module docstring for the method.
+    ``--timestep``); signals: the signals taken from a liquid engine's SI record (``sloshval.fitting.liquid``;
+    default the tank's motion, x_tank). See the module docstring for the method.
     """
     t_start = time.perf_counter()
     setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter,
-                     allow_python, run_options)
+                     allow_python, run_options, signals)
     scenario, record, space = setup.scenario, setup.record, setup.space
     tbar, period = _record_times(scenario, record, setup.where)
     noise = {s: noise_level(record.t, y) for s, y in record.signals.items()}
@@ -206,7 +217,7 @@ def fit(scenario, data, fit=(), *, engine: str | None = None, units: str | None 
 
 
 def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol,
-             max_iter, allow_python=False, run_options=None) -> _Setup:
+             max_iter, allow_python=False, run_options=None, signals=None) -> _Setup:
     """The arguments of ``fit`` checked, with the [fit] table's defaults where an argument is None."""
     spec = FitSpec()
     if isinstance(scenario, (str, os.PathLike)):
@@ -220,10 +231,21 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
     if engine not in FIT_ENGINES:
         raise InputError(f"--engine {engine!r} cannot fit a record (engines that can: {', '.join(FIT_ENGINES)}; "
                          f"the STTT series describes periodic orbits only, not an arbitrary record)")
-    units = units if units is not None else spec.units
-    if units not in UNITS:
-        raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
-    record = data if isinstance(data, Record) else read_record(data, units=units)
+    if not isinstance(data, Record) and is_liquid_record(data):
+        # the liquid engine's SI record: physical by construction, converted through the scenario's [tank]
+        if units is not None and units != "physical":
+            raise InputError(f"--units {units!r}: {os.fspath(data)} is a liquid engine's record, in SI units; give "
+                             f"--units physical or leave it out")
+        units = "physical"
+        record = read_liquid_record(data, scenario, signals if signals is not None else spec.signals)
+    else:
+        if signals is not None:
+            raise InputError(f"--signals {','.join(signals)!r}: it chooses the signals of a liquid engine's record; "
+                             f"the record's own columns are its signals")
+        units = units if units is not None else spec.units
+        if units not in UNITS:
+            raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+        record = data if isinstance(data, Record) else read_record(data, units=units)
     where = record.path or "record"
     given = check_fit_values(**{k: v for k, v in (("starts", starts), ("seed", seed), ("rtol", rtol),
                                                    ("max_iter", max_iter)) if v is not None})
@@ -231,6 +253,7 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
     rtol, max_iter = given.get("rtol", spec.rtol), given.get("max_iter", spec.max_iter)
     fit_initial = bool(fit_initial if fit_initial is not None else spec.fit_initial)
     names, profile_n = check_names(fit if fit else spec.fit, fit_initial)
+    _check_tank_names(scenario, names)
     n_range_given = n_range is not None
     if n_range_given:
         n_range = parse_n_range(n_range, "--n-range")
@@ -250,6 +273,19 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
         raise InputError(f"{scenario.path or scenario.name}: a fit needs [initial] x and v (the state at t = 0)")
     return _Setup(scenario=scenario, record=record, where=where, engine=engine, names=names, profile_n=profile_n,
                   n0=n0, n_values=n_values, space=space, starts=starts, seed=seed, rtol=rtol, max_iter=max_iter)
+
+
+def _check_tank_names(scenario: Scenario, names) -> None:
+    """With a [tank], lam and nu are the tank's pendulum length (the record's time t_bar = t sqrt(g/l) and an SI
+    excitation's conversion use it): a fit that moved them would rescale the record under itself. theta0 and mu
+    (the sloshing mass m, with the liquid's total mass kept) may be fitted: they leave the time scale alone."""
+    if getattr(scenario, "tank", None) is None:
+        return
+    for name in names:
+        if name in ("lam", "nu"):
+            raise InputError(f"--fit {name}: with a [tank] {TANK_DEFINED_PARAMS[name]}, and l sets the record's "
+                             f"time t_bar = t sqrt(g/l); fit theta0, beta (b), delta1 (d), mu (m) and n, or change "
+                             f"the tank's l through its geometry")
 
 
 def _record_times(scenario: Scenario, record: Record, where: str) -> tuple[np.ndarray, float]:
@@ -394,6 +430,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     accuracy = engine_accuracy(model, residuals, x_hat, r, Jz, scale, stats["stderr"], names, n, m)
     x1max = float(np.max(np.abs(trajectory.x1)))
     gof = goodness_of_fit(residual_rms, noise)
+    structure = residual_structure(record, fitted, noise, trajectory.resample(tbar).x[:, 0])
     bounded = at_bound(names, x_hat, space.lo, space.hi)
     verdicts, reasons, combos = identifiability(names, x_hat, stats, x1max, space.family, profile_n, profile, n, params,
                                                 gof=gof, bounded=bounded)
@@ -411,7 +448,8 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
                             "(mujoco.sysid.calculate_intervals), r the residuals weighted by the noise estimates",
         "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
         "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
-        "accuracy": accuracy,
+        "accuracy": accuracy, "residual_structure": structure,
+        **({"record": dict(record.meta)} if record.meta else {}),
     }
     if profile_n:
         stats["estimates"]["n"] = n

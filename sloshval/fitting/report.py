@@ -143,6 +143,23 @@ def markdown(result, figures: dict) -> str:
     out += ["", "## Residuals", "", "| signal | residual RMS | noise estimate |", "|---|---|---|"]
     for s, v in result.residual_rms.items():
         out.append(f"| {s} | {v:.4g} | {result.noise[s]:.4g} |")
+    if d.get("residual_structure"):
+        from sloshval.fitting.verdict import PHASE_BINS  # noqa: PLC0415
+
+        out += ["", "## Where the model misses", "",
+                "chi2 (mean squared weighted residual) by phase of the cycle (the fitted signal's analytic phase, "
+                "0 at its positive maximum) and by the model's |x1| (the walls at 1).", "",
+                "| signal | " + " | ".join(f"{int(b * 360 / PHASE_BINS)}°" for b in range(PHASE_BINS)) + " |",
+                "|---|" + "---|" * PHASE_BINS]
+        for s, st in d["residual_structure"].items():
+            out.append(f"| {s} | " + " | ".join("-" if b["chi2"] is None else f"{b['chi2']:.3g}"
+                                                 for b in st["phase"]) + " |")
+        out += ["", "| signal | |x1| bin | samples | chi2 |", "|---|---|---|---|"]
+        for s, st in d["residual_structure"].items():
+            for b in st["abs_x1"]:
+                if b["samples"]:
+                    out.append(f"| {s} | [{b['abs_x1'][0]:g}, {b['abs_x1'][1]:g}) | {b['samples']} | "
+                               + ("-" if b["chi2"] is None else f"{b['chi2']:.3g}") + " |")
     out += ["", "## Singular values of the scaled Jacobian", "",
             ", ".join(f"{v:.4g}" for v in result.singular_values), ""]
     if len(result.n_profile) > 1:

@@ -42,6 +42,11 @@ class Space:
             x0, v0 = x0 * ratio, v0 * ratio
         else:
             params = sc.params.replace(n=n, **model_vals)
+            if sc.tank is not None:
+                # a tank's record starts from physical angles (the liquid engine read [initial] through the
+                # tank's theta0): they stay while theta0 moves
+                ratio = sc.params.theta0 / params.theta0
+                x0, v0 = x0 * ratio, v0 * ratio
         return params, tuple(x0), tuple(v0)
 
 

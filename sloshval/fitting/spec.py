@@ -22,7 +22,8 @@ DIMENSIONLESS_NAMES = ("beta", "delta1", "delta2", "theta0", "nu", "lam", "mu")
 PHYSICAL_NAMES = ("b", "c", "d", "k", "theta0")
 INITIAL_NAMES = ("x1_0", "x2_0", "v1_0", "v2_0")
 FIT_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "mujoco")
-_FIT_KEYS = ("fit", "bounds", "starts", "seed", "n_range", "units", "engine", "rtol", "max_iter", "fit_initial")
+_FIT_KEYS = ("fit", "bounds", "starts", "seed", "n_range", "units", "engine", "rtol", "max_iter", "fit_initial",
+             "signals")
 
 
 #: the tightest rtol a fit may ask: scipy's solve_ivp raises any rtol below 100 machine epsilons (2.2e-14) to
@@ -67,6 +68,7 @@ class FitSpec:
     rtol: float = 1e-8
     max_iter: int = 40
     fit_initial: bool = False
+    signals: tuple = ("x_tank",)  #: the signals taken from a liquid engine's record (sloshval.fitting.liquid)
 
 
 def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, FitSpec]:
@@ -89,6 +91,9 @@ def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, Fi
         if isinstance(names, str):
             names = [s.strip() for s in names.split(",") if s.strip()]
         kw["fit"] = tuple(names)
+    if "signals" in kw:
+        sig = kw["signals"]
+        kw["signals"] = tuple(s.strip() for s in sig.split(",") if s.strip()) if isinstance(sig, str) else tuple(sig)
     if "bounds" in kw:
         b = kw["bounds"]
         if not isinstance(b, dict):

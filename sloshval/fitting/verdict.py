@@ -38,7 +38,8 @@ import math
 import numpy as np
 
 __all__ = ["statistics", "identifiability", "bic", "goodness_of_fit", "at_bound", "VERDICTS", "WEAK_FRACTION",
-           "BIC_STRONG", "BIC_WEAK", "NULL_RATIO", "NULL_SHARE", "CHI2_MAX", "BOUND_TOL"]
+           "BIC_STRONG", "BIC_WEAK", "NULL_RATIO", "NULL_SHARE", "CHI2_MAX", "BOUND_TOL",
+           "residual_structure", "structure_lines", "PHASE_BINS", "X1_EDGES"]
 
 VERDICTS = ("identified", "weakly identified", "not identifiable")
 #: a 95 % half-width above this fraction of the estimate makes a parameter `weakly identified`
@@ -250,3 +251,64 @@ def _n_verdict(profile, n, walls_missed, wall_note) -> tuple[str, str]:
     if walls_missed:
         why += "; " + wall_note
     return verdict, why
+
+
+#: phase bins of the cycle (30 degrees each) and |x1| bins of the residual's structure
+PHASE_BINS = 12
+X1_EDGES = (0.0, 0.5, 0.8, 0.95, 1.05, math.inf)
+
+
+def residual_structure(record, fitted: dict, noise: dict, x1) -> dict:
+    """Where the model misses, not an average: per signal, the mean squared weighted residual
+    chi2 = mean(((model - data)/sigma)^2) in bins
+
+    * of the phase of the cycle: the phase of the fitted signal's analytic signal (its Hilbert transform about
+      its mean; 0 at a positive maximum, pi/2 falling through the mean, so a bore striking at the turn of
+      the motion shows near 0 and pi), ``PHASE_BINS`` bins;
+    * of the fitted model's |x1| at the record's times (``X1_EDGES``): near and past the walls (|x1| >= 0.95)
+      against the free flight between them.
+
+    Each bin has its sample count; a bin with fewer than 3 samples gives no chi2 (None). ``worst`` names the
+    bin of each kind with the largest chi2 and its ratio to the signal's chi2 over the whole record."""
+    from scipy.signal import hilbert  # noqa: PLC0415  (defers scipy)
+
+    x1 = np.abs(np.asarray(x1, float))
+    out = {}
+    for s in record.names:
+        w = (np.asarray(fitted[s], float) - record.signals[s]) / noise[s]
+        total = float(np.mean(w * w))
+        y = np.asarray(fitted[s], float)
+        phase = np.mod(np.angle(hilbert(y - np.mean(y))), 2 * math.pi)
+        k = np.minimum((phase / (2 * math.pi) * PHASE_BINS).astype(int), PHASE_BINS - 1)
+        phase_bins = []
+        for b in range(PHASE_BINS):
+            sel = k == b
+            phase_bins.append({"deg": [b * 360 / PHASE_BINS, (b + 1) * 360 / PHASE_BINS], "samples": int(sel.sum()),
+                               "chi2": float(np.mean(w[sel] ** 2)) if sel.sum() >= 3 else None})
+        x1_bins = []
+        for lo, hi in zip(X1_EDGES[:-1], X1_EDGES[1:]):
+            sel = (x1 >= lo) & (x1 < hi)
+            x1_bins.append({"abs_x1": [lo, hi], "samples": int(sel.sum()),
+                            "chi2": float(np.mean(w[sel] ** 2)) if sel.sum() >= 3 else None})
+        worst = {}
+        for kind, bins in (("phase", phase_bins), ("abs_x1", x1_bins)):
+            good = [b for b in bins if b["chi2"] is not None]
+            if good:
+                top = max(good, key=lambda b: b["chi2"])
+                worst[kind] = {"bin": top["deg" if kind == "phase" else "abs_x1"], "chi2": top["chi2"],
+                               "over_total": top["chi2"] / total if total > 0 else None}
+        out[s] = {"chi2": total, "phase": phase_bins, "abs_x1": x1_bins, "worst": worst}
+    return out
+
+
+def structure_lines(structure: dict) -> list[str]:
+    """The residual's structure (``residual_structure``) as text lines: chi2 by phase and by |x1|."""
+    lines = []
+    for s, d in structure.items():
+        ph = " ".join("-" if b["chi2"] is None else f"{b['chi2']:.3g}" for b in d["phase"])
+        lines.append(f"{s}: chi2 by phase of the cycle (30-degree bins from the positive maximum): {ph}")
+        xs = ", ".join(f"[{b['abs_x1'][0]:g}, {b['abs_x1'][1]:g}) "
+                       + ("-" if b["chi2"] is None else f"{b['chi2']:.3g}") + f" (n={b['samples']})"
+                       for b in d["abs_x1"] if b["samples"])
+        lines.append(f"{s}: chi2 by the model's |x1|: {xs}")
+    return lines

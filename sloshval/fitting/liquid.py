@@ -1,0 +1,169 @@
+"""The liquid engine's SI record as a fit's record: ``shallow-water.liquid.csv`` of ``sloshval run --out``.
+
+The shallow-water engine writes, beside its paper-coordinate trajectory, a record in SI units (t [s], X [m],
+phi [rad], force [N], x_cm [m], ...; ``sloshval.engines.liquid.record``). A fit reads it through the tank of
+its scenario (which must have a [tank] table): the record's time is physical (t_bar = t sqrt(g/l) with the
+tank's pendulum length l), and its signals become the fit's physical signals
+
+* ``x_tank`` [m]: the tank's displacement X (on the rods X = L sin phi);
+* ``phi`` [rad]: the rods' angle;
+* ``theta`` [rad]: the liquid's equivalent pendulum angle theta_eq, from m_liq x_cm = m l sin(theta_eq)
+  with m, l the tank's first-mode pendulum (the definition of the engine's own x1).
+
+By default only the tank's motion is fitted (``x_tank``). ``theta`` is offered but is not the tank's motion:
+it is the liquid's centre of mass written through the very pendulum being identified (its m, l) and holds
+the higher modes as well, which the pendulum does not have; fitting it asks the model to match a quantity
+defined by the model. The record must be one of the rods (phi moving): on a shake table the tank's motion
+is prescribed and the pendulum engines have no such mounting.
+
+The header is recognised by the columns every liquid record has (``LIQUID_MARK``). Bad rows are refused as
+a fit's record is (``sloshval.fitting.data``): the file, the row and the column named.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from sloshval.core.errors import InputError
+from sloshval.core.textfile import decimal, excerpt, read_text
+from sloshval.fitting.data import MAX_RECORD_BYTES, Record, _rows
+
+__all__ = ["LIQUID_MARK", "LIQUID_SIGNALS", "is_liquid_record", "read_liquid_record", "measured_columns",
+           "liquid_csv", "liquid_fit_record", "SHIPPED_DIGITS"]
+
+#: significant digits of a shipped record's numbers: the noise added is 1e-4 of the signal or more, so 10
+#: digits lose nothing of it, and the file is some 40 % of the engine's 17-digit CSV
+SHIPPED_DIGITS = 10
+
+#: columns that mark a liquid engine's SI record (``LiquidRecord.column_names``)
+LIQUID_MARK = ("t", "X", "phi", "force", "x_cm", "mass")
+#: fit signal -> what it is read from
+LIQUID_SIGNALS = {
+    "x_tank": "the tank's displacement X [m]",
+    "phi": "the rods' angle phi [rad]",
+    "theta": "theta_eq = asin(m_liq x_cm / (m l)) [rad], the liquid's equivalent pendulum angle",
+}
+
+
+def _header(path: str) -> list[str] | None:
+    """The first non-comment line's cells, read from at most 64 KiB of the file (None when unreadable)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            head = fh.read(65536)
+    except OSError:
+        return None
+    for line in head.splitlines():
+        if line.strip() and not line.lstrip().startswith("#"):
+            return [c.strip() for c in line.split(",")]
+    return None
+
+
+def is_liquid_record(path) -> bool:
+    """True when the CSV at ``path`` has a liquid engine's SI header (``LIQUID_MARK``)."""
+    header = _header(os.fspath(path))
+    return header is not None and all(c in header for c in LIQUID_MARK)
+
+
+def read_liquid_record(path, scenario, signals=("x_tank",)) -> Record:
+    """A fit's Record (physical units) from a liquid engine's SI CSV, through the [tank] of ``scenario``."""
+    path = os.fspath(path)
+    signals = tuple(signals)
+    if not signals:
+        raise InputError(f"{path}: --signals is empty; give one or more of {', '.join(LIQUID_SIGNALS)}")
+    for s in signals:
+        if s not in LIQUID_SIGNALS:
+            raise InputError(f"--signals: {s!r} is not a signal of a liquid record; allowed: "
+                             f"{', '.join(LIQUID_SIGNALS)}")
+        if signals.count(s) > 1:
+            raise InputError(f"--signals: {s!r} is given twice")
+    tank = getattr(scenario, "tank", None)
+    if tank is None:
+        raise InputError(f"{path}: a liquid engine's record (SI: t [s], X [m], ...) needs a scenario with a [tank] "
+                         f"table, whose pendulum (m, l, theta0) converts it; {scenario.path or scenario.name} has none")
+    liquid = getattr(scenario, "liquid", None)
+    if liquid is not None and getattr(liquid, "mounting", "rods") != "rods":
+        raise InputError(f"{scenario.path or scenario.name}: [liquid] mounting = {liquid.mounting!r}: the pendulum "
+                         f"engines that fit have no shake-table mounting; fit a record of the tank on the rods")
+    text = read_text(path, "data file", MAX_RECORD_BYTES)
+    numbered = _rows(path, text)
+    header_line, header = numbered[0]
+    header = [h.strip() for h in header]
+    for j, name in enumerate(header):
+        if header.index(name) != j:
+            raise InputError(f"{path}: row {header_line}, column {j + 1}: column {excerpt(name)} appears twice")
+    need = {"t", "X", "phi", "x_cm", "mass"}
+    cols = [header.index(c) for c in sorted(need)]
+    data_rows = numbered[1:]
+    if len(data_rows) < 3:
+        raise InputError(f"{path}: the record has {len(data_rows)} samples; at least 3 are needed")
+    values = {c: np.empty(len(data_rows)) for c in need}
+    rows = np.empty(len(data_rows), dtype=int)
+    for r, (line, row) in enumerate(data_rows):
+        if len(row) != len(header):
+            raise InputError(f"{path}: row {line}: {len(row)} fields, the header has {len(header)}")
+        for j in cols:
+            cell = row[j]
+            try:
+                v = decimal(cell)
+            except ValueError:
+                raise InputError(f"{path}: row {line}, column {header[j]!r}: {excerpt(cell)} is not a number "
+                                 f"(expected a number such as 0.25 or -1.5e-3)") from None
+            if not math.isfinite(v):
+                raise InputError(f"{path}: row {line}, column {header[j]!r}: value is {excerpt(cell)}; every "
+                                 f"sample must be a finite number")
+            values[header[j]][r] = v
+        rows[r] = line
+    if np.max(np.abs(values["phi"])) == 0.0 and np.max(np.abs(values["X"])) > 0.0:
+        raise InputError(f"{path}: column 'phi' is 0 throughout while X moves: a shake-table record; the pendulum "
+                         f"engines that fit have no shake-table mounting, so fit a record of the tank on the rods")
+    return _to_record(values, scenario, signals, path, rows)
+
+
+def _to_record(values: dict, scenario, signals, path, rows) -> Record:
+    model = scenario.tank["model"]
+    m_liq = float(np.median(values["mass"]))
+    out = {}
+    for s in signals:
+        if s == "x_tank":
+            out[s] = values["X"]
+        elif s == "phi":
+            out[s] = values["phi"]
+        else:
+            out[s] = np.arcsin(np.clip(m_liq * values["x_cm"] / (model["m"] * model["l"]), -1.0, 1.0))
+    return Record(t=values["t"], signals=out, units="physical", path=path, rows=rows,
+                  meta={"liquid": True, "m_liquid": m_liq, "signals_from": {s: LIQUID_SIGNALS[s] for s in signals}})
+
+
+def measured_columns(rec, noise_x: float, seed: int, L: float) -> dict:
+    """The columns ``LIQUID_MARK`` of a LiquidRecord ``rec`` as a sensor would give them: seeded Gaussian noise of
+    standard deviation ``noise_x`` [m] on the tank's displacement X, and phi = asin(X/L) of the noisy X (one
+    displacement sensor on the tank); t, force, x_cm, mass as the engine wrote them."""
+    rng = np.random.default_rng(seed)
+    c = rec.columns
+    X = np.asarray(c["X"], float) + rng.normal(0.0, noise_x, len(c["X"]))
+    return {"t": np.asarray(c["t"], float), "X": X, "phi": np.arcsin(X / L), "force": np.asarray(c["force"], float),
+            "x_cm": np.asarray(c["x_cm"], float), "mass": np.asarray(c["mass"], float)}
+
+
+def liquid_csv(columns: dict, digits: int = SHIPPED_DIGITS, comment: str = "") -> str:
+    """``columns`` (``measured_columns``) as the CSV a fit reads (header ``LIQUID_MARK``; ``comment`` as # lines)."""
+    lines = [f"# {line}" for line in comment.splitlines()] + [",".join(LIQUID_MARK)]
+    table = np.column_stack([columns[k] for k in LIQUID_MARK])
+    lines += [",".join(f"{v:.{digits}g}" for v in row) for row in table]
+    return "\n".join(lines) + "\n"
+
+
+def liquid_fit_record(scenario, *, noise_x: float, seed: int, signals=("x_tank",), trajectory=None):
+    """(Record, Trajectory): the liquid engine's run of ``scenario`` (or the given ``trajectory`` of it) as a
+    fit's record, with the noise of ``measured_columns``."""
+    if trajectory is None:
+        from sloshval.engines.registry import run_engine  # noqa: PLC0415  (defers the engines)
+
+        trajectory = run_engine("shallow-water", scenario)
+    cols = measured_columns(trajectory.meta["liquid"], noise_x, seed, scenario.physical.L)
+    rec = _to_record(cols, scenario, tuple(signals), None, None)
+    return Record(t=rec.t, signals=rec.signals, units="physical",
+                  meta={**rec.meta, "noise_x": noise_x, "seed": int(seed)}), trajectory
