@@ -56,6 +56,7 @@ CASE_MODULES = (
     "sloshval.validation.cases.tank_cases",
     "sloshval.validation.cases.integrator_cases",
     "sloshval.validation.cases.liquid_cases",
+    "sloshval.validation.cases.liquid_fit_cases",
 )
 
 
