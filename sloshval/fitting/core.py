@@ -430,7 +430,8 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
     accuracy = engine_accuracy(model, residuals, x_hat, r, Jz, scale, stats["stderr"], names, n, m)
     x1max = float(np.max(np.abs(trajectory.x1)))
     gof = goodness_of_fit(residual_rms, noise)
-    structure = residual_structure(record, fitted, noise, trajectory.resample(tbar).x[:, 0])
+    # the model's x1 at the record's times (linear between the trajectory's samples: it only bins the residuals)
+    structure = residual_structure(record, fitted, noise, np.interp(tbar, trajectory.t, trajectory.x[:, 0]))
     bounded = at_bound(names, x_hat, space.lo, space.hi)
     verdicts, reasons, combos = identifiability(names, x_hat, stats, x1max, space.family, profile_n, profile, n, params,
                                                 gof=gof, bounded=bounded)

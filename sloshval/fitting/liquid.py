@@ -108,9 +108,12 @@ def read_liquid_record(path, scenario, signals=("x_tank",)) -> Record:
             cell = row[j]
             try:
                 v = decimal(cell)
-            except ValueError:
-                raise InputError(f"{path}: row {line}, column {header[j]!r}: {excerpt(cell)} is not a number "
-                                 f"(expected a number such as 0.25 or -1.5e-3)") from None
+            except ValueError as exc:
+                if str(exc) != "is not finite":
+                    raise InputError(
+                        f"{path}: row {line}, column {header[j]!r}: {excerpt(cell)} is not a number "
+                        f"(expected a number such as 0.25 or -1.5e-3)") from None
+                v = math.nan
             if not math.isfinite(v):
                 raise InputError(f"{path}: row {line}, column {header[j]!r}: value is {excerpt(cell)}; every "
                                  f"sample must be a finite number")

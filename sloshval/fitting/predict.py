@@ -52,8 +52,10 @@ def predict_model(target, estimates: dict, n: int):
                     scale=target.scale, **target.options.as_dict())
 
 
-def _x_tank(tr, L: float, theta0: float) -> np.ndarray:
-    return L * np.sin(theta0 * tr.x[:, 1])
+def _x_tank(tr, tbar, L: float, theta0: float) -> np.ndarray:
+    """X = L sin(theta0 x2) at ``tbar`` (the liquid's output times: the model's own grid, so the interpolation
+    is exact but for rounding of the times)."""
+    return L * np.sin(theta0 * np.interp(tbar, tr.t, tr.x[:, 1]))
 
 
 def prediction_errors(x_liquid: np.ndarray, x_model: np.ndarray) -> dict:
@@ -96,10 +98,10 @@ def identify_and_predict(id_scenario, id_record, target_scenario, *, progress=No
     for label, est, n, res in (("pendulum-impact", wall.estimates, wall.n, wall),
                                ("linear (identified)", {**linear.estimates, "beta": 0.0}, target.params.n, linear),
                                ("linear (tank table)", nominal, target.params.n, None)):
-        tr = predict_model(target, est, n).resample(tbar)
+        tr = predict_model(target, est, n)
         theta0 = est.get("theta0", th)
         # the model's x2 = phi/theta0 of its own theta0; X = L sin(phi)
-        err = prediction_errors(x_liq, _x_tank(tr, L, theta0))
+        err = prediction_errors(x_liq, _x_tank(tr, tbar, L, theta0))
         out["models"][label] = {"estimates": {k: float(v) for k, v in est.items()}, "n": int(n), **err,
                                 **({"fit_chi2": res.info["goodness_of_fit"]["chi2"], "fits": res.info["fits"],
                                     "identifiability": dict(res.identifiability)} if res is not None else {})}

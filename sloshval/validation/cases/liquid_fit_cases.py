@@ -29,9 +29,9 @@ from sloshval.validation.cases import Case, Check, Measurement, register
 #: the record's MuJoCo timestep [s]
 TIMESTEP = 1e-4
 #: the known values of the pendulum record (the scenario's start is theta0 0.05, beta 1, delta1 0.02)
-TRUTH = {"theta0": 0.04, "beta": 2.0, "delta1": 0.03}
+TRUTH = {"theta0": 0.02, "beta": 1.0, "delta1": 0.03}
 #: the start of the pendulum-record fit (the scenario's values are moved off the truth)
-START = {"theta0": 0.05, "beta": 1.0, "delta1": 0.02}
+START = {"theta0": 0.023, "beta": 1.3, "delta1": 0.025}
 NOISE_X = 0.0005  #: m, the sensor noise of both cases
 
 
