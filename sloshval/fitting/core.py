@@ -254,6 +254,7 @@ def _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, 
     fit_initial = bool(fit_initial if fit_initial is not None else spec.fit_initial)
     names, profile_n = check_names(fit if fit else spec.fit, fit_initial)
     _check_tank_names(scenario, names)
+    _check_table(scenario, record, engine, where)
     n_range_given = n_range is not None
     if n_range_given:
         n_range = parse_n_range(n_range, "--n-range")
@@ -286,6 +287,24 @@ def _check_tank_names(scenario: Scenario, names) -> None:
             raise InputError(f"--fit {name}: with a [tank] {TANK_DEFINED_PARAMS[name]}, and l sets the record's "
                              f"time t_bar = t sqrt(g/l); fit theta0, beta (b), delta1 (d), mu (m) and n, or change "
                              f"the tank's l through its geometry")
+
+
+def _check_table(scenario: Scenario, record: Record, engine: str, where: str) -> None:
+    """A shake-table scenario is fitted by the scipy engines on the table (force, theta, x1); the force is a
+    shake-table signal only."""
+    table = scenario.liquid is not None and scenario.liquid.mounting == "shake-table"
+    if not table:
+        if "force" in record.names:
+            raise InputError(f"{where}: column 'force' (the liquid's force on the tank) is fitted on a shake table; "
+                             f"{scenario.path or scenario.name} has the tank on the rods")
+        return
+    if engine not in ("scipy", "scipy-eq14"):
+        raise InputError(f"--engine {engine}: a fit on a shake table runs the scipy engines' table mounting "
+                         f"(eq. 8t or 14t); give --engine scipy or scipy-eq14")
+    bad = [s for s in record.names if s not in ("force", "theta", "x1")]
+    if bad:
+        raise InputError(f"{where}: column {bad[0]!r} on a shake table: the tank's motion is prescribed; fit force, "
+                         f"theta or x1")
 
 
 def _record_times(scenario: Scenario, record: Record, where: str) -> tuple[np.ndarray, float]:
@@ -426,7 +445,7 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
         trajectory = simulate(params, x0, v0, float(tbar[-1]), engine=engine,
                               excitation=None if scenario.excitation.is_zero else scenario.excitation,
                               dt_out=min(scenario.dt_out, float(tbar[-1])), scale=scenario.scale,
-                              **scenario.options.as_dict())
+                              tank=scenario.tank, liquid=scenario.liquid, **scenario.options.as_dict())
     accuracy = engine_accuracy(model, residuals, x_hat, r, Jz, scale, stats["stderr"], names, n, m)
     x1max = float(np.max(np.abs(trajectory.x1)))
     gof = goodness_of_fit(residual_rms, noise)

@@ -36,6 +36,7 @@ SIGNALS = {
     "phi": ("rad", "rad", "rod angle from the upward vertical"),
     "x_tank": ("L", "m", "tank displacement L sin(phi)"),
     "a_tank": ("L per t_bar^2", "m/s^2", "tank acceleration d^2 x_tank/dt^2"),
+    "force": ("N", "N", "the liquid's horizontal force on the tank (a shake-table scenario only)"),
 }
 UNITS = ("dimensionless", "physical")
 #: a record of a million samples of t and four signals at full precision is about 90 MiB

@@ -32,7 +32,7 @@ from sloshval.core.textfile import decimal, excerpt, read_text
 from sloshval.fitting.data import MAX_RECORD_BYTES, Record, _rows
 
 __all__ = ["LIQUID_MARK", "LIQUID_SIGNALS", "is_liquid_record", "read_liquid_record", "measured_columns",
-           "liquid_csv", "liquid_fit_record", "SHIPPED_DIGITS"]
+           "liquid_csv", "liquid_fit_record", "SHIPPED_DIGITS", "DEFAULT_SIGNALS", "mounting_of"]
 
 #: significant digits of a shipped record's numbers: the noise added is 1e-4 of the signal or more, so 10
 #: digits lose nothing of it, and the file is some 40 % of the engine's 17-digit CSV
@@ -45,7 +45,10 @@ LIQUID_SIGNALS = {
     "x_tank": "the tank's displacement X [m]",
     "phi": "the rods' angle phi [rad]",
     "theta": "theta_eq = asin(m_liq x_cm / (m l)) [rad], the liquid's equivalent pendulum angle",
+    "force": "the liquid's horizontal force on the tank [N] (the walls' momentum flux; a shake table)",
 }
+#: the default signals: the tank's motion on the rods, the liquid's force on the tank on a shake table
+DEFAULT_SIGNALS = {"rods": ("x_tank",), "shake-table": ("force",)}
 
 
 def _header(path: str) -> list[str] | None:
@@ -67,10 +70,17 @@ def is_liquid_record(path) -> bool:
     return header is not None and all(c in header for c in LIQUID_MARK)
 
 
-def read_liquid_record(path, scenario, signals=("x_tank",)) -> Record:
-    """A fit's Record (physical units) from a liquid engine's SI CSV, through the [tank] of ``scenario``."""
+def mounting_of(scenario) -> str:
+    """"rods" or "shake-table": the [liquid] mounting of ``scenario`` (rods without a [liquid] table)."""
+    liquid = getattr(scenario, "liquid", None)
+    return "rods" if liquid is None else liquid.mounting
+
+
+def read_liquid_record(path, scenario, signals=None) -> Record:
+    """A fit's Record (physical units) from a liquid engine's SI CSV, through the [tank] of ``scenario``;
+    ``signals`` None: ``DEFAULT_SIGNALS`` of the scenario's mounting."""
     path = os.fspath(path)
-    signals = tuple(signals)
+    signals = DEFAULT_SIGNALS[mounting_of(scenario)] if signals is None else tuple(signals)
     if not signals:
         raise InputError(f"{path}: --signals is empty; give one or more of {', '.join(LIQUID_SIGNALS)}")
     for s in signals:
@@ -83,10 +93,14 @@ def read_liquid_record(path, scenario, signals=("x_tank",)) -> Record:
     if tank is None:
         raise InputError(f"{path}: a liquid engine's record (SI: t [s], X [m], ...) needs a scenario with a [tank] "
                          f"table, whose pendulum (m, l, theta0) converts it; {scenario.path or scenario.name} has none")
-    liquid = getattr(scenario, "liquid", None)
-    if liquid is not None and getattr(liquid, "mounting", "rods") != "rods":
-        raise InputError(f"{scenario.path or scenario.name}: [liquid] mounting = {liquid.mounting!r}: the pendulum "
-                         f"engines that fit have no shake-table mounting; fit a record of the tank on the rods")
+    table = mounting_of(scenario) == "shake-table"
+    for s in signals:
+        if table and s in ("x_tank", "phi"):
+            raise InputError(f"--signals {s}: on a shake table ({scenario.path or scenario.name}) the tank's motion is "
+                             f"prescribed, not a response to fit; fit force (the liquid's force on the tank)")
+        if not table and s == "force":
+            raise InputError(f"--signals force: the liquid's force on the tank is fitted on a shake table; on the rods "
+                             f"({scenario.path or scenario.name}) fit the tank's motion, x_tank")
     text = read_text(path, "data file", MAX_RECORD_BYTES)
     numbered = _rows(path, text)
     header_line, header = numbered[0]
@@ -94,7 +108,7 @@ def read_liquid_record(path, scenario, signals=("x_tank",)) -> Record:
     for j, name in enumerate(header):
         if header.index(name) != j:
             raise InputError(f"{path}: row {header_line}, column {j + 1}: column {excerpt(name)} appears twice")
-    need = {"t", "X", "phi", "x_cm", "mass"}
+    need = {"t", "X", "phi", "x_cm", "mass", "force"}
     cols = [header.index(c) for c in sorted(need)]
     data_rows = numbered[1:]
     if len(data_rows) < 3:
@@ -119,9 +133,12 @@ def read_liquid_record(path, scenario, signals=("x_tank",)) -> Record:
                                  f"sample must be a finite number")
             values[header[j]][r] = v
         rows[r] = line
-    if np.max(np.abs(values["phi"])) == 0.0 and np.max(np.abs(values["X"])) > 0.0:
-        raise InputError(f"{path}: column 'phi' is 0 throughout while X moves: a shake-table record; the pendulum "
-                         f"engines that fit have no shake-table mounting, so fit a record of the tank on the rods")
+    on_table = np.max(np.abs(values["phi"])) == 0.0 and np.max(np.abs(values["X"])) > 0.0
+    if on_table != table:
+        what = "a shake-table record (column 'phi' is 0 throughout while X moves)" if on_table else \
+            "a record of the tank on the rods (column 'phi' moves)"
+        raise InputError(f"{path}: {what}, but the scenario {scenario.path or scenario.name} has [liquid] mounting "
+                         f"= {mounting_of(scenario)!r}; fit it with the scenario of its own mounting")
     return _to_record(values, scenario, signals, path, rows)
 
 
@@ -134,20 +151,26 @@ def _to_record(values: dict, scenario, signals, path, rows) -> Record:
             out[s] = values["X"]
         elif s == "phi":
             out[s] = values["phi"]
+        elif s == "force":
+            out[s] = values["force"]
         else:
             out[s] = np.arcsin(np.clip(m_liq * values["x_cm"] / (model["m"] * model["l"]), -1.0, 1.0))
     return Record(t=values["t"], signals=out, units="physical", path=path, rows=rows,
                   meta={"liquid": True, "m_liquid": m_liq, "signals_from": {s: LIQUID_SIGNALS[s] for s in signals}})
 
 
-def measured_columns(rec, noise_x: float, seed: int, L: float) -> dict:
+def measured_columns(rec, noise_x: float, seed: int, L: float, noise_force: float = 0.0) -> dict:
     """The columns ``LIQUID_MARK`` of a LiquidRecord ``rec`` as a sensor would give them: seeded Gaussian noise of
     standard deviation ``noise_x`` [m] on the tank's displacement X, and phi = asin(X/L) of the noisy X (one
-    displacement sensor on the tank); t, force, x_cm, mass as the engine wrote them."""
+    displacement sensor on the tank; on a shake table, whose X is prescribed, X and phi = 0 as written);
+    ``noise_force`` [N] on the force (a load cell under the tank); x_cm, mass as the engine wrote them."""
     rng = np.random.default_rng(seed)
     c = rec.columns
-    X = np.asarray(c["X"], float) + rng.normal(0.0, noise_x, len(c["X"]))
-    return {"t": np.asarray(c["t"], float), "X": X, "phi": np.arcsin(X / L), "force": np.asarray(c["force"], float),
+    table = rec.info.get("mounting") == "shake-table"
+    X = np.asarray(c["X"], float) + (0.0 if table else rng.normal(0.0, noise_x, len(c["X"])))
+    F = np.asarray(c["force"], float) + (rng.normal(0.0, noise_force, len(c["force"])) if noise_force else 0.0)
+    phi = np.zeros_like(X) if table else np.arcsin(X / L)
+    return {"t": np.asarray(c["t"], float), "X": X, "phi": phi, "force": F,
             "x_cm": np.asarray(c["x_cm"], float), "mass": np.asarray(c["mass"], float)}
 
 
@@ -159,14 +182,16 @@ def liquid_csv(columns: dict, digits: int = SHIPPED_DIGITS, comment: str = "") -
     return "\n".join(lines) + "\n"
 
 
-def liquid_fit_record(scenario, *, noise_x: float, seed: int, signals=("x_tank",), trajectory=None):
+def liquid_fit_record(scenario, *, noise_x: float, seed: int, signals=None, trajectory=None,
+                      noise_force: float = 0.0):
     """(Record, Trajectory): the liquid engine's run of ``scenario`` (or the given ``trajectory`` of it) as a
     fit's record, with the noise of ``measured_columns``."""
     if trajectory is None:
         from sloshval.engines.registry import run_engine  # noqa: PLC0415  (defers the engines)
 
         trajectory = run_engine("shallow-water", scenario)
-    cols = measured_columns(trajectory.meta["liquid"], noise_x, seed, scenario.physical.L)
-    rec = _to_record(cols, scenario, tuple(signals), None, None)
+    cols = measured_columns(trajectory.meta["liquid"], noise_x, seed, scenario.physical.L, noise_force)
+    signals = DEFAULT_SIGNALS[mounting_of(scenario)] if signals is None else tuple(signals)
+    rec = _to_record(cols, scenario, signals, None, None)
     return Record(t=rec.t, signals=rec.signals, units="physical",
                   meta={**rec.meta, "noise_x": noise_x, "seed": int(seed)}), trajectory

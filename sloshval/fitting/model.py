@@ -29,6 +29,9 @@ class Model:
         self.L = sc.scale.L
         self.units = record.units
         self.runs = 0
+        #: on a shake table the pendulum runs with the tank's motion prescribed (eq. 8t: the registry's
+        #: table mounting), its signals the liquid's force on the tank and the pendulum's angle
+        self.table = sc.liquid is not None and sc.liquid.mounting == "shake-table"
         #: the MuJoCo trajectories of the last ``evaluate`` (on the scenario's output grid):
         #: ``sloshval.fitting.core`` reads the optimum's
         self.last = []
@@ -50,9 +53,40 @@ class Model:
         t_end = float(tq[-1])
         built = [self.space.build(vec, n) for vec in vectors]
         self.runs += len(built)
+        if self.table:
+            return [self._table(b, tq, t_end, rtol or self.rtol) for b in built]
         if self.engine.startswith("mujoco"):
             return self._mujoco(built, tq, t_end, timestep)
         return [self._scipy(b, tq, t_end, rtol or self.rtol) for b in built]
+
+    def _table(self, built, tq, t_end, rtol):
+        """The pendulum on the shake table (the registry's table mounting of the scipy engines) on the scenario's
+        output grid, its force (``TableRecord``) and angle read at the record's times (the grid's own times for
+        a record of the liquid engine at the same dt_out: the interpolation is exact there)."""
+        from sloshval.engines.registry import simulate  # noqa: PLC0415  (defers the engines)
+
+        params, x0, v0 = built
+        sc = self.space.scenario
+        dt = sc.dt_out
+        span = dt * math.ceil(t_end / dt - 1e-9)
+        opts = dict(sc.options.as_dict(), scipy_rtol=rtol, scipy_atol=rtol * 0.1)
+        try:
+            tr = simulate(params, x0, v0, span, engine=self.engine, excitation=sc.excitation, dt_out=dt,
+                          scale=sc.scale, tank=sc.tank, liquid=sc.liquid, **opts)
+        except EngineError:
+            return None
+        rec = tr.meta["shake_table"]
+        out = {}
+        for name in self.names:
+            if name == "force":
+                out[name] = np.interp(tq, tr.t, rec.columns["force"])
+            elif name == "theta":
+                out[name] = np.interp(tq, tr.t, params.theta0 * tr.x[:, 0])
+            elif name == "x1":
+                out[name] = np.interp(tq, tr.t, tr.x[:, 0])
+            else:  # refused when the fit is set up (sloshval.fitting.core)
+                raise EngineError(f"signal {name!r} on a shake table")
+        return out
 
     def _scipy(self, built, tq, t_end, rtol):
         from sloshval.engines.scipy import simulate_scipy  # noqa: PLC0415  (defers scipy)

@@ -68,7 +68,8 @@ class FitSpec:
     rtol: float = 1e-8
     max_iter: int = 40
     fit_initial: bool = False
-    signals: tuple = ("x_tank",)  #: the signals taken from a liquid engine's record (sloshval.fitting.liquid)
+    #: the signals taken from a liquid engine's record (sloshval.fitting.liquid); None: its mounting's default
+    signals: tuple | None = None
 
 
 def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, FitSpec]:

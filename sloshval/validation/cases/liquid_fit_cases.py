@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from sloshval.core.options import RunOptions
 from sloshval.core.resources import models_dir
 from sloshval.fitting import fit
 from sloshval.fitting.liquid import liquid_fit_record
@@ -48,6 +49,10 @@ def _ellipsoid_bound(p: int) -> float:
 def _pendulum_record(quick: bool) -> Measurement:
     t0 = time.perf_counter()
     sc, _spec = _decay_scenario()
+    # the parallelogram rig's own small rod and bob inertias in the scipy model too (masses and inertias only, no
+    # dynamics shared): the record's rig is that rig
+    sc = sc.replace(options=RunOptions.from_mapping(dict(sc.options.as_dict(), scipy_inertia="parallelogram"),
+                                                    "case"))
     p0 = sc.params
     # the truth's physical initial angle is the scenario's (phi(0) = 0.04 rad): x2 = phi/theta0
     ratio = p0.theta0 / TRUTH["theta0"]
