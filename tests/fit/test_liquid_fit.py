@@ -146,3 +146,48 @@ def test_fit_on_the_liquid_record_reports_its_structure(cli, tmp_path):
     st = d["residual_structure"]["x_tank"]
     assert len(st["phase"]) == 12 and sum(b["samples"] for b in st["phase"]) == d["samples"]
     assert d["estimates"]["mu"] == pytest.approx(0.4, abs=0.05)  # the tank's first mode holds 0.80 of 50 kg of 100
+
+
+TABLE = os.path.join(SCENARIOS, "liquid-fit-table.toml")
+TABLE_CSV = os.path.join(DATA, "liquid-table-force.csv")
+
+
+def test_a_shake_table_record_gives_the_force():
+    sc = load_fit_scenario(TABLE)[0]
+    rec = read_liquid_record(TABLE_CSV, sc)
+    assert rec.names == ("force",)  # the table's default: the liquid's force on the tank
+    assert 5.0 < np.max(np.abs(rec.signals["force"])) < 12.0  # the bore's force: 8.4 N at 400 cells (docs/liquid.md)
+    with pytest.raises(InputError, match="the tank's motion is prescribed"):
+        read_liquid_record(TABLE_CSV, sc, ("x_tank",))
+    with pytest.raises(InputError, match="has \\[liquid\\] mounting = 'rods'"):
+        read_liquid_record(TABLE_CSV, _scenario())
+    with pytest.raises(InputError, match="a record of the tank on the rods"):
+        read_liquid_record(DECAY_CSV, sc)
+
+
+def test_the_table_model_reproduces_its_own_force():
+    # the fit's table path against the registry's run at the same parameters: the residual at the truth is 0
+    from sloshval.engines.registry import simulate
+    from sloshval.fitting.core import _resolve
+
+    sc = load_fit_scenario(TABLE)[0]
+    rec = read_liquid_record(TABLE_CSV, sc)
+    setup = _resolve(TABLE, TABLE_CSV, ["delta1"], None, None, {"delta1": (1e-4, 0.5)}, 1, 0, None, None, None,
+                     None)
+    from sloshval.fitting.model import Model
+
+    tbar = rec.t * sc.physical.time_scale
+    model = Model(setup.space, setup.record, tbar, "scipy", 1e-10)
+    assert model.table
+    (sig,) = model.evaluate([np.array([0.02])], tbar.size, 6)
+    tr = simulate(sc.params, sc.x0, sc.v0, sc.t_end, engine="scipy", excitation=sc.excitation, dt_out=sc.dt_out,
+                  scale=sc.scale, tank=sc.tank, liquid=sc.liquid, scipy_rtol=1e-10, scipy_atol=1e-11)
+    want = tr.meta["shake_table"].columns["force"]
+    # both integrate eq. (8t) at rtol 1e-10: they agree to the tolerance times the force's size
+    np.testing.assert_allclose(sig["force"], want[:tbar.size], atol=1e-6 * np.max(np.abs(want)))
+
+
+def test_table_refusals(cli):
+    code, out, err = cli("fit", TABLE, "--data", TABLE_CSV, "--fit", "delta1", "--engine", "mujoco-tree",
+                         "--bounds", "delta1=0.0001:0.5")
+    assert code != 0 and "runs the scipy engines' table mounting" in err and len(err.strip().splitlines()) == 1
