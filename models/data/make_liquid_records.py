@@ -2,7 +2,8 @@
 
 Each record is the liquid engine's run (`shallow-water`, the scenario's [liquid] table) of a scenario of
 models/scenarios/, its tank's displacement X read by a sensor with seeded Gaussian noise (and phi = asin(X/L)
-of it) on the rods, the liquid's force on the tank by a load cell with seeded noise on a shake table, written as the columns a fit reads from a liquid record (sloshval.fitting.liquid.LIQUID_MARK) at 10
+of it) on the rods, the liquid's force on the tank by a load cell with seeded noise on a shake table,
+written as the columns a fit reads from a liquid record (sloshval.fitting.liquid.LIQUID_MARK) at 10
 significant digits: a record that the pendulum engines, which fit it, did not make.
 """
 

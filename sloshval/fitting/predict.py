@@ -111,7 +111,8 @@ def identify_and_predict(id_scenario, id_record, target_scenario, *, progress=No
 
 
 def text(result: dict) -> str:
-    lines = [f"prediction of {result['target']} (tank on the rods) from the fit to {result['identification']['record']}",
+    lines = [f"prediction of {result['target']} (tank on the rods) from the fit to "
+             f"{result['identification']['record']}",
              "", f"{'model':<22}{'RMS error of X':>16}{'amplitude error':>17}  estimates"]
     for label, m in result["models"].items():
         est = ", ".join(f"{k} {v:.5g}" for k, v in m["estimates"].items()) + f", n {m['n']}"

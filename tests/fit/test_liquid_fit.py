@@ -10,7 +10,7 @@ import pytest
 
 from sloshval.core.errors import InputError
 from sloshval.engines.liquid.record import LiquidRecord
-from sloshval.fitting import fit, load_fit_scenario
+from sloshval.fitting import load_fit_scenario
 from sloshval.fitting.data import Record
 from sloshval.fitting.liquid import is_liquid_record, liquid_csv, measured_columns, read_liquid_record
 from sloshval.fitting.predict import prediction_errors

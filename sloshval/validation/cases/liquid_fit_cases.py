@@ -61,7 +61,10 @@ def _pendulum_record(quick: bool) -> Measurement:
     (record,) = synthetic_records(truth_sc, {"x_tank": NOISE_X}, seeds=[3], t_end=truth_sc.t_end, dt=0.1,
                                   units="physical", engine="mujoco", timestep=TIMESTEP, jitter=0.5)
     t_record = time.perf_counter() - t0
-    start_sc = sc.replace(params=p0.replace(**START), t_end=truth_sc.t_end)
+    # the start's x2 = phi(0)/theta0 of its own theta0 (the fit keeps the physical angle while theta0 moves)
+    r0 = p0.theta0 / START["theta0"]
+    start_sc = sc.replace(params=p0.replace(**START), t_end=truth_sc.t_end, x0=tuple(np.array(sc.x0) * r0),
+                          v0=tuple(np.array(sc.v0) * r0))
     names = list(TRUTH)
     res = fit(start_sc, record, names, engine="scipy", starts=1,
               bounds={"theta0": (0.01, 0.4), "beta": (0.01, 100.0), "delta1": (0.0001, 0.5)})
