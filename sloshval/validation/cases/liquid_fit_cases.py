@@ -1,11 +1,12 @@
 """Identification cases for the pendulum of a tank (`sloshval fit` on a scenario with a [tank]).
 
 * ``fit.tank.pendulum-record``: the identification recovers known parameters from a record of the pendulum
-  model itself, the tank's pendulum on the rods of ``liquid-fit-rods-decay.toml`` with theta0, beta, delta1
-  of its own (not the fit's start): the record from the parallelogram MuJoCo rig at a 0.1 ms timestep
-  (its connect constraint's softness included) in SI (x_tank [m], 0.5 mm of noise, irregular sampling), the
-  fit on the scipy full equations (DOP853 at the record's times): no inverse crime. The truth must lie
-  inside the joint 99 % confidence ellipsoid of the estimates.
+  model itself, the tank's pendulum on the rods of ``liquid-fit-rods-decay.toml`` with theta0 and delta1
+  of its own (not the fit's start; beta given, since with p = 0 it and theta0 form one combination): the
+  record from the parallelogram MuJoCo rig at a 0.1 ms timestep (its connect constraint's softness
+  included) in SI (x_tank [m], 0.5 mm of noise, irregular sampling), the fit on the scipy full equations
+  (DOP853 at the record's times): no inverse crime. The truth must lie inside the joint 99 % confidence
+  ellipsoid of the estimates.
 * ``fit.liquid.two-seeds``: one liquid engine run (the free decay of ``liquid-fit-rods-decay.toml``, 200 cells)
   read by two sensors (two noise seeds, 0.5 mm on X) and identified twice: the estimates that the data
   determine (95 % half-width below the estimate) must agree within their standard errors.
@@ -29,10 +30,13 @@ from sloshval.validation.cases import Case, Check, Measurement, register
 
 #: the record's MuJoCo timestep [s]
 TIMESTEP = 1e-4
-#: the known values of the pendulum record (the scenario's start is theta0 0.05, beta 1, delta1 0.02)
-TRUTH = {"theta0": 0.02, "beta": 1.0, "delta1": 0.03}
+#: the known values of the pendulum record (the scenario's start is theta0 0.05, beta 1, delta1 0.02); beta is
+#: known to the fit: with p = 0 the wall torque beta m g L theta^(2n-1)/theta0^(2n-2) sees beta and theta0 only
+#: through one combination (the case fit.b-theta0-combination), so theta0 is fitted with beta given
+TRUTH = {"theta0": 0.02, "delta1": 0.03}
+BETA = 1.0
 #: the start of the pendulum-record fit (the scenario's values are moved off the truth)
-START = {"theta0": 0.023, "beta": 1.3, "delta1": 0.025}
+START = {"theta0": 0.023, "delta1": 0.025}
 NOISE_X = 0.0005  #: m, the sensor noise of both cases
 
 
@@ -56,24 +60,24 @@ def _pendulum_record(quick: bool) -> Measurement:
     p0 = sc.params
     # the truth's physical initial angle is the scenario's (phi(0) = 0.04 rad): x2 = phi/theta0
     ratio = p0.theta0 / TRUTH["theta0"]
-    truth_sc = sc.replace(params=p0.replace(**TRUTH), x0=tuple(np.array(sc.x0) * ratio),
+    truth_sc = sc.replace(params=p0.replace(beta=BETA, **TRUTH), x0=tuple(np.array(sc.x0) * ratio),
                           v0=tuple(np.array(sc.v0) * ratio), t_end=44.0)
     (record,) = synthetic_records(truth_sc, {"x_tank": NOISE_X}, seeds=[3], t_end=truth_sc.t_end, dt=0.1,
                                   units="physical", engine="mujoco", timestep=TIMESTEP, jitter=0.5)
     t_record = time.perf_counter() - t0
     # the start's x2 = phi(0)/theta0 of its own theta0 (the fit keeps the physical angle while theta0 moves)
     r0 = p0.theta0 / START["theta0"]
-    start_sc = sc.replace(params=p0.replace(**START), t_end=truth_sc.t_end, x0=tuple(np.array(sc.x0) * r0),
-                          v0=tuple(np.array(sc.v0) * r0))
+    start_sc = sc.replace(params=p0.replace(beta=BETA, **START), t_end=truth_sc.t_end,
+                          x0=tuple(np.array(sc.x0) * r0), v0=tuple(np.array(sc.v0) * r0))
     names = list(TRUTH)
     res = fit(start_sc, record, names, engine="scipy", starts=1,
-              bounds={"theta0": (0.01, 0.4), "beta": (0.01, 100.0), "delta1": (0.0001, 0.5)})
+              bounds={"theta0": (0.01, 0.4), "delta1": (0.0001, 0.5)})
     cov = np.array([[res.info["covariance"][a][b] for b in names] for a in names])
     dx = np.array([res.estimates[k] - TRUTH[k] for k in names])
     d2 = float(dx @ np.linalg.solve(cov, dx))
     x1max = record.meta["max_abs_x1"]
     checks = [Check("max |x1| of the record", x1max, 1.0, "the wall law acts only past the wall, x1 = 1: a record "
-                    "that must determine beta and theta0 has to reach the walls", relation=">=")]
+                    "that must determine theta0 has to reach the walls", relation=">=")]
     for k in names:
         checks.append(Check(f"{k}: identified (1 = yes)", float(res.identifiability[k] == "identified"), 1.0,
                             "a record of the model itself, past the walls, with noise 1 % of the motion: the 95 % "
@@ -124,11 +128,11 @@ register(Case(
     id="fit.tank.pendulum-record", figure="eq. (2)",
     title="fit: the tank's pendulum recovered from a record of the pendulum itself (MuJoCo, SI)",
     engines=("mujoco", "scipy"),
-    quantity="theta0, beta, delta1 of the tank's pendulum on the rods fitted (scipy) to a noisy x_tank record of the "
-             "parallelogram MuJoCo rig at 0.1 ms: Mahalanobis distance^2 of the truth from the estimates under the "
-             "reported covariance; checks: the record reaches the walls, each parameter identified, chi2 <= 2",
-    tolerance=_ellipsoid_bound(3),
-    reason="the truth inside the joint 99 % confidence ellipsoid of the 3 estimates: chi2_3(0.99); the record's "
+    quantity="theta0 and delta1 of the tank's pendulum on the rods (beta given) fitted (scipy) to a noisy x_tank "
+             "record of the parallelogram MuJoCo rig at 0.1 ms: Mahalanobis distance^2 of the truth from the "
+             "estimates under the reported covariance; checks: the record reaches the walls, each parameter identified, chi2 <= 2",
+    tolerance=_ellipsoid_bound(2),
+    reason="the truth inside the joint 99 % confidence ellipsoid of the 2 estimates: chi2_2(0.99); the record's "
            "engine error (~1e-7 of the motion) is four decades under its noise",
     run=_pendulum_record, slow=True,
 ))
