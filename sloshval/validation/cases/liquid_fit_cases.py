@@ -130,7 +130,8 @@ register(Case(
     engines=("mujoco", "scipy"),
     quantity="theta0 and delta1 of the tank's pendulum on the rods (beta given) fitted (scipy) to a noisy x_tank "
              "record of the parallelogram MuJoCo rig at 0.1 ms: Mahalanobis distance^2 of the truth from the "
-             "estimates under the reported covariance; checks: the record reaches the walls, each parameter identified, chi2 <= 2",
+             "estimates under the reported covariance; checks: the record reaches the walls, each parameter "
+             "identified, chi2 <= 2",
     tolerance=_ellipsoid_bound(2),
     reason="the truth inside the joint 99 % confidence ellipsoid of the 2 estimates: chi2_2(0.99); the record's "
            "engine error (~1e-7 of the motion) is four decades under its noise",
