@@ -135,7 +135,7 @@ register(Case(
     tolerance=_ellipsoid_bound(2),
     reason="the truth inside the joint 99 % confidence ellipsoid of the 2 estimates: chi2_2(0.99); the record's "
            "engine error (~1e-7 of the motion) is four decades under its noise",
-    run=_pendulum_record, slow=True,
+    run=_pendulum_record, slow=True, seconds=86,
 ))
 
 register(Case(
@@ -149,5 +149,5 @@ register(Case(
     reason="two noise seeds on one record: the difference of the estimates has the standard deviation "
            "sqrt(se1^2 + se2^2) when the standard errors are right; 3 of those is a 0.3 % false alarm per "
            "parameter (normal)",
-    run=_two_seeds, slow=True,
+    run=_two_seeds, slow=True, seconds=232,
 ))
