@@ -9,8 +9,8 @@ The model's measure is the error of that prediction on the tank's motion X(t) [m
 
 Two models, both identified on the same record by ``sloshval fit``:
 
-* the **pendulum-impact model**: the [fit] table's names of the identification scenario (theta0, beta,
-  delta1, mu, n profiled);
+* the **pendulum-impact model**: the [fit] table's names of the identification scenario, else ``WALL_FIT``
+  (theta0, beta, delta1, mu, n profiled over 5..7);
 * the **linear equivalent model**: the pendulum without walls (beta = 0), its m (mu) and damping delta1
   identified on the same record, l the tank's. So the value of the wall term is measured against a model
   that had the same chance to fit, not against the tank table's nominal values alone; the tank table's own
@@ -33,10 +33,14 @@ from sloshval.engines.registry import run_engine, simulate
 from sloshval.fitting.core import fit
 from sloshval.fitting.spec import load_fit_scenario
 
-__all__ = ["predict_model", "prediction_errors", "identify_and_predict", "LINEAR_NAMES"]
+__all__ = ["predict_model", "prediction_errors", "identify_and_predict", "LINEAR_NAMES", "WALL_FIT"]
 
 #: the linear equivalent model's fitted names (beta = 0: no wall)
 LINEAR_NAMES = ("delta1", "mu")
+#: the pendulum-impact model's fit when the identification scenario has no [fit] table (that of the shipped
+#: liquid protocols, docs/fit.md): theta0 from the scenario's [tank] theta0
+WALL_FIT = {"fit": ("theta0", "beta", "delta1", "mu", "n"), "n_range": (5, 7), "starts": 3,
+            "bounds": {"theta0": (0.01, 0.4), "beta": (0.01, 100.0), "delta1": (0.0001, 0.5)}}
 
 
 def predict_model(target, estimates: dict, n: int):
@@ -74,13 +78,13 @@ def identify_and_predict(id_scenario, id_record, target_scenario, *, progress=No
     estimates."""
     say = progress or (lambda line: None)
     t0 = time.perf_counter()
-    sc_id, _spec = load_fit_scenario(id_scenario)
+    sc_id, spec = load_fit_scenario(id_scenario)
     target, _ = load_fit_scenario(target_scenario)
     if target.tank is None or sc_id.tank is None or target.tank["tables"]["tank"] != sc_id.tank["tables"]["tank"]:
         raise InputError(f"{target_scenario}: the target's [tank] must be the identification scenario's (the same "
                          f"tank and fill), got {None if target.tank is None else target.tank['tables']['tank']!r}")
     say("fitting the pendulum-impact model ...")
-    wall = fit(id_scenario, id_record)
+    wall = fit(id_scenario, id_record) if spec.fit else fit(id_scenario, id_record, **WALL_FIT)
     say("fitting the linear equivalent model (beta = 0) ...")
     lin_sc = sc_id.replace(params=sc_id.params.replace(beta=0.0))
     linear = fit(lin_sc, id_record, list(LINEAR_NAMES), starts=2)

@@ -24,6 +24,7 @@ from sloshval.core.options import RunOptions
 from sloshval.core.resources import models_dir
 from sloshval.fitting import fit
 from sloshval.fitting.liquid import liquid_fit_record
+from sloshval.fitting.predict import WALL_FIT
 from sloshval.fitting.spec import load_fit_scenario
 from sloshval.fitting.synth import synthetic_records
 from sloshval.validation.cases import Case, Check, Measurement, register
@@ -100,12 +101,13 @@ SEEDS = (101, 202)
 
 def _two_seeds(quick: bool) -> Measurement:
     t0 = time.perf_counter()
-    sc, spec = _decay_scenario()
+    sc, _spec = _decay_scenario()
     sc = sc.replace(params=sc.params.replace(n=TWO_SEED_N))
     rec1, tr = liquid_fit_record(sc, noise_x=NOISE_X, seed=SEEDS[0])
     rec2, _ = liquid_fit_record(sc, noise_x=NOISE_X, seed=SEEDS[1], trajectory=tr)
     t_liquid = time.perf_counter() - t0
-    fits = [fit(sc, rec, list(TWO_SEED_NAMES), engine="scipy", starts=1, bounds=spec.bounds) for rec in (rec1, rec2)]
+    fits = [fit(sc, rec, list(TWO_SEED_NAMES), engine="scipy", starts=1,
+                bounds=WALL_FIT["bounds"]) for rec in (rec1, rec2)]
     # compared: what the data determine (95 % half-width below the estimate itself; a null direction's
     # members have half-widths far above it and agree trivially)
     compared = [k for k in TWO_SEED_NAMES
