@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 
 import numpy as np
 
@@ -52,8 +53,12 @@ DEFAULT_SIGNALS = {"rods": ("x_tank",), "shake-table": ("force",)}
 
 
 def _header(path: str) -> list[str] | None:
-    """The first non-comment line's cells, read from at most 64 KiB of the file (None when unreadable)."""
+    """The first non-comment line's cells, read from at most 64 KiB of the file; None when it is not a regular
+    file (a FIFO would block the open, /dev/zero never ends a line: the record's own reader refuses those with
+    its message) or cannot be read."""
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return None
         with open(path, encoding="utf-8", errors="replace") as fh:
             head = fh.read(65536)
     except OSError:
