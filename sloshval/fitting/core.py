@@ -469,7 +469,10 @@ def _result(setup: _Setup, residuals: Residuals, scale: np.ndarray, tbar: np.nda
         "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
         "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
         "accuracy": accuracy, "residual_structure": structure,
-        **({"record": dict(record.meta)} if record.meta else {}),
+        # a liquid record's reading (plain numbers and names; a synthetic record's meta holds arrays)
+        **({"record": {k: v for k, v in record.meta.items() if k in ("liquid", "m_liquid", "signals_from",
+                                                                      "noise_x", "seed")}}
+           if record.meta.get("liquid") else {}),
     }
     if profile_n:
         stats["estimates"]["n"] = n

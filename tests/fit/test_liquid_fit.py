@@ -92,7 +92,8 @@ def test_refusals_are_one_line(tmp_path, cli):
         ((DECAY, "--data", DECAY_CSV, "--fit", "beta", "--units", "dimensionless"), "a liquid engine's record, in SI"),
         ((DECAY, "--data", DECAY_CSV, "--fit", "lam"), "--fit lam: with a [tank]"),
         ((DECAY, "--data", DECAY_CSV, "--fit", "nu"), "--fit nu: with a [tank]"),
-        ((DECAY, "--data", DECAY_CSV, "--fit", "beta", "--signals", "force"), "--signals: 'force' is not a signal"),
+        ((DECAY, "--data", DECAY_CSV, "--fit", "beta", "--signals", "eta"), "--signals: 'eta' is not a signal"),
+        ((DECAY, "--data", DECAY_CSV, "--fit", "beta", "--signals", "force"), "--signals force: the liquid's force"),
         ((DECAY, "--data", os.path.join(DATA, "fit-free-decay.csv"), "--fit", "beta", "--signals", "x_tank"),
          "--signals 'x_tank': it chooses the signals of a liquid engine's record"),
     ]
