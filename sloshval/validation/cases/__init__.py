@@ -57,6 +57,7 @@ CASE_MODULES = (
     "sloshval.validation.cases.integrator_cases",
     "sloshval.validation.cases.liquid_cases",
     "sloshval.validation.cases.shake_table_cases",
+    "sloshval.validation.cases.liquid_fit_cases",
 )
 
 
