@@ -32,7 +32,7 @@ class Model:
         #: integration steps spent so far (each run counted by ``steps``), held to ``budget``
         self.work = 0.0
         self.budget = math.inf
-        self.steps = lambda t_end: 0.0  #: the steps of one run over [0, t_end] (set by ``sloshval.fit.core``)
+        self.steps = lambda t_end: 0.0  #: the steps of one run over [0, t_end] (set by ``sloshval.fitting.core``)
         self.why = ""  #: what to change, for the message when the budget is spent
         #: on a shake table the pendulum runs with the tank's motion prescribed (eq. 8t: the registry's
         #: table mounting), its signals the liquid's force on the tank and the pendulum's angle
