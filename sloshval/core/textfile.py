@@ -15,17 +15,21 @@ caller decides): a message never carries the start of an unrelated file (``/etc/
 
 ``decimal`` is the one number syntax of a data file: ``-1.5``, ``2e-3``, ``.5``; what
 ``float()`` accepts beyond it (``1_0``, `` 1``, ``nan``, ``infinity``, ``0x1p3``) is refused.
+``csv_text`` is the one form of a table sloshval writes: a header, then every number in full
+precision (17 significant digits, so it reads back to the same double).
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import re
 import stat
 
 from sloshval.core.errors import InputError
 
-__all__ = ["read_text", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS"]
+__all__ = ["read_text", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS", "csv_text"]
 
 MiB = 1 << 20
 BOM = b"\xef\xbb\xbf"
@@ -114,3 +118,13 @@ def read_text(path, what: str, limit: int) -> str:
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         bad = data[exc.start:exc.end][:8].hex(" ").upper()
         raise InputError(f"{path}:{line}:{col}: the {what} is not UTF-8 text (bytes {bad}); save it as UTF-8") from None
+
+
+def csv_text(header, rows) -> str:
+    """CSV text: the ``header`` row, then each row of numbers at 17 significant digits."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow([f"{v:.17g}" for v in row])
+    return buf.getvalue()

@@ -62,6 +62,7 @@ from sloshval.engines.mujoco.model import (
     wall_declaration,
 )
 from sloshval.inputs.excitation.base import physical_force
+from sloshval.inputs.limits import check_pace
 from sloshval.model.params import DEFAULT_SCALE, DimensionlessParams, PhysicalParams, Scale
 from sloshval.model.trajectory import Trajectory, output_grid
 from sloshval.model.wall import WallLaw
@@ -401,15 +402,9 @@ class _System:
         """Stop a run that, at its pace so far, would spend more than MAX_PINOCCHIO_EVALUATIONS."""
         if self.calls < _PACE_AFTER:
             return
-        projected = self.calls * self.t_end / float(tb) if tb > 0.0 else math.inf
-        if projected > MAX_PINOCCHIO_EVALUATIONS or self.calls >= MAX_PINOCCHIO_EVALUATIONS:
-            elapsed = time.perf_counter() - self.start
-            raise EngineError(f"{SOURCES[self.r.rig]}: at its pace so far (t_bar={float(tb):.4g} of {self.t_end:g} "
-                              f"after {self.calls} evaluations, {elapsed:.0f} s) the run would need about "
-                              f"{projected:.2g} evaluations of the dynamics, more than the "
-                              f"{MAX_PINOCCHIO_EVALUATIONS:.3g} allowed (about an hour): the wall or the damping is "
-                              f"too stiff for this amplitude (lower n, the damping or the initial state, shorten "
-                              f"t_end, or loosen pinocchio_rtol)")
+        check_pace(self.calls, tb, self.t_end, MAX_PINOCCHIO_EVALUATIONS, self.start, SOURCES[self.r.rig],
+                   "the dynamics", "the wall or the damping is too stiff for this amplitude (lower n, the damping or "
+                   "the initial state, shorten t_end, or loosen pinocchio_rtol)")
 
     def describe(self) -> str:
         """The last state the dynamics saw, in the paper's coordinates, for an error message."""

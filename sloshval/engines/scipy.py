@@ -9,7 +9,6 @@ prescribed and the pendulum alone is integrated: eq. (8t) or eq. (14t) (``sloshv
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -18,6 +17,7 @@ from scipy.integrate import solve_ivp
 from sloshval.core.checks import choice, pair, positive
 from sloshval.core.errors import EngineError, InputError
 from sloshval.core.options import SCIPY_METHODS, check_rtol
+from sloshval.inputs.limits import check_pace
 from sloshval.model.equations import Eq14, FullModel, PaperFull, ShakeTableEq14, ShakeTableFull
 from sloshval.model.params import (
     DEFAULT_SCALE,
@@ -77,14 +77,8 @@ class _FiniteRhs:
         """Stop a run that, at its pace so far, would spend more than MAX_SCIPY_EVALUATIONS."""
         if self.calls < _PACE_AFTER:
             return
-        projected = self.calls * self.t_end / float(t) if t > 0.0 else math.inf
-        if projected > MAX_SCIPY_EVALUATIONS or self.calls >= MAX_SCIPY_EVALUATIONS:
-            elapsed = time.perf_counter() - self.start
-            raise EngineError(f"{self.source}: at its pace so far (t_bar={float(t):.4g} of {self.t_end:g} after "
-                              f"{self.calls} evaluations, {elapsed:.0f} s) the run would need about {projected:.2g} "
-                              f"evaluations of the equations, more than the {MAX_SCIPY_EVALUATIONS:.3g} allowed (about "
-                              f"an hour): the wall is too steep for this amplitude (lower n or the initial state, or "
-                              f"shorten t_end)")
+        check_pace(self.calls, t, self.t_end, MAX_SCIPY_EVALUATIONS, self.start, self.source, "the equations",
+                   "the wall is too steep for this amplitude (lower n or the initial state, or shorten t_end)")
 
     def describe(self) -> str:
         if self.last is None:

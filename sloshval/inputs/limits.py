@@ -37,12 +37,14 @@ from __future__ import annotations
 
 import math
 import numbers
+import time
 
 from sloshval.core.checks import show
-from sloshval.core.errors import InputError
+from sloshval.core.errors import EngineError, InputError
 from sloshval.inputs.excitation.analytic import Chirp, Harmonic, Pulse, Random, Sawtooth
 
-__all__ = ["MAX_SAMPLES", "MAX_STEPS", "MAX_PYTHON_STEPS", "STEPS_PER_CYCLE", "MAX_FIT_STARTS", "MAX_FIT_ITER",
+__all__ = ["check_pace",
+           "MAX_SAMPLES", "MAX_STEPS", "MAX_PYTHON_STEPS", "STEPS_PER_CYCLE", "MAX_FIT_STARTS", "MAX_FIT_ITER",
            "MAX_FIT_STEPS", "MAX_FIT_PYTHON_STEPS", "MAX_PINOCCHIO_STEPS",
            "MAX_BENCH_ROLLOUTS", "EXPLICIT_STABLE", "check_samples", "check_run_cost", "damping_rate", "check_size",
            "check_work", "excitation_bounds"]
@@ -240,3 +242,16 @@ def damping_rate(dim, amplitude: float) -> tuple[float, str]:
     disc = max(tr * tr / 4.0 - dt, 0.0)
     rate = tr / 2.0 + math.sqrt(disc)
     return rate, ("delta1" if d1 / (lam * mu) >= lam * d2 else "delta2")
+
+
+def check_pace(calls: int, t: float, t_end: float, limit: float, started: float, source: str, what: str,
+               advice: str) -> None:
+    """Stop an adaptive integration that, at its pace so far (``calls`` evaluations to reach t_bar ``t`` of
+    ``t_end``, begun at ``perf_counter`` time ``started``), would spend more than ``limit`` evaluations of
+    ``what``: an EngineError naming ``source`` and saying what to change (``advice``)."""
+    projected = calls * t_end / float(t) if t > 0.0 else math.inf
+    if projected > limit or calls >= limit:
+        elapsed = time.perf_counter() - started
+        raise EngineError(f"{source}: at its pace so far (t_bar={float(t):.4g} of {t_end:g} after {calls} "
+                          f"evaluations, {elapsed:.0f} s) the run would need about {projected:.2g} evaluations of "
+                          f"{what}, more than the {limit:.3g} allowed (about an hour): {advice}")

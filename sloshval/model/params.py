@@ -188,14 +188,7 @@ class DimensionlessParams:
             return PhysicalParams(M=M, m=m, L=L, l=l, k=k, b=b, c=c, d=d, theta0=self.theta0, g=g,
                                   n=self.n, p=self.p, J_rod=J_rod, J_bob=J_bob)
         except InputError as exc:  # a derived SI value out of range: blamed on what the user gave
-            name = exc.field if exc.field in _SI_FROM else next((k for k in _SI_FROM if f"`{k}`" in str(exc)), None)
-            if name is None:
-                raise
-            fields, formula = _SI_FROM[name]
-            given = ", ".join(f"{f} = {getattr(scale if f in ('M', 'L', 'g') else self, f)!r}" for f in fields)
-            text = str(exc).replace(f"`{name}`", f"the SI {name}", 1)
-            raise InputError(f"`{fields[0]}`: {given} give {name} = {formula}, out of range: {text}", fields[0],
-                             getattr(self, fields[0], None)) from None
+            raise _blamed(exc, _SI_FROM, "SI", lambda f: getattr(scale if f in ("M", "L", "g") else self, f)) from None
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -275,14 +268,7 @@ class PhysicalParams:
                 theta0=self.theta0,
             )
         except InputError as exc:  # a derived value out of range: blamed on the SI values the user wrote
-            name = exc.field if exc.field in _DERIVED else next((k for k in _DERIVED if f"`{k}`" in str(exc)), None)
-            if name is None:
-                raise
-            fields, formula = _DERIVED[name]
-            given = ", ".join(f"{f} = {getattr(self, f)!r}" for f in fields)
-            text = str(exc).replace(f"`{name}`", f"the dimensionless {name}", 1)
-            raise InputError(f"`{fields[0]}`: {given} give {name} = {formula}, out of range: {text}", fields[0],
-                             getattr(self, fields[0])) from None
+            raise _blamed(exc, _DERIVED, "dimensionless", lambda f: getattr(self, f)) from None
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -293,6 +279,19 @@ _DERIVED = {"beta": (("b", "L", "m", "g", "theta0"), "b/(L m g theta0)"), "lam":
             "mu": (("m", "M"), "m/M"), "nu": (("k", "M", "L", "g", "l"), "sqrt(l/L (k/(M L g) - 1))"),
             "delta1": (("d", "L", "m", "g", "l"), "d sqrt(g/l)/(2 L m g)"),
             "delta2": (("c", "L", "m", "g", "l"), "c sqrt(g/l)/(2 L m g)")}
+
+
+def _blamed(exc: InputError, derived: dict, kind: str, value_of) -> InputError:
+    """``exc`` about a derived value (a key of ``derived``: name -> (the fields it comes from, its formula)) said
+    as the fields the user gave, ``value_of(field)``; ``exc`` itself when it names no derived value."""
+    name = exc.field if exc.field in derived else next((k for k in derived if f"`{k}`" in str(exc)), None)
+    if name is None:
+        return exc
+    fields, formula = derived[name]
+    given = ", ".join(f"{f} = {value_of(f)!r}" for f in fields)
+    text = str(exc).replace(f"`{name}`", f"the {kind} {name}", 1)
+    return InputError(f"`{fields[0]}`: {given} give {name} = {formula}, out of range: {text}", fields[0],
+                      value_of(fields[0]))
 
 
 #: the SI values that DimensionlessParams.to_physical derives on a scale: what they come from, the formula

@@ -27,14 +27,13 @@ engine's ``force`` column measures from its wall fluxes. Columns:
 
 from __future__ import annotations
 
-import csv
-import io
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from sloshval.core import atomic
 from sloshval.core.errors import EngineError
+from sloshval.core.textfile import csv_text
 from sloshval.model.params import DimensionlessParams, PhysicalParams
 from sloshval.model.trajectory import Trajectory
 
@@ -62,12 +61,7 @@ class TableRecord:
 
     def to_csv(self, path=None) -> str:
         """The time series as CSV (header first, 17 significant digits); with ``path`` written atomically."""
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(self.column_names())
-        for row in self.table():
-            w.writerow([f"{v:.17g}" for v in row])
-        text = buf.getvalue()
+        text = csv_text(self.column_names(), self.table())
         if path is not None:
             atomic.write_text(path, text)
         return text

@@ -6,9 +6,7 @@ x1 = theta/theta0, x2 = phi/theta0 and their t_bar-derivatives v1 = x1', v2 = x2
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import math
 import os
 from dataclasses import dataclass, field
@@ -18,6 +16,7 @@ import numpy as np
 
 from sloshval.core import atomic
 from sloshval.core.errors import EngineError, InputError
+from sloshval.core.textfile import csv_text
 from sloshval.model.params import DimensionlessParams, PhysicalParams
 
 __all__ = ["Trajectory", "CSV_HEADER", "output_grid"]
@@ -223,13 +222,7 @@ class Trajectory:
         With a path, the file is written atomically (a temporary file renamed into place).
         Returns the text.
         """
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(CSV_HEADER)
-        data = np.column_stack([self.t, self.x, self.v])
-        for row in data:
-            w.writerow([f"{val:.17g}" for val in row])
-        text = buf.getvalue()
+        text = csv_text(CSV_HEADER, np.column_stack([self.t, self.x, self.v]))
         if path is not None:
             atomic.write_text(path, text)
         return text
