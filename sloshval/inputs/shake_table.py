@@ -47,8 +47,8 @@ FD_STEP = 0.005
 TABLE_ENGINES = ("shallow-water", "scipy", "scipy-eq14", "mujoco-tree")
 
 
-def _check_excitation(excitation) -> None:
-    """One line for each excitation a pendulum on a shake table cannot take."""
+def _check_excitation(excitation, smooth: bool = True) -> None:
+    """One line for each excitation a shake table cannot take (``smooth``: one whose X'' the pendulum needs)."""
     if excitation is None or excitation.is_zero:
         return
     if units_of(excitation) != "physical":
@@ -59,7 +59,7 @@ def _check_excitation(excitation) -> None:
             continue
         profile = term.profile if isinstance(term, Physical) else term
         axis = getattr(profile, "axis", None)
-        if term.kind == "table" or isinstance(profile, Sawtooth):
+        if smooth and (term.kind == "table" or isinstance(profile, Sawtooth)):
             raise InputError(f"[excitation] term {term.describe()!r} on a shake table: its displacement is "
                              f"piecewise linear, so the table's acceleration X'' is a train of impulses that the "
                              f"pendulum's equation cannot take; give the motion by a smooth kind (harmonic, chirp, "
@@ -170,12 +170,13 @@ class TableAccelerationField(Excitation):
         return f"-d2/dt2 of [{self.motion.excitation.describe()}]"
 
 
-def table_motion(excitation, physical) -> TableMotion:
+def table_motion(excitation, physical, smooth: bool = True) -> TableMotion:
     """The checked motion of a shake table: ``excitation`` bound to the rig ``physical`` (PhysicalParams), or None.
-    Refuses (one line each) a dimensionless excitation, a y-axis term, and a piecewise-linear profile."""
+    Refuses (one line each) a dimensionless excitation, a y-axis term, and, where X'' is needed (``smooth``, the
+    pendulum engines), a piecewise-linear profile; the liquid engine needs X' alone (``smooth=False``)."""
     if isinstance(excitation, NoExcitation) or (excitation is not None and excitation.is_zero):
         excitation = None
-    _check_excitation(excitation)
+    _check_excitation(excitation, smooth)
     harmonics = None if excitation is None else _harmonic_terms(excitation)
     return TableMotion(excitation=excitation, physical=physical, h=FD_STEP / physical.time_scale,
                        harmonics=None if harmonics is None else tuple(harmonics))

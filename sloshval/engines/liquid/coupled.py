@@ -11,7 +11,8 @@ stays level (the paper's parallelogram of rods, Fig. 2), so its frame only trans
 
 One step of length dt is split (``coupling = "strang"``)::
 
-    S(dt/2)  H(dt)  K  S(dt/2)          ("godunov": H(dt) K S(dt))
+    S(dt/2)  K(J_pred)  H(dt)  K(J - J_pred)  S(dt/2)          ("godunov": the same without the first S,
+                                                              S(dt) at the end)
 
 * H: PyClaw's ClawSolver1D step of the homogeneous equations with reflecting walls (``BC.wall``),
   its Riemann solver and limiter, at g_e of the step's midpoint. The scheme is conservative, so the
@@ -20,13 +21,16 @@ One step of length dt is split (``coupling = "strang"``)::
   impulse on the tank.
 * K: the tank takes J (on the rods: phi' += L cos(phi) J / I, I = (M_e + m_liq sin^2 phi) L^2) and the
   liquid's relative velocity is shifted by minus the tank's velocity change, so its inertial
-  velocity is untouched. Over H K the generalized momentum of tank plus liquid is conserved exactly.
+  velocity is untouched. Half the impulse, J_pred, predicted from the last step's force, is given before H
+  and the rest after it: a kick given only after H lets the walls move at the old velocity through the
+  step and adds J^2/2 M_e of energy every step (measured: +20 % in 60 s of free decay). Over the two kicks
+  and H the generalized momentum of tank plus liquid is conserved exactly.
 * S: the rest, as an ODE: the rods' equation of the tank with the liquid's weight on its bottom,
 
       (M_e + m_liq sin^2 phi) L^2 phi'' = -c phi' - k phi + M g L sin(phi) + M_e L F_x cos(phi)
                                           - M L F_y sin(phi) - m_liq L^2 phi'^2 sin(phi) cos(phi)
 
-  (M = M_e + m_liq; one RK4 step), while every liquid column's inertial velocity changes by the field
+  (M = M_e + m_liq; one explicit midpoint step, second order as the splitting), while every liquid column's inertial velocity changes by the field
   alone: u += int F_x dt - (change of the tank's x velocity). On a shake table the tank's motion is
   prescribed, X(t): S only shifts u by -(change of X').
 
@@ -61,13 +65,17 @@ class Rods:
 
 @dataclass(frozen=True)
 class ShakeTable:
-    """The tank's horizontal displacement X(t) [m] prescribed: ``position(t)`` -> X. Its velocity is the
-    fourth-order central difference with step ``h`` [s]."""
+    """The tank's horizontal displacement X(t) [m] prescribed: ``position(t)`` -> X, and its velocity ``rate(t)``
+    (a scenario's: ``sloshval.inputs.shake_table.TableMotion.velocity``) or, without one, the fourth-order central
+    difference of ``position`` with step ``h`` [s]."""
 
     position: object
+    rate: object = None
     h: float = 1e-5
 
     def velocity(self, t: float) -> float:
+        if self.rate is not None:
+            return self.rate(t)
         X, h = self.position, self.h
         return (8.0 * (X(t + h) - X(t - h)) - (X(t + 2 * h) - X(t - 2 * h))) / (12.0 * h)
 
@@ -131,10 +139,6 @@ class LiquidTank:
         self.g = g
         self.dry_depth = 1e-3 * depth  #: a column this shallow counts as a dry bed
 
-    @property
-    def q(self) -> np.ndarray:
-        return self.state.q
-
     def max_speed(self, g: float) -> float:
         h, hu = self.state.q[0], self.state.q[1]
         return float(np.max(np.abs(hu) / h + np.sqrt(g * h)))
@@ -150,39 +154,6 @@ class LiquidTank:
         solver.step_hyperbolic(self.solution)
         after = float(self.state.q[1].sum())
         return -self.rhoW * self.dx * (after - before), solver.cfl.get_cached_max()
-
-    def shift(self, du: float) -> None:
-        """Add ``du`` [m/s] to every column's relative velocity (the frame's velocity changed by -du)."""
-        q = self.state.q
-        q[1] += q[0] * du
-
-    # --------------------------------------------------------------- diagnostics (SI)
-    def mass(self) -> float:
-        return self.rhoW * self.dx * float(np.sum(self.state.q[0]))
-
-    def momentum(self) -> float:
-        """rho W int h u dx [kg m/s], relative to the tank."""
-        return self.rhoW * self.dx * float(np.sum(self.state.q[1]))
-
-    def centre(self) -> float:
-        """The liquid's centre of mass from the tank's centre [m]."""
-        h = self.state.q[0]
-        return float(np.dot(h, self.xi) / np.sum(h))
-
-    def wall_elevations(self) -> tuple[float, float]:
-        """Free-surface elevation above the still level at x = 0 and x = a, linearly extrapolated from the two
-        cells beside each wall [m]."""
-        h = self.state.q[0]
-        return 1.5 * h[0] - 0.5 * h[1] - self.depth, 1.5 * h[-1] - 0.5 * h[-2] - self.depth
-
-    def elevation_at(self, positions) -> np.ndarray:
-        h = self.state.q[0]
-        return np.interp(np.asarray(positions, dtype=float), self.x, h) - self.depth
-
-    def energy_relative(self, g: float) -> float:
-        """Kinetic energy relative to the tank plus the potential energy of the columns above the still level [J]."""
-        h, hu = self.state.q[0], self.state.q[1]
-        return self.rhoW * self.dx * float(np.sum(0.5 * hu * hu / h + 0.5 * g * (h * h - self.depth**2)))
 
 
 #: the samples every run records at each output time (SI); ``probes`` adds one column per probe

@@ -25,8 +25,8 @@ from sloshval.core.errors import EngineError, InputError
 from sloshval.engines.liquid.coupled import LiquidTank, Rods, ShakeTable, integrate
 from sloshval.engines.liquid.record import LiquidRecord
 from sloshval.inputs.excitation.base import physical_force
-from sloshval.inputs.excitation.physical import Physical, units_of
 from sloshval.inputs.liquid import DEPTH_LIMIT, LiquidSettings
+from sloshval.inputs.shake_table import table_motion
 from sloshval.model.trajectory import Trajectory, output_grid
 
 __all__ = ["simulate_shallow_water", "liquid_tank_of", "estimate_steps", "MAX_LIQUID_STEPS", "LiquidTankSpec",
@@ -83,20 +83,6 @@ def estimate_steps(spec: LiquidTankSpec, settings: LiquidSettings, t_end_s: floa
     of finite height run faster)."""
     dx = spec.length / settings.cells
     return int(math.ceil(t_end_s * math.sqrt(g * spec.depth) / (settings.cfl * dx)))
-
-
-def _shake_position(excitation, physical):
-    if excitation is None:
-        return lambda t: 0.0
-    if units_of(excitation) != "physical":
-        raise InputError("the shake table's excitation is the tank's displacement X(t) in metres at t in seconds: give "
-                         "it with units = \"physical\" (every term)")
-    for term in excitation.terms():
-        axis = getattr(term.profile, "axis", "x") if isinstance(term, Physical) else None
-        if axis == "y" or (axis is None and np.any(np.asarray(getattr(term, "_fy", [0.0])) != 0.0)):
-            raise InputError(f"the shake table moves the tank horizontally only: excitation term {term.describe()!r} "
-                             f"acts on the y axis")
-    return lambda t: physical_force(excitation, physical, t)[0]
 
 
 def _initial_mode(tank: LiquidTank, target_x_cm: float, target_v_cm: float) -> None:
@@ -158,7 +144,8 @@ def simulate_shallow_water(physical, dim, tank_summary: dict | None, settings: L
         if not resumed and (x0[1] != 0.0 or v0[1] != 0.0):
             raise InputError(f"the shake table prescribes the tank's motion: [initial] x2 and v2 must be 0, got "
                              f"x2 = {float(x0[1])!r}, v2 = {float(v0[1])!r}")
-        mounting = ShakeTable(_shake_position(excitation, physical))
+        motion = table_motion(excitation, physical, smooth=False)  # X' alone: a kink is a velocity jump, exact
+        mounting = ShakeTable(motion.position, motion.velocity)
         phi0 = phi_dot0 = 0.0
     start = "paper coordinates"
     if initial_liquid is not None and initial_liquid.h.shape == (settings.cells,) and \

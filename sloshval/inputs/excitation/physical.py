@@ -70,10 +70,6 @@ class Physical(Excitation):
         out[:, 1] *= sy
         return out
 
-    def si_value(self, t_seconds: float) -> tuple[float, float]:
-        """The profile's own value in SI at t [s] (needs no rig)."""
-        return self.profile.force(t_seconds)
-
     def span(self) -> tuple[float, float]:
         lo, hi = self.profile.span()
         ts = self._scales()[0]

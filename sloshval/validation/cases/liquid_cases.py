@@ -336,7 +336,7 @@ register(Case(
 
 
 # ------------------------------------------------------------------------------------------ pendulum limit
-LIMIT_SPAN = 2 * 2 * math.pi / 1.71876  #: s: two periods of the first coupled mode (7.3 s)
+LIMIT_PERIODS = 2  #: the free decay compared spans this many periods of the first coupled mode (7.3 s)
 LIMIT_V0 = 0.01  #: m/s, the tank's initial velocity (X 4.6 mm: the pendulum's x1 about 0.01 of its wall angle)
 
 _LIMIT_SCENARIO = {
@@ -356,7 +356,8 @@ def _limit(quick: bool) -> Measurement:
     model = sc.tank["model"]
     phys = sc.physical
     ts, theta0 = phys.time_scale, phys.theta0
-    t_end = LIMIT_SPAN * ts
+    span = LIMIT_PERIODS * 2 * math.pi / sw.coupled_frequencies(M_EMPTY, M_LIQ, K_ROD, L_ROD, G, A, H)[0]
+    t_end = span * ts
     v0 = (0.0, LIMIT_V0 / L_ROD / (theta0 * ts))
     liquid = simulate(sc.params, (0.0, 0.0), v0, t_end, engine="shallow-water", scale=sc.scale, tank=sc.tank,
                       liquid=sc.liquid, dt_out=0.02)
@@ -378,7 +379,7 @@ def _limit(quick: bool) -> Measurement:
     return Measurement(measured=measured, expected=linear, error=abs(measured / linear - 1.0), checks=checks,
                        details={"liquid_vs_pendulum": measured, "linear_theory_difference": linear,
                                 "liquid_vs_modal_theory": liquid_vs_modes, "m1_over_m_liquid": model["m"] / M_LIQ,
-                                "rest_to_higher_modes": 1.0 - model["m"] / M_LIQ, "span_s": LIMIT_SPAN,
+                                "rest_to_higher_modes": 1.0 - model["m"] / M_LIQ, "span_s": span,
                                 "pendulum_coupled_rad_s": sw.coupled_frequencies(
                                     M_EMPTY, M_LIQ, K_ROD, L_ROD, G, A, H, masses=[model["m"]],
                                     omegas=[model["omega1"]]).tolist(),
@@ -392,8 +393,8 @@ register(Case(
     title="the pendulum limit: at small amplitude on the rods, the liquid's tank response against the pendulum of "
           "the same tank, and the difference linear theory predicts from the liquid the first mode leaves out",
     engines=("shallow-water", "scipy"),
-    quantity=f"|D/D_lin - 1|, D = max |x2 liquid - x2 pendulum| / max |x2| over {LIMIT_SPAN:.3g} s of free decay "
-             f"from X' = {LIMIT_V0:g} m/s, D_lin the same difference between the 100-mode shallow-water theory and the "
+    quantity=f"|D/D_lin - 1|, D = max |x2 liquid - x2 pendulum| / max |x2| over {LIMIT_PERIODS} periods of the "
+             f"first coupled mode of free decay from X' = {LIMIT_V0:g} m/s, D_lin the same difference between the 100-mode shallow-water theory and the "
              "pendulum's one mode (m1 = 0.804 m_liq, omega1 of potential theory)",
     tolerance=0.1,
     reason="the pendulum differs from the liquid by what it leaves out (a fifth of the liquid in higher modes, the "
