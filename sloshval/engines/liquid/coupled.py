@@ -30,9 +30,9 @@ One step of length dt is split (``coupling = "strang"``)::
       (M_e + m_liq sin^2 phi) L^2 phi'' = -c phi' - k phi + M g L sin(phi) + M_e L F_x cos(phi)
                                           - M L F_y sin(phi) - m_liq L^2 phi'^2 sin(phi) cos(phi)
 
-  (M = M_e + m_liq; one explicit midpoint step, second order as the splitting), while every liquid column's inertial velocity changes by the field
-  alone: u += int F_x dt - (change of the tank's x velocity). On a shake table the tank's motion is
-  prescribed, X(t): S only shifts u by -(change of X').
+  (M = M_e + m_liq; one explicit midpoint step, second order as the splitting), while every liquid
+  column's inertial velocity changes by the field alone: u += int F_x dt - (change of the tank's x
+  velocity). On a shake table the tank's motion is prescribed, X(t): S only shifts u by -(change of X').
 
 The liquid's mass, the tank's parameters M_e, L, k, c, g and the tank's size are all the dynamics
 knows: no pendulum quantity enters here.

@@ -394,8 +394,8 @@ register(Case(
           "the same tank, and the difference linear theory predicts from the liquid the first mode leaves out",
     engines=("shallow-water", "scipy"),
     quantity=f"|D/D_lin - 1|, D = max |x2 liquid - x2 pendulum| / max |x2| over {LIMIT_PERIODS} periods of the "
-             f"first coupled mode of free decay from X' = {LIMIT_V0:g} m/s, D_lin the same difference between the 100-mode shallow-water theory and the "
-             "pendulum's one mode (m1 = 0.804 m_liq, omega1 of potential theory)",
+             f"first coupled mode of free decay from X' = {LIMIT_V0:g} m/s, D_lin the same difference between the "
+             "100-mode shallow-water theory and the pendulum's one mode (m1 = 0.804 m_liq, omega1 of potential theory)",
     tolerance=0.1,
     reason="the pendulum differs from the liquid by what it leaves out (a fifth of the liquid in higher modes, the "
            "dispersion in its frequency), which linear theory computes; the nonlinear terms at x1 ~ 0.01 and the "
