@@ -50,6 +50,7 @@ SUMMARY = {
     "tank": "the pendulum (m, l, theta0) of a tank's first lateral sloshing mode",
     "precision": "work-precision study: every MuJoCo integrator and scipy method, error against cost",
     "validity": "where the pendulum model stands in for the liquid: a map over fill, amplitude and frequency",
+    "identify": "the pendulum model identified from the liquid per fill, on a shake table",
 }
 
 
