@@ -49,7 +49,7 @@ THETA0_START = 1.2
 THETA0_SPAN = 5.0
 #: the protocol's defaults: record length [s], output interval [t_bar], load-cell noise [N], n profiled,
 #: starts, bounds of beta and delta1
-PROTOCOL = {"duration": 30.0, "dt_out": 0.1, "noise_force": 0.1, "n_range": (4, 7), "starts": 3,
+PROTOCOL = {"duration": 30.0, "dt_out": 0.1, "noise_force": 0.1, "n_range": (2, 7), "starts": 3,
             "beta": (0.01, 100.0), "delta1": (1e-4, 0.5)}
 
 
@@ -68,7 +68,7 @@ def record_name(depth: float, k: int) -> str:
 
 def identification_files(fills, n_records: int) -> list[str]:
     """The names ``sloshval identify --out`` writes for ``fills`` of ``n_records`` records each."""
-    return ["identification.json", "identification.parquet"] + [record_name(d, k) for d in fills
+    return ["identification.json", "identification.parquet", "identification.png"] + [record_name(d, k) for d in fills
                                                                   for k in range(n_records)]
 
 
@@ -141,11 +141,25 @@ def _fit_row(res, depth: float, a_len: float, kind: str, amplitude, omega, theta
             "delta1": float(est["delta1"]), "delta1_se": float(se.get("delta1", math.nan)),
             "theta_w": wall_angle(float(est["theta0"]), float(est["beta"]), n),
             "max_theta_eq": theta_eq, "max_abs_x1_model": float(res.info["max_abs_x1"]),
-            "chi2": chi2, "fits": bool(gof["fits"]),
+            "chi2": chi2, "fits": bool(gof["fits"]), "misfit": _misfit(res),
             "verdicts": ", ".join(f"{k} {v}" for k, v in res.identifiability.items()),
             "at_bound": ", ".join(f"{k} {v['side']}" for k, v in res.info["at_bound"].items()),
             "samples": int(res.info["samples"]), "engine_runs": int(res.info["engine_runs"]),
             **({"worst_phase_bin_deg": "", "worst_phase_chi2": math.nan} | worst), "fit_s": wall}
+
+
+def _misfit(res) -> float:
+    """RMS of the force's residual over the RMS of the force fitted (every record of a joint fit together): the
+    misfit free of the load cell's noise level and of the force's size, comparable across fills and amplitudes."""
+    records = getattr(res, "records", None) or [res]
+    num = den = 0.0
+    for r in records:
+        rec = r.record
+        for s, y in rec.signals.items():
+            resid = np.asarray(r.fitted[s]) - np.asarray(y)
+            num += float(resid @ resid)
+            den += float(np.asarray(y) @ np.asarray(y))
+    return math.sqrt(num / den) if den > 0 else math.nan
 
 
 def identify_fills(scenario, fill_depths, amplitudes, omega_ratios=(1.0,), *, duration: float | None = None,
@@ -284,7 +298,7 @@ def write_identification(result: IdentificationResult, out_dir: str, force: bool
     result.rows.to_parquet(buf, index=False)
     doc = {"tank": result.tank, "fills": result.fills, "protocol": _plain(result.summary)}
     files = {"identification.json": json.dumps(doc, indent=1, allow_nan=False).encode(),
-             "identification.parquet": buf.getvalue()}
+             "identification.parquet": buf.getvalue(), "identification.png": identification_figure(result.rows)}
     files.update({name: text.encode() for name, text in result.records.items()})
     written = []
     for name, data in files.items():
@@ -292,6 +306,53 @@ def write_identification(result: IdentificationResult, out_dir: str, force: bool
         atomic.write_bytes(path, data, option="--out", force=force)
         written.append(path)
     return written
+
+
+def identification_figure(rows) -> bytes:
+    """How the record fits' wall and damping move with the amplitude, one line per fill: the wall angle theta_w
+    beside the liquid's largest equivalent angle, delta1, and chi2 (the joint fits as horizontal dashes)."""
+    import io  # noqa: PLC0415
+
+    import matplotlib  # noqa: PLC0415  (defers matplotlib: only the figure needs it)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
+    rec = rows[rows["kind"] == "record"]
+    joint = rows[rows["kind"] == "joint"]
+    for k, depth in enumerate(sorted(set(rows["fill_depth"]))):
+        color = f"C{k}"
+        sub = rec[rec["fill_depth"] == depth].sort_values("A_over_a")
+        for omega in sorted(set(sub["omega"])):
+            one = sub[sub["omega"] == omega]
+            label = f"h = {depth:g} m, omega = {omega:.3g} rad/s"
+            axes[0].plot(one["A_over_a"], one["theta_w"], "o-", color=color, label=label)
+            axes[0].plot(one["A_over_a"], one["max_theta_eq"], "x:", color=color)
+            axes[1].plot(one["A_over_a"], one["delta1"], "o-", color=color, label=label)
+            axes[2].plot(one["A_over_a"], one["misfit"], "o-", color=color, label=label)
+        for _, j in joint[joint["fill_depth"] == depth].iterrows():
+            span = (sub["A_over_a"].min(), sub["A_over_a"].max())
+            axes[0].hlines(j["theta_w"], *span, colors=color, linestyles="--")
+            axes[1].hlines(j["delta1"], *span, colors=color, linestyles="--")
+            axes[2].hlines(j["misfit"], *span, colors=color, linestyles="--")
+    axes[0].set_ylabel("theta_w = theta0 beta^(-1/(2n-2)) (o), liquid's max theta_eq (x) [rad]")
+    axes[1].set_ylabel("delta1 (pendulum damping, dimensionless)")
+    axes[2].set_ylabel("misfit: RMS(force residual) / RMS(force)")
+    ticks = sorted(set(rec["A_over_a"]))
+    for ax in axes:
+        ax.set_xlabel("table amplitude A/a")
+        ax.set_xscale("log")
+        ax.set_xticks(ticks, [f"{t:.3g}" for t in ticks])
+        ax.minorticks_off()
+        ax.grid(True, alpha=0.3)
+    axes[1].legend(fontsize=7)
+    fig.suptitle("the pendulum identified from the liquid's force on a shake table: record fits (o), joint fit per "
+                 "fill (dashed)")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=85)
+    plt.close(fig)
+    return buf.getvalue()
 
 
 def _plain(obj):
