@@ -1,7 +1,8 @@
 """`sloshval validity SCENARIO`: the validity map of the pendulum-impact model against the liquid (docs/validity.md).
 
 Every input is checked before anything runs. With --out DIR the sweeps' chain files go to DIR/fill-<h>/liquid/,
-DIR/fill-<h>/model/ and DIR/fill-<h>/linear/ as each chain finishes, so running the same command again reuses them
+DIR/fill-<h>/model/ and DIR/fill-<h>/linear/ as each chain finishes (the NSD oscillator is closed form: computed
+each time, nothing of it stored), so running the same command again reuses them
 (an interrupted map resumes), and the map's own files (validity.parquet, validity.json, map-fill-<h>.png,
 curves-fill-<h>.png) are written last, each whole. An earlier map's files there are replaced (and said); files of
 those names that are not an earlier map's are refused unless --force.
@@ -41,6 +42,9 @@ def register(subparsers) -> None:
                    help="the model per fill (theta0, beta, n, delta1) from a JSON file; default: the tank's pendulum")
     p.add_argument("--no-linear", action="store_true",
                    help="leave out the linear equivalent model (the pendulum without walls) beside the model")
+    p.add_argument("--no-nsd", action="store_true",
+                   help="leave out the NSD oscillator (the amplitude-dependent equivalent tuned mass damper of Yu, "
+                        "Wakahara & Reed 1999, in closed form) beside the model")
     p.add_argument("--settle", default="10", help="forcing periods settled at each point (default 10)")
     p.add_argument("--measure", default="4", help="forcing periods measured at each point (default 4)")
     p.add_argument("--workers", default=None, help="local worker processes (default: one per CPU)")
@@ -81,7 +85,7 @@ def handle(args) -> int:
     result = validity_map(args.scenario, args.fill_depths, args.amplitudes, args.omega, engine=args.engine,
                           settle=settle, measure=measure, identification=args.identification, scheduler=scheduler,
                           workers=workers, out=args.out, progress=not args.quiet and not args.json,
-                          reference=args.reference, linear=not args.no_linear)
+                          reference=args.reference, linear=not args.no_linear, nsd=not args.no_nsd)
     files = write_validity(result, args.out, force=args.force, announce=True) if args.out else []
     summary = dict(result.summary, files=files)
     emit(args, summary, _text(summary))
@@ -96,17 +100,21 @@ def _text(s: dict) -> str:
     lines = [f"validity of the pendulum model ({s['model_engine']}) against the liquid, scenario {s['scenario']}: "
              f"{s['points']} points, settle {s['settle_periods']} and measure {s['measure_periods']} periods; wall "
              f"time liquid {s['wall_s']['liquid']:.1f} s, model {s['wall_s']['model']:.1f} s, linear model "
-             f"{s['wall_s']['linear']:.1f} s (the error columns: max of the relative errors of the tank's amplitude "
-             "and of the liquid's peak force)"]
+             f"{s['wall_s']['linear']:.1f} s, NSD oscillator {s['wall_s']['nsd']:.1f} s (within 10 %/25 %: both the "
+             "relative errors of the tank's amplitude and of the liquid's peak force within it; median and max: of the "
+             "amplitude's error)"]
     lines.append(f"{'fill h [m]':>10} {'h/a':>6} {'compared':>8} {'within 10 %':>11} {'within 25 %':>11} "
-                 f"{'median err':>10} {'max err':>8} {'linear: 10 %':>12} {'25 %':>5} {'median':>7}  regimes")
+                 f"{'median err':>10} {'max err':>8} {'linear: 10 %':>12} {'25 %':>5} {'median':>7} "
+                 f"{'nsd: 10 %':>9} {'25 %':>5} {'median':>7}  regimes")
     for f in s["fills"]:
         regimes = ", ".join(f"{k} {v}" for k, v in sorted(f["regimes"].items()))
         lines.append(f"{f['fill_depth']:>10g} {f['h_over_a']:>6.3f} {f['compared']:>8d} "
                      f"{_pct(f['fraction_holds_10']):>11} {_pct(f['fraction_holds_25']):>11} "
                      f"{_pct(f['median_amplitude_error']):>10} {_pct(f['max_amplitude_error']):>8} "
                      f"{_pct(f.get('fraction_linear_holds_10')):>12} {_pct(f.get('fraction_linear_holds_25')):>5} "
-                     f"{_pct(f.get('median_amplitude_error_linear')):>7}  {regimes}")
+                     f"{_pct(f.get('median_amplitude_error_linear')):>7} "
+                     f"{_pct(f.get('fraction_nsd_holds_10')):>9} {_pct(f.get('fraction_nsd_holds_25')):>5} "
+                     f"{_pct(f.get('median_amplitude_error_nsd')):>7}  {regimes}")
     for path in s.get("files", []):
         lines.append(f"wrote {path}")
     return "\n".join(lines)

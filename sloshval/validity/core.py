@@ -9,7 +9,11 @@ its --out files and reuse, its process pool or Dask scheduler):
   of the tank table, the wall law and damping of [rig]) or with an identification from a file (theta0, beta,
   n, delta1 per fill: ``IDENTIFICATION_FORMAT``);
 * the linear equivalent model: the same pendulum without its walls (beta = 0), a third sweep, so that what the
-  wall term adds is measured, not assumed.
+  wall term adds is measured, not assumed;
+* the NSD oscillator: the amplitude-dependent equivalent tuned mass damper of the tuned-liquid-damper literature
+  (``sloshval.theory.equivalent_oscillator``: Yu, Wakahara & Reed 1999) on the same linearised rods, in closed
+  form per point (its steady harmonic response, the amplitude's fixed point started from the previous point's
+  along each sweep, up and down as the others): no sweep machinery, nothing written to --out.
 
 Each point of each sweep reports, over its measured window (whole forcing periods, after the settling ones):
 the tank's largest |x2| (in SI: X = L sin(theta0 x2), each side with its own theta0), the phase of x2's first
@@ -36,15 +40,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sloshval.core.errors import InputError
+from sloshval.inputs.excitation.analytic import excitation_period
+from sloshval.inputs.excitation.base import physical_force
 from sloshval.inputs.liquid import DEPTH_LIMIT
 from sloshval.inputs.scenario import Scenario, load_scenario
 from sloshval.sweeps.core import sweep
-from sloshval.sweeps.paths import Vary, canonical_path, parse_vary
+from sloshval.sweeps.paths import Vary, canonical_path, parse_vary, set_value
 from sloshval.tank.geometry import tank_tables
+from sloshval.theory import equivalent_oscillator as eo
 
 __all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "fill_values", "IDENTIFICATION_FORMAT",
            "load_identification",
-           "point_errors", "LEVELS"]
+           "point_errors", "LEVELS", "nsd_side", "harmonic_field"]
 
 #: the pendulum engines a map may hold against the liquid
 MODEL_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "pinocchio-tree")
@@ -171,17 +178,67 @@ def point_errors(liquid, model, L: float, theta0_liquid: float, theta0_model: fl
     return X_l, X_m, F_l, F_m, amp, force, phase, regime
 
 
+def harmonic_field(scenario: Scenario) -> tuple[float, complex]:
+    """(omega [rad/s], F_hat [m/s^2]) of the scenario's excitation, F_x(t) = Re(F_hat e^{i omega t}) in SI: its
+    first Fourier coefficient over one forcing period (exact for a harmonic, in either units), refused unless the
+    excitation is that one harmonic on the x axis (the NSD side's closed form needs it)."""
+    p = scenario.physical
+    T_bar = excitation_period(scenario.excitation)
+    if scenario.excitation.is_zero or T_bar is None or T_bar <= 0:
+        raise InputError(f"the nsd side needs one harmonic excitation on the x axis, got "
+                         f"{scenario.excitation.describe()!r} (or leave it out: --no-nsd)")
+    T = T_bar / p.time_scale
+    omega = 2.0 * math.pi / T
+    K = 64
+    t = np.arange(K) * T / K
+    f = np.array([physical_force(scenario.excitation, p, float(tk)) for tk in t])
+    F_hat = complex(np.sum(f[:, 0] * np.exp(-1j * omega * t)) * 2.0 / K)
+    rebuilt = np.real(F_hat * np.exp(1j * omega * t))
+    scale = max(float(np.max(np.abs(f[:, 0]))), 1e-300)
+    if np.max(np.abs(f[:, 1])) > 0 or np.max(np.abs(rebuilt - f[:, 0])) > 1e-9 * scale:
+        raise InputError(f"the nsd side needs one harmonic excitation on the x axis, got "
+                         f"{scenario.excitation.describe()!r} (or leave it out: --no-nsd)")
+    return omega, F_hat
+
+
+def nsd_side(sc_liquid: Scenario, depth: float, points, omega_path: str, amp_path: str,
+             coefficients: eo.NSDCoefficients = eo.YU_1999, m_d: float | None = None) -> dict:
+    """(direction, omega, amplitude) -> ``NSDPoint`` of the NSD oscillator on the rods of ``sc_liquid`` (the tank at
+    ``depth``), for the map's points (a frame with those three columns): per direction and amplitude a stepped-sine
+    sweep in the map's order (up: rising omega, down: falling; each point's fixed point from the previous one's
+    Lambda), in closed form (``sloshval.theory.equivalent_oscillator``)."""
+    p = sc_liquid.physical
+    m_liq = float(sc_liquid.tank["model"]["m_liquid"])
+    rig = eo.TankOnRods(M_empty=p.M - m_liq, m_liquid=m_liq, k=p.k, c=p.c, L=p.L, g=p.g,
+                        length=float(sc_liquid.tank["tables"]["tank"]["length"]), depth=depth)
+    out = {}
+    for (direction, amp), grp in points.groupby(["direction", amp_path], sort=False):
+        oms = sorted(set(float(w) for w in grp[omega_path]), reverse=(direction == "down"))
+        lam = None
+        for w in oms:
+            sc = set_value(set_value(sc_liquid, amp_path, float(amp)), omega_path, w)
+            omega, F_hat = harmonic_field(sc)
+            pt = eo.steady_response(rig, omega, F_hat, coefficients, m_d,
+                                    lam_start=None if direction == "none" else lam)
+            if pt.converged:
+                lam = pt.lam
+            out[(direction, w, float(amp))] = pt
+    return out
+
+
 def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "scipy", settle: int = 10,
                  measure: int = 4, identification=None, scheduler: str = "local", workers: int | None = None,
                  out: str | None = None, progress: bool = False, reference: str = "shallow-water",
-                 linear: bool = True) -> ValidityResult:
+                 linear: bool = True, nsd: bool = True, nsd_coefficients: eo.NSDCoefficients = eo.YU_1999,
+                 nsd_mass: float | None = None) -> ValidityResult:
     """The map (module docstring). ``scenario``: a scenario file or Scenario with [tank] (rectangular), [rig] and a
     harmonic excitation; ``fill_depths`` [m], ``amplitudes`` (the excitation's amplitude, in its own units) and
     ``omegas`` (its omega) as lists or 'v1,v2' / 'START:STOP:STEP' text. ``out``: the sweeps' chain files go to
     OUT/fill-<depth>/<side>/ (a rerun reuses every finished chain) and the map's files to OUT. ``reference``: the
     side the model is held to, the liquid engine; a pendulum engine there maps the model against itself (the
     engines' accuracy: a check of the map, not of the model). ``linear``: also hold the linear equivalent model (the
-    same pendulum without walls, beta = 0) to the reference, so the value of the wall term shows."""
+    same pendulum without walls, beta = 0) to the reference, so the value of the wall term shows. ``nsd``: also hold
+    the NSD oscillator (``nsd_coefficients``, its mass ``nsd_mass`` [kg], default the whole liquid) to it."""
     import pandas as pd  # noqa: PLC0415  (defers pandas: the map's tables)
 
     if isinstance(scenario, (str, os.PathLike)):
@@ -202,6 +259,19 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
     oms = _values("--omega", omegas)
     for d in fills:
         _check_fill(scenario, d)
+    if nsd:
+        if not isinstance(nsd_coefficients, eo.NSDCoefficients):
+            raise InputError(f"`nsd_coefficients` must be an NSDCoefficients, got {type(nsd_coefficients).__name__}")
+        harmonic_field(scenario)  # refused before anything runs unless one harmonic on x
+        if nsd_mass is not None:
+            if isinstance(nsd_mass, bool) or not isinstance(nsd_mass, (int, float)) or not (
+                    math.isfinite(nsd_mass) and nsd_mass > 0):
+                raise InputError(f"`nsd_mass` must be a mass > 0 kg (the NSD oscillator's m_d), got {nsd_mass!r}")
+            for d in fills:
+                m_liq = float(_at_fill(scenario, d).tank["model"]["m_liquid"])
+                if nsd_mass > m_liq:
+                    raise InputError(f"`nsd_mass` = {nsd_mass!r} kg must be at most the liquid's mass at fill depth "
+                                     f"{d!r} m, {m_liq!r} kg")
     ident = load_identification(identification, scenario) if identification is not None else None
     if ident is not None:
         missing = [d for d in fills if not any(math.isclose(d, k, rel_tol=1e-9) for k in ident)]
@@ -240,6 +310,11 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
             lin = tables["linear"].set_index(key).reindex(liq.index)
             _, X_n, _, F_n, amp_n, force_n, phase_n, _ = point_errors(
                 liq.reset_index(), lin.reset_index(), L, sc_liquid.params.theta0, sc_linear.params.theta0)
+        if nsd:
+            start = time.perf_counter()
+            pts = nsd_side(sc_liquid, depth, liq.index.to_frame(index=False), omega_path, amp_path,
+                           nsd_coefficients, nsd_mass)
+            walls["nsd"] = time.perf_counter() - start
         length = float(scenario.tank["tables"]["tank"]["length"])
         omega1 = math.pi * math.sqrt(scenario.physical.g * depth) / length
         idx = liq.index.to_frame(index=False)
@@ -260,15 +335,37 @@ def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "sc
                     "phase_error_linear_rad": float(phase_n[i]),
                     **{f"linear_holds_{int(round(lev * 100))}": bool(max(amp_n[i], force_n[i]) <= lev)
                        for lev in LEVELS}} if linear else {}),
+                **(_nsd_row(pts[(idx["direction"][i], float(idx[omega_path][i]), float(idx[amp_path][i]))],
+                            float(X_l[i]), float(F_l[i]), float(liq["x2_phase"].iloc[i])) if nsd else {}),
             })
         fill_info.append({"fill_depth": depth, "h_over_a": depth / length,
                           "model": {k: getattr(sc_model.params, k) for k in ("theta0", "beta", "n", "delta1", "lam",
                                                                              "mu", "nu")},
                           "model_source": "identification file" if overrides is not None else "the tank's pendulum",
-                          "wall_s": walls, "chains": reused, "points": len(idx)})
+                          "wall_s": walls, "chains": reused, "points": len(idx),
+                          **({"nsd": {"m_d": nsd_mass if nsd_mass is not None else
+                                      float(sc_liquid.tank["model"]["m_liquid"]),
+                                      "omega_w": eo.sloshing_frequency(length, depth, scenario.physical.g),
+                                      "coefficients": {"kappa_low": list(nsd_coefficients.kappa_low),
+                                                       "kappa_high": list(nsd_coefficients.kappa_high),
+                                                       "kappa_break": nsd_coefficients.kappa_break,
+                                                       "zeta": list(nsd_coefficients.zeta)},
+                                      "not_converged": int(sum(not p.converged for p in pts.values()))}}
+                             if nsd else {})})
     df = pd.DataFrame(rows)
     summary = _summary(df, fill_info, scenario, engine, reference, settle, measure)
     return ValidityResult(points=df, summary=summary, fills=fill_info)
+
+
+def _nsd_row(pt, X_l: float, F_l: float, phase_l: float) -> dict:
+    """The NSD side's columns of one point against the liquid's X_l [m], F_l [N] and phase (NaN unless converged)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        amp = abs(pt.X - X_l) / X_l if X_l else math.nan
+        force = abs(pt.force - F_l) / F_l if F_l else math.nan
+    return {"X_nsd_m": pt.X, "force_nsd_N": pt.force, "phase_nsd": pt.phase, "amplitude_error_nsd": float(amp),
+            "force_error_nsd": float(force), "phase_error_nsd_rad": float(abs(_wrap(pt.phase - phase_l))),
+            "nsd_lambda": pt.lam, "nsd_kappa": pt.kappa, "nsd_zeta": pt.zeta, "nsd_converged": pt.converged,
+            **{f"nsd_holds_{int(round(lev * 100))}": bool(max(amp, force) <= lev) for lev in LEVELS}}
 
 
 def _summary(df, fills, scenario, engine, reference, settle, measure) -> dict:
@@ -279,7 +376,7 @@ def _summary(df, fills, scenario, engine, reference, settle, measure) -> dict:
         row = dict(f)
         row["compared"] = int(len(sub))
         for lev in LEVELS:
-            for prefix in ("", "linear_"):
+            for prefix in ("", "linear_", "nsd_"):
                 k = f"{prefix}holds_{int(round(lev * 100))}"
                 if k in sub:
                     row[f"fraction_{k}"] = float(sub[k].mean()) if len(sub) else math.nan
@@ -289,11 +386,13 @@ def _summary(df, fills, scenario, engine, reference, settle, measure) -> dict:
         row["median_amplitude_error"] = float(sub["amplitude_error"].median()) if len(sub) else math.nan
         row["max_force_error"] = float(sub["force_error"].max()) if len(sub) else math.nan
         row["max_phase_error_rad"] = float(sub["phase_error_rad"].max()) if len(sub) else math.nan
-        if "amplitude_error_linear" in sub:
-            row["median_amplitude_error_linear"] = float(sub["amplitude_error_linear"].median()) if len(sub) \
-                else math.nan
+        for side in ("linear", "nsd"):
+            if f"amplitude_error_{side}" in sub:
+                row[f"median_amplitude_error_{side}"] = float(sub[f"amplitude_error_{side}"].median()) if len(sub) \
+                    else math.nan
         per_fill.append(row)
     return {"scenario": scenario.name, "model_engine": engine, "reference_engine": reference,
             "settle_periods": settle, "measure_periods": measure,
             "points": int(len(df)), "levels": list(LEVELS), "fills": per_fill,
-            "wall_s": {side: sum(f["wall_s"].get(side, 0.0) for f in fills) for side in ("liquid", "model", "linear")}}
+            "wall_s": {side: sum(f["wall_s"].get(side, 0.0) for f in fills)
+                       for side in ("liquid", "model", "linear", "nsd")}}

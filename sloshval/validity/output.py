@@ -75,8 +75,8 @@ def map_figure(df, depth: float) -> bytes:
 
 
 def curves_figure(df, depth: float) -> bytes:
-    """The tank's steady amplitude against frequency, liquid (solid), model (dashed) and the linear equivalent model
-    (dotted), per amplitude and direction (up: circles, down: triangles)."""
+    """The tank's steady amplitude against frequency, liquid (solid), model (dashed), the linear equivalent model
+    (dotted) and the NSD oscillator (dash-dotted), per amplitude and direction (up: circles, down: triangles)."""
     import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
@@ -98,10 +98,13 @@ def curves_figure(df, depth: float) -> bytes:
             if "X_linear_m" in s:
                 ax.plot(s["omega"], s["X_linear_m"] * 1e3, ":", color=c, lw=1.0,
                         label=f"linear model, amplitude {amp:g}" if d == "up" else None)
+            if "X_nsd_m" in s:
+                ax.plot(s["omega"], s["X_nsd_m"] * 1e3, "-.", color=c, lw=1.0,
+                        label=f"NSD oscillator, amplitude {amp:g}" if d == "up" else None)
     ax.set_xlabel("excitation omega [rad/s]")
     ax.set_ylabel("tank's steady amplitude max |X| [mm]")
-    ax.set_title(f"h = {depth:g} m: liquid (solid), pendulum model (dashed), without walls (dotted); up o, down v",
-                 fontsize=9)
+    ax.set_title(f"h = {depth:g} m: liquid (solid), pendulum model (dashed), without walls (dotted), NSD oscillator "
+                 "(dash-dot); up o, down v", fontsize=9)
     ax.legend(fontsize=7, ncol=2)
     return _png(fig)
 

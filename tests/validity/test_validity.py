@@ -107,3 +107,49 @@ def test_a_users_file_of_a_map_name_is_kept_unless_force(cli, small, tmp_path):
     code, _, err = cli([*args, "--force"])
     assert code == 0 and "replaced validity.parquet" in err
     assert (out / "notes.txt").read_text() == "mine"  # a file the map does not write stays
+
+
+def test_the_nsd_side_is_in_the_map_and_matches_its_closed_form(small):
+    from sloshval.inputs.scenario import load_scenario
+    from sloshval.theory import equivalent_oscillator as eo
+    from sloshval.validity.core import _at_fill
+
+    res = validity_map(small, [0.05], [0.02], [1.5, 1.9], settle=2, measure=2, workers=1, linear=False)
+    df = res.points
+    assert {"X_nsd_m", "force_nsd_N", "phase_nsd", "amplitude_error_nsd", "force_error_nsd", "phase_error_nsd_rad",
+            "nsd_holds_10", "nsd_holds_25", "nsd_converged"} <= set(df.columns)
+    assert df["nsd_converged"].all()
+    assert "fraction_nsd_holds_10" in res.summary["fills"][0] and res.summary["wall_s"]["nsd"] >= 0
+    # the map's NSD point is the theory's: the whole liquid as m_d, F_x = 0.02 m/s^2, the rig of the scenario
+    sc = _at_fill(load_scenario(small), 0.05)
+    p = sc.physical
+    rig = eo.TankOnRods(p.M - 50.0, 50.0, p.k, p.c, p.L, p.g, 1.0, 0.05)
+    up = eo.sweep_response(rig, [1.5, 1.9], 0.02)
+    row = df[(df["direction"] == "up") & (df["omega"] == 1.9)].iloc[0]
+    assert row["X_nsd_m"] == pytest.approx(up[1].X, rel=1e-12) and row["phase_nsd"] == pytest.approx(up[1].phase)
+    assert row["amplitude_error_nsd"] == pytest.approx(abs(up[1].X - row["X_liquid_m"]) / row["X_liquid_m"])
+    # --no-nsd leaves the side out
+    res = validity_map(small, [0.05], [0.02], [1.5], settle=1, measure=1, workers=1, linear=False, nsd=False)
+    assert not any("nsd" in c for c in res.points.columns)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"nsd_mass": 80.0}, r"`nsd_mass` = 80\.0 kg must be at most the liquid's mass at fill depth 0\.05 m, 50\.0 kg"),
+    ({"nsd_mass": -1.0}, r"`nsd_mass` must be a mass > 0 kg \(the NSD oscillator's m_d\), got -1\.0"),
+    ({"nsd_coefficients": (1.075, 0.007)}, r"`nsd_coefficients` must be an NSDCoefficients, got tuple"),
+])
+def test_bad_nsd_input_is_one_line_before_anything_runs(kwargs, match, tmp_path):
+    with pytest.raises(InputError, match=match) as info:
+        validity_map(SCENARIO, [0.05], [0.02], [1.5], out=str(tmp_path / "map"), **kwargs)
+    assert "\n" not in str(info.value) and not (tmp_path / "map").exists()
+
+
+def test_the_nsd_side_needs_a_harmonic_on_x():
+    from sloshval.inputs.scenario import load_scenario
+    from sloshval.validity.core import harmonic_field
+
+    sc = load_scenario(SCENARIO).with_excitation("sawtooth(axis=x, p0=0.1, a=2)")
+    with pytest.raises(InputError, match=r"the nsd side needs one harmonic excitation on the x axis, got .*--no-nsd"):
+        harmonic_field(sc)
+    omega, F_hat = harmonic_field(load_scenario(SCENARIO))  # the shipped 0.02 m/s^2 cos(1.7 t)
+    assert omega == pytest.approx(1.7, rel=1e-12) and F_hat == pytest.approx(0.02, rel=1e-12, abs=1e-15)

@@ -58,6 +58,7 @@ CASE_MODULES = (
     "sloshval.validation.cases.liquid_cases",
     "sloshval.validation.cases.shake_table_cases",
     "sloshval.validation.cases.liquid_fit_cases",
+    "sloshval.validation.cases.nsd_cases",
 )
 
 
