@@ -14,6 +14,10 @@ parts by a relative eps <= 2 (theta_m + phi_m)^2 (theta_m, phi_m the closed form
 response differs by at most Q eps, Q = ||D^-1|| ||K + omega^2 |M||| the amplification of the dynamic stiffness D
 at the point (first-order perturbation). That bound is the tolerance of each point; the error must also scale
 as the square of the forcing (doubling F multiplies it by 4): an error of the closed form itself would not.
+
+``python -m sloshval.validation.cases.nsd_cases`` prints the checks of the formula that can be made without the
+paper's text (docs/validity.md): its two kappa branches at the break, its hardening and its damping against the
+liquid engine on the shake table.
 """
 
 from __future__ import annotations
@@ -87,7 +91,8 @@ def _run(quick: bool) -> Measurement:
               for r in small]
     worst = max(max(r["rel_error"], r["phase_error_rad"]) / r["bound"] for r in rows)
     checks = (Check("every closed-form point converged", float(sum(not r["converged"] for r in rows)), 0.0,
-                    "kappa and zeta are constants here: the fixed point is reached on its first step"),
+                    "kappa and zeta are constants here: the damped iteration closes in on the one fixed point "
+                    "by the relaxation factor each step"),
               Check("smallest err(2F)/err(F)", min(ratios), RATIO_BAND[0], "the error is the linearisation's, "
                     "O(F^2): doubling F multiplies it by 4, to O(eps) ~ 1e-4 and the engine's 1e-11; an error of "
                     "the closed form itself does not grow with F and pulls the ratio towards 1", relation=">="),
@@ -111,3 +116,80 @@ register(Case(
            "1e-10 of its start when the measurement begins",
     run=_run, quick=True, seconds=20,
 ))
+
+
+# ------------------------------------------------------------------ the formula against the liquid engine's table
+CHECK_AMPLITUDES = (0.003, 0.01, 0.02)  #: A/a of the shake table (the hardening case's two and one between)
+CHECK_RATIOS = (0.95, 1.04, 1.11)  #: omega/omega1: below, at the small-amplitude peak, at the large-amplitude one
+CHECK_PERIODS, CHECK_LAST, CHECK_SAMPLES = 60, 10, 200  #: periods run, the last ones measured, samples a period
+
+
+def nsd_peak_ratio(lam: float, coefficients=None, depth: float = 0.05, length: float = 1.0, g: float = 9.81) -> float:
+    """omega/omega1 (omega1 = pi sqrt(g h)/a, shallow water's, as the liquid's hardening case) of the peak of the
+    NSD oscillator's relative displacement |z| on a shake table X = A sin(omega t), A = lam a: the maximum over
+    omega of omega^2 A / |omega_d^2 - omega^2 + 2 i zeta omega_d omega| (z'' + 2 zeta omega_d z' + omega_d^2 z =
+    -X''; the first mode's wall elevation is proportional to z)."""
+    from sloshval.theory import equivalent_oscillator as eo  # noqa: PLC0415  (kept beside its one use)
+
+    c = eo.YU_1999 if coefficients is None else coefficients
+    omega1 = math.pi * math.sqrt(g * depth) / length
+    wd = c.kappa(lam) * eo.sloshing_frequency(length, depth, g)
+    zeta = c.zeta_d(lam)
+    r = np.linspace(0.8, 1.4, 60001)
+    w = r * omega1
+    return float(r[np.argmax(w**2 / np.abs(wd**2 - w**2 + 2j * zeta * wd * w))])
+
+
+def shake_table_dissipation(lam: float, ratio: float, cells: int = 80) -> tuple[float, float, float]:
+    """(the liquid's dissipation per cycle over the last CHECK_LAST periods [J], the same over the CHECK_LAST before
+    (its steadiness), the NSD oscillator's at the same A/a and omega) on the shake table X = A sin(omega t) of the
+    liquid cases' tank (a = 1 m, h = 0.05 m, 50 kg). The liquid's: the table's work -int F X' dt (F the liquid's
+    force on the tank, each output interval's mean) less the change of the liquid's energy in the laboratory frame
+    (the tank-frame energy plus X' times the change of the relative momentum, X' equal at both ends). The
+    oscillator's: pi c_d omega |z|^2, c_d = 2 zeta m_d omega_d, m_d the whole liquid."""
+    from sloshval.engines.liquid.coupled import LiquidTank, ShakeTable, integrate  # noqa: PLC0415  (the liquid)
+    from sloshval.theory import equivalent_oscillator as eo  # noqa: PLC0415  (kept beside its one use)
+
+    a, width, h, rho, g, height = 1.0, 1.0, 0.05, 1000.0, 9.81, 0.2
+    m_liq = rho * a * width * h
+    w = ratio * math.pi * math.sqrt(g * h) / a
+    T, X0 = 2 * math.pi / w, lam * a
+    t_out = np.arange(CHECK_PERIODS * CHECK_SAMPLES + 1) * T / CHECK_SAMPLES
+    s = integrate(LiquidTank(a, width, h, rho, cells, "roe", "mc", g),
+                  ShakeTable(lambda t: X0 * math.sin(w * t), rate=lambda t: X0 * w * math.cos(w * t)), t_out,
+                  height=height)
+    col = s.columns
+    per = []
+    for k0 in (CHECK_PERIODS - 2 * CHECK_LAST, CHECK_PERIODS - CHECK_LAST):
+        i0, i1 = k0 * CHECK_SAMPLES, (k0 + CHECK_LAST) * CHECK_SAMPLES
+        work = -float(np.sum(col["force_mean"][i0 + 1:i1 + 1] * np.diff(col["X"][i0:i1 + 1])))
+        d_energy = float(col["energy"][i1] - col["energy"][i0]
+                         + col["X_dot"][i1] * (col["momentum"][i1] - col["momentum"][i0]))
+        per.append((work - d_energy) / CHECK_LAST)
+    c = eo.YU_1999
+    wd, zeta = c.kappa(lam) * eo.sloshing_frequency(a, h, g), c.zeta_d(lam)
+    z = w * w * X0 / abs(wd * wd - w * w + 2j * zeta * wd * w)
+    return per[1], per[0], math.pi * 2.0 * zeta * m_liq * wd * w * z * z
+
+
+def main() -> None:
+    """The numbers of docs/validity.md's NSD paragraph: the branches at the break, the hardening, the dissipation."""
+    from sloshval.theory import equivalent_oscillator as eo  # noqa: PLC0415  (kept beside its one use)
+
+    c = eo.YU_1999
+    print(f"kappa at the break Lambda = {c.kappa_break:g}: low branch {c.kappa(c.kappa_break):.6f}, high branch "
+          f"{c.kappa_high[0] * c.kappa_break ** c.kappa_high[1]:.6f}, relative difference {c.break_mismatch():.3e}")
+    for lam in (0.003, 0.02):
+        print(f"A/a = {lam:g}: kappa {c.kappa(lam):.4f}, zeta {c.zeta_d(lam):.4f}, NSD peak of |z| at omega/omega1 "
+              f"= {nsd_peak_ratio(lam):.4f}")
+    for lam in CHECK_AMPLITUDES:
+        for ratio in CHECK_RATIOS:
+            liq, before, nsd = shake_table_dissipation(lam, ratio)
+            print(f"A/a = {lam:g}, omega/omega1 = {ratio:g}: liquid {liq:.4g} J a cycle (the 10 periods before: "
+                  f"{before:.4g}), NSD {nsd:.4g} J, NSD/liquid {nsd / liq:.3g}")
+    liq, _, nsd = shake_table_dissipation(0.003, 1.04, cells=160)
+    print(f"A/a = 0.003, omega/omega1 = 1.04 on 160 cells: liquid {liq:.4g} J a cycle, NSD/liquid {nsd / liq:.3g}")
+
+
+if __name__ == "__main__":
+    main()
