@@ -89,14 +89,18 @@ def _run(quick: bool) -> Measurement:
     small = [r for r in rows if r["F"] == NSD_FORCING]
     ratios = [next(s["rel_error"] for s in rows if s["F"] != NSD_FORCING and s["omega"] == r["omega"]) / r["rel_error"]
               for r in small]
-    worst = max(max(r["rel_error"], r["phase_error_rad"]) / r["bound"] for r in rows)
+    per_point = tuple(Check(f"max(amplitude, phase) error at omega {r['omega']:g} rad/s, F {r['F']:g} m/s^2",
+                            max(r["rel_error"], r["phase_error_rad"]), r["bound"],
+                            f"the linearisation's bound Q eps at this point (Q {r['Q']:.3g}, eps {r['eps']:.3g})")
+                      for r in rows)
     checks = (Check("every closed-form point converged", float(sum(not r["converged"] for r in rows)), 0.0,
                     "kappa and zeta are constants here: the damped iteration closes in on the one fixed point "
                     "by the relaxation factor each step"),
               Check("smallest err(2F)/err(F)", min(ratios), RATIO_BAND[0], "the error is the linearisation's, "
                     "O(F^2): doubling F multiplies it by 4, to O(eps) ~ 1e-4 and the engine's 1e-11; an error of "
                     "the closed form itself does not grow with F and pulls the ratio towards 1", relation=">="),
-              Check("largest err(2F)/err(F)", max(ratios), RATIO_BAND[1], "the same, from above"))
+              Check("largest err(2F)/err(F)", max(ratios), RATIO_BAND[1], "the same, from above"), *per_point)
+    worst = max(max(r["rel_error"], r["phase_error_rad"]) for r in small)
     return Measurement(measured=max(r["rel_error"] for r in small), expected=0.0, error=worst, checks=checks,
                        details={"points": rows, "ratios": ratios, "zeta": zeta, "omega_d": w_d, "m_d": p.m,
                                 "m_liquid": m_liq, "slowest_decay_per_s": sigma, "settle_s": settle_s})
@@ -107,13 +111,15 @@ register(Case(
     title="the NSD side of the validity map with kappa = 1 and a fixed zeta is the linear pendulum on the rods: its "
           "closed-form steady amplitude and phase against the scipy engine's (beta = 0), small amplitude",
     engines=("scipy",),
-    quantity=f"max over points of max(|X_closed/X_scipy - 1|, |phase difference|) / bound, h = {NSD_DEPTH:g} m, "
-             f"delta1 = {NSD_DELTA1:g}, F = {NSD_FORCING:g} and {2 * NSD_FORCING:g} m/s^2, omega "
-             f"{', '.join(f'{w:g}' for w in NSD_OMEGAS)} rad/s; the bound Q eps of each point (module docstring)",
-    tolerance=1.0,
+    quantity=f"max over omega of max(|X_closed/X_scipy - 1|, |phase difference| [rad]), h = {NSD_DEPTH:g} m, "
+             f"delta1 = {NSD_DELTA1:g}, F = {NSD_FORCING:g} m/s^2, omega {', '.join(f'{w:g}' for w in NSD_OMEGAS)} "
+             f"rad/s; each point at F and {2 * NSD_FORCING:g} m/s^2 also held to its own bound Q eps (the checks)",
+    tolerance=1.4e-3,
     reason="the two differ by the linearisation alone, at most Q eps, eps = 2 (theta_m + phi_m)^2 the relative size "
-           "of the neglected terms and Q the amplification of the dynamic stiffness at the point; the transient is "
-           "1e-10 of its start when the measurement begins",
+           "of the neglected terms and Q the amplification of the dynamic stiffness at the point: 1.35e-3 at the "
+           "resonance (1.75 rad/s: Q 25.8, eps 5.2e-5), the largest of the points' bounds at this F (the smallest "
+           "3.2e-6, at 2.6 rad/s: those are the checks); the transient is 1e-10 of its start when the measurement "
+           "begins",
     run=_run, quick=True, seconds=20,
 ))
 
