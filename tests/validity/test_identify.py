@@ -51,7 +51,8 @@ def test_identify_writes_a_file_validity_reads_and_records_fit_reads(cli, small,
                                 "6", "--starts", "1", "--n-range", "5:5", "--no-joint", "--out", str(out), "--json"])
     assert code == 0, stderr
     doc = json.loads(stdout)
-    assert sorted(os.listdir(out)) == ["identification.json", "identification.parquet", "record-fill-0.05-0.csv"]
+    assert sorted(os.listdir(out)) == ["identification.json", "identification.parquet", "identification.png",
+                                       "record-fill-0.05-0.csv"]
     df = pd.read_parquet(out / "identification.parquet")
     assert len(df) == 1 and df["kind"].tolist() == ["record"]
     row = df.iloc[0]
