@@ -68,12 +68,12 @@ def register(subparsers) -> None:
 
 
 def output_names(engine: str, mounting: str = "rods") -> list[str]:
-    """The files ``run --out`` writes for ``engine``: its trajectory, and for the liquid engine its SI record and
-    its free-surface profile (Parquet, one row per output time and cell); for a pendulum engine on a shake table
+    """The files ``run --out`` writes for ``engine``: its trajectory, and for the liquid engine its SI record (CSV,
+    and the same table in Parquet) and its free-surface profile (Parquet, one row per output time and cell); for a pendulum engine on a shake table
     (``mounting = "shake-table"``) its SI record beside the trajectory (``<engine>.table.csv``: X, its rates, the
     pendulum's angle and rates, the liquid's force on the tank)."""
     if engine == "shallow-water":
-        return [f"{engine}.csv", f"{engine}.liquid.csv", f"{engine}.surface.parquet"]
+        return [f"{engine}.csv", f"{engine}.liquid.csv", f"{engine}.liquid.parquet", f"{engine}.surface.parquet"]
     if mounting == "shake-table" and engine in TABLE_ENGINES:
         return [f"{engine}.csv", f"{engine}.table.csv"]
     return [f"{engine}.csv"]
@@ -233,6 +233,7 @@ def handle(args) -> int:
                 record = tr.meta.get("liquid")
                 if record is not None:
                     written.append(out.write_text(f"{name}.liquid.csv", record.to_csv()))
+                    written.append(out.write_bytes(f"{name}.liquid.parquet", record.to_parquet()))
                     written.append(out.write_bytes(f"{name}.surface.parquet", record.surface_parquet()))
                 table = tr.meta.get("shake_table")
                 if table is not None:

@@ -1,7 +1,7 @@
 """Reading the user's input files (scenarios, excitation tables): bounded, regular files only, UTF-8.
 
 ``read_text(path, what, limit)`` returns the text or raises ``ValueError`` with one line that names
-the file: a missing file, a folder, a device or FIFO (``/dev/zero``, a named pipe: refused
+the file (``read_bytes``, the same checks, returns the bytes of a binary file: a Parquet record): a missing file, a folder, a device or FIFO (``/dev/zero``, a named pipe: refused
 before anything is read, so nothing blocks or fills memory), a file over ``limit`` bytes, bytes
 that are not UTF-8 (line, column and the bytes shown), a UTF-8 byte-order mark (shown as such:
 it is invisible in an editor). Every reader of a file the user names (scenario, table,
@@ -29,7 +29,7 @@ import stat
 
 from sloshval.core.errors import InputError
 
-__all__ = ["read_text", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS", "csv_text"]
+__all__ = ["read_text", "read_bytes", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS", "csv_text"]
 
 MiB = 1 << 20
 BOM = b"\xef\xbb\xbf"
@@ -73,8 +73,9 @@ def _size(n: int) -> str:
     return f"{n / MiB:.3g} MiB" if n >= MiB else f"{n} bytes"
 
 
-def read_text(path, what: str, limit: int) -> str:
-    """The content of ``path`` (a ``what``: "scenario file", "table") as text; see the module docstring."""
+def read_bytes(path, what: str, limit: int) -> bytes:
+    """The content of ``path`` (a ``what``: "data file") as bytes, with the checks of ``read_text`` before the
+    text's (missing, folder, device or FIFO, over ``limit`` bytes)."""
     path = os.fspath(path)
     try:
         # O_NONBLOCK: opening a FIFO without a writer must not wait; it is refused just below
@@ -107,7 +108,13 @@ def read_text(path, what: str, limit: int) -> str:
         raise InputError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
     finally:
         os.close(fd)
-    data = b"".join(chunks)
+    return b"".join(chunks)
+
+
+def read_text(path, what: str, limit: int) -> str:
+    """The content of ``path`` (a ``what``: "scenario file", "table") as text; see the module docstring."""
+    path = os.fspath(path)
+    data = read_bytes(path, what, limit)
     if data.startswith(BOM):
         raise InputError(f"{path}: the {what} starts with a UTF-8 byte-order mark (BOM, bytes EF BB BF); "
                          f"save it as UTF-8 without a BOM")

@@ -11,6 +11,12 @@ the header being line 1) and the column. The file is read by the one bounded rea
 files (``sloshval.core.textfile.read_text``: regular files only, at most ``MAX_RECORD_BYTES``),
 numbers follow its one syntax (``decimal``), and a message quotes at most a short sanitised
 excerpt of a cell or column name, nothing when the header does not look like a record's.
+
+A record may also be a Parquet file (recognised by its content: Parquet's magic bytes ``PAR1``, whatever its
+name): the same columns, the same checks, its rows named by their 0-based index (pandas' index) where a
+CSV's are named by their line. Its cells are numbers already (float or integer columns; a null, NaN or
+infinity is refused as a gap); the file is bounded by ``MAX_RECORD_BYTES`` and so are its decoded columns
+(float64). pyarrow is imported only when a Parquet file is read.
 """
 
 from __future__ import annotations
@@ -19,14 +25,16 @@ import csv
 import io
 import math
 import os
+import stat
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from sloshval.core.errors import InputError
-from sloshval.core.textfile import MiB, decimal, excerpt, read_text
+from sloshval.core.textfile import MiB, decimal, excerpt, read_bytes, read_text, shorten
 
-__all__ = ["SIGNALS", "UNITS", "Record", "read_record", "noise_level", "model_signals", "write_record"]
+__all__ = ["SIGNALS", "UNITS", "Record", "read_record", "noise_level", "model_signals", "write_record", "LIQUID_MARK",
+           "PARQUET_MAGIC", "is_parquet", "parquet_names", "parquet_columns"]
 
 #: signal name -> (dimensionless unit, physical unit, what it is)
 SIGNALS = {
@@ -41,6 +49,10 @@ SIGNALS = {
 UNITS = ("dimensionless", "physical")
 #: a record of a million samples of t and four signals at full precision is about 90 MiB
 MAX_RECORD_BYTES = 128 * MiB
+#: columns that mark a liquid engine's SI record (``LiquidRecord.column_names``; ``sloshval.fitting.liquid``)
+LIQUID_MARK = ("t", "X", "phi", "force", "x_cm", "mass")
+#: the four bytes every Parquet file starts and ends with
+PARQUET_MAGIC = b"PAR1"
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,6 +126,8 @@ def read_record(path, units: str = "dimensionless") -> Record:
     path = os.fspath(path)
     if units not in UNITS:
         raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+    if is_parquet(path):
+        return _read_parquet_record(path, units)
     text = read_text(path, "data file", MAX_RECORD_BYTES)
     numbered = _rows(path, text)
     if not numbered:
@@ -124,6 +138,7 @@ def read_record(path, units: str = "dimensionless") -> Record:
     if not any(name in known for name in header):  # not a record at all: quote nothing of it
         raise InputError(f"{path}: row {header_line}: this does not look like a record; expected a CSV header "
                          f"line naming `t` and signal columns ({', '.join(SIGNALS)})")
+    _refuse_partial_liquid(f"{path}: row {header_line}", header)
     for j, name in enumerate(header):
         if name not in known:
             raise InputError(f"{path}: row {header_line}, column {j + 1}: unknown column {excerpt(name)} "
@@ -157,6 +172,131 @@ def read_record(path, units: str = "dimensionless") -> Record:
     jt = header.index("t")
     signals = {name: values[:, j] for j, name in enumerate(header) if name != "t"}
     return Record(t=values[:, jt], signals=signals, units=units, path=path, rows=rows)
+
+
+def _refuse_partial_liquid(where: str, header) -> None:
+    """A header with a liquid record's own columns (X, x_cm, mass: no plain record has them) that lacks some of
+    ``LIQUID_MARK``: refused naming what is missing, rather than as an unknown column."""
+    if any(name in LIQUID_MARK and name not in SIGNALS and name != "t" for name in header):
+        missing = [c for c in LIQUID_MARK if c not in header]
+        raise InputError(f"{where}: a liquid engine's record without column(s) {', '.join(map(repr, missing))}; "
+                         f"its record has {', '.join(LIQUID_MARK)}")
+
+
+def is_parquet(path) -> bool:
+    """True when ``path`` is a regular file whose first bytes are Parquet's magic ``PAR1``: the content decides,
+    not the name (a Parquet file cut short is still one, refused by its reader)."""
+    try:
+        fd = os.open(os.fspath(path), os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except (OSError, TypeError, ValueError):
+        return False
+    try:
+        return stat.S_ISREG(os.fstat(fd).st_mode) and os.read(fd, len(PARQUET_MAGIC)) == PARQUET_MAGIC
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
+def _parquet_file(path: str, data: bytes):
+    """(pyarrow ParquetFile, its column names without pandas' stored index) of the Parquet bytes ``data``."""
+    import pyarrow as pa  # noqa: PLC0415  (defers pyarrow: only a Parquet record needs it)
+    import pyarrow.parquet as pq  # noqa: PLC0415
+
+    if len(data) < 12 or not data.endswith(PARQUET_MAGIC):
+        raise InputError(f"{path}: starts as a Parquet file (bytes PAR1) but does not end as one: cut short or "
+                         f"not Parquet; expected a record (a CSV, or a Parquet table of t and signal columns)")
+    try:
+        pf = pq.ParquetFile(pa.BufferReader(data))
+        schema = pf.schema_arrow
+        index = (schema.pandas_metadata or {}).get("index_columns", [])
+    except (pa.ArrowException, OSError, ValueError, TypeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a readable Parquet file ({shorten(str(exc), 60)}); expected a record "
+                         f"(a CSV, or a Parquet table of t and signal columns)") from None
+    names = [n for n in schema.names if n not in index]
+    for j, name in enumerate(names):
+        if names.index(name) != j:
+            raise InputError(f"{path}: column {j + 1}: column {excerpt(name)} appears twice")
+    return pf, names
+
+
+def parquet_names(path) -> list[str] | None:
+    """The column names of the Parquet file at ``path`` (pandas' stored index left out), read from its footer
+    alone; None when it cannot be read (its reader then says why)."""
+    import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
+    import pyarrow.parquet as pq  # noqa: PLC0415
+
+    try:
+        schema = pq.read_schema(os.fspath(path))
+        index = (schema.pandas_metadata or {}).get("index_columns", [])
+    except (pa.ArrowException, OSError, ValueError, TypeError, UnicodeDecodeError):
+        return None
+    return [n for n in schema.names if n not in index]
+
+
+def parquet_columns(path, pick) -> tuple[list[str], dict]:
+    """(all column names, {name: float64 array}) of the Parquet record at ``path``: ``pick(names)`` checks the
+    names (refusing a table that is not the expected kind) and returns those to read. Bounded as a CSV record
+    (the file by ``MAX_RECORD_BYTES``, the columns read by as many float64 bytes); every cell read is a finite
+    number, or it is refused naming its row index (0-based) and column."""
+    import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
+
+    path = os.fspath(path)
+    data = read_bytes(path, "data file", MAX_RECORD_BYTES)
+    pf, names = _parquet_file(path, data)
+    wanted = list(pick(names))
+    rows = pf.metadata.num_rows
+    if rows * max(len(wanted), 1) * 8 > MAX_RECORD_BYTES:
+        raise InputError(f"{path}: the data file holds {rows} rows of {len(wanted)} columns, "
+                         f"{rows * len(wanted) * 8 / MiB:.3g} MiB as numbers, more than the "
+                         f"{MAX_RECORD_BYTES / MiB:.3g} MiB allowed")
+    for name in wanted:
+        kind = pf.schema_arrow.field(name).type
+        if not (pa.types.is_floating(kind) or pa.types.is_integer(kind)):
+            raise InputError(f"{path}: column {name!r} holds {shorten(str(kind), 24)}, not numbers; a record's "
+                             f"columns are float or integer")
+    try:
+        table = pf.read(columns=wanted)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise InputError(f"{path}: not a readable Parquet file ({shorten(str(exc), 60)}); expected a record "
+                         f"(a CSV, or a Parquet table of t and signal columns)") from None
+    out = {}
+    for name in wanted:
+        col = table.column(name)
+        if col.null_count:
+            k = int(np.flatnonzero(np.asarray(col.is_null()))[0])
+            raise InputError(f"{path}: row index {k}, column {name!r}: value is null (missing, or a NaN as "
+                             f"pandas writes it); every sample must be a finite number (a gap is refused, not "
+                             f"interpolated)")
+        y = np.asarray(col.to_numpy(), dtype=np.float64)
+        bad = np.flatnonzero(~np.isfinite(y))
+        if bad.size:
+            k = int(bad[0])
+            raise InputError(f"{path}: row index {k}, column {name!r}: value is {float(y[k])!r}; every sample must "
+                             f"be a finite number (a gap is refused, not interpolated)")
+        out[name] = y
+    return names, out
+
+
+def _read_parquet_record(path: str, units: str) -> Record:
+    """``read_record`` of a Parquet file: the CSV's header checks on its column names."""
+    known = ("t", *SIGNALS)
+
+    def pick(names):
+        if not any(name in known for name in names):  # not a record at all: quote nothing of it
+            raise InputError(f"{path}: a Parquet table that does not look like a record; expected columns `t` and "
+                             f"signals ({', '.join(SIGNALS)}), or a liquid engine's record ({', '.join(LIQUID_MARK)})")
+        _refuse_partial_liquid(path, names)
+        for j, name in enumerate(names):
+            if name not in known:
+                raise InputError(f"{path}: column {j + 1}: unknown column {excerpt(name)} "
+                                 f"(known: t, {', '.join(SIGNALS)})")
+        if "t" not in names:
+            raise InputError(f"{path}: no `t` column (the columns are {','.join(names)})")
+        return names
+
+    names, values = parquet_columns(path, pick)
+    return Record(t=values["t"], signals={n: values[n] for n in names if n != "t"}, units=units, path=path)
 
 
 def _rows(path: str, text: str) -> list:

@@ -1,4 +1,5 @@
-"""The liquid engine's SI record as a fit's record: ``shallow-water.liquid.csv`` of ``sloshval run --out``.
+"""The liquid engine's SI record as a fit's record: ``shallow-water.liquid.csv`` (or the same table in Parquet,
+``shallow-water.liquid.parquet``) of ``sloshval run --out``.
 
 The shallow-water engine writes, beside its paper-coordinate trajectory, a record in SI units (t [s], X [m],
 phi [rad], force [N], x_cm [m], ...; ``sloshval.engines.liquid.record``). A fit reads it through the tank of
@@ -16,8 +17,10 @@ the higher modes as well, which the pendulum does not have; fitting it asks the 
 defined by the model. The record must be one of the rods (phi moving): on a shake table the tank's motion
 is prescribed and the pendulum engines have no such mounting.
 
-The header is recognised by the columns every liquid record has (``LIQUID_MARK``). Bad rows are refused as
-a fit's record is (``sloshval.fitting.data``): the file, the row and the column named.
+The header is recognised by the columns every liquid record has (``LIQUID_MARK``): a CSV's header line, or a
+Parquet file's column names (a Parquet file known by its content, ``data.is_parquet``). Bad rows are refused
+as a fit's record is (``sloshval.fitting.data``): the file, the row (a CSV's line, a Parquet row's 0-based
+index) and the column named.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import numpy as np
 
 from sloshval.core.errors import InputError
 from sloshval.core.textfile import decimal, excerpt, read_text
-from sloshval.fitting.data import MAX_RECORD_BYTES, Record, _rows
+from sloshval.fitting.data import LIQUID_MARK, MAX_RECORD_BYTES, Record, _rows, is_parquet, parquet_columns, parquet_names
 
 __all__ = ["LIQUID_MARK", "LIQUID_SIGNALS", "is_liquid_record", "read_liquid_record", "measured_columns",
            "liquid_csv", "liquid_fit_record", "SHIPPED_DIGITS", "DEFAULT_SIGNALS", "mounting_of"]
@@ -39,8 +42,6 @@ __all__ = ["LIQUID_MARK", "LIQUID_SIGNALS", "is_liquid_record", "read_liquid_rec
 #: digits lose nothing of it, and the file is some 40 % of the engine's 17-digit CSV
 SHIPPED_DIGITS = 10
 
-#: columns that mark a liquid engine's SI record (``LiquidRecord.column_names``)
-LIQUID_MARK = ("t", "X", "phi", "force", "x_cm", "mass")
 #: fit signal -> what it is read from
 LIQUID_SIGNALS = {
     "x_tank": "the tank's displacement X [m]",
@@ -70,8 +71,10 @@ def _header(path: str) -> list[str] | None:
 
 
 def is_liquid_record(path) -> bool:
-    """True when the CSV at ``path`` has a liquid engine's SI header (``LIQUID_MARK``)."""
-    header = _header(os.fspath(path))
+    """True when the CSV or Parquet file at ``path`` has a liquid engine's SI columns (``LIQUID_MARK``); a
+    Parquet file's are read from its footer alone (pyarrow imported only then)."""
+    path = os.fspath(path)
+    header = parquet_names(path) if is_parquet(path) else _header(path)
     return header is not None and all(c in header for c in LIQUID_MARK)
 
 
@@ -82,8 +85,8 @@ def mounting_of(scenario) -> str:
 
 
 def read_liquid_record(path, scenario, signals=None) -> Record:
-    """A fit's Record (physical units) from a liquid engine's SI CSV, through the [tank] of ``scenario``;
-    ``signals`` None: ``DEFAULT_SIGNALS`` of the scenario's mounting."""
+    """A fit's Record (physical units) from a liquid engine's SI record, CSV or Parquet, through the [tank] of
+    ``scenario``; ``signals`` None: ``DEFAULT_SIGNALS`` of the scenario's mounting."""
     path = os.fspath(path)
     signals = DEFAULT_SIGNALS[mounting_of(scenario)] if signals is None else tuple(signals)
     if not signals:
@@ -106,15 +109,45 @@ def read_liquid_record(path, scenario, signals=None) -> Record:
         if not table and s == "force":
             raise InputError(f"--signals force: the liquid's force on the tank is fitted on a shake table; on the rods "
                              f"({scenario.path or scenario.name}) fit the tank's motion, x_tank")
+    if is_parquet(path):
+        _, values = parquet_columns(path, lambda names: _needed(path, names))
+        rows = None  # a Parquet row is named by its index (``parquet_columns``), the Record's "sample k"
+        if values["t"].size < 3:
+            raise InputError(f"{path}: the record has {values['t'].size} samples; at least 3 are needed")
+    else:
+        values, rows = _csv_values(path)
+    on_table = np.max(np.abs(values["phi"])) == 0.0 and np.max(np.abs(values["X"])) > 0.0
+    if on_table != table:
+        what = "a shake-table record (column 'phi' is 0 throughout while X moves)" if on_table else \
+            "a record of the tank on the rods (column 'phi' moves)"
+        raise InputError(f"{path}: {what}, but the scenario {scenario.path or scenario.name} has [liquid] mounting "
+                         f"= {mounting_of(scenario)!r}; fit it with the scenario of its own mounting")
+    return _to_record(values, scenario, signals, path, rows)
+
+
+def _needed(where: str, names) -> list[str]:
+    """The columns a fit reads of a liquid record (``LIQUID_MARK``), refused naming those ``names`` lacks."""
+    missing = [c for c in LIQUID_MARK if c not in names]
+    if missing:
+        raise InputError(f"{where}: a liquid engine's record without column(s) {', '.join(map(repr, missing))}; "
+                         f"its record has {', '.join(LIQUID_MARK)}")
+    return list(LIQUID_MARK)
+
+
+def _csv_values(path: str) -> tuple[dict, np.ndarray]:
+    """({column: values} of ``LIQUID_MARK``, file line of each sample) of a liquid record's CSV."""
     text = read_text(path, "data file", MAX_RECORD_BYTES)
     numbered = _rows(path, text)
+    if not numbered:
+        raise InputError(f"{path}: the file is empty; expected a liquid engine's record (header "
+                         f"{','.join(LIQUID_MARK)}, ...)")
     header_line, header = numbered[0]
     header = [h.strip() for h in header]
     for j, name in enumerate(header):
         if header.index(name) != j:
             raise InputError(f"{path}: row {header_line}, column {j + 1}: column {excerpt(name)} appears twice")
-    need = {"t", "X", "phi", "x_cm", "mass", "force"}
-    cols = [header.index(c) for c in sorted(need)]
+    need = _needed(f"{path}: row {header_line}", header)
+    cols = [header.index(c) for c in need]
     data_rows = numbered[1:]
     if len(data_rows) < 3:
         raise InputError(f"{path}: the record has {len(data_rows)} samples; at least 3 are needed")
@@ -138,13 +171,7 @@ def read_liquid_record(path, scenario, signals=None) -> Record:
                                  f"sample must be a finite number")
             values[header[j]][r] = v
         rows[r] = line
-    on_table = np.max(np.abs(values["phi"])) == 0.0 and np.max(np.abs(values["X"])) > 0.0
-    if on_table != table:
-        what = "a shake-table record (column 'phi' is 0 throughout while X moves)" if on_table else \
-            "a record of the tank on the rods (column 'phi' moves)"
-        raise InputError(f"{path}: {what}, but the scenario {scenario.path or scenario.name} has [liquid] mounting "
-                         f"= {mounting_of(scenario)!r}; fit it with the scenario of its own mounting")
-    return _to_record(values, scenario, signals, path, rows)
+    return values, rows
 
 
 def _to_record(values: dict, scenario, signals, path, rows) -> Record:

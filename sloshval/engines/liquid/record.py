@@ -20,8 +20,10 @@ own quantities at the same output times:
 | input_work, rod_dissipation | J | the excitation field's work and the rods' damping loss so far |
 | g_eff | m/s^2 | g - F_y + a_y, the gravity the liquid felt |
 
-``surface`` holds the depth h of every cell at every output time; ``surface_frame`` gives it as a
-long table (t, x, h, eta, u), the Parquet file of ``sloshval run --out``.
+``to_csv`` and ``to_parquet`` write the time series (the same columns, in ``column_names`` order, to full
+precision: 17 significant digits in the CSV, float64 in the Parquet). ``surface`` holds the depth h of every
+cell at every output time; ``surface_frame`` gives it as a long table (t, x, h, eta, u), the surface Parquet
+file of ``sloshval run --out``.
 """
 
 from __future__ import annotations
@@ -70,6 +72,17 @@ class LiquidRecord:
         if path is not None:
             atomic.write_text(path, text)
         return text
+
+    def to_parquet(self) -> bytes:
+        """The time series as Parquet bytes: the columns of ``to_csv``, in its order, float64 (pyarrow)."""
+        import pyarrow as pa  # noqa: PLC0415  (defers pyarrow: only the Parquet output needs it)
+        import pyarrow.parquet as pq  # noqa: PLC0415
+
+        table = self.table()
+        arrays = [pa.array(np.ascontiguousarray(table[:, j], dtype=np.float64)) for j in range(table.shape[1])]
+        buf = io.BytesIO()
+        pq.write_table(pa.Table.from_arrays(arrays, names=self.column_names()), buf)
+        return buf.getvalue()
 
     def surface_frame(self):
         """The free surface as a pandas DataFrame, one row per output time and cell: t [s], x [m], h [m],
