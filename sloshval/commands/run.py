@@ -69,9 +69,9 @@ def register(subparsers) -> None:
 
 def output_names(engine: str, mounting: str = "rods") -> list[str]:
     """The files ``run --out`` writes for ``engine``: its trajectory, and for the liquid engine its SI record (CSV,
-    and the same table in Parquet) and its free-surface profile (Parquet, one row per output time and cell); for a pendulum engine on a shake table
-    (``mounting = "shake-table"``) its SI record beside the trajectory (``<engine>.table.csv``: X, its rates, the
-    pendulum's angle and rates, the liquid's force on the tank)."""
+    and the same table in Parquet) and its free-surface profile (Parquet, one row per output time and cell); for a
+    pendulum engine on a shake table (``mounting = "shake-table"``) its SI record beside the trajectory
+    (``<engine>.table.csv``: X, its rates, the pendulum's angle and rates, the liquid's force on the tank)."""
     if engine == "shallow-water":
         return [f"{engine}.csv", f"{engine}.liquid.csv", f"{engine}.liquid.parquet", f"{engine}.surface.parquet"]
     if mounting == "shake-table" and engine in TABLE_ENGINES:

@@ -1,11 +1,12 @@
 """Reading the user's input files (scenarios, excitation tables): bounded, regular files only, UTF-8.
 
 ``read_text(path, what, limit)`` returns the text or raises ``ValueError`` with one line that names
-the file (``read_bytes``, the same checks, returns the bytes of a binary file: a Parquet record): a missing file, a folder, a device or FIFO (``/dev/zero``, a named pipe: refused
-before anything is read, so nothing blocks or fills memory), a file over ``limit`` bytes, bytes
-that are not UTF-8 (line, column and the bytes shown), a UTF-8 byte-order mark (shown as such:
-it is invisible in an editor). Every reader of a file the user names (scenario, table,
-``fit --data`` record) goes through ``read_text``.
+the file (``read_bytes``, with the same checks, returns the bytes of a binary file: a Parquet record):
+a missing file, a folder, a device or FIFO (``/dev/zero``, a named pipe: refused before anything is
+read, so nothing blocks or fills memory), a file over ``limit`` bytes, bytes that are not UTF-8 (line,
+column and the bytes shown), a UTF-8 byte-order mark (shown as such: it is invisible in an editor).
+Every reader of a file the user names (scenario, table, ``fit --data`` record) goes through
+``read_text`` or ``read_bytes``.
 
 Messages about a file's content name the file, the line and what was expected, and quote at
 most ``EXCERPT_CHARS`` characters of printable ASCII (``shorten``/``excerpt``: anything else
@@ -29,7 +30,8 @@ import stat
 
 from sloshval.core.errors import InputError
 
-__all__ = ["read_text", "read_bytes", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM", "EXCERPT_CHARS", "csv_text"]
+__all__ = ["read_text", "read_bytes", "excerpt", "shorten", "decimal", "NON_FINITE_WORDS", "MiB", "BOM",
+           "EXCERPT_CHARS", "csv_text"]
 
 MiB = 1 << 20
 BOM = b"\xef\xbb\xbf"

@@ -238,7 +238,7 @@ def parquet_columns(path, pick) -> tuple[list[str], dict]:
     """(all column names, {name: float64 array}) of the Parquet record at ``path``: ``pick(names)`` checks the
     names (refusing a table that is not the expected kind) and returns those to read. Bounded as a CSV record
     (the file by ``MAX_RECORD_BYTES``, the columns read by as many float64 bytes); every cell read is a finite
-    number, or it is refused naming its row index (0-based) and column."""
+    number and ``t`` (when read) increases, or the row is refused naming its index (0-based) and the column."""
     import pyarrow as pa  # noqa: PLC0415  (defers pyarrow)
 
     path = os.fspath(path)
@@ -275,6 +275,12 @@ def parquet_columns(path, pick) -> tuple[list[str], dict]:
             raise InputError(f"{path}: row index {k}, column {name!r}: value is {float(y[k])!r}; every sample must "
                              f"be a finite number (a gap is refused, not interpolated)")
         out[name] = y
+    if "t" in out:  # the Record's own check, with the row named as a Parquet row is
+        step = np.diff(out["t"])
+        if np.any(step <= 0):
+            k = int(np.flatnonzero(step <= 0)[0]) + 1
+            raise InputError(f"{path}: row index {k}, column 't': t = {float(out['t'][k])!r} does not increase "
+                             f"(previous t = {float(out['t'][k - 1])!r}); times must be strictly increasing")
     return names, out
 
 

@@ -33,7 +33,15 @@ import numpy as np
 
 from sloshval.core.errors import InputError
 from sloshval.core.textfile import decimal, excerpt, read_text
-from sloshval.fitting.data import LIQUID_MARK, MAX_RECORD_BYTES, Record, _rows, is_parquet, parquet_columns, parquet_names
+from sloshval.fitting.data import (
+    LIQUID_MARK,
+    MAX_RECORD_BYTES,
+    Record,
+    _rows,
+    is_parquet,
+    parquet_columns,
+    parquet_names,
+)
 
 __all__ = ["LIQUID_MARK", "LIQUID_SIGNALS", "is_liquid_record", "read_liquid_record", "measured_columns",
            "liquid_csv", "liquid_fit_record", "SHIPPED_DIGITS", "DEFAULT_SIGNALS", "mounting_of"]

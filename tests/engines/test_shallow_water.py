@@ -75,14 +75,65 @@ def test_run_writes_record_and_surface(cli, tmp_path):
     liq = res["engines"]["shallow-water"]["liquid"]
     assert liq["mounting"] == "shake-table" and liq["mass_drift"] < 1e-13 and liq["max_abs_force_N"] > 0
     names = sorted(os.listdir(out))
-    assert names == ["shallow-water.csv", "shallow-water.liquid.csv", "shallow-water.surface.parquet"]
+    assert names == ["shallow-water.csv", "shallow-water.liquid.csv", "shallow-water.liquid.parquet",
+                     "shallow-water.surface.parquet"]
     record = pd.read_csv(out / "shallow-water.liquid.csv")
+    _same_as_csv(out)
     surface = pd.read_parquet(out / "shallow-water.surface.parquet")
     assert list(surface.columns) == ["t", "x", "h", "eta", "u"]
     assert len(surface) == len(record) * 400  # one row per output time and cell
     # the table's displacement is the excitation, in metres
     np.testing.assert_allclose(record["X"], 0.005 * np.cos(2.2 * record["t"]), atol=1e-15)
     assert {"probe_0.25", "probe_0.5", "force", "eta_left", "eta_right", "x_cm", "energy"} <= set(record.columns)
+
+
+def _same_as_csv(out):
+    """The Parquet record of ``out`` is its CSV's table: the columns in its order, float64, every value the same
+    double (the CSV's 17 significant digits, parsed by Python's correctly rounded float(), give it back exactly)."""
+    with open(out / "shallow-water.liquid.csv") as fh:
+        names = fh.readline().strip().split(",")
+        table = np.array([[float(c) for c in line.split(",")] for line in fh])
+    same = pd.read_parquet(out / "shallow-water.liquid.parquet")
+    assert list(same.columns) == names and set(same.dtypes) == {np.dtype("float64")}
+    assert same.shape == table.shape and np.array_equal(same.to_numpy(), table)
+    return same
+
+
+def _short_table(tmp_path):
+    """The shipped shake table at 40 cells over 2 t_bar: a liquid run of a fraction of a second."""
+    text = open(TABLE).read().replace("cells = 400", "cells = 40").replace("t_end = 120.0", "t_end = 2.0")
+    path = tmp_path / "short-table.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_run_out_keeps_a_liquid_parquet_unless_forced(cli, tmp_path):
+    scenario = _short_table(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "shallow-water.liquid.parquet").write_bytes(b"mine")
+    # refused before anything is computed, nothing written, the user's file kept
+    code, _, err = cli("run", scenario, "--out", str(out))
+    assert code != 0 and "shallow-water.liquid.parquet" in err and len(err.strip().splitlines()) == 1, err
+    assert os.listdir(out) == ["shallow-water.liquid.parquet"]
+    assert (out / "shallow-water.liquid.parquet").read_bytes() == b"mine"
+    code, _, err = cli("run", scenario, "--out", str(out), "--force")
+    assert code == 0, err
+    assert len(_same_as_csv(out)) == 41  # 2 t_bar every 0.05
+
+
+def test_run_out_leaves_nothing_when_the_parquet_cannot_be_written(cli, tmp_path, monkeypatch):
+    # the record's Parquet fails after the CSVs are written: the run's set of files appears whole or not at all
+    from sloshval.engines.liquid.record import LiquidRecord
+
+    def broken(self):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(LiquidRecord, "to_parquet", broken)
+    out = tmp_path / "out"
+    code, _, err = cli("run", _short_table(tmp_path), "--out", str(out))
+    assert code != 0 and len(err.strip().splitlines()) == 1, err
+    assert not out.exists() and os.listdir(tmp_path) == ["short-table.toml"]
 
 
 def test_shipped_scenarios_load():

@@ -149,6 +149,8 @@ def _bad_cases(tmp_path):
     cases.append((_write_table(tmp_path / "unknown.parquet", {"t": [0.0, 1.0, 2.0], "psi": [0.1, 0.2, 0.3]}),
                   "column 2: unknown column 'psi'"))
     cases.append((_write_table(tmp_path / "no-t.parquet", {"x2": [0.0, 1.0, 2.0]}), "no `t` column"))
+    cases.append((_parquet(DECAY_CSV, tmp_path / "back.parquet", lambda f: f.replace({"t": {f["t"][9]: f["t"][8]}})),
+                  "row index 9, column 't': t = 0.3650869937 does not increase (previous t = 0.3650869937)"))
     whole = open(_parquet(DECAY_CSV, tmp_path / "whole.parquet"), "rb").read()
     (tmp_path / "cut.parquet").write_bytes(whole[: len(whole) // 2])
     cases.append((str(tmp_path / "cut.parquet"), "starts as a Parquet file (bytes PAR1) but does not end as one"))
@@ -217,3 +219,17 @@ def test_a_fifo_or_folder_is_not_taken_for_parquet(tmp_path):
     assert not is_parquet(fifo) and not is_parquet(tmp_path) and not is_parquet(tmp_path / "missing")
     with pytest.raises(InputError, match="is not a regular file"):
         read_record(fifo)
+
+
+def test_the_engines_own_parquet_reads_as_its_csv(cli, tmp_path):
+    # what `run --out` writes (full precision both ways), read by the fit: the same Record
+    text = open(os.path.join(SCENARIOS, "shallow-tank-shake-table.toml")).read()
+    scenario = tmp_path / "short.toml"  # 40 cells over 2 t_bar: a fraction of a second
+    scenario.write_text(text.replace("cells = 400", "cells = 40").replace("t_end = 120.0", "t_end = 2.0"))
+    out = tmp_path / "out"
+    code, _, err = cli("run", str(scenario), "--out", str(out))
+    assert code == 0, err
+    sc = load_fit_scenario(TABLE)[0]
+    csv, parquet = out / "shallow-water.liquid.csv", out / "shallow-water.liquid.parquet"
+    assert is_liquid_record(parquet) and is_parquet(parquet)
+    _same(read_liquid_record(parquet, sc, ("force", "theta")), read_liquid_record(csv, sc, ("force", "theta")))
