@@ -1,5 +1,7 @@
 """The engine runs of a fit: the model's signals at the record's times for a batch of parameter
-vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``)."""
+vectors (``Model``), and the weighted residuals the optimiser sees (``Residuals``); for several records
+fitted with one parameter vector, each record's Model (its scenario under the record's own excitation)
+run in turn (``JointModel``) and their residuals concatenated (``JointResiduals``)."""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ from sloshval.fitting.space import Space
 from sloshval.inputs.scenario import Scenario
 from sloshval.model.trajectory import Trajectory
 
-__all__ = ["Model", "Residuals", "RECENT"]
+__all__ = ["Model", "Residuals", "JointModel", "JointResiduals", "RECENT"]
 
 #: residual vectors kept per fit (``recent``): a Jacobian's columns and a few trial steps
 RECENT = 32
@@ -185,6 +187,9 @@ class Residuals:
         self.size = model.tbar.size
         self.recent = {}
 
+    #: engine runs per parameter point (one per record)
+    per_point = 1
+
     def weighted(self, sig: dict, m: int) -> np.ndarray:
         return np.concatenate([sig[s] / self.noise[s] for s in self.record.names])
 
@@ -207,7 +212,7 @@ class Residuals:
             todo = list(dict.fromkeys(key for key in keys if key not in got))  # (a column given twice runs once)
             cols = {key: c for c, key in reversed(list(enumerate(keys)))}
             sigs = self.model.evaluate([Z[:, cols[key]] * scale for key in todo], m, n) if todo else []
-            resid.runs += len(todo)
+            resid.runs += len(todo) * self.per_point
             for key, sig in zip(todo, sigs):
                 # a point where the engine diverged gets a residual far above any fit's, so the
                 # optimiser steps back from it
@@ -219,3 +224,60 @@ class Residuals:
             return out
         resid.runs = 0
         return resid
+
+
+class JointModel:
+    """The Models of several records (each on the scenario under its record's own excitation) for one
+    parameter vector: ``evaluate`` takes m as one window end per record and gives, per vector, the list of
+    the records' signals (None where any record's run failed). The fit's step budget (``work``, ``budget``,
+    ``steps``: one function of t_end per record) counts every record's runs."""
+
+    def __init__(self, models: list):
+        self.models = list(models)
+        first = self.models[0]
+        self.engine, self.rtol, self.space = first.engine, first.rtol, first.space
+        self.runs = 0
+        self.work = 0.0
+        self.budget = math.inf
+        self.steps = [lambda t_end: 0.0 for _ in self.models]  #: per record (set by ``sloshval.fitting.core``)
+        self.why = ""
+
+    @property
+    def last(self) -> list:
+        """The first record's MuJoCo trajectories of the last ``evaluate`` (the accuracy check reads its timestep)."""
+        return self.models[0].last
+
+    def evaluate(self, vectors, m, n: int, *, timestep: float | None = None, rtol: float | None = None) -> list:
+        vectors = list(vectors)
+        active = [(k, mod, int(mk)) for k, (mod, mk) in enumerate(zip(self.models, m)) if mk > 0]
+        self.runs += len(vectors) * len(active)
+        self.work += len(vectors) * sum(self.steps[k](float(mod.tbar[mk - 1])) for k, mod, mk in active)
+        if self.work > self.budget:
+            raise InputError(f"the fit has spent {self.work:.3g} integration steps in {self.runs} engine runs and is "
+                             f"not done; at most {self.budget:.3g} are allowed for a fit as a whole ({self.why})",
+                             "--max-iter", None)
+        out = [[{s: np.empty(0) for s in mod.names} for mod in self.models] for _ in vectors]
+        for k, mod, mk in active:
+            for j, sig in enumerate(mod.evaluate(vectors, mk, n, timestep=timestep, rtol=rtol)):
+                if out[j] is not None:
+                    out[j][k] = sig
+                if sig is None:
+                    out[j] = None
+        return out
+
+
+class JointResiduals(Residuals):
+    """The records' weighted residuals concatenated in the records' order (each weighted by its own noise
+    estimates), on the window m (one end per record), for one parameter vector."""
+
+    def __init__(self, model: JointModel, parts: list, scale: np.ndarray):
+        self.model, self.parts, self.scale = model, list(parts), scale
+        self.data_vec = np.concatenate([p.data_vec for p in self.parts])
+        self.recent = {}
+        self.per_point = len(self.parts)
+
+    def weighted(self, sig: list, m) -> np.ndarray:
+        return np.concatenate([p.weighted(s, mk) for p, s, mk in zip(self.parts, sig, m)])
+
+    def target(self, m) -> np.ndarray:
+        return np.concatenate([p.target(int(mk)) for p, mk in zip(self.parts, m)])

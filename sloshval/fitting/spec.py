@@ -1,6 +1,6 @@
 """The inputs of a fit: the names that can be fitted, the engines that can fit, the [fit] table
-of a scenario file (``FitSpec``, ``load_fit_scenario``) and the parsing of ``--fit``, ``--bounds``
-and ``--n-range``."""
+of a scenario file (``FitSpec``, ``load_fit_scenario``; its ``records`` list: several records, each
+under its own excitation, fitted jointly) and the parsing of ``--fit``, ``--bounds`` and ``--n-range``."""
 
 from __future__ import annotations
 
@@ -11,10 +11,11 @@ from dataclasses import dataclass, field
 from sloshval.core.checks import did_you_mean, show
 from sloshval.core.errors import InputError
 from sloshval.core.options import MAX_RTOL
+from sloshval.inputs.excitation.spec import excitation_from_spec, parse_excitation
 from sloshval.inputs.limits import MAX_FIT_ITER, MAX_FIT_STARTS, check_size
 from sloshval.inputs.scenario import Scenario, read_scenario_toml, scenario_from_dict
 
-__all__ = ["FitSpec", "load_fit_scenario", "check_fit_values", "MIN_FIT_RTOL", "FIT_ENGINES",
+__all__ = ["FitSpec", "load_fit_scenario", "check_fit_values", "fit_records", "MIN_FIT_RTOL", "FIT_ENGINES",
            "DIMENSIONLESS_NAMES", "PHYSICAL_NAMES", "INITIAL_NAMES",
            "check_names", "parse_bounds", "parse_n_range", "pair_bounds"]
 
@@ -23,7 +24,9 @@ PHYSICAL_NAMES = ("b", "c", "d", "k", "theta0")
 INITIAL_NAMES = ("x1_0", "x2_0", "v1_0", "v2_0")
 FIT_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "mujoco")
 _FIT_KEYS = ("fit", "bounds", "starts", "seed", "n_range", "units", "engine", "rtol", "max_iter", "fit_initial",
-             "signals")
+             "signals", "records")
+#: the keys of one entry of [fit] records
+_RECORD_KEYS = ("data", "excitation")
 
 
 #: the tightest rtol a fit may ask: scipy's solve_ivp raises any rtol below 100 machine epsilons (2.2e-14) to
@@ -70,6 +73,9 @@ class FitSpec:
     fit_initial: bool = False
     #: the signals taken from a liquid engine's record (sloshval.fitting.liquid); None: its mounting's default
     signals: tuple | None = None
+    #: the records fitted jointly when no record is given (``[fit] records``): (path, Excitation or None), the
+    #: path resolved against the scenario file's folder, None: the scenario's own excitation
+    records: tuple = ()
 
 
 def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, FitSpec]:
@@ -102,12 +108,60 @@ def load_fit_scenario(path, *, allow_python: bool = False) -> tuple[Scenario, Fi
         kw["bounds"] = {k: pair_bounds(f"{path}: [fit] bounds.{k}", v) for k, v in b.items()}
     if "n_range" in kw:
         kw["n_range"] = parse_n_range(kw["n_range"], f"{path}: [fit] n_range")
+    if "records" in kw:
+        kw["records"] = fit_records(kw["records"], path, allow_python=allow_python)
     kw.update(check_fit_values(f"{path}: [fit] ", **{k: kw[k] for k in ("starts", "seed", "rtol", "max_iter")
                                                      if k in kw}))
     try:
         return scenario, FitSpec(**kw)
     except TypeError as exc:
         raise InputError(f"{path}: [fit]: {exc}") from None
+
+
+def fit_records(value, path: str, *, allow_python: bool = False) -> tuple:
+    """``[fit] records = [{data = "FILE", excitation = "SPEC"}, ...]`` of the scenario file ``path`` checked:
+    ((file, Excitation or None), ...). FILE is relative to the scenario file's folder (as a ``table``
+    excitation's path is); SPEC is the one-line spec of ``sloshval run --excitation`` (or a table like
+    [excitation]), read against the same folder; without it the record was made under the scenario's own
+    [excitation]. Each refusal names the entry's key."""
+    where = f"{path}: [fit] records"
+    if not isinstance(value, list) or not value:
+        raise InputError(f"{where} must be a non-empty list of tables {{data = \"FILE\", excitation = \"SPEC\"}}, "
+                         f"got {show(value)}", "[fit] records", value)
+    base = os.path.dirname(os.path.abspath(path))
+    out = []
+    for k, entry in enumerate(value):
+        at = f"{where}[{k}]"
+        if not isinstance(entry, dict):
+            raise InputError(f"{at} must be a table {{data = \"FILE\", excitation = \"SPEC\"}}, got {show(entry)}",
+                             f"[fit] records[{k}]", entry)
+        for key in entry:
+            if key not in _RECORD_KEYS:
+                raise InputError(f"{at}: unknown key `{key}`; allowed: {', '.join(_RECORD_KEYS)}",
+                                 f"[fit] records[{k}].{key}", entry[key])
+        data = entry.get("data")
+        if not isinstance(data, str) or not data.strip():
+            raise InputError(f"{at}.data must be the record's file (a path relative to the scenario file's folder), "
+                             f"got {show(data)}", f"[fit] records[{k}].data", data)
+        file = data if os.path.isabs(data) else os.path.normpath(os.path.join(base, data))
+        if not os.path.isfile(file):
+            raise InputError(f"{at}.data = {data!r}: no such file ({file}; a relative path is read from the "
+                             f"scenario file's folder)", f"[fit] records[{k}].data", data)
+        spec = entry.get("excitation")
+        excitation = None
+        if spec is not None:
+            try:
+                if isinstance(spec, str):
+                    excitation = parse_excitation(spec, base_dir=base, allow_python=allow_python)
+                elif isinstance(spec, dict):
+                    excitation = excitation_from_spec(spec, base_dir=base, allow_python=allow_python)
+                else:
+                    raise InputError(f"must be a one-line excitation spec (as `sloshval run --excitation` takes) or "
+                                     f"a table, got {show(spec)}")
+            except InputError as exc:
+                raise InputError(f"{at}.excitation: {exc}", f"[fit] records[{k}].excitation", spec) from None
+        out.append((file, excitation))
+    return tuple(out)
 
 
 def pair_bounds(where, value) -> tuple[float, float]:

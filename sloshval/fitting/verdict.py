@@ -37,8 +37,8 @@ import math
 
 import numpy as np
 
-__all__ = ["statistics", "identifiability", "bic", "goodness_of_fit", "at_bound", "VERDICTS", "WEAK_FRACTION",
-           "BIC_STRONG", "BIC_WEAK", "NULL_RATIO", "NULL_SHARE", "CHI2_MAX", "BOUND_TOL",
+__all__ = ["statistics", "identifiability", "bic", "goodness_of_fit", "joint_goodness_of_fit", "at_bound",
+           "VERDICTS", "WEAK_FRACTION", "BIC_STRONG", "BIC_WEAK", "NULL_RATIO", "NULL_SHARE", "CHI2_MAX", "BOUND_TOL",
            "residual_structure", "structure_lines", "PHASE_BINS", "X1_EDGES"]
 
 VERDICTS = ("identified", "weakly identified", "not identifiable")
@@ -79,6 +79,33 @@ def goodness_of_fit(residual_rms: dict, noise: dict) -> dict:
     else:
         reason = f"the model fits the record: (residual RMS / noise estimate)^2 is {shown} (<= {CHI2_MAX:g})"
     return {"chi2": chi2, "threshold": CHI2_MAX, "fits": not bad, "reason": reason}
+
+
+def joint_goodness_of_fit(records) -> dict:
+    """Whether the model fits every record of a joint fit: ``records`` [(name, goodness_of_fit of that record,
+    samples), ...]. ``chi2`` per signal over all records (the mean squared weighted residual, each record's chi2
+    counted by its samples); the model fits only when it fits each record (every record's chi2_s <= ``CHI2_MAX``):
+    one record missed is a misfit, not diluted by the records that fit. The reason names the records missed."""
+    total, count = {}, {}
+    for _, g, samples in records:
+        for s, v in g["chi2"].items():
+            total[s] = total.get(s, 0.0) + v * samples
+            count[s] = count.get(s, 0) + samples
+    chi2 = {s: total[s] / count[s] for s in total}
+    shown = ", ".join(f"{s} {v:.3g}" for s, v in chi2.items())
+    bad = [(name, s, v) for name, g, _ in records for s, v in g["chi2"].items() if not v <= CHI2_MAX]
+    if bad:
+        where = "; ".join(f"{name} ({s} {v:.3g})" for name, s, v in bad)
+        reason = (f"the model does not fit the records: (residual RMS / noise estimate)^2 over all {len(records)} "
+                  f"records is {shown}, and above {CHI2_MAX:g} on {where}; the residuals are not noise, so no "
+                  f"interval or verdict of a parameter is a measurement (check the parameters that are not fitted, "
+                  f"the initial state, each record's excitation and the units)")
+    else:
+        top = max(v for _, g, _ in records for v in g["chi2"].values())
+        reason = (f"the model fits the records: (residual RMS / noise estimate)^2 over all {len(records)} records "
+                  f"is {shown}, at most {top:.3g} on one record (<= {CHI2_MAX:g})")
+    return {"chi2": chi2, "threshold": CHI2_MAX, "fits": not bad, "reason": reason,
+            "records": [{"data": name, "chi2": dict(g["chi2"]), "fits": g["fits"]} for name, g, _ in records]}
 
 
 def at_bound(names, x_hat, lo, hi) -> dict:
