@@ -1,4 +1,5 @@
-"""`sloshval fit SCENARIO --data FILE --fit NAMES`: identify model parameters from a record."""
+"""`sloshval fit SCENARIO --data FILE [--data FILE --excitation SPEC ...] --fit NAMES`: identify model parameters
+from a record, or from several records jointly (one parameter set, each record under its own excitation)."""
 
 from __future__ import annotations
 
@@ -34,8 +35,15 @@ def register(subparsers) -> None:
                     "profiles the wall exponent over --n-range and picks it by BIC.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML); an optional [fit] table gives defaults")
-    p.add_argument("--data", metavar="FILE", required=True, help="the record (CSV), or the liquid engine's SI record "
-                   "(shallow-water.liquid.csv of `sloshval run --out`) of a scenario with a [tank]")
+    p.add_argument("--data", metavar="FILE", action="append", default=None,
+                   help="the record (CSV), or the liquid engine's SI record (shallow-water.liquid.csv of `sloshval "
+                        "run --out`) of a scenario with a [tank]; repeatable: several records fitted jointly with one "
+                        "parameter set (default: the scenario's [fit] records)")
+    p.add_argument("--excitation", metavar="SPEC", action="append", default=None,
+                   help="the excitation the record of the same rank among --data was made under (the one-line spec "
+                        "of `sloshval run --excitation`, e.g. 'harmonic(axis=x, amplitude=0.003, omega=2.2003, "
+                        "units=physical)'); repeatable: none (every record under the scenario's excitation) or "
+                        "exactly one per --data, paired in order")
     p.add_argument("--signals", metavar="NAMES", default=None, help="the signals a liquid engine's record gives the "
                    f"fit: {', '.join(LIQUID_SIGNALS)} (default: the [fit] table's signals, else x_tank)")
     p.add_argument("--fit", metavar="NAMES", help="comma-separated parameters to fit: dimensionless "
@@ -62,6 +70,26 @@ def register(subparsers) -> None:
     p.set_defaults(func=handle)
 
 
+def _data(args):
+    """The records of --data paired in order with --excitation: one record (a path) when one --data and no
+    --excitation is given, a list of (path, spec or None) otherwise, None when --data is not given (the
+    scenario's [fit] records)."""
+    data, excitations = args.data, args.excitation
+    if data is None:
+        if excitations:
+            raise CommandError(f"--excitation is given {len(excitations)} time(s) without --data: each --excitation "
+                               f"is the excitation of the --data of the same rank (the scenario's [fit] records "
+                               f"name their own)", "--excitation", excitations[0])
+        return None
+    if excitations is None:
+        return data[0] if len(data) == 1 else [(path, None) for path in data]
+    if len(excitations) != len(data):
+        raise CommandError(f"--excitation is given {len(excitations)} time(s) and --data {len(data)} time(s): give "
+                           f"no --excitation (every record under the scenario's excitation) or exactly one per "
+                           f"--data, paired in order", "--excitation", excitations)
+    return list(zip(data, excitations))
+
+
 def handle(args) -> int:
     quiet = args.json or not sys.stderr.isatty()
 
@@ -70,10 +98,11 @@ def handle(args) -> int:
             sys.stderr.write(line + "\n")
             sys.stderr.flush()
 
+    data = _data(args)
     if args.report is not None:  # checked before the fit, not after it
         atomic.check_folder("--report", args.report, list(REPORT_FILES), force=args.force)
     try:
-        result = fit(args.scenario, args.data, args.fit.split(",") if args.fit else (), engine=args.engine,
+        result = fit(args.scenario, data, args.fit.split(",") if args.fit else (), engine=args.engine,
                      units=args.units, bounds=args.bounds, starts=args.starts, seed=args.seed,
                      n_range=args.n_range, fit_initial=args.fit_initial, progress=progress,
                      allow_python=args.allow_python, run_options=run_option_changes(args) or None,
@@ -87,7 +116,9 @@ def handle(args) -> int:
         write_report(result, args.report, force=args.force, option="--report")
 
     d = result.to_dict()
-    lines = [f"fit of {d['scenario']} to {d['data']} ({result.engine}, {d['samples']} samples, "
+    data = d["data"] if not isinstance(d["data"], list) else \
+        d["data"][0] if len(d["data"]) == 1 else f"{len(d['data'])} records"
+    lines = [f"fit of {d['scenario']} to {data} ({result.engine}, {d['samples']} samples, "
              f"{d['wall_s']:.1f} s)", "", d["goodness_of_fit"]["reason"], d["accuracy"]["reason"], "",
              format_table(result), ""]
     for name, why in result.reasons.items():
@@ -96,9 +127,16 @@ def handle(args) -> int:
         lines.append(f"determined combination {label} = {c['estimate']:.6g} "
                      f"(95 % [{c['interval'][0]:.6g}, {c['interval'][1]:.6g}])")
     lines.append("")
-    lines.append("residual RMS / noise estimate: " + ", ".join(
-        f"{s} {v:.3g}/{result.noise[s]:.3g}" for s, v in result.residual_rms.items()))
-    lines += structure_lines(d["residual_structure"])
+    if len(d["records"]) == 1:
+        lines.append("residual RMS / noise estimate: " + ", ".join(
+            f"{s} {v:.3g}/{result.noise[s]:.3g}" for s, v in result.residual_rms.items()))
+        lines += structure_lines(d["residual_structure"])
+    else:
+        for k, rec in enumerate(d["records"]):
+            lines.append(f"record {k + 1}: {rec['data']} under {rec['excitation']}: residual RMS / noise estimate "
+                         + ", ".join(f"{s} {v:.3g}/{rec['noise'][s]:.3g} (chi2 {rec['chi2'][s]:.3g})"
+                                     for s, v in rec["residual_rms"].items()))
+            lines += [f"record {k + 1}: {line}" for line in structure_lines(rec["residual_structure"])]
     if args.report is not None:
         lines.append(f"report: {args.report}/fit.md")
     emit(args, d, "\n".join(lines))

@@ -20,35 +20,48 @@ __all__ = ["write_report", "plot_fit", "markdown", "format_table", "REPORT_FILES
 
 
 def plot_fit(result, path: str) -> None:
-    """Data and fitted model overlaid per signal, residuals underneath."""
+    """Data and fitted model overlaid per signal, residuals underneath: one panel (and its residuals) per signal
+    of each record, each record of a joint fit titled with its file and excitation."""
     import matplotlib  # noqa: PLC0415  (defers matplotlib)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415  (defers matplotlib)
 
-    rec = result.record
-    names = list(rec.signals)
-    fig, axes = plt.subplots(2 * len(names), 1, figsize=(7.5, 2.0 + 2.6 * len(names)), sharex=True,
-                             gridspec_kw={"height_ratios": [3, 1] * len(names)}, squeeze=False)
+    fits = list(result.records) or [None]
+    panels = []  # (record, fitted, noise, signal, title or None)
+    for k, rf in enumerate(fits):
+        rec, fitted, noise = (result.record, result.fitted, result.noise) if rf is None else \
+            (rf.record, rf.fitted, rf.noise)
+        title = None if len(fits) == 1 else \
+            f"record {k + 1}: {os.path.basename(rec.path or rf.where)}\n{rf.excitation.describe()}"
+        panels += [(rec, fitted, noise, s, title if j == 0 else None) for j, s in enumerate(rec.signals)]
+    fig, axes = plt.subplots(2 * len(panels), 1, figsize=(7.5, 2.0 + 2.6 * len(panels)), sharex=True,
+                             gridspec_kw={"height_ratios": [3, 1] * len(panels)}, squeeze=False)
     axes = axes[:, 0]
-    unit = "s" if rec.units == "physical" else r"$\bar t$"
-    for k, s in enumerate(names):
+    rec0 = panels[0][0]
+    unit = "s" if rec0.units == "physical" else r"$\bar t$"
+    for k, (rec, fitted, noise, s, title) in enumerate(panels):
         ax, axr = axes[2 * k], axes[2 * k + 1]
         ax.plot(rec.t, rec.signals[s], ".", ms=2.5, color="0.45", label=f"data {s}")
-        ax.plot(rec.t, result.fitted[s], "-", lw=1.1, color="tab:red", label=f"fit ({result.engine})")
+        ax.plot(rec.t, fitted[s], "-", lw=1.1, color="tab:red", label=f"fit ({result.engine})")
         ax.set_ylabel(s)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
-        res = rec.signals[s] - result.fitted[s]
+        if title is not None:
+            ax.set_title(title, fontsize=6, loc="left")
+        res = rec.signals[s] - fitted[s]
         axr.plot(rec.t, res, ".", ms=2, color="tab:blue")
-        sd = result.noise[s]
+        sd = noise[s]
         axr.axhline(2 * sd, color="k", lw=0.6, ls="--")
         axr.axhline(-2 * sd, color="k", lw=0.6, ls="--")
         axr.set_ylabel("resid.", fontsize=8)
         axr.grid(alpha=0.3)
-    axes[-1].set_xlabel(f"t [{unit}]" if rec.units == "physical" else unit)
+    axes[-1].set_xlabel(f"t [{unit}]" if rec0.units == "physical" else unit)
     est = ", ".join(f"{k} = {v:.4g}" for k, v in result.estimates.items())
-    axes[0].set_title(est, fontsize=8)
+    if len(fits) == 1:
+        axes[0].set_title(est, fontsize=8)
+    else:
+        fig.suptitle(est, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -122,7 +135,9 @@ def format_table(result) -> str:
 
 def markdown(result, figures: dict) -> str:
     d = result.to_dict()
-    out = [f"# Fit of {d.get('scenario')} to {d.get('data')}", "",
+    data = d.get("data")
+    data = ", ".join(data) if isinstance(data, list) else data
+    out = [f"# Fit of {d.get('scenario')} to {data}", "",
            f"Engine `{result.engine}`, units {d.get('units')}, {d.get('samples')} samples, "
            f"{d.get('residuals')} weighted residuals, chosen n = {result.n}, "
            f"reduced chi-square s^2 = {d.get('chi2_reduced', float('nan')):.4g}, wall time {d.get('wall_s', 0):.1f} s.",
@@ -139,26 +154,25 @@ def markdown(result, figures: dict) -> str:
         for label, c in d["combinations"].items():
             out.append(f"- `{label}` = {c['estimate']:.6g}, 95 % [{c['interval'][0]:.6g}, {c['interval'][1]:.6g}] "
                        f"(relative singular value {c['relative_singular_value']:.2g})")
-    out += ["", "## Residuals", "", "| signal | residual RMS | noise estimate |", "|---|---|---|"]
-    for s, v in result.residual_rms.items():
-        out.append(f"| {s} | {v:.4g} | {result.noise[s]:.4g} |")
-    if d.get("residual_structure"):
-        from sloshval.fitting.verdict import PHASE_BINS  # noqa: PLC0415
-
-        out += ["", "## Where the model misses", "",
-                "chi2 (mean squared weighted residual) by phase of the cycle (the fitted signal's analytic phase, "
-                "0 at its positive maximum) and by the model's |x1| (the walls at 1).", "",
-                "| signal | " + " | ".join(f"{int(b * 360 / PHASE_BINS)}°" for b in range(PHASE_BINS)) + " |",
-                "|---|" + "---|" * PHASE_BINS]
-        for s, st in d["residual_structure"].items():
-            out.append(f"| {s} | " + " | ".join("-" if b["chi2"] is None else f"{b['chi2']:.3g}"
-                                                 for b in st["phase"]) + " |")
-        out += ["", "| signal | |x1| bin | samples | chi2 |", "|---|---|---|---|"]
-        for s, st in d["residual_structure"].items():
-            for b in st["abs_x1"]:
-                if b["samples"]:
-                    out.append(f"| {s} | [{b['abs_x1'][0]:g}, {b['abs_x1'][1]:g}) | {b['samples']} | "
-                               + ("-" if b["chi2"] is None else f"{b['chi2']:.3g}") + " |")
+    if len(d["records"]) > 1:
+        out += ["", "## Records", "", "Each record's residual against its own noise estimate; the model fits the "
+                "records only when it fits each.", "",
+                "| # | record | excitation | samples | signal | residual RMS | noise estimate | chi2 | worst phase bin "
+                "(chi2) |", "|---|---|---|---|---|---|---|---|---|"]
+        for k, rec in enumerate(d["records"]):
+            for s, v in rec["residual_rms"].items():
+                worst = rec["residual_structure"][s]["worst"].get("phase")
+                shown = "-" if worst is None else f"{worst['bin'][0]:g}–{worst['bin'][1]:g}° ({worst['chi2']:.3g})"
+                out.append(f"| {k + 1} | {rec['data']} | `{rec['excitation']}` | {rec['samples']} | {s} | {v:.4g} | "
+                           f"{rec['noise'][s]:.4g} | {rec['chi2'][s]:.3g} | {shown} |")
+        for k, rec in enumerate(d["records"]):
+            out += _structure_tables(rec["residual_structure"], f"record {k + 1} ({rec['data']})")
+    else:
+        out += ["", "## Residuals", "", "| signal | residual RMS | noise estimate |", "|---|---|---|"]
+        for s, v in result.residual_rms.items():
+            out.append(f"| {s} | {v:.4g} | {result.noise[s]:.4g} |")
+        if d.get("residual_structure"):
+            out += _structure_tables(d["residual_structure"], None)
     out += ["", "## Singular values of the scaled Jacobian", "",
             ", ".join(f"{v:.4g}" for v in result.singular_values), ""]
     if len(result.n_profile) > 1:
@@ -171,6 +185,27 @@ def markdown(result, figures: dict) -> str:
     for label, fname in figures.items():
         out += [f"![{label}]({fname})", ""]
     return "\n".join(out)
+
+
+def _structure_tables(structure: dict, label) -> list[str]:
+    """The residual's structure (``verdict.residual_structure``) as two markdown tables (of one record)."""
+    from sloshval.fitting.verdict import PHASE_BINS  # noqa: PLC0415
+
+    out = ["", "## Where the model misses" + (f": {label}" if label else ""), "",
+           "chi2 (mean squared weighted residual) by phase of the cycle (the fitted signal's analytic phase, "
+           "0 at its positive maximum) and by the model's |x1| (the walls at 1).", "",
+           "| signal | " + " | ".join(f"{int(b * 360 / PHASE_BINS)}°" for b in range(PHASE_BINS)) + " |",
+           "|---|" + "---|" * PHASE_BINS]
+    for s, st in structure.items():
+        out.append(f"| {s} | " + " | ".join("-" if b["chi2"] is None else f"{b['chi2']:.3g}"
+                                             for b in st["phase"]) + " |")
+    out += ["", "| signal | |x1| bin | samples | chi2 |", "|---|---|---|---|"]
+    for s, st in structure.items():
+        for b in st["abs_x1"]:
+            if b["samples"]:
+                out.append(f"| {s} | [{b['abs_x1'][0]:g}, {b['abs_x1'][1]:g}) | {b['samples']} | "
+                           + ("-" if b["chi2"] is None else f"{b['chi2']:.3g}") + " |")
+    return out
 
 
 #: the files a fit report may hold (the profile and correlation figures when they apply)

@@ -143,7 +143,8 @@ def fit_records(value, path: str, *, allow_python: bool = False) -> tuple:
         if not isinstance(data, str) or not data.strip():
             raise InputError(f"{at}.data must be the record's file (a path relative to the scenario file's folder), "
                              f"got {show(data)}", f"[fit] records[{k}].data", data)
-        file = data if os.path.isabs(data) else os.path.normpath(os.path.join(base, data))
+        # beside the scenario file, as the scenario's path is given (relative to the working folder when it is)
+        file = data if os.path.isabs(data) else os.path.normpath(os.path.join(os.path.dirname(path), data))
         if not os.path.isfile(file):
             raise InputError(f"{at}.data = {data!r}: no such file ({file}; a relative path is read from the "
                              f"scenario file's folder)", f"[fit] records[{k}].data", data)
