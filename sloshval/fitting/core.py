@@ -67,6 +67,7 @@ from sloshval.fitting.verdict import (
     goodness_of_fit,
     identifiability,
     joint_goodness_of_fit,
+    joint_residual_structure,
     residual_structure,
     statistics,
 )
@@ -243,14 +244,15 @@ class _Data:
 def fit(scenario, data=None, fit=(), *, engine: str | None = None, units: str | None = None, bounds=None,
         starts: int | None = None, seed: int | None = None, n_range=None, fit_initial: bool | None = None,
         rtol: float | None = None, max_iter: int | None = None, growing: bool = True, progress=None,
-        allow_python: bool = False, run_options: dict | None = None, signals=None) -> FitResult:
+        allow_python: bool = False, run_options: dict | None = None, signals=None, excitations=None) -> FitResult:
     """Fit the model's parameters ``fit`` (names) to the record ``data``, or jointly to several.
 
     scenario: a Scenario, or a path to a scenario file (its optional [fit] table gives defaults);
     data: a Record or a CSV path (read with ``units``), or a list of records fitted jointly with one parameter
     vector, each item a record or a pair (record, excitation), the excitation an Excitation or a one-line spec
     (``sloshval run --excitation``; None: the scenario's) under which that record was made; None: the scenario
-    file's ``[fit] records``; engine: one of ``FIT_ENGINES``;
+    file's ``[fit] records``; excitations: instead of pairs, the records' excitations in the order of the list
+    ``data`` (one per record); engine: one of ``FIT_ENGINES``;
     bounds: {name: (lo, hi)} or ["NAME=LO:HI", ...]; starts/seed: the multi-start; n_range
     (lo, hi): the exponents profiled when "n" is among ``fit``; fit_initial: also fit the initial
     state (x1_0, x2_0, v1_0, v2_0, paper coordinates); rtol: the scipy engines' tolerance;
@@ -260,8 +262,8 @@ def fit(scenario, data=None, fit=(), *, engine: str | None = None, units: str | 
     default the tank's motion, x_tank). See the module docstring for the method.
     """
     t_start = time.perf_counter()
-    setup = _resolve(scenario, data, fit, engine, units, bounds, starts, seed, n_range, fit_initial, rtol, max_iter,
-                     allow_python, run_options, signals)
+    setup = _resolve(scenario, _paired(data, excitations), fit, engine, units, bounds, starts, seed, n_range,
+                     fit_initial, rtol, max_iter, allow_python, run_options, signals)
     space = setup.space
     scale = np.where(np.abs(space.start) > 0, np.abs(space.start), (space.hi - space.lo) / 10.0)
     datas = [_record_data(setup, part, scale) for part in setup.parts]
@@ -321,6 +323,23 @@ def _items(data, spec: FitSpec) -> tuple[list, bool]:
                 items.append((item, None))
         return items, True
     return [(data, None)], False
+
+
+def _paired(data, excitations):
+    """``data`` with ``excitations`` (one per record of the list ``data``) paired in: [(record, excitation), ...]."""
+    if excitations is None:
+        return data
+    excitations = list(excitations)
+    if not isinstance(data, (list, tuple)):
+        raise InputError("`excitations` pairs with a list of records `data`; give data as a list (one excitation per "
+                         "record)", "excitations", None)
+    if len(excitations) != len(data):
+        raise InputError(f"`excitations` has {len(excitations)} entries and `data` {len(data)} records: give one "
+                         f"excitation per record, in order (None: the scenario's)", "excitations", len(excitations))
+    if any(isinstance(item, (list, tuple)) for item in data):
+        raise InputError("`excitations` is given and `data` holds (record, excitation) pairs: give the excitations "
+                         "one way", "excitations", None)
+    return list(zip(data, excitations))
 
 
 def _kind(record: Record) -> str:
@@ -657,8 +676,11 @@ def _result(setup: _Setup, datas: list, residuals: JointResiduals, scale: np.nda
         "weak_fraction": WEAK_FRACTION, "fits": gof["fits"], "goodness_of_fit": gof,
         "at_bound": {k: {"side": s, "bound": v} for k, (s, v) in bounded.items()},
         "accuracy": accuracy,
-        # one record: its structure; several: each record's, in ``records`` (a misfit shown where it is)
-        **({"residual_structure": first.residual_structure} if len(fits) == 1 else {}),
+        # one record: its structure; several: pooled over them, and each record's in ``records`` (a misfit
+        # shown on the record where it is)
+        "residual_structure": first.residual_structure if len(fits) == 1 else joint_residual_structure(
+            [(f.record, f.fitted, f.noise, np.interp(d.tbar, f.trajectory.t, f.trajectory.x[:, 0]))
+             for f, d in zip(fits, datas)]),
         **({"record": first.reading} if first.reading else {}),
     }
     if profile_n:

@@ -38,6 +38,7 @@ import math
 import numpy as np
 
 __all__ = ["statistics", "identifiability", "bic", "goodness_of_fit", "joint_goodness_of_fit", "at_bound",
+           "joint_residual_structure",
            "VERDICTS", "WEAK_FRACTION", "BIC_STRONG", "BIC_WEAK", "NULL_RATIO", "NULL_SHARE", "CHI2_MAX", "BOUND_TOL",
            "residual_structure", "structure_lines", "PHASE_BINS", "X1_EDGES"]
 
@@ -297,16 +298,40 @@ def residual_structure(record, fitted: dict, noise: dict, x1) -> dict:
 
     Each bin has its sample count; a bin with fewer than 3 samples gives no chi2 (None). ``worst`` names the
     bin of each kind with the largest chi2 and its ratio to the signal's chi2 over the whole record."""
+    return _binned({s: [sample] for s, sample in _structure_samples(record, fitted, noise, x1).items()})
+
+
+def joint_residual_structure(parts) -> dict:
+    """``residual_structure`` over several records together: ``parts`` [(record, fitted, noise, x1), ...]; each
+    sample is binned by its own record's phase and |x1| and weighted by its own record's noise, the bins pooled
+    over the records (a signal over the records that have it). One record gives ``residual_structure``'s."""
+    pooled = {}
+    for record, fitted, noise, x1 in parts:
+        for s, sample in _structure_samples(record, fitted, noise, x1).items():
+            pooled.setdefault(s, []).append(sample)
+    return _binned(pooled)
+
+
+def _structure_samples(record, fitted: dict, noise: dict, x1) -> dict:
+    """Per signal: (weighted residuals, phase bin index, |x1|) of each sample of one record."""
     from scipy.signal import hilbert  # noqa: PLC0415  (defers scipy)
 
     x1 = np.abs(np.asarray(x1, float))
     out = {}
     for s in record.names:
         w = (np.asarray(fitted[s], float) - record.signals[s]) / noise[s]
-        total = float(np.mean(w * w))
         y = np.asarray(fitted[s], float)
         phase = np.mod(np.angle(hilbert(y - np.mean(y))), 2 * math.pi)
         k = np.minimum((phase / (2 * math.pi) * PHASE_BINS).astype(int), PHASE_BINS - 1)
+        out[s] = (w, k, x1)
+    return out
+
+
+def _binned(samples: dict) -> dict:
+    out = {}
+    for s, parts in samples.items():
+        w, k, x1 = (np.concatenate([p[i] for p in parts]) for i in range(3))
+        total = float(np.mean(w * w))
         phase_bins = []
         for b in range(PHASE_BINS):
             sel = k == b

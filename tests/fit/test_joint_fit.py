@@ -51,9 +51,11 @@ def _records():
 
 def test_a_joint_fit_of_two_amplitudes_recovers_the_parameters():
     recs = _records()
-    start = _scenario(AMPLITUDES[0], beta=1.5, delta1=0.07)
+    start = _scenario(AMPLITUDES[0], beta=1.3, delta1=0.06)
+    # rtol 1e-7: the engine's error moves the estimates by 3e-4 of their standard errors (the fit's accuracy
+    # check), and a Jacobian column by ~1e-3 relative (rtol over the 1e-4 finite-difference step)
     res = fit(start, [(recs[0], None), (recs[1], _spec(AMPLITUDES[1]))], ["beta", "delta1"], engine="scipy",
-              starts=1)
+              starts=1, rtol=1e-7)
     for name in ("beta", "delta1"):
         # the estimate of a model that fits is unbiased to first order with the reported standard error (the
         # record's engine error, ~1e-7, is far under its 0.02 noise): a Gaussian estimate lies within 3 of its
@@ -67,18 +69,20 @@ def test_a_joint_fit_of_two_amplitudes_recovers_the_parameters():
         # each record's chi2 is 1 within its sampling scatter (sqrt(2/250) = 0.09 for 250 samples): 0.6-1.6
         assert set(rec["chi2"]) == {"x1", "x2"} and all(0.6 < v < 1.6 for v in rec["chi2"].values())
         assert set(rec["residual_structure"]) == {"x1", "x2"}
-    assert "residual_structure" not in d  # several records: each its own, not one averaged over them
-    # the pooled chi2 is the records' chi2 counted by their samples
+    # the pooled chi2 is the records' chi2 counted by their samples, and the pooled structure's chi2 is the same
     n = [len(r) for r in recs]
     for s in ("x1", "x2"):
         want = sum(k * r["chi2"][s] for k, r in zip(n, d["records"])) / sum(n)
         assert d["goodness_of_fit"]["chi2"][s] == pytest.approx(want, rel=1e-12)
+        assert d["residual_structure"][s]["chi2"] == pytest.approx(want, rel=1e-12)
+        assert sum(b["samples"] for b in d["residual_structure"][s]["phase"]) == sum(n)
 
 
 def test_a_record_under_the_wrong_excitation_is_a_misfit_of_that_record():
     # the second record paired with the first's excitation: the model cannot fit it, and the verdict says which
     recs = _records()
-    res = fit(_scenario(AMPLITUDES[0]), recs, ["delta1"], engine="scipy", starts=1)
+    res = fit(_scenario(AMPLITUDES[0]), recs, ["delta1"], engine="scipy", starts=1, excitations=[None, None],
+              rtol=1e-7)
     first, second = res.records
     assert second.goodness_of_fit["chi2"]["x1"] > 2.0 and not res.info["fits"]
     assert "record 2 (x1" in res.info["goodness_of_fit"]["reason"]
@@ -128,6 +132,8 @@ def test_refusals_are_one_line():
          r"`amplitud`"),
         (lambda: fit(sc, [(rec, None, None)], ["beta"]), r"data\[0\]: an item of a list of records is a record or a pair"),
         (lambda: fit(sc, None, ["beta"]), r"--data: no record is given"),
+        (lambda: fit(sc, [rec, rec], ["beta"], excitations=[None]), r"`excitations` has 1 entries and `data` 2 "
+                                                                    r"records"),
     ]
     for call, message in cases:
         with pytest.raises(InputError, match=message) as info:
@@ -219,7 +225,7 @@ def test_the_cli_fits_two_records_paired_with_their_excitations(cli, tmp_path):
     scen = tmp_path / "joint.toml"
     scen.write_text('name = "joint"\n[params]\n' + "".join(f"{k} = {v}\n" for k, v in TRUTH.items())
                     + '[initial]\nx = [0.0, 0.0]\nv = [0.1, 0.0]\n[excitation]\nkind = "none"\n'
-                    '[run]\nt_end = 25.0\ndt_out = 0.05\nscipy_inertia = "parallelogram"\n')
+                    '[run]\nt_end = 25.0\ndt_out = 0.05\nscipy_inertia = "parallelogram"\n[fit]\nrtol = 1e-7\n')
     args = ["fit", str(scen), "--data", paths[0], "--data", paths[1], "--excitation", _spec(AMPLITUDES[0]),
             "--excitation", _spec(AMPLITUDES[1]), "--fit", "delta1", "--starts", "1"]
     code, out, err = cli(*args, "--json")
@@ -235,7 +241,7 @@ def test_the_cli_fits_two_records_paired_with_their_excitations(cli, tmp_path):
     # the same records from [fit] records, relative to the scenario file's folder
     with open(scen, "a") as fh:
         entries = ", ".join(f'{{data = "r{k}.csv", excitation = "{_spec(p0)}"}}' for k, p0 in enumerate(AMPLITUDES))
-        fh.write(f"[fit]\nrecords = [{entries}]\n")
+        fh.write(f"records = [{entries}]\n")  # into the [fit] table, the file's last
     code, out2, err = cli("fit", str(scen), "--fit", "delta1", "--starts", "1", "--json", "--report",
                           str(tmp_path / "rep"))
     assert code == 0, err
