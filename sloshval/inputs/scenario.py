@@ -293,7 +293,10 @@ def read_scenario_toml(path) -> dict:
 
 def load_scenario(path, *, allow_python: bool = False) -> Scenario:
     """Read a scenario TOML file; every error names the file. A `python` excitation (it imports and
-    runs its target) is refused unless ``allow_python``."""
+    runs its target) is refused unless ``allow_python``. A [fit] table is `sloshval fit`'s (its defaults and
+    records, ``sloshval.fitting.spec.load_fit_scenario``) and is not read here."""
     path = os.fspath(path)
-    return scenario_from_dict(read_scenario_toml(path), base_dir=os.path.dirname(os.path.abspath(path)), where=path,
+    data = read_scenario_toml(path)
+    data.pop("fit", None)  # `sloshval fit`'s table, read and checked there (sloshval.fitting.spec): a run leaves it
+    return scenario_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), where=path,
                               path=path, allow_python=allow_python)
