@@ -32,9 +32,9 @@ def register(subparsers) -> None:
                     "standard errors and 95 %% intervals (s^2 (J^T J)^-1, s^2 the residual variance), the "
                     "correlation matrix, the singular values of the scaled Jacobian and a verdict per parameter "
                     "(identified / weakly identified / not identifiable, with the reason). `n` among --fit "
-                    "profiles the wall exponent over --n-range and picks it by BIC. Several --data (each paired with its "
-                    "--excitation, or the scenario's [fit] records) are fitted jointly with one parameter set, and "
-                    "each record's misfit is reported.",
+                    "profiles the wall exponent over --n-range and picks it by BIC. Several --data (each paired "
+                    "with its --excitation, or the scenario's [fit] records) are fitted jointly with one parameter "
+                    "set, and each record's misfit is reported.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML); an optional [fit] table gives defaults")
     p.add_argument("--data", metavar="FILE", action="append", default=None,
