@@ -38,8 +38,9 @@ def register(subparsers) -> None:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML); an optional [fit] table gives defaults")
     p.add_argument("--data", metavar="FILE", action="append", default=None,
-                   help="the record (CSV), or the liquid engine's SI record (shallow-water.liquid.csv of `sloshval "
-                        "run --out`) of a scenario with a [tank]; repeatable: several records fitted jointly with one "
+                   help="the record (CSV or Parquet, told apart by content), or the liquid engine's SI record "
+                        "(shallow-water.liquid.csv or .liquid.parquet of `sloshval run --out`) of a scenario with a "
+                        "[tank]; repeatable: several records fitted jointly with one "
                         "parameter set (default: the scenario's [fit] records)")
     p.add_argument("--excitation", metavar="SPEC", action="append", default=None,
                    help="the excitation the record of the same rank among --data was made under (the one-line spec "

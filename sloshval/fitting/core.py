@@ -248,8 +248,8 @@ def fit(scenario, data=None, fit=(), *, engine: str | None = None, units: str | 
     """Fit the model's parameters ``fit`` (names) to the record ``data``, or jointly to several.
 
     scenario: a Scenario, or a path to a scenario file (its optional [fit] table gives defaults);
-    data: a Record or a CSV path (read with ``units``), or a list of records fitted jointly with one parameter
-    vector, each item a record or a pair (record, excitation), the excitation an Excitation or a one-line spec
+    data: a Record or a CSV or Parquet path (read with ``units``), or a list of records fitted jointly with one
+    parameter vector, each item a record or a pair (record, excitation), the excitation an Excitation or a one-line spec
     (``sloshval run --excitation``; None: the scenario's) under which that record was made; None: the scenario
     file's ``[fit] records``; excitations: instead of pairs, the records' excitations in the order of the list
     ``data`` (one per record); engine: one of ``FIT_ENGINES``;
