@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from sloshval.commands._common import CommandError, add_force_option, add_json_option, emit
+from sloshval.commands._common import CommandError, add_force_option, add_json_option, emit, positive_int
 from sloshval.core import atomic
 from sloshval.sweeps.output import prepare_dir
 from sloshval.validity.core import fill_values
@@ -47,6 +47,7 @@ def register(subparsers) -> None:
     p.add_argument("--no-joint", action="store_true",
                    help="fit each record alone only (the identification file then takes, per fill, the fit of the "
                         "largest amplitude at the frequency nearest resonance)")
+    p.add_argument("--workers", default=None, help="processes, one fill each (default 1)")
     p.add_argument("--out", metavar="DIR", help="write identification.json, identification.parquet and the records")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_force_option(p)
@@ -73,6 +74,15 @@ def _starts(text):
     if k < 1:
         raise CommandError(f"--starts must be a whole number >= 1, got {text!r}", field="--starts", value=text)
     return k
+
+
+def _workers(text):
+    if text is None:
+        return None
+    try:
+        return positive_int("--workers")(text)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(str(exc), field="--workers", value=text) from None
 
 
 def _n_range(text):
@@ -117,7 +127,7 @@ def handle(args) -> int:
                             duration=_number("--duration", args.duration),
                             noise_force=_number("--noise-force", args.noise_force), seed=seed,
                             joint=not args.no_joint, progress=progress, starts=_starts(args.starts),
-                            n_range=_n_range(args.n_range))
+                            n_range=_n_range(args.n_range), workers=_workers(args.workers))
     files = write_identification(result, args.out, force=args.force) if args.out else []
     rows = result.rows.to_dict("records")
     doc = {"tank": result.tank, "fills": result.fills, "fits": rows, "summary": result.summary, "files": files}

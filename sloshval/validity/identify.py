@@ -164,7 +164,7 @@ def _misfit(res) -> float:
 
 def identify_fills(scenario, fill_depths, amplitudes, omega_ratios=(1.0,), *, duration: float | None = None,
                    noise_force: float | None = None, seed: int = 0, n_range=None, starts: int | None = None,
-                   joint: bool = True, progress=None) -> IdentificationResult:
+                   joint: bool = True, progress=None, workers: int | None = None) -> IdentificationResult:
     """The pendulum model identified from the liquid on a shake table at every fill (module docstring).
 
     scenario: a Scenario or scenario file with a rectangular [tank] and a [liquid] table (e.g.
@@ -172,9 +172,7 @@ def identify_fills(scenario, fill_depths, amplitudes, omega_ratios=(1.0,), *, du
     omega_ratios (of omega_1): values or 'v1,v2,...' / 'START:STOP:STEP' text; duration [s] of each record;
     noise_force [N] the load cell's noise; seed: of the noise (record k of a fill gets seed + k); joint: also fit
     each fill's records jointly (the identification file's rows; without it, a fill of one record takes that
-    record's fit). Every input is checked before the first run."""
-    from sloshval.fitting import fit  # noqa: PLC0415  (defers the fit's engines)
-    from sloshval.fitting.liquid import liquid_csv, liquid_fit_record, measured_columns  # noqa: PLC0415
+    record's fit); workers: processes, one fill each (default 1). Every input is checked before the first run."""
 
     say = progress or (lambda line: None)
     if not isinstance(scenario, Scenario):
@@ -212,47 +210,25 @@ def identify_fills(scenario, fill_depths, amplitudes, omega_ratios=(1.0,), *, du
     rows, records, id_rows = [], {}, []
     t_all = time.perf_counter()
     wall = {"liquid": 0.0, "fits": 0.0, "joint": 0.0}
-    for d in fills:
-        mine = [p for p in plan if p[0] == d]
-        recs = []
-        for k, (_, a, om, sc) in enumerate(mine):
-            t0 = time.perf_counter()
-            rec, tr = liquid_fit_record(sc, noise_x=0.0, seed=seed + k, noise_force=noise_force)
-            wall["liquid"] += time.perf_counter() - t0
-            cols = tr.meta["liquid"].columns
-            model = sc.tank["model"]
-            theta_eq = float(np.max(np.abs(np.arcsin(np.clip(
-                rec.meta["m_liquid"] * np.asarray(cols["x_cm"]) / (model["m"] * model["l"]), -1.0, 1.0)))))
-            name = record_name(d, k)
-            records[name] = liquid_csv(measured_columns(tr.meta["liquid"], 0.0, seed + k, sc.physical.L,
-                                                        noise_force),
-                                       comment=f"the liquid engine (shallow-water, {sc.liquid.cells} cells) on a shake "
-                                               f"table, X = {a:g} m sin({om:.6g} t), fill {d:g} m; force with "
-                                               f"Gaussian noise sd {noise_force:g} N (seed {seed + k})")
-            th0 = THETA0_START * theta_eq
-            sc_fit = sc.replace(params=sc.params.replace(theta0=th0))
-            bounds = {"theta0": (th0 / THETA0_SPAN, th0 * THETA0_SPAN), "beta": PROTOCOL["beta"],
-                      "delta1": PROTOCOL["delta1"]}
-            say(f"fill {d:g} m, A {a:g} m, omega {om:.4g} rad/s: fitting (theta_eq up to {theta_eq:.4g} rad) ...")
-            t0 = time.perf_counter()
-            res = fit(sc_fit, rec, list(FIT_NAMES), n_range=n_range, starts=starts, bounds=bounds, seed=seed)
-            dt = time.perf_counter() - t0
-            wall["fits"] += dt
-            row = _fit_row(res, d, a_len, "record", a, om, theta_eq, dt) | {"record": name}
-            rows.append(row)
-            recs.append((sc_fit, rec, sc.excitation, theta_eq))
-            say(f"  theta0 {row['theta0']:.4g}, beta {row['beta']:.4g}, n {row['n']}, delta1 {row['delta1']:.4g}, "
-                f"theta_w {row['theta_w']:.4g}; chi2 {row['chi2']:.3g} ({dt:.0f} s)")
-        chosen = rows[-1] if len(recs) == 1 else None
-        if joint and len(recs) > 1:
-            chosen = _joint(fit, recs, d, a_len, n_range, starts, seed, say, wall)
-            rows.append(chosen)
-        elif chosen is None:  # several records, no joint fit: the largest amplitude's record at resonance
-            chosen = max((r for r in rows if r["fill_depth"] == d), key=lambda r: (r["amplitude"], -abs(r["omega"])))
-        id_rows.append({"fill_depth": d, "theta0": chosen["theta0"], "beta": chosen["beta"], "n": int(chosen["n"]),
-                        "delta1": chosen["delta1"],
-                        "note": f"{chosen['kind']} shake-table fit of the liquid's force ({len(recs)} record"
-                                f"{'s' if len(recs) > 1 else ''}), chi2 {chosen['chi2']:.3g}"})
+    jobs = [([p for p in plan if p[0] == d], d, a_len, seed, noise_force, n_range, starts, joint) for d in fills]
+    workers = max(1, min(int(workers or 1), len(jobs)))
+    if workers == 1:
+        done = [_one_fill(*job, say=say) for job in jobs]
+    else:  # the fills are independent: one process each (their progress is said as each fill ends)
+        from sloshval.core.processes import process_pool  # noqa: PLC0415
+
+        with process_pool(workers) as pool:
+            futures = [pool.submit(_one_fill, *job) for job in jobs]
+            done = []
+            for d, fut in zip(fills, futures):
+                done.append(fut.result())
+                say(f"fill {d:g} m: done ({len(done)} of {len(fills)} fills)")
+    for f_rows, f_records, id_row, f_wall in done:
+        rows += f_rows
+        records.update(f_records)
+        id_rows.append(id_row)
+        for k in wall:
+            wall[k] += f_wall[k]
     import pandas as pd  # noqa: PLC0415  (defers pandas)
 
     df = pd.DataFrame(rows)
@@ -263,6 +239,58 @@ def identify_fills(scenario, fill_depths, amplitudes, omega_ratios=(1.0,), *, du
                "n_range": list(n_range), "starts": starts, "joint": joint, "fits": len(rows),
                "wall_s": {**wall, "all": time.perf_counter() - t_all}}
     return IdentificationResult(rows=df, fills=id_rows, tank=tank_id, records=records, summary=summary)
+
+
+def _one_fill(mine, d, a_len, seed, noise_force, n_range, starts, joint, say=None):
+    """One fill's records, their fits and (``joint``) its joint fit: (rows, records, identification row, wall
+    times). A top-level function, so that a process pool can run each fill."""
+    from sloshval.fitting import fit  # noqa: PLC0415  (defers the fit's engines)
+    from sloshval.fitting.liquid import liquid_csv, liquid_fit_record, measured_columns  # noqa: PLC0415
+
+    say = say or (lambda line: None)
+    rows, records = [], {}
+    wall = {"liquid": 0.0, "fits": 0.0, "joint": 0.0}
+    recs = []
+    for k, (_, a, om, sc) in enumerate(mine):
+        t0 = time.perf_counter()
+        rec, tr = liquid_fit_record(sc, noise_x=0.0, seed=seed + k, noise_force=noise_force)
+        wall["liquid"] += time.perf_counter() - t0
+        cols = tr.meta["liquid"].columns
+        model = sc.tank["model"]
+        theta_eq = float(np.max(np.abs(np.arcsin(np.clip(
+            rec.meta["m_liquid"] * np.asarray(cols["x_cm"]) / (model["m"] * model["l"]), -1.0, 1.0)))))
+        name = record_name(d, k)
+        records[name] = liquid_csv(measured_columns(tr.meta["liquid"], 0.0, seed + k, sc.physical.L,
+                                                    noise_force),
+                                   comment=f"the liquid engine (shallow-water, {sc.liquid.cells} cells) on a shake "
+                                           f"table, X = {a:g} m sin({om:.6g} t), fill {d:g} m; force with "
+                                           f"Gaussian noise sd {noise_force:g} N (seed {seed + k})")
+        th0 = THETA0_START * theta_eq
+        sc_fit = sc.replace(params=sc.params.replace(theta0=th0))
+        bounds = {"theta0": (th0 / THETA0_SPAN, th0 * THETA0_SPAN), "beta": PROTOCOL["beta"],
+                  "delta1": PROTOCOL["delta1"]}
+        say(f"fill {d:g} m, A {a:g} m, omega {om:.4g} rad/s: fitting (theta_eq up to {theta_eq:.4g} rad) ...")
+        t0 = time.perf_counter()
+        res = fit(sc_fit, rec, list(FIT_NAMES), n_range=n_range, starts=starts, bounds=bounds, seed=seed)
+        dt = time.perf_counter() - t0
+        wall["fits"] += dt
+        row = _fit_row(res, d, a_len, "record", a, om, theta_eq, dt) | {"record": name,
+                                                                         "omega_ratio": om / first_frequency(sc)}
+        rows.append(row)
+        recs.append((sc_fit, rec, sc.excitation, theta_eq))
+        say(f"  theta0 {row['theta0']:.4g}, beta {row['beta']:.4g}, n {row['n']}, delta1 {row['delta1']:.4g}, "
+            f"theta_w {row['theta_w']:.4g}; chi2 {row['chi2']:.3g} ({dt:.0f} s)")
+    chosen = rows[-1] if len(recs) == 1 else None
+    if joint and len(recs) > 1:
+        chosen = _joint(fit, recs, d, a_len, n_range, starts, seed, say, wall)
+        rows.append(chosen)
+    elif chosen is None:  # several records, no joint fit: the largest amplitude's record at resonance
+        chosen = max(rows, key=lambda r: (r["amplitude"], -abs(r["omega_ratio"] - 1.0)))
+    id_row = {"fill_depth": d, "theta0": chosen["theta0"], "beta": chosen["beta"], "n": int(chosen["n"]),
+              "delta1": chosen["delta1"],
+              "note": f"{chosen['kind']} shake-table fit of the liquid's force ({len(recs)} record"
+                      f"{'s' if len(recs) > 1 else ''}), chi2 {chosen['chi2']:.3g}"}
+    return rows, records, id_row, wall
 
 
 def _joint(fit, recs, depth, a_len, n_range, starts, seed, say, wall) -> dict:
@@ -279,7 +307,7 @@ def _joint(fit, recs, depth, a_len, n_range, starts, seed, say, wall) -> dict:
               starts=starts, bounds=bounds, seed=seed)
     dt = time.perf_counter() - t0
     wall["joint"] += dt
-    row = _fit_row(res, depth, a_len, "joint", None, None, theta_eq, dt) | {"record": ""}
+    row = _fit_row(res, depth, a_len, "joint", None, None, theta_eq, dt) | {"record": "", "omega_ratio": math.nan}
     say(f"  joint: theta0 {row['theta0']:.4g}, beta {row['beta']:.4g}, n {row['n']}, delta1 {row['delta1']:.4g}, "
         f"theta_w {row['theta_w']:.4g}; chi2 {row['chi2']:.3g} ({dt:.0f} s)")
     return row

@@ -82,6 +82,7 @@ def test_identify_writes_a_file_validity_reads_and_records_fit_reads(cli, small,
     (["--fill-depths", "0.05", "--amplitudes", "0.005", "--duration", "nan"], r"--duration: nan is not a number"),
     (["--fill-depths", "0.05", "--amplitudes", "0.005", "--seed", "-1"], r"--seed must be a whole number >= 0"),
     (["--fill-depths", "0.05", "--amplitudes", "0.005", "--starts", "0"], r"--starts must be a whole number >= 1"),
+    (["--fill-depths", "0.05", "--amplitudes", "0.005", "--workers", "0"], r"--workers"),
     (["--fill-depths", "0.05", "--amplitudes", "0.005", "--n-range", "7:5"], r"--n-range must be LO:HI"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(cli, args, match, tmp_path):
@@ -106,3 +107,25 @@ def test_a_users_file_of_an_identification_name_is_kept_unless_force(cli, tmp_pa
     code, _, stderr = cli(["identify", SCENARIO, "--fill-depths", "0.05", "--amplitudes", "0.005", "--out", str(out)])
     assert code != 0 and "identification.json" in stderr
     assert (out / "identification.json").read_text() == "mine"
+
+
+def test_a_fill_of_several_records_gets_a_joint_fit_that_the_file_takes(small):
+    # two amplitudes at resonance: two record fits and one joint fit of both, which the identification file holds
+    res = identify_fills(small, [0.05], [0.004, 0.008], duration=6.0, starts=1, n_range=(5, 5))
+    df = res.rows
+    assert df["kind"].tolist() == ["record", "record", "joint"]
+    joint = df.iloc[2]
+    assert joint["samples"] == df.iloc[0]["samples"] + df.iloc[1]["samples"]  # every sample of both records
+    assert res.fills[0]["theta0"] == joint["theta0"] and res.fills[0]["delta1"] == joint["delta1"]
+    assert "joint" in res.fills[0]["note"]
+    # the joint misfit is no better than the best single record's: one parameter set for both
+    assert joint["misfit"] >= min(df.iloc[0]["misfit"], df.iloc[1]["misfit"]) * (1 - 1e-9)
+
+
+def test_fills_on_two_processes_give_what_one_gives(small):
+    one = identify_fills(small, [0.04, 0.05], [0.005], duration=6.0, starts=1, n_range=(5, 5), workers=1)
+    two = identify_fills(small, [0.04, 0.05], [0.005], duration=6.0, starts=1, n_range=(5, 5), workers=2)
+    cols = ["fill_depth", "theta0", "beta", "n", "delta1", "chi2", "misfit"]
+    pd.testing.assert_frame_equal(one.rows[cols], two.rows[cols])
+    assert one.fills == two.fills
+    assert one.records == two.records
