@@ -17,7 +17,7 @@ from sloshval.commands._common import CommandError, add_force_option, add_json_o
 from sloshval.core import atomic
 from sloshval.sweeps.output import prepare_dir
 from sloshval.sweeps.run import check_scheduler
-from sloshval.validity.core import MODEL_ENGINES, fill_values, validity_map
+from sloshval.validity.core import MODEL_ENGINES, SETTLE_PERIODS, fill_values, validity_map
 from sloshval.validity.output import earlier_map, validity_files, write_validity
 
 
@@ -45,7 +45,9 @@ def register(subparsers) -> None:
     p.add_argument("--no-nsd", action="store_true",
                    help="leave out the NSD oscillator (the amplitude-dependent equivalent tuned mass damper of Yu, "
                         "Wakahara & Reed 1999, in closed form) beside the model")
-    p.add_argument("--settle", default="10", help="forcing periods settled at each point (default 10)")
+    p.add_argument("--settle", default=str(SETTLE_PERIODS),
+                   help=f"forcing periods settled at each point (default {SETTLE_PERIODS}: docs/validity.md, "
+                        "Settling)")
     p.add_argument("--measure", default="4", help="forcing periods measured at each point (default 4)")
     p.add_argument("--workers", default=None, help="local worker processes (default: one per CPU)")
     p.add_argument("--scheduler", default="local", help="'local' or a Dask scheduler address (tcp://HOST:PORT)")

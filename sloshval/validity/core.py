@@ -49,12 +49,18 @@ from sloshval.sweeps.paths import Vary, canonical_path, parse_vary, set_value
 from sloshval.tank.geometry import tank_tables
 from sloshval.theory import equivalent_oscillator as eo
 
-__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "fill_values", "IDENTIFICATION_FORMAT",
+__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "SETTLE_PERIODS", "fill_values", "IDENTIFICATION_FORMAT",
            "load_identification",
            "point_errors", "LEVELS", "nsd_side", "harmonic_field"]
 
 #: the pendulum engines a map may hold against the liquid
 MODEL_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "pinocchio-tree")
+#: forcing periods each point settles from the previous one before it is measured. The sloshing mode is lightly
+#: damped (the pendulum's delta1 = 0.02, the inviscid liquid's only losses its bores), so a step of the sweep leaves a
+#: transient that decays over tens of periods: measured on the shipped map at h = 0.03 m, the tank's amplitudes at 10,
+#: 30 and 40 periods differ from those at 80 by a median of 15-25 %, 5 % and 2-3 % (liquid, model), and the share of
+#: points within 10 % is 27 %, 47 %, 56 % against 64 % at 80 (docs/validity.md, Settling)
+SETTLE_PERIODS = 40
 #: the two error levels of the map
 LEVELS = (0.10, 0.25)
 #: the liquid's regime is "linear" below this largest elevation over the depth
@@ -226,7 +232,7 @@ def nsd_side(sc_liquid: Scenario, depth: float, points, omega_path: str, amp_pat
     return out
 
 
-def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "scipy", settle: int = 10,
+def validity_map(scenario, fill_depths, amplitudes, omegas, *, engine: str = "scipy", settle: int = SETTLE_PERIODS,
                  measure: int = 4, identification=None, scheduler: str = "local", workers: int | None = None,
                  out: str | None = None, progress: bool = False, reference: str = "shallow-water",
                  linear: bool = True, nsd: bool = True, nsd_coefficients: eo.NSDCoefficients = eo.YU_1999,
