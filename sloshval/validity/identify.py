@@ -364,7 +364,7 @@ def identification_figure(rows) -> bytes:
             axes[0].hlines(j["theta_w"], *span, colors=color, linestyles="--")
             axes[1].hlines(j["delta1"], *span, colors=color, linestyles="--")
             axes[2].hlines(j["misfit"], *span, colors=color, linestyles="--")
-    axes[0].set_ylabel("theta_w = theta0 beta^(-1/(2n-2)) (o), liquid's max theta_eq (x) [rad]")
+    axes[0].set_ylabel("theta_w (o), liquid's max theta_eq (x) [rad]")
     axes[1].set_ylabel("delta1 (pendulum damping, dimensionless)")
     axes[2].set_ylabel("misfit: RMS(force residual) / RMS(force)")
     ticks = sorted(set(rec["A_over_a"]))
