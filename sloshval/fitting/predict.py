@@ -16,7 +16,8 @@ Two models, both identified on the same record by ``sloshval fit``:
   that had the same chance to fit, not against the tank table's nominal values alone; the tank table's own
   linear pendulum (beta = 0, the [rig] delta1, the tank's m) is reported too.
 
-``python -m sloshval.fitting.predict ID_SCENARIO ID_RECORD TARGET_SCENARIO`` prints the three errors.
+``python -m sloshval.fitting.predict ID_SCENARIO [ID_RECORD] TARGET_SCENARIO`` prints the three errors (without
+ID_RECORD: the identification scenario's [fit] records, fitted jointly).
 """
 
 from __future__ import annotations
@@ -74,8 +75,9 @@ def prediction_errors(x_liquid: np.ndarray, x_model: np.ndarray) -> dict:
 
 def identify_and_predict(id_scenario, id_record, target_scenario, *, progress=None) -> dict:
     """Fit the pendulum-impact model (the [fit] table of ``id_scenario``) and the linear equivalent model on
-    ``id_record``, run the liquid engine on ``target_scenario`` and both models on it: the errors and the
-    estimates."""
+    ``id_record`` (None: the [fit] records of ``id_scenario``, fitted jointly), run the liquid engine on
+    ``target_scenario`` and both models on it: the errors and the estimates. The linear model fits those of
+    delta1 and mu that the pendulum-impact model fits (both, without a [fit] table)."""
     say = progress or (lambda line: None)
     t0 = time.perf_counter()
     sc_id, spec = load_fit_scenario(id_scenario)
@@ -83,11 +85,14 @@ def identify_and_predict(id_scenario, id_record, target_scenario, *, progress=No
     if target.tank is None or sc_id.tank is None or target.tank["tables"]["tank"] != sc_id.tank["tables"]["tank"]:
         raise InputError(f"{target_scenario}: the target's [tank] must be the identification scenario's (the same "
                          f"tank and fill), got {None if target.tank is None else target.tank['tables']['tank']!r}")
+    if id_record is None and not spec.records:
+        raise InputError(f"{id_scenario}: no identification record is given and the scenario has no [fit] records")
     say("fitting the pendulum-impact model ...")
     wall = fit(id_scenario, id_record) if spec.fit else fit(id_scenario, id_record, **WALL_FIT)
     say("fitting the linear equivalent model (beta = 0) ...")
     lin_sc = sc_id.replace(params=sc_id.params.replace(beta=0.0))
-    linear = fit(lin_sc, id_record, list(LINEAR_NAMES), starts=2)
+    names = [n for n in LINEAR_NAMES if n in (spec.fit or WALL_FIT["fit"])] or list(LINEAR_NAMES)
+    linear = fit(lin_sc, list(spec.records) if id_record is None else id_record, names, starts=2)
     say("running the liquid engine on the target ...")
     t1 = time.perf_counter()
     liq = run_engine("shallow-water", target)
@@ -96,8 +101,9 @@ def identify_and_predict(id_scenario, id_record, target_scenario, *, progress=No
     x_liq = liq.meta["liquid"].columns["X"]
     t_s = liq.meta["liquid"].columns["t"]
     tbar = t_s * target.physical.time_scale
-    out = {"target": target.path or target.name, "identification": {"scenario": sc_id.path, "record": str(id_record)},
-           "models": {}}
+    records = [str(id_record)] if id_record is not None else [str(r[0]) for r in spec.records]
+    out = {"target": target.path or target.name,
+           "identification": {"scenario": sc_id.path, "record": ", ".join(records)}, "models": {}}
     nominal = {"beta": 0.0}
     for label, est, n, res in (("pendulum-impact", wall.estimates, wall.n, wall),
                                ("linear (identified)", {**linear.estimates, "beta": 0.0}, target.params.n, linear),
@@ -129,13 +135,16 @@ def text(result: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sloshval.fitting.predict", description=__doc__.split("\n\n")[0])
-    ap.add_argument("id_scenario")
-    ap.add_argument("id_record")
-    ap.add_argument("target_scenario")
+    ap.add_argument("scenarios", nargs="+", metavar="ID_SCENARIO [ID_RECORD] TARGET_SCENARIO",
+                    help="the identification scenario, its record (left out: the scenario's [fit] records, fitted "
+                         "jointly) and the target")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     try:
-        res = identify_and_predict(args.id_scenario, args.id_record, args.target_scenario,
+        if len(args.scenarios) not in (2, 3):
+            raise InputError(f"give ID_SCENARIO [ID_RECORD] TARGET_SCENARIO, got {len(args.scenarios)} arguments")
+        id_scenario, *rec, target = args.scenarios
+        res = identify_and_predict(id_scenario, rec[0] if rec else None, target,
                                    progress=lambda s: sys.stderr.write(s + "\n"))
     except InputError as exc:
         sys.stderr.write(f"error: {exc}\n")

@@ -192,3 +192,14 @@ def test_table_refusals(cli):
     code, out, err = cli("fit", TABLE, "--data", TABLE_CSV, "--fit", "delta1", "--engine", "mujoco-tree",
                          "--bounds", "delta1=0.0001:0.5")
     assert code != 0 and "runs the scipy engines' table mounting" in err and len(err.strip().splitlines()) == 1
+
+
+def test_prediction_without_a_record_needs_the_scenarios_records(capsys):
+    from sloshval.fitting.predict import identify_and_predict, main
+
+    target = os.path.join(SCENARIOS, "liquid-predict-rods.toml")
+    # the decay scenario has no [fit] records: refused before any fit runs
+    with pytest.raises(InputError, match=r"no identification record is given and the scenario has no \[fit\] records"):
+        identify_and_predict(DECAY, None, target)
+    assert main([DECAY]) == 2
+    assert "give ID_SCENARIO [ID_RECORD] TARGET_SCENARIO, got 1 arguments" in capsys.readouterr().err
