@@ -14,17 +14,7 @@ from sloshval.inputs.scenario import load_scenario
 from sloshval.validity.core import load_identification
 from sloshval.validity.identify import first_frequency, identify_fills, shake_table_scenario, wall_angle
 from tests.conftest import SCENARIOS
-
-SCENARIO = os.path.join(SCENARIOS, "validity-shallow-tank.toml")
-
-
-@pytest.fixture
-def small(tmp_path):
-    """The shipped map scenario on 40 cells (a test's grid: the protocol's bookkeeping, not the liquid's accuracy)."""
-    text = open(SCENARIO).read().replace("cells = 100", "cells = 40")
-    path = tmp_path / "small.toml"
-    path.write_text(text)
-    return str(path)
+from tests.validity.conftest import SCENARIO
 
 
 def test_wall_angle_is_where_the_wall_stiffness_equals_the_pendulums():

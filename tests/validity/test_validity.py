@@ -8,18 +8,7 @@ import pytest
 
 from sloshval.core.errors import InputError
 from sloshval.validity.core import load_identification, validity_map
-from tests.conftest import SCENARIOS
-
-SCENARIO = os.path.join(SCENARIOS, "validity-shallow-tank.toml")
-
-
-@pytest.fixture
-def small(tmp_path):
-    """The shipped map scenario on 40 cells (a test's grid: the map's bookkeeping, not the liquid's accuracy)."""
-    text = open(SCENARIO).read().replace("cells = 100", "cells = 40")
-    path = tmp_path / "small.toml"
-    path.write_text(text)
-    return str(path)
+from tests.validity.conftest import SCENARIO
 
 
 def test_map_writes_its_files_and_resumes(cli, small, tmp_path):
