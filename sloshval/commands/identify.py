@@ -5,7 +5,8 @@ each frequency omega = r omega_1 (omega_1 = pi sqrt(g h)/a); the liquid engine's
 load-cell noise) is fitted by the pendulum of the same tank on the same table, one fit per record and one joint
 fit per fill (docs/validity.md, "The model identified per fill"). With --out DIR: DIR/identification.json (the
 file `sloshval validity --identification` reads: the joint fit of each fill), DIR/identification.parquet (every
-fit: theta0, beta, n, delta1 with standard errors, the wall angle theta_w, chi2 and where the model misses) and
+fit: theta0, beta, n, delta1 with standard errors, the wall angle theta_w, chi2 and where the model misses),
+DIR/identification.png (the fits' wall angle, damping and misfit against the amplitude) and
 DIR/record-fill-<h>-<k>.csv (the records fitted, readable by `sloshval fit`). Every input and the target files
 are checked before anything runs; the files are written at the end, each whole.
 """
@@ -19,7 +20,13 @@ from sloshval.commands._common import CommandError, add_force_option, add_json_o
 from sloshval.core import atomic
 from sloshval.sweeps.output import prepare_dir
 from sloshval.validity.core import fill_values
-from sloshval.validity.identify import PROTOCOL, identification_files, identify_fills, write_identification
+from sloshval.validity.identify import (
+    PROTOCOL,
+    axis_values,
+    identification_files,
+    identify_fills,
+    write_identification,
+)
 
 
 def register(subparsers) -> None:
@@ -48,7 +55,8 @@ def register(subparsers) -> None:
                    help="fit each record alone only (the identification file then takes, per fill, the fit of the "
                         "largest amplitude at the frequency nearest resonance)")
     p.add_argument("--workers", default=None, help="processes, one fill each (default 1)")
-    p.add_argument("--out", metavar="DIR", help="write identification.json, identification.parquet and the records")
+    p.add_argument("--out", metavar="DIR",
+                   help="write identification.json, identification.parquet, identification.png and the records")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_force_option(p)
     add_json_option(p)
@@ -106,16 +114,12 @@ def handle(args) -> int:
     if args.out is not None:
         if not args.out.strip():
             raise CommandError("--out is empty: give a folder", field="--out", value=args.out)
-        amps = [a for a in args.amplitudes.split(",") if a.strip()] if ":" not in args.amplitudes else None
-        ratios = [r for r in args.omega_ratios.split(",") if r.strip()] if ":" not in args.omega_ratios else None
-        count = len(amps) * len(ratios) if amps is not None and ratios is not None else None
-        if count is not None:  # the record names are known: the whole target set is checked before the run
-            atomic.check_folder("--out", args.out, identification_files(fill_values(args.fill_depths), count),
-                                force=args.force)
-        else:
-            atomic.check_folder("--out", args.out, ["identification.json", "identification.parquet"],
-                                force=args.force)
-        prepare_dir(args.out)
+        # the whole target set (the records' names follow from the axes' sizes) is checked before the run; the
+        # folder itself is made only when there is something to write into it
+        count = len(axis_values("--amplitudes", args.amplitudes)) * len(axis_values("--omega-ratios",
+                                                                                  args.omega_ratios))
+        atomic.check_folder("--out", args.out, identification_files(fill_values(args.fill_depths), count),
+                            force=args.force)
     quiet = args.quiet or args.json or not sys.stderr.isatty()
 
     def progress(line: str) -> None:
@@ -128,7 +132,10 @@ def handle(args) -> int:
                             noise_force=_number("--noise-force", args.noise_force), seed=seed,
                             joint=not args.no_joint, progress=progress, starts=_starts(args.starts),
                             n_range=_n_range(args.n_range), workers=_workers(args.workers))
-    files = write_identification(result, args.out, force=args.force) if args.out else []
+    files = []
+    if args.out:
+        prepare_dir(args.out)
+        files = write_identification(result, args.out, force=args.force)
     rows = result.rows.to_dict("records")
     doc = {"tank": result.tank, "fills": result.fills, "fits": rows, "summary": result.summary, "files": files}
     emit(args, doc, _text(result, files))

@@ -49,7 +49,8 @@ from sloshval.sweeps.paths import Vary, canonical_path, parse_vary, set_value
 from sloshval.tank.geometry import tank_tables
 from sloshval.theory import equivalent_oscillator as eo
 
-__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "SETTLE_PERIODS", "fill_values", "IDENTIFICATION_FORMAT",
+__all__ = ["validity_map", "ValidityResult", "MODEL_ENGINES", "SETTLE_PERIODS", "axis_text", "fill_values",
+           "IDENTIFICATION_FORMAT",
            "load_identification",
            "point_errors", "LEVELS", "nsd_side", "harmonic_field"]
 
@@ -58,7 +59,8 @@ MODEL_ENGINES = ("scipy", "scipy-eq14", "mujoco-tree", "pinocchio-tree")
 #: forcing periods each point settles from the previous one before it is measured. The sloshing mode is lightly
 #: damped (the pendulum's delta1 = 0.02, the inviscid liquid's only losses its bores), so a step of the sweep leaves a
 #: transient that decays over tens of periods: measured on the shipped map at h = 0.03 m, the tank's amplitudes at 10,
-#: 30 and 40 periods differ from those at 80 by a median of 15-25 %, 5 % and 2-3 % (liquid, model), and the share of
+#: 30 and 40 periods differ from those at 80 by a median of 14.5 and 24.5 %, 4.7 and 5.1 %, 2.8 and 1.7 % (liquid and
+#: model), and the share of
 #: points within 10 % is 27 %, 47 %, 56 % against 64 % at 80 (docs/validity.md, Settling)
 SETTLE_PERIODS = 40
 #: the two error levels of the map
@@ -78,11 +80,21 @@ class ValidityResult:
     fills: list = field(default_factory=list)
 
 
+def axis_text(name: str, text: str) -> tuple:
+    """The values of an axis given as text, 'v1,v2,...' or 'START:STOP:STEP' (the sweep's one syntax); a refusal
+    names the option ``name`` and echoes the text."""
+    if not text.strip():
+        raise InputError(f"{name} is empty: give values 'v1,v2,...' or a range 'START:STOP:STEP'", name, text)
+    try:
+        return parse_vary(f"axis={text}").values
+    except InputError as exc:
+        why = str(exc).split(": ", 1)[1] if ": " in str(exc) else str(exc)
+        raise InputError(f"{name} {text!r}: {why}", name, text) from None
+
+
 def _values(name: str, text_or_values) -> tuple:
     if isinstance(text_or_values, str):
-        if not text_or_values.strip():
-            raise InputError(f"{name} is empty: give values 'v1,v2,...' or a range 'START:STOP:STEP'")
-        return parse_vary(f"axis={text_or_values}").values
+        return axis_text(name, text_or_values)
     values = tuple(float(v) for v in text_or_values)
     if not values:
         raise InputError(f"{name} is empty: give at least one value")

@@ -16,10 +16,11 @@ What is fitted: theta0, beta, delta1 and n (profiled over ``n_range``); m and l 
 sloshing mass is not freed: freed on one record it leaves the liquid's mass, docs/fit.md). theta0 starts at
 ``THETA0_START`` times the largest equivalent angle the liquid reaches on the record (theta_eq, from its centre of
 mass through the tank's pendulum: where the walls would begin to act), bounded a factor ``THETA0_SPAN`` either
-side. Where theta0 and beta are seen only together, the fit reports the combination it determines; this module
-reports for every fit the angle theta_w = theta0 beta^(-1/(2n-2)) at which the wall's stiffness equals the
-pendulum's own restoring stiffness (beta x1^(2n-1) = x1 at x1 = beta^(-1/(2n-2))), a property of the wall law
-that survives that trade-off.
+side; a fill's joint fit starts from its records' largest theta_eq and reaches a factor ``THETA0_SPAN`` squared
+below it (its smaller amplitudes' records reach smaller angles). Where theta0 and beta are seen only together,
+the fit reports the combination it determines; this module reports for every fit the angle
+theta_w = theta0 beta^(-1/(2n-2)) at which the wall's stiffness equals the pendulum's own restoring stiffness
+(beta x1^(2n-1) = x1 at x1 = beta^(-1/(2n-2))), a property of the wall law that survives that trade-off.
 
 Nothing here is a dynamics of its own: the liquid is the liquid engine's, the pendulum the scipy engine's.
 """
@@ -36,10 +37,10 @@ import numpy as np
 from sloshval.core.errors import InputError
 from sloshval.inputs.excitation.spec import parse_excitation
 from sloshval.inputs.scenario import Scenario, load_scenario
-from sloshval.validity.core import _at_fill, _check_fill, fill_values
+from sloshval.validity.core import _at_fill, _check_fill, axis_text, fill_values
 
-__all__ = ["identify_fills", "IdentificationResult", "identification_files", "record_name", "write_identification",
-           "shake_table_scenario", "wall_angle", "first_frequency", "PROTOCOL",
+__all__ = ["identify_fills", "IdentificationResult", "axis_values", "identification_files", "record_name",
+           "write_identification", "shake_table_scenario", "wall_angle", "first_frequency", "PROTOCOL",
            "THETA0_START", "THETA0_SPAN", "FIT_NAMES"]
 
 #: the fitted names (n profiled)
@@ -104,13 +105,11 @@ class IdentificationResult:
     summary: dict = field(default_factory=dict)
 
 
-def _values(name: str, text_or_values, lo: float = 0.0) -> tuple:
-    from sloshval.sweeps.paths import parse_vary  # noqa: PLC0415  (the sweep's one syntax of a value list)
-
+def axis_values(name: str, text_or_values, lo: float = 0.0) -> tuple:
+    """The values of the axis ``name`` (text 'v1,v2,...' or 'START:STOP:STEP', or numbers), each a number > lo; a
+    refusal names ``name`` and echoes the text."""
     if isinstance(text_or_values, str):
-        if not text_or_values.strip():
-            raise InputError(f"{name} is empty: give values 'v1,v2,...' or a range 'START:STOP:STEP'")
-        values = parse_vary(f"axis={text_or_values}").values
+        values = axis_text(name, text_or_values)
     else:
         values = tuple(float(v) for v in text_or_values)
     if not values:
@@ -186,8 +185,8 @@ def identify_fills(scenario, fill_depths, amplitudes, omega_ratios=(1.0,), *, du
     fills = fill_values(fill_depths)
     for d in fills:
         _check_fill(scenario, d)
-    amps = _values("--amplitudes", amplitudes)
-    ratios = _values("--omega-ratios", omega_ratios)
+    amps = axis_values("--amplitudes", amplitudes)
+    ratios = axis_values("--omega-ratios", omega_ratios)
     duration = PROTOCOL["duration"] if duration is None else float(duration)
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"--duration: {duration!r} is not a number of seconds > 0")
@@ -295,7 +294,8 @@ def _one_fill(mine, d, a_len, seed, noise_force, n_range, starts, joint, say=Non
 
 def _joint(fit, recs, depth, a_len, n_range, starts, seed, say, wall) -> dict:
     """One parameter set for every record of a fill: ``fit`` of the records together, each under its own
-    excitation; started from the record fits' median theta0 range."""
+    excitation; theta0 started at ``THETA0_START`` times the records' largest theta_eq, bounded from a factor
+    ``THETA0_SPAN`` squared below it to ``THETA0_SPAN`` above (the module docstring)."""
     theta_eq = max(r[3] for r in recs)
     th0 = THETA0_START * theta_eq
     sc0 = recs[0][0].replace(params=recs[0][0].params.replace(theta0=th0))

@@ -70,6 +70,7 @@ def test_a_joint_fit_of_two_amplitudes_recovers_the_parameters():
         assert set(rec["chi2"]) == {"x1", "x2"} and all(0.6 < v < 1.6 for v in rec["chi2"].values())
         assert set(rec["residual_structure"]) == {"x1", "x2"}
     # the pooled chi2 is the records' chi2 counted by their samples, and the pooled structure's chi2 is the same
+    # (rel 1e-12: the same sums of squares added in another order)
     n = [len(r) for r in recs]
     for s in ("x1", "x2"):
         want = sum(k * r["chi2"][s] for k, r in zip(n, d["records"])) / sum(n)

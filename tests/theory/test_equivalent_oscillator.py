@@ -15,6 +15,7 @@ RIG = eo.TankOnRods(M_empty=50.0, m_liquid=50.0, k=1465.1, c=40.0, L=1.0, g=9.81
 
 def test_the_literature_coefficients_at_known_amplitudes():
     # eq. N3 evaluated by hand: 1.075 * 0.01^0.007 = 1.075 exp(0.007 ln 0.01), 2.52 * 0.1^0.25, 0.5 * 0.01^0.35
+    # (rel 1e-15: x**p and exp(p ln x) differ by the rounding of one power)
     c = eo.YU_1999
     assert c.kappa(0.01) == pytest.approx(1.075 * math.exp(0.007 * math.log(0.01)), rel=1e-15)
     assert c.kappa(0.1) == pytest.approx(2.52 * 0.1**0.25, rel=1e-15)
@@ -33,6 +34,7 @@ def test_the_two_kappa_branches_meet_at_the_break():
 
 def test_sloshing_frequency_is_potential_theory():
     w = eo.sloshing_frequency(1.0, 0.05, 9.81)
+    # rel 1e-15: squaring the square root rounds once
     assert w**2 == pytest.approx(math.pi * 9.81 * math.tanh(math.pi * 0.05), rel=1e-15)
 
 
@@ -48,7 +50,7 @@ def test_the_harmonic_response_solves_its_equations():
     # eq. N5: the oscillator's spring and dashpot plus the rigid liquid's field force less its inertia
     spring = md * (wd**2 + 2j * zeta * wd * w) * z
     rigid = (RIG.m_liquid - md) * (F + w * w * X)
-    assert force == pytest.approx(spring + rigid, rel=1e-12)
+    assert force == pytest.approx(spring + rigid, rel=1e-12)  # the same sums in another order: rounding only
 
 
 def test_the_fixed_point_converges_to_a_consistent_amplitude():
@@ -56,7 +58,7 @@ def test_the_fixed_point_converges_to_a_consistent_amplitude():
     assert pt.converged and pt.iterations > 1
     assert pt.lam == pytest.approx(pt.X / RIG.length, rel=1e-9)  # TOL 1e-10 on ln Lambda, one undamped step
     X, _, _ = eo.harmonic_response(RIG, 2.0, 0.04, eo.YU_1999.kappa(pt.lam), eo.YU_1999.zeta_d(pt.lam))
-    assert abs(X) == pytest.approx(pt.X, rel=1e-15)
+    assert abs(X) == pytest.approx(pt.X, rel=1e-15)  # the same solve at the same Lambda
     assert (pt.kappa, pt.zeta) == (eo.YU_1999.kappa(pt.lam), eo.YU_1999.zeta_d(pt.lam))
 
 

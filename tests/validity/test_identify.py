@@ -19,6 +19,7 @@ from tests.validity.conftest import SCENARIO
 
 def test_wall_angle_is_where_the_wall_stiffness_equals_the_pendulums():
     # beta x1^(2n-1) = x1 at x1 = beta^(-1/(2n-2)): beta = 1 puts it at theta0, beta = 2^(2n-2) at theta0/2
+    # (rel 1e-15 / 1e-14: the rounding of one power of a float)
     assert wall_angle(0.1, 1.0, 6) == pytest.approx(0.1, rel=1e-15)
     assert wall_angle(0.1, 2.0 ** 10, 6) == pytest.approx(0.05, rel=1e-14)
     assert wall_angle(0.1, 0.0, 6) == math.inf
@@ -28,8 +29,8 @@ def test_the_table_runs_the_tank_at_the_fill_from_rest():
     sc = shake_table_scenario(load_scenario(SCENARIO), 0.03, 0.004, 1.7, duration=10.0, dt_out=0.1)
     assert sc.liquid.mounting == "shake-table"
     assert sc.tank["model"]["fill_depth"] == 0.03
-    assert sc.t_end == pytest.approx(10.0 * sc.physical.time_scale, rel=1e-15)
-    # omega_1 = pi sqrt(g h)/a: the liquid's own first shallow-water frequency
+    assert sc.t_end == pytest.approx(10.0 * sc.physical.time_scale, rel=1e-15)  # one product of floats
+    # omega_1 = pi sqrt(g h)/a: the liquid's own first shallow-water frequency (rel 1e-12: the same closed form)
     assert first_frequency(sc) == pytest.approx(math.pi * math.sqrt(9.81 * 0.03), rel=1e-12)
     # X = A sin(omega t): the table starts at rest at its middle
     assert sc.excitation.describe().startswith("harmonic(")
@@ -47,6 +48,7 @@ def test_identify_writes_a_file_validity_reads_and_records_fit_reads(cli, small,
     assert len(df) == 1 and df["kind"].tolist() == ["record"]
     row = df.iloc[0]
     assert row["theta0"] > 0 and row["delta1"] > 0 and 4 <= row["n"] <= 7
+    # the column is wall_angle of the row's own estimates (rel 1e-12: the same float operations, through Parquet)
     assert row["theta_w"] == pytest.approx(wall_angle(row["theta0"], row["beta"], int(row["n"])), rel=1e-12)
     # the liquid's equivalent angle on the record is what theta0 started from: a bore-free 6 s at 5 mm stays small
     assert 0 < row["max_theta_eq"] < 0.1
@@ -65,6 +67,10 @@ def test_identify_writes_a_file_validity_reads_and_records_fit_reads(cli, small,
                                                          r"engine's limit 0\.15"),
     (["--fill-depths", "0.05", "--amplitudes", ""], r"--amplitudes is empty"),
     (["--fill-depths", "0.05", "--amplitudes", "-0.005"], r"--amplitudes: -0\.005 is not a number > 0"),
+    (["--fill-depths", "0.05", "--amplitudes", "0.002,abc"], r"--amplitudes '0\.002,abc': 'abc' is not a number"),
+    (["--fill-depths", "0.05", "--amplitudes", "0.002,0.002"], r"--amplitudes '0\.002,0\.002': a value is given "
+                                                                r"twice"),
+    (["--fill-depths", "0.05,x", "--amplitudes", "0.002"], r"--fill-depths '0\.05,x': 'x' is not a number"),
     (["--fill-depths", "0.05", "--amplitudes", "0.005", "--omega-ratios", "0"], r"--omega-ratios: 0\.0 is not a "
                                                                                   r"number > 0"),
     (["--fill-depths", "0.05", "--amplitudes", "0.005", "--noise-force", "0"], r"--noise-force: 0\.0 is not a "
@@ -82,7 +88,7 @@ def test_bad_input_is_one_line_and_writes_nothing(cli, args, match, tmp_path):
     lines = stderr.strip().splitlines()
     assert len(lines) == 1
     assert re.search(match, lines[0]), lines[0]
-    assert not out.exists() or os.listdir(out) == []
+    assert not out.exists()  # checked before the folder is made: nothing of it is left
 
 
 def test_a_scenario_without_a_tank_is_refused():

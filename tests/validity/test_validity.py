@@ -115,7 +115,10 @@ def test_the_nsd_side_is_in_the_map_and_matches_its_closed_form(small):
     rig = eo.TankOnRods(p.M - 50.0, 50.0, p.k, p.c, p.L, p.g, 1.0, 0.05)
     up = eo.sweep_response(rig, [1.5, 1.9], 0.02)
     row = df[(df["direction"] == "up") & (df["omega"] == 1.9)].iloc[0]
-    assert row["X_nsd_m"] == pytest.approx(up[1].X, rel=1e-12) and row["phase_nsd"] == pytest.approx(up[1].phase)
+    # the map's side runs this very closed form on the same inputs: equal but for rounding (rel 1e-12, phase 1e-12 rad)
+    assert row["X_nsd_m"] == pytest.approx(up[1].X, rel=1e-12)
+    assert row["phase_nsd"] == pytest.approx(up[1].phase, rel=0, abs=1e-12)
+    # the error column is the stated formula of the row's own numbers (pytest's default rel 1e-6 covers rounding)
     assert row["amplitude_error_nsd"] == pytest.approx(abs(up[1].X - row["X_liquid_m"]) / row["X_liquid_m"])
     # --no-nsd leaves the side out
     res = validity_map(small, [0.05], [0.02], [1.5], settle=1, measure=1, workers=1, linear=False, nsd=False)
@@ -141,4 +144,5 @@ def test_the_nsd_side_needs_a_harmonic_on_x():
     with pytest.raises(InputError, match=r"the nsd side needs one harmonic excitation on the x axis, got .*--no-nsd"):
         harmonic_field(sc)
     omega, F_hat = harmonic_field(load_scenario(SCENARIO))  # the shipped 0.02 m/s^2 cos(1.7 t)
+    # read back from the scenario's numbers: exact but for unit conversion rounding
     assert omega == pytest.approx(1.7, rel=1e-12) and F_hat == pytest.approx(0.02, rel=1e-12, abs=1e-15)
