@@ -74,6 +74,23 @@ def test_map_on_the_cluster_equals_the_local_run(cluster, scenario, tmp_path, en
     assert pd.read_parquet(tmp_path / "out" / "points.parquet")[COLUMNS].equals(local.points[COLUMNS])
 
 
+def test_a_validity_map_on_the_cluster_equals_the_local_one(cluster, tmp_path):
+    """The liquid's chains (each point started from the previous point's whole liquid) and the model's run on the
+    cluster's workers as a sweep's do, and the map is the local map bit for bit."""
+    from sloshval.validity.core import validity_map
+    from tests.validity.conftest import SCENARIO as MAP
+
+    small = tmp_path / "small.toml"
+    small.write_text(open(MAP).read().replace("cells = 100", "cells = 40"))
+    kw = dict(settle=2, measure=2, linear=False, nsd=False)
+    local = validity_map(str(small), [0.05], [0.02], [1.5, 1.9], workers=1, **kw)
+    remote = validity_map(str(small), [0.05], [0.02], [1.5, 1.9], scheduler=cluster["address"],
+                          out=str(tmp_path / "map"), **kw)
+    cols = ["direction", "omega", "X_liquid_m", "X_model_m", "force_liquid_N", "force_model_N", "phase_liquid",
+            "phase_model", "regime"]
+    assert remote.points[cols].equals(local.points[cols])
+
+
 def test_a_worker_killed_mid_map_still_leaves_a_complete_identical_result(cluster, scenario, tmp_path):
     """Runs last in this module: it kills worker w2; Dask reruns its task on w1."""
     vary = ["excitation.omega=1.8,1.9,2.0,2.1", "excitation.amplitude=0.3,0.35,0.4"]
