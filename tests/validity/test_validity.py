@@ -3,6 +3,7 @@
 import json
 import os
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -146,3 +147,23 @@ def test_the_nsd_side_needs_a_harmonic_on_x():
     omega, F_hat = harmonic_field(load_scenario(SCENARIO))  # the shipped 0.02 m/s^2 cos(1.7 t)
     # read back from the scenario's numbers: exact but for unit conversion rounding
     assert omega == pytest.approx(1.7, rel=1e-12) and F_hat == pytest.approx(0.02, rel=1e-12, abs=1e-15)
+
+
+def test_section_drift_measures_what_is_left_of_the_transient():
+    from sloshval.validity.core import section_drift
+
+    pts = pd.DataFrame({"poincare": [[0.5, 0.5, 0.5], [0.4, 0.45, 0.5], [], [0.1, 0.2]],
+                        "x1_max": [0.8, 1.0, 0.3, float("nan")]})
+    d = section_drift(pts)
+    assert d[0] == 0.0  # a settled period-1 response repeats its section exactly
+    assert d[1] == pytest.approx(0.1, rel=1e-12)  # (0.5 - 0.4)/1.0, to rounding
+    assert np.isnan(d[2]) and np.isnan(d[3])  # no section, no amplitude: not a number, never 0
+
+
+def test_the_map_reports_its_own_settling(small):
+    res = validity_map(small, [0.05], [0.02], [1.5, 1.9], settle=2, measure=2, workers=1, linear=False, nsd=False)
+    df, fill = res.points, res.summary["fills"][0]
+    assert {"drift_liquid", "drift_model"} <= set(df.columns)
+    assert df["drift_liquid"].ge(0).all() and df["drift_model"].ge(0).all()
+    # after 2 periods from rest the lightly damped sloshing mode is far from settled: the check must see it
+    assert fill["median_drift_model"] > 0.05 and fill["fraction_drift_above_5_model"] > 0
