@@ -48,14 +48,11 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
 
-# ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml), checked
-# on the package as it installs: sloshval/ with viz/ as sloshval/viz (pyproject's package-dir), staged in build/lint
-LINT_TREE := build/lint
+# ruff, and the layer contracts of docs/design.md (import-linter, [tool.importlinter] in pyproject.toml): the
+# linter reads sloshval/, where sloshval/viz is a link to viz/, so a bare `lint-imports` checks viz too
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
-	rm -rf $(LINT_TREE) && mkdir -p $(LINT_TREE)
-	cp -R sloshval $(LINT_TREE)/sloshval && cp -R viz $(LINT_TREE)/sloshval/viz
-	cd $(LINT_TREE) && PYTHONPATH=. $(CURDIR)/$(VENV)/bin/lint-imports --no-cache $(CURDIR)/pyproject.toml
+	$(VENV)/bin/lint-imports --no-cache
 
 # the package as a user installs it: a wheel built from the project's files, installed in a fresh venv
 # (the dependencies lent by .venv), runs `sloshval validate --quick` outside the repository (tests/test_wheel.py)

@@ -1,7 +1,7 @@
 """The layers of docs/design.md are a contract that import-linter checks (pyproject.toml,
 ``[tool.importlinter]``): the project keeps it, and the contract is not vacuous (a copy of the
 package with one forbidden import added is refused, naming the broken contract). The linter reads
-the package as it installs, viz/ inside it as sloshval/viz (``make lint`` stages it the same way)."""
+the package as it installs: sloshval/viz is a link to viz/, so a bare ``lint-imports`` sees viz too."""
 
 import os
 import shutil
@@ -15,10 +15,9 @@ LINT = os.path.join(os.path.dirname(sys.executable), "lint-imports")
 
 
 def _stage(dest) -> None:
-    """The package as it installs: sloshval/, with viz/ as sloshval/viz (pyproject's package-dir)."""
+    """A copy of the package to break: sloshval/, its link sloshval/viz copied as the files of viz/."""
     ignore = shutil.ignore_patterns("__pycache__", "*.so")
     shutil.copytree(os.path.join(ROOT, "sloshval"), dest / "sloshval", ignore=ignore)
-    shutil.copytree(os.path.join(ROOT, "viz"), dest / "sloshval" / "viz", ignore=ignore)
 
 
 def _lint(cwd):
@@ -35,10 +34,13 @@ def test_the_project_keeps_its_layer_contracts(tmp_path):
     assert ", 0 broken." in out.stdout, out.stdout
 
 
-def test_the_bare_repository_is_refused_not_passed_without_viz():
-    # without the staging, sloshval.viz is not in the graph: the linter must stop, not report every contract kept
+def test_the_bare_repository_keeps_every_contract_viz_included():
+    # `lint-imports` as a user runs it, from the repository: sloshval.viz is in the graph through the link (a
+    # missing layer would stop the linter), and every contract is kept
+    assert os.path.islink(os.path.join(ROOT, "sloshval", "viz"))
+    assert os.path.realpath(os.path.join(ROOT, "sloshval", "viz")) == os.path.realpath(os.path.join(ROOT, "viz"))
     out = _lint(ROOT)
-    assert out.returncode != 0 and "sloshval.viz does not exist" in out.stdout + out.stderr, out.stdout
+    assert out.returncode == 0 and "Contracts: 4 kept, 0 broken." in out.stdout, out.stdout + out.stderr
 
 
 @pytest.mark.parametrize("module, line, contract", [

@@ -34,12 +34,12 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
-from sloshval.viz import blueprint as bp
-from sloshval.viz.rig import axis_angle_quaternions, physical_of, rig_geometry, rig_motion
 
 from sloshval.core import atomic
 from sloshval.core.errors import InputError
 from sloshval.model.trajectory import Trajectory
+from sloshval.viz import blueprint as bp
+from sloshval.viz.rig import axis_angle_quaternions, physical_of, rig_geometry, rig_motion
 
 __all__ = ["AtomicRecording", "record_run",
            "record_validation", "engine_colour", "normalise_trajectories", "APPLICATION_ID"]
