@@ -19,10 +19,10 @@ import time
 
 import numpy as np
 import rerun as rr
-from sloshval.viz.recording import record_run
 
 from sloshval.model.params import DimensionlessParams
 from sloshval.model.trajectory import Trajectory
+from sloshval.viz.recording import record_run
 
 
 def _trajectory(n: int, source: str, phase: float) -> Trajectory:

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import rerun as rr
+
 from sloshval.viz.recording import AtomicRecording
 
 __all__ = ["record_sweep"]

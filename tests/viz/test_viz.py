@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
-from sloshval.viz import recording, rig
-from sloshval.viz.recording import record_run, record_validation
 
 from sloshval import DimensionlessParams, simulate
+from sloshval.viz import recording, rig
+from sloshval.viz.recording import record_run, record_validation
 
 VENV_BIN = Path(sys.executable).parent
 PARAMS = DimensionlessParams()
