@@ -17,6 +17,7 @@ import argparse
 import math
 
 from sloshval.commands._common import CommandError, add_force_option, add_json_option, emit, positive_int
+from sloshval.commands.validity import add_fill_depths_option
 from sloshval.core import atomic
 from sloshval.sweeps.output import prepare_dir
 from sloshval.validity.core import fill_values
@@ -36,8 +37,7 @@ def register(subparsers) -> None:
     p.add_argument("scenario", metavar="SCENARIO",
                    help="scenario with a rectangular [tank] and a [liquid] table (e.g. "
                         "models/scenarios/validity-shallow-tank.toml)")
-    p.add_argument("--fill-depths", required=True, metavar="H1,H2,...",
-                   help="the fill depths [m] (values, or START:STOP:STEP); each at most 0.15 of the tank's length")
+    add_fill_depths_option(p)
     p.add_argument("--amplitudes", required=True, metavar="A1,A2,...",
                    help="the shake table's displacement amplitudes [m]")
     p.add_argument("--omega-ratios", default="1.0", metavar="R1,R2,...",

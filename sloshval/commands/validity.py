@@ -15,10 +15,18 @@ import math
 
 from sloshval.commands._common import CommandError, add_force_option, add_json_option, emit, positive_int
 from sloshval.core import atomic
+from sloshval.inputs.liquid import DEPTH_LIMIT
 from sloshval.sweeps.output import prepare_dir
 from sloshval.sweeps.run import check_scheduler
 from sloshval.validity.core import MODEL_ENGINES, SETTLE_PERIODS, fill_values, validity_map
 from sloshval.validity.output import earlier_map, validity_files, write_validity
+
+
+def add_fill_depths_option(p) -> None:
+    """--fill-depths, as the map and the identification take it."""
+    p.add_argument("--fill-depths", required=True, metavar="H1,H2,...",
+                   help=f"the fill depths [m] (values, or START:STOP:STEP); each at most {DEPTH_LIMIT:g} of the "
+                        "tank's length")
 
 
 def register(subparsers) -> None:
@@ -28,8 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("scenario", metavar="SCENARIO",
                    help="scenario with a rectangular [tank], [rig], [liquid] and a harmonic excitation (e.g. "
                         "models/scenarios/validity-shallow-tank.toml)")
-    p.add_argument("--fill-depths", required=True, metavar="H1,H2,...",
-                   help="the fill depths [m] (values, or START:STOP:STEP); each at most 0.15 of the tank's length")
+    add_fill_depths_option(p)
     p.add_argument("--amplitudes", required=True, metavar="A1,A2,...",
                    help="the excitation's amplitude (in the excitation's own units)")
     p.add_argument("--omega", required=True, metavar="START:STOP:STEP",
