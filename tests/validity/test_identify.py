@@ -114,7 +114,8 @@ def test_a_fill_of_several_records_gets_a_joint_fit_that_the_file_takes(small):
     assert joint["samples"] == df.iloc[0]["samples"] + df.iloc[1]["samples"]  # every sample of both records
     assert res.fills[0]["theta0"] == joint["theta0"] and res.fills[0]["delta1"] == joint["delta1"]
     assert "joint" in res.fills[0]["note"]
-    # the joint misfit is no better than the best single record's: one parameter set for both
+    # the joint misfit is no better than the best single record's: one parameter set for both (1e-9: rounding of
+    # the sums of squares)
     assert joint["misfit"] >= min(df.iloc[0]["misfit"], df.iloc[1]["misfit"]) * (1 - 1e-9)
 
 

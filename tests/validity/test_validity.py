@@ -112,8 +112,8 @@ def test_the_nsd_side_is_in_the_map_and_matches_its_closed_form(small):
     assert "fraction_nsd_holds_10" in res.summary["fills"][0] and res.summary["wall_s"]["nsd"] >= 0
     # the map's NSD point is the theory's: the whole liquid as m_d, F_x = 0.02 m/s^2, the rig of the scenario
     sc = _at_fill(load_scenario(small), 0.05)
-    p = sc.physical
-    rig = eo.TankOnRods(p.M - 50.0, 50.0, p.k, p.c, p.L, p.g, 1.0, 0.05)
+    p, m_liq = sc.physical, float(sc.tank["model"]["m_liquid"])
+    rig = eo.TankOnRods(p.M - m_liq, m_liq, p.k, p.c, p.L, p.g, 1.0, 0.05)
     up = eo.sweep_response(rig, [1.5, 1.9], 0.02)
     row = df[(df["direction"] == "up") & (df["omega"] == 1.9)].iloc[0]
     # the map's side runs this very closed form on the same inputs: equal but for rounding (rel 1e-12, phase 1e-12 rad)
