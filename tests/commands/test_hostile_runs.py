@@ -498,6 +498,7 @@ def test_orphans_validate_jobs_2_ended_by_a_signal_leaves_no_worker(sig):
     assert err.endswith(f"sloshval validate: interrupted ({sig})\n"), err
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc to see the pool's workers end")
 def test_orphans_a_pool_left_by_an_exception_ends_its_workers_at_once():
     from sloshval.core.processes import process_pool
 
@@ -507,7 +508,9 @@ def test_orphans_a_pool_left_by_an_exception_ends_its_workers_at_once():
             assert _wait_for(lambda: all(f.running() for f in futures), 60)
             procs = list(pool._processes.values())
             raise KeyboardInterrupt
-    assert all(not p.is_alive() for p in procs)  # ended, not waited for (each had 600 s to sleep)
+    # ended, not waited for (each had 600 s to sleep). Read from /proc, not Process.is_alive(): the executor's
+    # own thread may reap a worker first, and is_alive() then stays True for a process that has ended
+    assert not any(_alive(p.pid) for p in procs)
 
 
 # ------------------------------------------------------------------ messages
